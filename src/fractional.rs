@@ -35,6 +35,20 @@ pub use history::{History, HistoryMode};
 use rustfft::num_complex::Complex64;
 use rustfft::FftPlanner;
 
+/// Largest denominator `m` of `alpha = k/m` that the `gl-state-space` stepper accepts (state
+/// dimension `2m (n+1)`, MODEL.md section 2).
+pub const MAX_STATE_SPACE_DENOMINATOR: u32 = 10;
+
+/// If `alpha = k/m` (to 1e-12) with `1 <= m <= max_denominator`, the pair `(k, m)` with the
+/// smallest `m`, i.e. in lowest terms: the commensurate order of a joint (MODEL.md section 2,
+/// the state space of seed 000 eq. 17-23 has base order `1/m`).
+pub fn commensurate_order(alpha: f64, max_denominator: u32) -> Option<(u32, u32)> {
+    (1..=max_denominator).find_map(|m| {
+        let k = (alpha * m as f64).round();
+        ((alpha * m as f64 - k).abs() < 1e-12 && k >= 1.0).then_some((k as u32, m))
+    })
+}
+
 /// `Gamma(x)` for real `x` (not a non-positive integer): Lanczos approximation (g = 7, 9 terms),
 /// relative error about 1e-15, with the reflection formula `Gamma(x) Gamma(1-x) = pi / sin(pi x)`
 /// for `x < 1/2`.

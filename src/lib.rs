@@ -13,6 +13,7 @@ pub mod beam;
 pub mod fem;
 pub mod fractional;
 pub mod integrate;
+pub mod joint;
 pub mod metrics;
 pub mod model;
 pub mod modes;

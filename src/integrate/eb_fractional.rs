@@ -21,14 +21,15 @@
 // The modal loops run over parallel arrays (omega, xi, b, q, v): indices read best.
 #![allow(clippy::needless_range_loop)]
 
+use super::cq::{CqJoint, RlTerm};
 use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptions, Trajectory};
-use crate::fractional::{gamma, grunwald_letnikov_weights, History, StartingWeights};
-use crate::model::eb_fractional::{Derivative, EbFractionalModel};
+use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
+use crate::model::commensurate::CommensurateStateSpace;
+use crate::model::eb_fractional::EbFractionalModel;
 use crate::model::input::Input;
 
-/// Largest denominator `m` of `alpha = k/m` that `gl-state-space` accepts (state dimension
-/// `2m (n+1)`).
-pub const MAX_STATE_SPACE_DENOMINATOR: u32 = 10;
+// Its old home, kept for the callers outside the stepper layer.
+pub use crate::fractional::MAX_STATE_SPACE_DENOMINATOR;
 
 /// Exponents of the trapezoidal starting weights (see [`Trapezoidal`]).
 const START_EXPONENTS: [f64; 1] = [1.0];
@@ -85,44 +86,6 @@ fn validate(
         (opts.step, opts.duration, opts.every),
         initial,
     )
-}
-
-/// The Riemann-Liouville correction `theta(0) t^-alpha / Gamma(1 - alpha)` (see module docs):
-/// `(value at t, integral over [t0, t1])`.
-#[derive(Clone, Copy, Debug)]
-pub(super) struct RlTerm {
-    theta0: f64,
-    alpha: f64,
-    active: bool,
-}
-
-impl RlTerm {
-    /// The term of a joint of order `alpha` under `derivative`, from the hub angle `theta0`:
-    /// active only for Riemann-Liouville with `alpha < 1` and `theta0 != 0`.
-    pub(super) fn new(derivative: Derivative, alpha: f64, theta0: f64) -> Self {
-        RlTerm {
-            theta0,
-            alpha,
-            active: derivative == Derivative::RiemannLiouville && alpha < 1.0 && theta0 != 0.0,
-        }
-    }
-    /// `theta(0) t^-alpha / Gamma(1 - alpha)` (0 at `t = 0` and when inactive).
-    pub(super) fn value(&self, t: f64) -> f64 {
-        if self.active && t > 0.0 {
-            self.theta0 * t.powf(-self.alpha) / gamma(1.0 - self.alpha)
-        } else {
-            0.0
-        }
-    }
-    /// Its integral over `[t0, t1]`.
-    pub(super) fn integral(&self, t0: f64, t1: f64) -> f64 {
-        if self.active {
-            let p = 1.0 - self.alpha;
-            self.theta0 * (t1.powf(p) - t0.powf(p)) / gamma(2.0 - self.alpha)
-        } else {
-            0.0
-        }
-    }
 }
 
 fn all_finite(v: &[f64]) -> bool {
@@ -244,9 +207,8 @@ impl<'a> Gl<'a> {
             0.0
         };
         let tau0 = input.value(0.0);
-        self.m
-            .rec
-            .record(0.0, &self.m.q, &self.m.v, tau0, tau0 - c * theta0 - d * d0);
+        let torque0 = j.torque(tau0, theta0, d0);
+        self.m.rec.record(0.0, &self.m.q, &self.m.v, tau0, torque0);
         self.hist.push(&[0.0]);
         let mut theta = theta0;
         for n in 0..self.m.steps {
@@ -348,10 +310,8 @@ impl<'a> Trapezoidal<'a> {
         let model = self.m.model;
         let (h, jm) = (self.m.h, model.modal_mass);
         let j = model.joint;
-        let (c, d, alpha) = (j.stiffness, j.damping, j.order);
-        let alpha1 = alpha == 1.0;
-        let ha = h.powf(-alpha);
-        let two_a = 2f64.powf(alpha);
+        let d = j.damping;
+        let alpha1 = j.is_viscous();
         let nm = model.mode_count();
         let b = &model.root_slope;
         let diag: Vec<f64> = (0..nm)
@@ -375,7 +335,7 @@ impl<'a> Trapezoidal<'a> {
             0.0
         };
         let tau0 = input.value(0.0);
-        let torque0 = tau0 - c * theta0 - d * d0;
+        let torque0 = j.torque(tau0, theta0, d0);
         let mut a = vec![0.0; nm];
         accel(&self.m.q, &self.m.v, torque0, &mut a);
         self.m.rec.record(0.0, &self.m.q, &self.m.v, tau0, torque0);
@@ -386,14 +346,8 @@ impl<'a> Trapezoidal<'a> {
         let mut v_new = vec![0.0; nm];
         let mut lag = [0.0, 0.0];
         let mut theta = theta0;
-        let joint = CqJoint {
-            c,
-            d,
-            ha,
-            two_a,
-            theta0,
-            h,
-        };
+        let joint = CqJoint::new(j, h, theta0);
+        let two_a = joint.two_a();
         for n in 0..self.m.steps {
             let n1 = n + 1;
             let t0 = n as f64 * h;
@@ -412,8 +366,7 @@ impl<'a> Trapezoidal<'a> {
             // T' = F - Q s with s = b . v', theta' = theta_p + h/2 s
             let sign = if n1.is_multiple_of(2) { 1.0 } else { -1.0 };
             let (f, qq) = if alpha1 {
-                // D theta' = s exactly
-                (tau - c * theta_p, 0.5 * h * c + d)
+                joint.viscous(tau, theta_p)
             } else {
                 self.hist.lag_sum(&mut lag);
                 joint.feedback(
@@ -458,58 +411,6 @@ impl<'a> Trapezoidal<'a> {
     }
 }
 
-/// Constants of the joint feedback in one step of the trapezoidal convolution quadrature
-/// (module docs), shared by the eb-fractional and timoshenko-kv trapezoidal steppers.
-pub(super) struct CqJoint {
-    /// `c`
-    pub c: f64,
-    /// `d`
-    pub d: f64,
-    /// `h^-alpha`
-    pub ha: f64,
-    /// `2^alpha`
-    pub two_a: f64,
-    /// `theta(0)`
-    pub theta0: f64,
-    /// `h`
-    pub h: f64,
-}
-
-impl CqJoint {
-    /// The joint torque at the end of step `n1` as `T' = f - qq s`, `s = b . v'`: with the
-    /// starting weights of the first steps (`u_start` their `u_k = theta_k - theta(0)`) and the
-    /// history term `history = 2^alpha lag_0 - (-1)^(n+1) lag_1`, the CQ derivative at the
-    /// step's end is `D' = kappa u' + R`, `kappa = h^-alpha (2^alpha + w_self)`,
-    /// `R = h^-alpha (history + sum_k w_k u_k)`, and `theta' = theta_p + h/2 s`.
-    pub fn feedback(
-        &self,
-        start: Option<&StartingWeights>,
-        u_start: &[f64],
-        n1: usize,
-        history: f64,
-        tau: f64,
-        theta_p: f64,
-    ) -> (f64, f64) {
-        let s_count = start.map_or(0, |s| s.count());
-        let mut w_self = 0.0;
-        let mut known = 0.0;
-        if let Some(sw) = start {
-            for (k, uk) in u_start.iter().enumerate().take(s_count.min(n1) + 1).skip(1) {
-                if k == n1 {
-                    w_self = sw.weight(n1, k);
-                } else {
-                    known += sw.weight(n1, k) * uk;
-                }
-            }
-        }
-        let kappa = self.ha * (self.two_a + w_self);
-        let rest = self.ha * (history + known);
-        let p = self.c + self.d * kappa;
-        let t0c = tau + self.d * kappa * self.theta0 - self.d * rest;
-        (t0c - p * theta_p, 0.5 * self.h * p)
-    }
-}
-
 /// `gl-state-space`: the commensurate state space of seed 000 eq. 17-23 (errata corrected;
 /// [`EbFractionalModel::commensurate_state_space`]), `D^{1/m} x = A_r x + b tau`, Grunwald-Letnikov
 /// of order `beta = 1/m` on every state, implicit:
@@ -530,7 +431,7 @@ struct StateSpace<'a> {
     m: usize,
     x0: Vec<f64>,
     lu: nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
-    ss: crate::model::eb_fractional::CommensurateStateSpace,
+    ss: CommensurateStateSpace,
     hist: History,
     rl: RlTerm,
     rec: Recorder,

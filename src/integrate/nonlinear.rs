@@ -304,7 +304,8 @@ impl Pinned<'_> {
         let n = md.mode_count();
         let j = md.modal_mass;
         let a = &md.root_rotation;
-        let (c, d) = (md.joint_stiffness, md.joint_damping);
+        let joint = md.joint();
+        let (c, d) = (joint.stiffness, joint.damping);
         let (h00, h0) = (md.rigid_damping, &md.rigid_coupling_damping);
         let eta = y[0];
         let delta = y.rows(1, n).into_owned();
@@ -315,7 +316,7 @@ impl Pinned<'_> {
         let w = p / mass;
         let theta = eta + a.dot(&delta);
         let theta_rate = w + a.dot(&v);
-        let tj = tau - c * theta - d * theta_rate;
+        let tj = joint.torque(tau, theta, theta_rate);
         let mut f = DVector::zeros(2 * n + 2);
         f[0] = w;
         f.rows_mut(1, n).copy_from(&v);
@@ -413,7 +414,7 @@ pub fn simulate_pinned_nonlinear(
         let tau = torque.value(t);
         let theta = model.hub_angle(y[0], &delta);
         let theta_rate = eta_rate + model.root_rotation.dot(&rate);
-        let tj = tau - model.joint_stiffness * theta - model.joint_damping * theta_rate;
+        let tj = model.joint().torque(tau, theta, theta_rate);
         record(
             out,
             model,
@@ -564,7 +565,7 @@ pub fn simulate_clamped(
             + r.dot(&acc)
             + model.rigid_damping * th[1]
             + h0.dot(rate);
-        let motor = net + model.joint_stiffness * th[0] + model.joint_damping * th[1];
+        let motor = model.joint().motor_torque(net, th[0], th[1]);
         (net, motor)
     };
     let mut delta = DVector::from_column_slice(&init.delta);

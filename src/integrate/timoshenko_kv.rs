@@ -16,6 +16,7 @@
 
 use nalgebra::DMatrix;
 
+use super::cq::{CqJoint, RlTerm};
 use super::invalid;
 use super::{InitialState, Observer, Recorder, SimulationError, Trajectory};
 use crate::fractional::{grunwald_letnikov_weights, History, HistoryMode, StartingWeights};
@@ -251,7 +252,7 @@ fn run_exact(
     let prop = ExactPropagator::new(&ss, &model.balancing_scale(), opts.step);
     let dim = prop.dim();
     let h = opts.step;
-    let (c, d) = (model.joint.stiffness, model.joint.damping);
+    let joint = model.joint;
     let mut x = Vec::with_capacity(dim);
     x.extend_from_slice(&initial.q);
     x.extend_from_slice(&initial.dq);
@@ -259,8 +260,9 @@ fn run_exact(
     prop.balance(&x, &mut y);
     let mut y_new = vec![0.0; dim];
     let mut rec = Recorder::new(opts.every, steps);
+    // viscous joint: D theta = theta' = b . q'
     let torque =
-        |x: &[f64], tau: f64| tau - c * model.hub_angle(&x[..nm]) - d * model.hub_angle(&x[nm..]);
+        |x: &[f64], tau: f64| joint.torque(tau, model.hub_angle(&x[..nm]), model.hub_angle(&x[nm..]));
     let tau0 = input.value(0.0);
     rec.record(0.0, &x[..nm], &x[nm..], tau0, torque(&x, tau0));
     let mut u0 = tau0;
@@ -332,10 +334,8 @@ fn run_trapezoidal(
     let jm = model.modal_mass;
     let b = &model.root_rotation;
     let j = model.joint;
-    let (c, d, alpha) = (j.stiffness, j.damping, j.order);
-    let alpha1 = alpha == 1.0;
-    let ha = h.powf(-alpha);
-    let two_a = 2f64.powf(alpha);
+    let (d, alpha) = (j.damping, j.order);
+    let alpha1 = j.is_viscous();
     let dmat = DMatrix::from_fn(nm, nm, |i, k| {
         let diag = if i == k {
             jm * (1.0 + 0.25 * h * h * model.omega[i] * model.omega[i])
@@ -370,7 +370,7 @@ fn run_trapezoidal(
     let mut q = initial.q.clone();
     let mut v = initial.dq.clone();
     let theta0 = model.hub_angle(&q);
-    let rl = super::eb_fractional::RlTerm::new(model.derivative, alpha, theta0);
+    let rl = RlTerm::new(model.derivative, alpha, theta0);
     let w = if alpha1 {
         vec![1.0]
     } else {
@@ -386,7 +386,7 @@ fn run_trapezoidal(
     // t = 0: Caputo D^alpha theta(0) = 0 (= theta'(0) for alpha = 1)
     let d0 = if alpha1 { model.hub_angle(&v) } else { 0.0 };
     let tau0 = input.value(0.0);
-    let mut torque = tau0 - c * theta0 - d * d0;
+    let mut torque = j.torque(tau0, theta0, d0);
     rec.record(0.0, &q, &v, tau0, torque);
     hist.push(&[0.0, 0.0]);
     let s_count = start.as_ref().map_or(0, |s| s.count());
@@ -396,14 +396,8 @@ fn run_trapezoidal(
     let mut v_new = vec![0.0; nm];
     let mut lag = [0.0, 0.0];
     let mut theta = theta0;
-    let joint = super::eb_fractional::CqJoint {
-        c,
-        d,
-        ha,
-        two_a,
-        theta0,
-        h,
-    };
+    let joint = CqJoint::new(j, h, theta0);
+    let two_a = joint.two_a();
     for n in 0..steps {
         let n1 = n + 1;
         let t0 = n as f64 * h;
@@ -421,7 +415,7 @@ fn run_trapezoidal(
         }
         let sign = if n1.is_multiple_of(2) { 1.0 } else { -1.0 };
         let (f, qq) = if alpha1 {
-            (tau - c * theta_p, 0.5 * h * c + d)
+            joint.viscous(tau, theta_p)
         } else {
             hist.lag_sum(&mut lag);
             joint.feedback(

@@ -65,6 +65,7 @@
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 use crate::beam::RootBoundary;
+use crate::joint::FractionalJoint;
 use crate::modes::integrals::ModalIntegrals;
 use crate::modes::ModeSet;
 use crate::scenario::{Dynamics, Scenario};
@@ -269,6 +270,12 @@ impl RotatingModel {
     /// Number of flexible coordinates `n`.
     pub fn mode_count(&self) -> usize {
         self.omega_squared.len()
+    }
+
+    /// The joint element (viscous: `alpha = 1`, or no damper), whose law
+    /// `T_j = tau - c theta - d theta'` ([`FractionalJoint::torque`]) acts on the hub angle.
+    pub fn joint(&self) -> FractionalJoint {
+        FractionalJoint::viscous(self.joint_stiffness, self.joint_damping)
     }
 
     /// The configuration-dependent inertia about the hub axis, `J + delta^T M_e delta`, kg m^2.

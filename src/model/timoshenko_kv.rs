@@ -29,7 +29,10 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use crate::beam::RootBoundary;
-use crate::model::eb_fractional::{CommensurateStateSpace, Derivative, FractionalJoint, Pole};
+use crate::fractional::commensurate_order;
+use crate::joint::{Derivative, FractionalJoint};
+use crate::model::commensurate::{commensurate_form, CommensurateStateSpace};
+use crate::model::pole::Pole;
 use crate::modes::integrals::ModalIntegrals;
 use crate::modes::ModeSet;
 
@@ -315,12 +318,13 @@ impl TimoshenkoKvModel {
     /// The transfer functions from the motor torque to `[theta, w(L), w(L) - L theta]`, from the
     /// modal equations directly (not through [`Self::state_space`]): with
     /// `Z(s) = s^2 J I + s H + J W2 + (c + d s^alpha) b b^T`, `X = Z^-1 b`,
-    /// `theta = b^T X`, `w(L) = Phi(L)^T X` (principal branch of `s^alpha`).
+    /// `theta = b^T X`, `w(L) = Phi(L)^T X` (the joint impedance `c + d s^alpha` of
+    /// [`FractionalJoint::impedance`], principal branch of `s^alpha`).
     pub fn transfer(&self, s: Complex64) -> [Complex64; 3] {
         let n = self.mode_count();
         let jm = self.modal_mass;
         let b = &self.root_rotation;
-        let k = self.joint.stiffness + self.joint.damping * s.powf(self.joint.order);
+        let k = self.joint.impedance(s);
         let z = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
             let diag = if i == j {
                 (s * s + self.omega[i] * self.omega[i]) * jm
@@ -341,7 +345,7 @@ impl TimoshenkoKvModel {
 
     /// If `alpha = k/m` with `m <= max_denominator`, the pair `(k, m)` in lowest terms.
     pub fn commensurate_order(&self, max_denominator: u32) -> Option<(u32, u32)> {
-        crate::model::eb_fractional::commensurate_order(self.joint.order, max_denominator)
+        commensurate_order(self.joint.order, max_denominator)
     }
 
     /// The commensurate state space `D^{1/m} x = A_r x + b tau` for `alpha = k/m` (the form of
@@ -352,7 +356,7 @@ impl TimoshenkoKvModel {
     pub fn commensurate_state_space(&self, max_denominator: u32) -> Option<CommensurateStateSpace> {
         let order = self.commensurate_order(max_denominator)?;
         let jm = self.modal_mass;
-        Some(crate::model::eb_fractional::commensurate_form(
+        Some(commensurate_form(
             order,
             &self.omega,
             |i, j| self.damping[(i, j)] / jm,
