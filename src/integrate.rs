@@ -21,7 +21,15 @@ pub use eb_fractional::simulate;
 
 use crate::fractional::HistoryMode;
 
-/// Time stepper of model `eb-fractional` (`simulation.method`).
+/// The time stepper of a run, resolved from `simulation.method` by the builder
+/// ([`crate::build::method`]); one enum for every model. Which model takes which method:
+///
+/// | method | eb-fractional | timoshenko-kv linear | rotating (nonlinear pinned, clamped) |
+/// |---|---|---|---|
+/// | [`Method::Gl`], [`Method::GlStateSpace`] | yes | no | no |
+/// | [`Method::Trapezoidal`] | yes (`auto`) | yes (`auto`, `alpha < 1`) | no |
+/// | [`Method::Exact`] | no | `alpha = 1` (`auto`) | no |
+/// | [`Method::ImplicitMidpoint`] | no | no | yes (always) |
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
     /// `gl`: backward Euler + Grunwald-Letnikov derivative of the hub angle; first order.
@@ -29,53 +37,82 @@ pub enum Method {
     /// `gl-state-space`: the commensurate state space of seed 000 eq. 17-23 (errata corrected),
     /// GL of order `1/m` on every state, implicit; `alpha = k/m`, `m <= 10` only. First order.
     GlStateSpace,
-    /// `trapezoidal` (what `auto` picks): trapezoidal rule + trapezoidal convolution quadrature
-    /// with starting weights; second order.
+    /// `trapezoidal` (what `auto` picks for eb-fractional, and for timoshenko-kv with
+    /// `alpha < 1`): trapezoidal rule + trapezoidal convolution quadrature with starting
+    /// weights; second order.
     Trapezoidal,
+    /// `exact`: the exact discrete propagator of the linear timoshenko-kv state space
+    /// (`alpha = 1` only; [`timoshenko_kv::ExactPropagator`]).
+    Exact,
+    /// `implicit-midpoint`: the implicit midpoint rule of the rotating-frame model
+    /// ([`nonlinear`]); second order.
+    ImplicitMidpoint,
 }
 
 impl Method {
-    /// The method named by `simulation.method` (`auto` is [`Method::Trapezoidal`]).
+    /// The eb-fractional method named by `simulation.method` (`auto` is
+    /// [`Method::Trapezoidal`]).
     pub fn from_name(name: &str) -> Option<Method> {
         match name {
             "auto" | "trapezoidal" => Some(Method::Trapezoidal),
             "gl" => Some(Method::Gl),
             "gl-state-space" => Some(Method::GlStateSpace),
+            "exact" => Some(Method::Exact),
+            "implicit-midpoint" => Some(Method::ImplicitMidpoint),
             _ => None,
         }
     }
 
-    /// The name of `simulation.method`.
+    /// The name of the method (`simulation.method`; `method` in `summary.json`).
     pub fn name(self) -> &'static str {
         match self {
             Method::Gl => "gl",
             Method::GlStateSpace => "gl-state-space",
             Method::Trapezoidal => "trapezoidal",
+            Method::Exact => "exact",
+            Method::ImplicitMidpoint => "implicit-midpoint",
         }
     }
 
-    /// Theoretical convergence order on smooth problems.
+    /// Theoretical convergence order on smooth problems (`exact`: exact for piecewise-linear
+    /// inputs, otherwise the `O(h^2)` of the input's interpolation).
     pub fn order(self) -> u32 {
         match self {
             Method::Gl | Method::GlStateSpace => 1,
-            Method::Trapezoidal => 2,
+            Method::Trapezoidal | Method::Exact | Method::ImplicitMidpoint => 2,
+        }
+    }
+
+    /// [`SimulationError::Unsupported`] for this method on a stepper that does not have it.
+    pub(crate) fn unsupported(self, reason: impl Into<String>) -> SimulationError {
+        SimulationError::Unsupported {
+            method: self.name(),
+            reason: reason.into(),
         }
     }
 }
 
-/// Options of a run (`[simulation]`, `output.every`).
+/// Options of a run (`[simulation]`, `output.every`), one struct for every stepper.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepOptions {
-    /// Step `h`, s.
+    /// Step `h`, s (for `exact` only the output rate).
     pub step: f64,
-    /// Duration, s. The run takes `N = round(duration / step)` steps and ends at `N h`.
+    /// Duration, s. The run takes `N = round(duration / step)` steps ([`Self::steps`]) and
+    /// ends at `N h`.
     pub duration: f64,
     /// The stepper.
     pub method: Method,
-    /// How the history sums are computed.
+    /// How the history sums are computed (fractional steppers; ignored by the others).
     pub history: HistoryMode,
     /// Keep every `every`-th step in the [`Trajectory`] (`t = 0` and the last step always).
     pub every: usize,
+}
+
+impl StepOptions {
+    /// The number of steps `N = round(duration / step)`.
+    pub fn steps(&self) -> usize {
+        (self.duration / self.step).round() as usize
+    }
 }
 
 /// Initial modal state `q(0)`, `q'(0)` (`[initial]`), rigid mode first.

@@ -9,7 +9,9 @@
 //! used by the tests.
 #![warn(missing_docs)]
 
+pub mod arm;
 pub mod beam;
+pub mod build;
 pub mod fem;
 pub mod fractional;
 pub mod integrate;

@@ -46,7 +46,7 @@ const OBSERVE_EVERY: usize = 1024;
 ///
 /// # Errors
 /// [`SimulationError::Invalid`] for inconsistent options or model, [`SimulationError::Unsupported`]
-/// for `gl-state-space` at a non-commensurate order, [`SimulationError::NonFinite`] if the
+/// for `gl-state-space` at a non-commensurate order or a method of another model, [`SimulationError::NonFinite`] if the
 /// state blows up (checked every step).
 pub fn simulate(
     model: &EbFractionalModel,
@@ -56,7 +56,7 @@ pub fn simulate(
     observer: &mut dyn Observer,
 ) -> Result<Trajectory, SimulationError> {
     validate(model, initial, opts)?;
-    let steps = (opts.duration / opts.step).round() as usize;
+    let steps = opts.steps();
     observer.observe_init(steps);
     let out = match opts.method {
         Method::Gl => Gl::new(model, initial, opts, steps).run(input, observer),
@@ -64,6 +64,10 @@ pub fn simulate(
         Method::GlStateSpace => {
             StateSpace::new(model, initial, opts, steps).and_then(|s| s.run(input, observer))
         }
+        m @ (Method::Exact | Method::ImplicitMidpoint) => Err(m.unsupported(
+            "it is not a method of model eb-fractional; use \"gl\", \"gl-state-space\" or \
+             \"trapezoidal\"",
+        )),
     };
     observer.observe_final();
     out

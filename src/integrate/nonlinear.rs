@@ -30,12 +30,11 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::{Observer, SimulationError, Trajectory};
+use super::{InitialState, Method, Observer, SimulationError, StepOptions, Trajectory};
 use crate::beam::RootBoundary;
+use crate::fractional::HistoryMode;
 use crate::model::input::Input;
-use crate::model::rotating::{RotatingError, RotatingModel, RotatingParameters};
-use crate::modes::ModeSet;
-use crate::scenario::Scenario;
+use crate::model::rotating::RotatingModel;
 
 /// Name of the stepper in error messages.
 pub const METHOD: &str = "implicit-midpoint (nonlinear)";
@@ -46,7 +45,9 @@ pub const MAX_NEWTON: usize = 30;
 /// Relative Newton tolerance (module docs).
 const NEWTON_TOL: f64 = 1e-12;
 
-/// Options of a run.
+/// The old options of the rotating steppers (step, duration, decimation), kept for the
+/// callers outside the stepper layer: the steppers take anything that converts into the one
+/// [`StepOptions`] (method [`Method::ImplicitMidpoint`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NonlinearOptions {
     /// Step `h`, s (`simulation.step`).
@@ -57,14 +58,21 @@ pub struct NonlinearOptions {
     pub every: usize,
 }
 
-impl NonlinearOptions {
-    /// The options of a scenario.
-    pub fn from_scenario(scn: &Scenario) -> Self {
-        NonlinearOptions {
-            step: scn.simulation.step,
-            duration: scn.simulation.duration,
-            every: scn.output.every.max(1),
+impl From<&NonlinearOptions> for StepOptions {
+    fn from(o: &NonlinearOptions) -> Self {
+        StepOptions {
+            step: o.step,
+            duration: o.duration,
+            method: Method::ImplicitMidpoint,
+            history: HistoryMode::Fast,
+            every: o.every,
         }
+    }
+}
+
+impl From<&StepOptions> for StepOptions {
+    fn from(o: &StepOptions) -> Self {
+        *o
     }
 }
 
@@ -92,24 +100,14 @@ impl RotatingInitial {
         }
     }
 
-    /// From `[initial]`: for a pinned hub the modal lists are `[q_0, q_1, ...]` with the rigid
-    /// coordinate first (`eta = q_0 + hub_angle`, `eta' = q_0'`, `delta_i = q_i`, the linear
-    /// model's layout); for a clamped hub they are the flexible coordinates.
-    pub fn from_scenario(scn: &Scenario, n: usize) -> Self {
-        let pick = |v: &[f64]| {
-            if v.is_empty() {
-                vec![0.0; n + 1]
-            } else {
-                v.to_vec()
-            }
-        };
-        let (q, dq) = (
-            pick(&scn.initial.modal_amplitudes),
-            pick(&scn.initial.modal_velocities),
-        );
-        match scn.hub.boundary {
+    /// From the modal initial state in the layout of the linear models (`[initial]`): for a
+    /// pinned hub `q = [q_0, q_1, ...]` with the rigid coordinate first (`eta = q_0`,
+    /// `eta' = q_0'`, `delta_i = q_i`); for a clamped hub `q` holds the `n` flexible coordinates.
+    pub fn from_modal(root: RootBoundary, initial: &InitialState, n: usize) -> Self {
+        let (q, dq) = (&initial.q, &initial.dq);
+        match root {
             RootBoundary::Pinned => RotatingInitial {
-                frame_angle: q[0] + scn.initial.hub_angle,
+                frame_angle: q[0],
                 frame_rate: dq[0],
                 delta: q[1..].to_vec(),
                 delta_rate: dq[1..].to_vec(),
@@ -234,7 +232,7 @@ fn record(out: &mut RotatingTrajectory, model: &RotatingModel, s: Sample<'_>) {
     out.delta_rate.push(s.rate.iter().copied().collect());
 }
 
-fn check_options(opts: &NonlinearOptions) -> Result<usize, SimulationError> {
+fn check_options(opts: &StepOptions) -> Result<usize, SimulationError> {
     if !(opts.step.is_finite() && opts.step > 0.0) {
         return Err(SimulationError::Invalid {
             key: "simulation.step",
@@ -253,7 +251,7 @@ fn check_options(opts: &NonlinearOptions) -> Result<usize, SimulationError> {
             reason: "must be >= 1".into(),
         });
     }
-    Ok((opts.duration / opts.step).round() as usize)
+    Ok(opts.steps())
 }
 
 fn check_initial(model: &RotatingModel, init: &RotatingInitial) -> Result<(), SimulationError> {
@@ -381,9 +379,10 @@ pub fn simulate_pinned_nonlinear(
     model: &RotatingModel,
     torque: &Input,
     init: &RotatingInitial,
-    opts: &NonlinearOptions,
+    opts: impl Into<StepOptions>,
     observer: &mut dyn Observer,
 ) -> Result<RotatingTrajectory, SimulationError> {
+    let opts = &opts.into();
     if model.root != RootBoundary::Pinned {
         return Err(SimulationError::Invalid {
             key: "hub.boundary",
@@ -532,9 +531,10 @@ pub fn simulate_clamped(
     model: &RotatingModel,
     hub_angle: &Input,
     init: &RotatingInitial,
-    opts: &NonlinearOptions,
+    opts: impl Into<StepOptions>,
     observer: &mut dyn Observer,
 ) -> Result<RotatingTrajectory, SimulationError> {
+    let opts = &opts.into();
     if model.root != RootBoundary::Clamped {
         return Err(SimulationError::Invalid {
             key: "hub.boundary",
@@ -666,44 +666,9 @@ pub fn simulate_clamped(
     Ok(out)
 }
 
-/// Run a `timoshenko-kv` scenario with the rotating-frame model: build the model from `set`
-/// ([`RotatingModel::new`] with [`RotatingParameters::from_scenario`]), the initial state
-/// ([`RotatingInitial::from_scenario`]) and the options, then [`simulate_pinned_nonlinear`]
-/// (pinned hub; `set` must be the free-joint modes, `solve_exact(&link, count, 0.0)`) or
-/// [`simulate_clamped`] (clamped hub, any `simulation.dynamics`: `linear` drops the
-/// rotating-frame terms). A fractional joint damper is refused as
-/// [`SimulationError::Unsupported`], other model errors as [`SimulationError::Invalid`].
-pub fn simulate_scenario(
-    scn: &Scenario,
-    set: &ModeSet,
-    observer: &mut dyn Observer,
-) -> Result<RotatingTrajectory, SimulationError> {
-    let model =
-        RotatingModel::new(set, &RotatingParameters::from_scenario(scn)).map_err(|e| match e {
-            RotatingError::FractionalJoint { .. } => SimulationError::Unsupported {
-                method: METHOD,
-                reason: e.to_string(),
-            },
-            RotatingError::Invalid { key, .. } => SimulationError::Invalid {
-                key,
-                reason: e.to_string(),
-            },
-            RotatingError::Modes(reason) => SimulationError::Invalid {
-                key: "modes",
-                reason,
-            },
-        })?;
-    let init = RotatingInitial::from_scenario(scn, model.mode_count());
-    let opts = NonlinearOptions::from_scenario(scn);
-    match model.root {
-        RootBoundary::Pinned => {
-            simulate_pinned_nonlinear(&model, &scn.input.signal, &init, &opts, observer)
-        }
-        RootBoundary::Clamped => {
-            simulate_clamped(&model, &scn.input.signal, &init, &opts, observer)
-        }
-    }
-}
+// Its old home, kept for the callers outside the stepper layer (the Scenario -> model
+// translation is in the builder).
+pub use crate::build::simulate_scenario;
 
 #[cfg(test)]
 mod tests {

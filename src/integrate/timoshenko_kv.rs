@@ -6,8 +6,8 @@
 //!
 //! | method | for | form | order | cost per step |
 //! |---|---|---|---|---|
-//! | [`LinearMethod::Exact`] | `alpha = 1` | exact discrete propagator of `dx/dt = A x + B tau` for a piecewise-linear input | exact | one `2(n+1)` matrix-vector product |
-//! | [`LinearMethod::Trapezoidal`] | any `alpha` | trapezoidal rule + Lubich trapezoidal CQ with starting weights (the scheme of the eb-fractional `trapezoidal` stepper with the dense `H`) | 2 | two `(n+1)` matrix-vector products + the history |
+//! | [`Method::Exact`] | `alpha = 1` | exact discrete propagator of `dx/dt = A x + B tau` for a piecewise-linear input | exact | one `2(n+1)` matrix-vector product |
+//! | [`Method::Trapezoidal`] | any `alpha` | trapezoidal rule + Lubich trapezoidal CQ with starting weights (the scheme of the eb-fractional `trapezoidal` stepper with the dense `H`) | 2 | two `(n+1)` matrix-vector products + the history |
 //!
 //! `auto` is `exact` for `alpha = 1` and `trapezoidal` otherwise.
 
@@ -18,64 +18,38 @@ use nalgebra::DMatrix;
 
 use super::cq::{CqJoint, RlTerm};
 use super::invalid;
-use super::{InitialState, Observer, Recorder, SimulationError, Trajectory};
-use crate::fractional::{grunwald_letnikov_weights, History, HistoryMode, StartingWeights};
+use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptions, Trajectory};
+use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
 use crate::model::input::Input;
 use crate::model::timoshenko_kv::{scaled, LinearStateSpace, TimoshenkoKvModel};
 
 /// Steps between two calls of [`Observer::observe_step`] (and finiteness checks of `exact`).
 const OBSERVE_EVERY: usize = 1024;
 
-/// Stepper of the linear timoshenko-kv model (`simulation.method`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum LinearMethod {
-    /// `exact`: the exact discrete propagator (`alpha = 1` only).
-    Exact,
-    /// `trapezoidal`: trapezoidal rule + trapezoidal convolution quadrature, order 2.
-    Trapezoidal,
-}
+/// The steppers of this model are [`Method::Exact`] and [`Method::Trapezoidal`] of the one
+/// method enum (the old name, kept for the callers outside the stepper layer).
+pub type LinearMethod = Method;
 
-impl LinearMethod {
-    /// The method `auto` picks: exact for `alpha = 1`, trapezoidal otherwise.
-    pub fn auto(order: f64) -> LinearMethod {
-        if order == 1.0 {
-            LinearMethod::Exact
-        } else {
-            LinearMethod::Trapezoidal
-        }
-    }
-
-    /// The name of `simulation.method`.
-    pub fn name(self) -> &'static str {
-        match self {
-            LinearMethod::Exact => "exact",
-            LinearMethod::Trapezoidal => "trapezoidal",
-        }
-    }
-}
-
-/// Options of a run (`[simulation]`, `output.every`).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LinearOptions {
-    /// Step `h`, s (for `exact` only the output rate).
-    pub step: f64,
-    /// Duration, s: `N = round(duration / step)` steps.
-    pub duration: f64,
-    /// The stepper.
-    pub method: LinearMethod,
-    /// How the history sums are computed (trapezoidal, `alpha < 1`).
-    pub history: HistoryMode,
-    /// Keep every `every`-th step (`t = 0` and the last step always).
-    pub every: usize,
-}
+/// The options of a run: the one [`StepOptions`] (the old name, kept for the callers outside
+/// the stepper layer).
+pub type LinearOptions = StepOptions;
 
 fn validate(
     model: &TimoshenkoKvModel,
     initial: &InitialState,
-    opts: &LinearOptions,
+    opts: &StepOptions,
 ) -> Result<(), SimulationError> {
     let a = model.joint.order;
-    if opts.method == LinearMethod::Exact && a != 1.0 && a > 0.0 && a <= 1.0 {
+    if matches!(
+        opts.method,
+        Method::Gl | Method::GlStateSpace | Method::ImplicitMidpoint
+    ) {
+        return Err(opts.method.unsupported(
+            "it is not a method of the linear timoshenko-kv model; use \"exact\" \
+             (joint.order = 1) or \"trapezoidal\"",
+        ));
+    }
+    if opts.method == Method::Exact && a != 1.0 && a > 0.0 && a <= 1.0 {
         return Err(SimulationError::Unsupported {
             method: "exact",
             reason: format!(
@@ -109,15 +83,16 @@ pub fn simulate(
     model: &TimoshenkoKvModel,
     input: &Input,
     initial: &InitialState,
-    opts: &LinearOptions,
+    opts: &StepOptions,
     observer: &mut dyn Observer,
 ) -> Result<Trajectory, SimulationError> {
     validate(model, initial, opts)?;
-    let steps = (opts.duration / opts.step).round() as usize;
+    let steps = opts.steps();
     observer.observe_init(steps);
-    let out = match opts.method {
-        LinearMethod::Exact => run_exact(model, input, initial, opts, steps, observer),
-        LinearMethod::Trapezoidal => run_trapezoidal(model, input, initial, opts, steps, observer),
+    let out = if opts.method == Method::Exact {
+        run_exact(model, input, initial, opts, steps, observer)
+    } else {
+        run_trapezoidal(model, input, initial, opts, steps, observer)
     };
     observer.observe_final();
     out
@@ -227,7 +202,7 @@ impl ExactPropagator {
     }
 }
 
-fn non_finite(t: f64, step: usize, method: LinearMethod) -> SimulationError {
+fn non_finite(t: f64, step: usize, method: Method) -> SimulationError {
     SimulationError::NonFinite {
         time: t,
         step,
@@ -243,7 +218,7 @@ fn run_exact(
     model: &TimoshenkoKvModel,
     input: &Input,
     initial: &InitialState,
-    opts: &LinearOptions,
+    opts: &StepOptions,
     steps: usize,
     obs: &mut dyn Observer,
 ) -> Result<Trajectory, SimulationError> {
@@ -276,7 +251,7 @@ fn run_exact(
         let wanted = rec.wants(n1);
         if wanted || n1.is_multiple_of(OBSERVE_EVERY) {
             if !y.iter().all(|v| v.is_finite()) {
-                return Err(non_finite(t1, n1, LinearMethod::Exact));
+                return Err(non_finite(t1, n1, Method::Exact));
             }
             if wanted {
                 prop.unbalance(&y, &mut x);
@@ -324,11 +299,11 @@ fn run_trapezoidal(
     model: &TimoshenkoKvModel,
     input: &Input,
     initial: &InitialState,
-    opts: &LinearOptions,
+    opts: &StepOptions,
     steps: usize,
     obs: &mut dyn Observer,
 ) -> Result<Trajectory, SimulationError> {
-    let method = LinearMethod::Trapezoidal;
+    let method = Method::Trapezoidal;
     let nm = model.mode_count();
     let h = opts.step;
     let jm = model.modal_mass;

@@ -68,10 +68,9 @@ use crate::beam::RootBoundary;
 use crate::joint::FractionalJoint;
 use crate::modes::integrals::ModalIntegrals;
 use crate::modes::ModeSet;
-use crate::scenario::{Dynamics, Scenario};
 
 /// Why a rotating model cannot be built.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
 pub enum RotatingError {
     /// A fractional joint damper with the rotating-frame model.
     #[error(
@@ -114,21 +113,6 @@ pub struct RotatingParameters {
     /// Keep the rotating-frame terms (`delta^T M_e delta`, `eta'^2 M_e`, Coriolis); `false`
     /// gives the linear equations (`simulation.dynamics = "linear"`, useful for a clamped hub).
     pub nonlinear: bool,
-}
-
-impl RotatingParameters {
-    /// The parameters of a scenario (`[beam]` damping, `[joint]`, `[simulation]`).
-    pub fn from_scenario(scn: &Scenario) -> Self {
-        RotatingParameters {
-            kelvin_voigt: scn.beam.kelvin_voigt,
-            air_damping: scn.beam.air_damping,
-            joint_stiffness: scn.joint.stiffness,
-            joint_damping: scn.joint.damping,
-            joint_order: scn.joint.order,
-            geometric_stiffening: scn.simulation.geometric_stiffening,
-            nonlinear: scn.simulation.dynamics == Dynamics::Nonlinear,
-        }
-    }
 }
 
 /// The assembled rotating-frame model over the `n` flexible modes (module docs).

@@ -1,0 +1,439 @@
+//! The model interface: one enum, [`Arm`], through which every model is simulated, observed and
+//! linearised (MODEL.md sections 2 and 3). Built from a scenario only by [`crate::build`].
+//!
+//! **Why an enum and not a trait.** The set of models is closed and small (eb-fractional,
+//! timoshenko-kv linear, the rotating-frame model for the nonlinear pinned and the clamped hub),
+//! they differ in what they can do (only the linear ones have poles, a transfer function and a
+//! state space; the clamped one takes a prescribed hub angle instead of a motor torque), and the
+//! callers need the answers as values (`Option`, typed errors), not as dynamic dispatch. An enum
+//! makes every capability one `match` in this file, exhaustive by the compiler: adding a model
+//! is a new variant here and one arm in [`crate::build::arm`]; every method that does not apply
+//! returns `None`. A trait would spread each capability over the model files, need boxing and
+//! object safety for `simulate` with its observer, and hide which models lack a linearisation.
+//!
+//! Outputs per kept sample ([`Series`], [`Output`]): hub angle, hub rate, tip position, tip
+//! deflection, joint torque (SPEC.md `tip.csv`), and the modal coordinates (`modal.csv`).
+
+use num_complex::Complex64;
+
+use crate::beam::RootBoundary;
+use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
+use crate::integrate::{self, InitialState, Observer, SimulationError, StepOptions, Trajectory};
+use crate::joint::FractionalJoint;
+use crate::model::commensurate::CommensurateStateSpace;
+use crate::model::eb_fractional::EbFractionalModel;
+use crate::model::input::Input;
+use crate::model::pole::Pole;
+use crate::model::rotating::RotatingModel;
+use crate::model::timoshenko_kv::{LinearStateSpace, TimoshenkoKvModel};
+
+/// Largest commensurate state for which poles are computed: `2 m (n + 1)` states.
+pub const MAX_POLE_STATES: usize = 1600;
+
+/// Largest denominator `m` of `alpha = k/m` for which poles come from the eigenvalues of the
+/// commensurate `A_r`.
+pub const MAX_POLE_DENOMINATOR: u32 = 100;
+
+/// One model of the arm, assembled (module docs).
+#[derive(Clone, Debug)]
+pub enum Arm {
+    /// Model `eb-fractional` (MODEL.md section 2): linear, torque-driven, pinned hub.
+    EbFractional(EbFractionalModel),
+    /// Model `timoshenko-kv`, linear dynamics, pinned hub (MODEL.md section 3).
+    TimoshenkoKv(TimoshenkoKvModel),
+    /// Model `timoshenko-kv` in the rotating frame (MODEL.md section 3): the nonlinear pinned
+    /// hub (torque-driven), or a clamped hub whose angle the input prescribes (linear or
+    /// nonlinear rotating-frame terms). Not linear time-invariant.
+    Rotating(RotatingModel),
+}
+
+/// What the input signal of a run is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputKind {
+    /// The motor torque `tau(t)`, N m.
+    MotorTorque,
+    /// The prescribed hub angle `theta(t)`, rad (clamped hub).
+    HubAngle,
+}
+
+/// An output of the arm, one value per kept sample. The sensor outputs of MODEL.md section 6
+/// (root strain `(h/2) w''(x_s)`, tip acceleration) are the next variants.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Output {
+    /// Hub angle `theta`, rad.
+    HubAngle,
+    /// Hub rate `theta'`, rad/s.
+    HubRate,
+    /// Tip position `w(L)`, m.
+    TipPosition,
+    /// Tip deflection `w(L) - L theta`, m.
+    TipDeflection,
+    /// Joint torque `T_j` (torque-driven), or the motor torque a prescribed hub angle needs, N m.
+    JointTorque,
+}
+
+/// The kept samples of a run: the outputs by name and the modal coordinates.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Series {
+    /// Modal coordinates in the layout of the linear models (`q = [eta, delta..]` for the
+    /// rotating pinned hub, `delta` for a clamped one), the input and [`Output::JointTorque`]
+    /// at each kept sample; `steps` the number of steps taken.
+    pub modal: Trajectory,
+    /// [`Output::HubAngle`].
+    pub hub_angle: Vec<f64>,
+    /// [`Output::HubRate`].
+    pub hub_rate: Vec<f64>,
+    /// [`Output::TipPosition`].
+    pub tip_position: Vec<f64>,
+    /// [`Output::TipDeflection`].
+    pub tip_deflection: Vec<f64>,
+}
+
+impl Series {
+    /// Sample times, s.
+    pub fn time(&self) -> &[f64] {
+        &self.modal.time
+    }
+
+    /// The input at each sample (motor torque or prescribed hub angle, [`Arm::input_kind`]).
+    pub fn input(&self) -> &[f64] {
+        &self.modal.input
+    }
+
+    /// One output at each sample.
+    pub fn output(&self, which: Output) -> &[f64] {
+        match which {
+            Output::HubAngle => &self.hub_angle,
+            Output::HubRate => &self.hub_rate,
+            Output::TipPosition => &self.tip_position,
+            Output::TipDeflection => &self.tip_deflection,
+            Output::JointTorque => &self.modal.joint_torque,
+        }
+    }
+
+    /// Steps taken.
+    pub fn steps(&self) -> usize {
+        self.modal.steps
+    }
+
+    /// The outputs of a linear modal trajectory: `theta = theta(q)` (linear in `q`, so the hub
+    /// rate is `theta(dq)`), `w(L) = tip(q)`, tip deflection `w(L) - L theta`.
+    fn linear(
+        traj: Trajectory,
+        length: f64,
+        theta: impl Fn(&[f64]) -> f64,
+        tip: impl Fn(&[f64]) -> f64,
+    ) -> Self {
+        let k = traj.time.len();
+        let mut s = Series {
+            hub_angle: Vec::with_capacity(k),
+            hub_rate: Vec::with_capacity(k),
+            tip_position: Vec::with_capacity(k),
+            tip_deflection: Vec::with_capacity(k),
+            modal: Trajectory::default(),
+        };
+        for (q, dq) in traj.q.iter().zip(&traj.dq) {
+            let th = theta(q);
+            let w = tip(q);
+            s.hub_angle.push(th);
+            s.hub_rate.push(theta(dq));
+            s.tip_position.push(w);
+            s.tip_deflection.push(w - length * th);
+        }
+        s.modal = traj;
+        s
+    }
+
+    /// The outputs of a rotating-model run; for a clamped hub the joint-torque output is the
+    /// motor torque the prescribed motion needs.
+    fn rotating(rt: RotatingTrajectory, root: RootBoundary) -> Self {
+        let mut modal = rt.to_trajectory(root);
+        if root == RootBoundary::Clamped {
+            modal.joint_torque = rt.motor_torque;
+        }
+        Series {
+            modal,
+            hub_angle: rt.hub_angle,
+            hub_rate: rt.hub_rate,
+            tip_position: rt.tip_position,
+            tip_deflection: rt.tip_deflection,
+        }
+    }
+}
+
+/// The frequency response of a linear arm, prepared once ([`Arm::frf`]).
+#[derive(Clone, Debug)]
+pub enum Frf<'a> {
+    /// eb-fractional: the modal closed loop [`EbFractionalModel::closed_loop`].
+    Modal(&'a EbFractionalModel),
+    /// timoshenko-kv: `C (s I - A)^-1 B` of the state space the simulator steps (with the
+    /// fractional damper's feedback for `alpha < 1`), [`LinearStateSpace::frequency_response`].
+    StateSpace(LinearStateSpace),
+}
+
+impl Frf<'_> {
+    /// `[theta, w(L), w(L) - L theta]` over the motor torque at `s`.
+    pub fn eval(&self, s: Complex64) -> [Complex64; 3] {
+        match self {
+            Frf::Modal(m) => {
+                let (th, tip) = m.closed_loop(s);
+                [th, tip, tip - th * m.length]
+            }
+            Frf::StateSpace(ss) => ss.frequency_response(s),
+        }
+    }
+}
+
+/// The state space of a linear arm, for export (`flexlink statespace`).
+#[derive(Clone, Debug)]
+pub enum StateSpace {
+    /// `dx/dt = A x + B tau` (timoshenko-kv; a fractional damper as a feedback).
+    Ode(LinearStateSpace),
+    /// `D^{1/m} x = A_r x + b tau` of the joint order `alpha = k/m` (eb-fractional).
+    Commensurate {
+        /// `alpha`.
+        order: f64,
+        /// The matrices.
+        ss: CommensurateStateSpace,
+    },
+}
+
+impl Arm {
+    /// Whether the input is a motor torque or a prescribed hub angle.
+    pub fn input_kind(&self) -> InputKind {
+        match self {
+            Arm::Rotating(m) if m.root == RootBoundary::Clamped => InputKind::HubAngle,
+            _ => InputKind::MotorTorque,
+        }
+    }
+
+    /// Whether the arm is linear time-invariant (has poles, a transfer function and a state
+    /// space).
+    pub fn is_lti(&self) -> bool {
+        !matches!(self, Arm::Rotating(_))
+    }
+
+    /// The joint element.
+    pub fn joint(&self) -> FractionalJoint {
+        match self {
+            Arm::EbFractional(m) => m.joint,
+            Arm::TimoshenkoKv(m) => m.joint,
+            Arm::Rotating(m) => m.joint(),
+        }
+    }
+
+    /// Number of modal coordinates (rigid mode included where there is one).
+    pub fn coordinates(&self) -> usize {
+        match self {
+            Arm::EbFractional(m) => m.mode_count(),
+            Arm::TimoshenkoKv(m) => m.mode_count(),
+            Arm::Rotating(m) => m.mode_count() + usize::from(m.root == RootBoundary::Pinned),
+        }
+    }
+
+    /// Simulate from `initial` (modal coordinates in the layout of the linear models, hub
+    /// angle included in `q_0` for a pinned hub) under `input` ([`Self::input_kind`]) with the
+    /// stepper of `opts.method`.
+    ///
+    /// # Errors
+    /// The stepper's [`SimulationError`] (a method the model does not have, invalid options,
+    /// divergence).
+    pub fn simulate(
+        &self,
+        input: &Input,
+        initial: &InitialState,
+        opts: &StepOptions,
+        observer: &mut dyn Observer,
+    ) -> Result<Series, SimulationError> {
+        match self {
+            Arm::EbFractional(m) => {
+                let traj = integrate::simulate(m, input, initial, opts, observer)?;
+                Ok(Series::linear(
+                    traj,
+                    m.length,
+                    |q| m.hub_angle(q),
+                    |q| m.tip_position(q),
+                ))
+            }
+            Arm::TimoshenkoKv(m) => {
+                let traj = integrate::timoshenko_kv::simulate(m, input, initial, opts, observer)?;
+                Ok(Series::linear(
+                    traj,
+                    m.length,
+                    |q| m.hub_angle(q),
+                    |q| m.tip_position(q),
+                ))
+            }
+            Arm::Rotating(m) => {
+                let init = RotatingInitial::from_modal(m.root, initial, m.mode_count());
+                let rt = match m.root {
+                    RootBoundary::Pinned => {
+                        nonlinear::simulate_pinned_nonlinear(m, input, &init, opts, observer)?
+                    }
+                    RootBoundary::Clamped => {
+                        nonlinear::simulate_clamped(m, input, &init, opts, observer)?
+                    }
+                };
+                Ok(Series::rotating(rt, m.root))
+            }
+        }
+    }
+
+    /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the
+    /// arm is not LTI or they cannot be computed reliably. eb-fractional: [`eb_poles`];
+    /// timoshenko-kv: [`TimoshenkoKvModel::poles`] with [`merge_origin`].
+    pub fn poles(&self) -> Option<Vec<Pole>> {
+        match self {
+            Arm::EbFractional(m) => eb_poles(m),
+            Arm::TimoshenkoKv(m) => m
+                .poles(MAX_POLE_DENOMINATOR, MAX_POLE_STATES)
+                .map(merge_origin),
+            Arm::Rotating(_) => None,
+        }
+    }
+
+    /// How [`Self::poles`] computes the poles, for the reports: the eigenvalues of the ODE
+    /// without a damper, of `A_r` for a commensurate order, else continuation in `alpha`.
+    /// `None` where the arm is not LTI.
+    pub fn pole_method(&self) -> Option<String> {
+        if !self.is_lti() {
+            return None;
+        }
+        let joint = self.joint();
+        Some(
+            match crate::fractional::commensurate_order(joint.order, MAX_POLE_DENOMINATOR) {
+                _ if joint.damping == 0.0 => "no damper: eigenvalues of the ODE".to_owned(),
+                Some((k, m)) => format!("eigenvalues of A_r, alpha = {k}/{m}"),
+                None => "continuation in alpha".to_owned(),
+            },
+        )
+    }
+
+    /// The frequency response from the motor torque, `None` where the arm is not LTI.
+    pub fn frf(&self) -> Option<Frf<'_>> {
+        match self {
+            Arm::EbFractional(m) => Some(Frf::Modal(m)),
+            Arm::TimoshenkoKv(m) => Some(Frf::StateSpace(m.state_space())),
+            Arm::Rotating(_) => None,
+        }
+    }
+
+    /// The transfer functions `[theta, w(L), w(L) - L theta]` over the motor torque at `s`
+    /// (one evaluation of [`Self::frf`]), `None` where the arm is not LTI.
+    pub fn transfer(&self, s: Complex64) -> Option<[Complex64; 3]> {
+        self.frf().map(|f| f.eval(s))
+    }
+
+    /// The state space: timoshenko-kv's `dx/dt = A x + B tau`; eb-fractional's commensurate
+    /// form for `alpha = k/m`, `m <= max_denominator`. `None` where the arm is not LTI or the
+    /// order is not commensurate.
+    pub fn state_space(&self, max_denominator: u32) -> Option<StateSpace> {
+        match self {
+            Arm::EbFractional(m) => {
+                m.commensurate_state_space(max_denominator)
+                    .map(|ss| StateSpace::Commensurate {
+                        order: m.joint.order,
+                        ss,
+                    })
+            }
+            Arm::TimoshenkoKv(m) => Some(StateSpace::Ode(m.state_space())),
+            Arm::Rotating(_) => None,
+        }
+    }
+}
+
+/// Closed-loop poles of an eb-fractional model: for a commensurate order (`alpha = k/m`,
+/// `m <= 100`, state not larger than [`MAX_POLE_STATES`]) the eigenvalues of `A_r` mapped by
+/// `s = mu^m` (MODEL.md section 2); otherwise the principal-sheet zeros of
+/// `1 + (c + d s^alpha) G(s)` found by [`crate::oracle::poles`] (continuation in `alpha` from a
+/// nearby commensurate order, with the argument principle checking the count). `None` where
+/// neither applies (e.g. a free joint `c = 0` with a rigid mode for the continuation).
+pub fn eb_poles(model: &EbFractionalModel) -> Option<Vec<Pole>> {
+    if model.joint.damping == 0.0 && model.joint.order != 1.0 {
+        // without the damper the order does not matter: the arm is an ODE (alpha = 1)
+        let mut ode = model.clone();
+        ode.joint.order = 1.0;
+        return eb_poles(&ode);
+    }
+    let commensurate = model
+        .commensurate_order(MAX_POLE_DENOMINATOR)
+        .filter(|(_, m)| 2 * *m as usize * model.mode_count() <= MAX_POLE_STATES)
+        .and_then(|_| model.commensurate_state_space(MAX_POLE_DENOMINATOR));
+    let poles = match commensurate {
+        Some(ss) => ss.poles()?,
+        None => crate::oracle::poles(model)
+            .ok()
+            .map(|v| v.into_iter().map(|s| Pole { s }).collect())?,
+    };
+    if model.joint.stiffness == 0.0 && model.joint.damping == 0.0 {
+        // no joint element: the poles are the modes' own, exact eigenvalues (and the
+        // characteristic function is identically 1)
+        return Some(poles);
+    }
+    let found = poles.len();
+    let refined = refine_poles(model, poles);
+    // a pole that is not a zero of the characteristic function means the eigenvalues of a
+    // badly scaled A_r are not to be trusted: report none rather than a partial list
+    (refined.len() == found).then_some(refined)
+}
+
+/// Polish each pole by Newton's method on the characteristic function
+/// `phi(s) = 1 + (c + d s^alpha) G_theta(s)` (derivative by a central difference), and drop
+/// what is not a zero of it: `|phi| > 1e-6` of its rounding scale
+/// ([`crate::oracle::characteristic`]). This removes the spurious eigenvalues that a badly
+/// scaled `A_r` (extreme joint constants, e.g. `d = 1e12`) can produce. The pole at the origin
+/// of a free rigid mode is kept as it is (and dropped if the joint has a spring).
+fn refine_poles(model: &EbFractionalModel, poles: Vec<Pole>) -> Vec<Pole> {
+    use crate::oracle::characteristic;
+    poles
+        .into_iter()
+        .filter_map(|p| {
+            if p.s.norm() == 0.0 {
+                // only a free rigid mode (no joint spring) has a pole at the origin
+                return (model.joint.stiffness == 0.0).then_some(p);
+            }
+            let mut s = p.s;
+            for _ in 0..8 {
+                let (f, _) = characteristic(model, s);
+                let h = 1e-7 * s.norm();
+                let df =
+                    (characteristic(model, s + h).0 - characteristic(model, s - h).0) / (2.0 * h);
+                if df.norm().is_nan() || df.norm() == 0.0 {
+                    break;
+                }
+                let step = f / df;
+                if !(step.re.is_finite() && step.im.is_finite()) {
+                    break;
+                }
+                s -= step;
+                if step.norm() <= 1e-15 * s.norm() {
+                    break;
+                }
+            }
+            let (f, scale) = characteristic(model, s);
+            let on_sheet = s.arg().abs() < std::f64::consts::PI;
+            (f.norm() <= 1e-6 * scale && on_sheet && s.im >= -1e-9 * s.norm()).then_some(Pole {
+                s: if s.im.abs() <= 1e-12 * s.norm() {
+                    Complex64::new(s.re, 0.0)
+                } else {
+                    s
+                },
+            })
+        })
+        .collect()
+}
+
+/// Report the poles at the origin once: a free rigid mode is a double pole at `s = 0`, which
+/// the eigenvalue solvers return as several (near-)zero values.
+pub fn merge_origin(poles: Vec<Pole>) -> Vec<Pole> {
+    let mut seen = false;
+    poles
+        .into_iter()
+        .filter(|p| {
+            let zero = p.s.norm() == 0.0;
+            let keep = !(zero && seen);
+            seen |= zero;
+            keep
+        })
+        .collect()
+}

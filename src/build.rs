@@ -1,0 +1,322 @@
+//! The one Scenario -> physics builder: the only module below [`crate::run`] that reads a
+//! [`Scenario`], and the only place that asks which model a scenario names (`model`,
+//! `simulation.dynamics`, `hub.boundary`). It solves the mode basis, assembles the [`Arm`]
+//! (MODEL.md sections 2 and 3), resolves `simulation.method` into the one [`Method`], and
+//! translates `[initial]`, `[simulation]` and `output.every` into the steppers' types. Below it
+//! the physics and the steppers see only their own types.
+
+use crate::arm::Arm;
+use crate::beam::RootBoundary;
+use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
+use crate::integrate::{InitialState, Method, Observer, SimulationError, StepOptions};
+use crate::joint::FractionalJoint;
+use crate::model::eb_fractional::EbFractionalModel;
+use crate::model::input::Input;
+use crate::model::rotating::{RotatingError, RotatingModel, RotatingParameters};
+use crate::model::timoshenko_kv::{TimoshenkoKvError, TimoshenkoKvModel};
+use crate::modes::{self, ModeError, ModeSet};
+use crate::scenario::{Dynamics, MethodChoice, ModelKind, Scenario};
+
+/// Why a scenario cannot be turned into a model.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    /// The mode solver failed.
+    #[error(transparent)]
+    Modes(#[from] ModeError),
+    /// The linear timoshenko-kv model cannot be assembled.
+    #[error(transparent)]
+    TimoshenkoKv(#[from] TimoshenkoKvError),
+    /// The rotating-frame model cannot be assembled.
+    #[error("{}", rotating_message(.0))]
+    Rotating(#[from] RotatingError),
+    /// `simulation.method` names a method the scenario's model does not have.
+    #[error("{}", method_message(*.method, *.model))]
+    Method {
+        /// `simulation.method`.
+        method: MethodChoice,
+        /// The scenario's model.
+        model: ModelKind,
+    },
+    /// A linearisation was asked of a model that is not linear time-invariant.
+    #[error("{reason}")]
+    NotLti {
+        /// Why.
+        reason: &'static str,
+    },
+}
+
+/// The message of a [`RotatingError`] in a run, as the stepper reports it.
+fn rotating_message(e: &RotatingError) -> String {
+    rotating_error(e.clone()).to_string()
+}
+
+fn method_message(method: MethodChoice, model: ModelKind) -> String {
+    match model {
+        ModelKind::EbFractional => {
+            format!("method \"{}\" is for model timoshenko-kv", method.name())
+        }
+        ModelKind::TimoshenkoKv => format!(
+            "simulation.method = \"{}\" is not available for model timoshenko-kv; use \
+             \"auto\", \"exact\" (joint.order = 1) or \"trapezoidal\"",
+            method.name()
+        ),
+    }
+}
+
+/// A [`RotatingError`] as the [`SimulationError`] of the rotating stepper: a fractional joint
+/// damper is [`SimulationError::Unsupported`], the rest [`SimulationError::Invalid`].
+fn rotating_error(e: RotatingError) -> SimulationError {
+    match e {
+        RotatingError::FractionalJoint { .. } => SimulationError::Unsupported {
+            method: nonlinear::METHOD,
+            reason: e.to_string(),
+        },
+        RotatingError::Invalid { key, .. } => SimulationError::Invalid {
+            key,
+            reason: e.to_string(),
+        },
+        RotatingError::Modes(reason) => SimulationError::Invalid {
+            key: "modes",
+            reason,
+        },
+    }
+}
+
+/// Everything a run needs, built from a scenario: the mode basis, the model, its input and
+/// initial state, and the stepper options.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// The mode basis (free-joint modes of the scenario's link).
+    pub modes: ModeSet,
+    /// The model.
+    pub arm: Arm,
+    /// The input signal (`[input]`): motor torque or prescribed hub angle.
+    pub input: Input,
+    /// The initial modal state (`[initial]`).
+    pub initial: InitialState,
+    /// The stepper and its options (`[simulation]`, `output.every`).
+    pub options: StepOptions,
+}
+
+impl Simulation {
+    /// Run it.
+    ///
+    /// # Errors
+    /// The stepper's [`SimulationError`].
+    pub fn run(&self, observer: &mut dyn Observer) -> Result<crate::arm::Series, SimulationError> {
+        self.arm
+            .simulate(&self.input, &self.initial, &self.options, observer)
+    }
+}
+
+/// The mode basis of a scenario: the free-joint modes (`c = 0`) of its link, `modes.count`
+/// flexible modes (MODEL.md section 1).
+///
+/// # Errors
+/// The mode solver's [`ModeError`].
+pub fn mode_set(scn: &Scenario) -> Result<ModeSet, ModeError> {
+    modes::solve_exact(&scn.link(), scn.modes.count, 0.0)
+}
+
+/// The whole run of a scenario: modes, model, method, options, initial state.
+///
+/// # Errors
+/// [`BuildError`] if the modes, the model or the method do not fit.
+pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
+    let set = mode_set(scn)?;
+    let arm = arm(scn, &set)?;
+    let options = step_options(scn, method(scn, &arm)?);
+    Ok(Simulation {
+        modes: set,
+        arm,
+        input: scn.input.signal.clone(),
+        initial: initial_state(scn),
+        options,
+    })
+}
+
+/// The model a scenario simulates, on the mode basis `set` ([`mode_set`]):
+/// eb-fractional; timoshenko-kv with linear dynamics and a pinned hub; the rotating-frame model
+/// for nonlinear dynamics or a clamped hub.
+///
+/// # Errors
+/// [`BuildError::TimoshenkoKv`] or [`BuildError::Rotating`] if the model cannot be assembled.
+pub fn arm(scn: &Scenario, set: &ModeSet) -> Result<Arm, BuildError> {
+    Ok(match scn.model {
+        ModelKind::EbFractional => Arm::EbFractional(eb_model(scn, set)),
+        ModelKind::TimoshenkoKv if rotating(scn) => {
+            Arm::Rotating(RotatingModel::new(set, &rotating_parameters(scn))?)
+        }
+        ModelKind::TimoshenkoKv => Arm::TimoshenkoKv(timoshenko_model(scn, set)?),
+    })
+}
+
+/// The linear time-invariant model of a scenario, for poles, frequency response and state
+/// space: the arm itself where it is LTI; for nonlinear dynamics with a pinned hub its
+/// linearisation about rest, the linear timoshenko-kv model.
+///
+/// # Errors
+/// [`BuildError::NotLti`] for a clamped hub (its angle is prescribed: no closed loop), else as
+/// [`arm`].
+pub fn linear_arm(scn: &Scenario, set: &ModeSet) -> Result<Arm, BuildError> {
+    match scn.model {
+        ModelKind::EbFractional => Ok(Arm::EbFractional(eb_model(scn, set))),
+        ModelKind::TimoshenkoKv if scn.hub.boundary == RootBoundary::Clamped => {
+            Err(BuildError::NotLti {
+                reason: "a clamped hub has its angle prescribed, so the arm has no closed loop",
+            })
+        }
+        ModelKind::TimoshenkoKv => Ok(Arm::TimoshenkoKv(timoshenko_model(scn, set)?)),
+    }
+}
+
+/// Whether a timoshenko-kv scenario runs on the rotating-frame model.
+fn rotating(scn: &Scenario) -> bool {
+    scn.simulation.dynamics == Dynamics::Nonlinear || scn.hub.boundary == RootBoundary::Clamped
+}
+
+/// The stepper `simulation.method` resolves to for `arm`: `auto` is `trapezoidal` for
+/// eb-fractional, `exact` (`alpha = 1`) or `trapezoidal` for linear timoshenko-kv; the
+/// rotating-frame model always takes the implicit midpoint rule.
+///
+/// # Errors
+/// [`BuildError::Method`] for a method of another model.
+pub fn method(scn: &Scenario, arm: &Arm) -> Result<Method, BuildError> {
+    let choice = scn.simulation.method;
+    let refused = Err(BuildError::Method {
+        method: choice,
+        model: scn.model,
+    });
+    match arm {
+        Arm::EbFractional(_) => match choice {
+            MethodChoice::Auto | MethodChoice::Trapezoidal => Ok(Method::Trapezoidal),
+            MethodChoice::Gl => Ok(Method::Gl),
+            MethodChoice::GlStateSpace => Ok(Method::GlStateSpace),
+            MethodChoice::Exact => refused,
+        },
+        Arm::TimoshenkoKv(m) => match choice {
+            MethodChoice::Auto if m.joint.is_viscous() => Ok(Method::Exact),
+            MethodChoice::Auto | MethodChoice::Trapezoidal => Ok(Method::Trapezoidal),
+            MethodChoice::Exact => Ok(Method::Exact),
+            MethodChoice::Gl | MethodChoice::GlStateSpace => refused,
+        },
+        Arm::Rotating(_) => Ok(Method::ImplicitMidpoint),
+    }
+}
+
+/// The stepper options of a scenario (`simulation.step`, `duration`, `history`,
+/// `output.every`) with the resolved `method`.
+pub fn step_options(scn: &Scenario, method: Method) -> StepOptions {
+    StepOptions {
+        step: scn.simulation.step,
+        duration: scn.simulation.duration,
+        method,
+        history: scn.simulation.history,
+        every: scn.output.every,
+    }
+}
+
+/// The joint element of a scenario (`[joint]`).
+pub fn joint(scn: &Scenario) -> FractionalJoint {
+    FractionalJoint {
+        stiffness: scn.joint.stiffness,
+        damping: scn.joint.damping,
+        order: scn.joint.order,
+    }
+}
+
+/// The eb-fractional modal model of a scenario and its mode set (MODEL.md section 2):
+/// `omega_i`, `xi_i`, `b_i = Phi_i'(0)`, `Phi_i(L)`, `J`, and the joint.
+pub fn eb_model(scn: &Scenario, set: &ModeSet) -> EbFractionalModel {
+    EbFractionalModel {
+        omega: set.modes.iter().map(|m| m.omega).collect(),
+        damping_ratio: scn.damping_ratios(),
+        root_slope: set.modes.iter().map(|m| m.root_rotation()).collect(),
+        tip_displacement: set
+            .modes
+            .iter()
+            .map(|m| m.shape.eval(set.link.length).phi)
+            .collect(),
+        modal_mass: set.modal_mass,
+        length: set.link.length,
+        joint: joint(scn),
+        derivative: scn.simulation.derivative,
+    }
+}
+
+/// The linear timoshenko-kv model of a scenario and its free-joint mode set (MODEL.md
+/// section 3): `omega_i`, `Psi_i(0)`, `Phi_i(L)`, `J`, the damping matrix
+/// `H = K_D I ∫Psi'Psi' + c_a ∫Phi Phi` and the joint.
+///
+/// # Errors
+/// [`TimoshenkoKvError::Unsupported`] for a clamped hub (the linear torque-driven model is
+/// pinned), [`TimoshenkoKvError::Invalid`] for parameters out of range.
+pub fn timoshenko_model(scn: &Scenario, set: &ModeSet) -> Result<TimoshenkoKvModel, TimoshenkoKvError> {
+    TimoshenkoKvModel::new(
+        set,
+        scn.beam.kelvin_voigt,
+        scn.beam.air_damping,
+        joint(scn),
+        scn.simulation.derivative,
+    )
+}
+
+/// The parameters of the rotating-frame model of a scenario besides the modes (`[beam]`
+/// damping, `[joint]`, `[simulation]` stiffening and dynamics).
+pub fn rotating_parameters(scn: &Scenario) -> RotatingParameters {
+    RotatingParameters {
+        kelvin_voigt: scn.beam.kelvin_voigt,
+        air_damping: scn.beam.air_damping,
+        joint_stiffness: scn.joint.stiffness,
+        joint_damping: scn.joint.damping,
+        joint_order: scn.joint.order,
+        geometric_stiffening: scn.simulation.geometric_stiffening,
+        nonlinear: scn.simulation.dynamics == Dynamics::Nonlinear,
+    }
+}
+
+/// Initial modal state of a scenario: `q = initial.modal_amplitudes` (or 0), with
+/// `initial.hub_angle` added to the rigid coordinate `q_0` of a pinned hub
+/// (`Phi_0'(0) = 1`), `dq` likewise.
+pub fn initial_state(scn: &Scenario) -> InitialState {
+    let n = scn.coordinates();
+    let mut q = if scn.initial.modal_amplitudes.is_empty() {
+        vec![0.0; n]
+    } else {
+        scn.initial.modal_amplitudes.clone()
+    };
+    if scn.hub.boundary == RootBoundary::Pinned {
+        q[0] += scn.initial.hub_angle;
+    }
+    let dq = if scn.initial.modal_velocities.is_empty() {
+        vec![0.0; n]
+    } else {
+        scn.initial.modal_velocities.clone()
+    };
+    InitialState { q, dq }
+}
+
+/// Run a `timoshenko-kv` scenario on the rotating-frame model (nonlinear pinned hub, or a
+/// clamped hub with any `simulation.dynamics`) on the mode basis `set`, returning the
+/// rotating model's own series. A fractional joint damper is refused as
+/// [`SimulationError::Unsupported`], other model errors as [`SimulationError::Invalid`].
+///
+/// # Errors
+/// As described, and the stepper's errors.
+pub fn simulate_scenario(
+    scn: &Scenario,
+    set: &ModeSet,
+    observer: &mut dyn Observer,
+) -> Result<RotatingTrajectory, SimulationError> {
+    let model = RotatingModel::new(set, &rotating_parameters(scn)).map_err(rotating_error)?;
+    let init = RotatingInitial::from_modal(model.root, &initial_state(scn), model.mode_count());
+    let opts = step_options(scn, Method::ImplicitMidpoint);
+    match model.root {
+        RootBoundary::Pinned => {
+            nonlinear::simulate_pinned_nonlinear(&model, &scn.input.signal, &init, &opts, observer)
+        }
+        RootBoundary::Clamped => {
+            nonlinear::simulate_clamped(&model, &scn.input.signal, &init, &opts, observer)
+        }
+    }
+}
