@@ -168,7 +168,7 @@ pub enum Frf<'a> {
     Modal(&'a EbFractionalModel),
     /// timoshenko-kv: `C (s I - A)^-1 B` of the state space the simulator steps (with the
     /// fractional damper's feedback for `alpha < 1`), [`LinearStateSpace::frequency_response`].
-    StateSpace(LinearStateSpace),
+    StateSpace(Box<LinearStateSpace>),
 }
 
 impl Frf<'_> {
@@ -313,7 +313,7 @@ impl Arm {
     pub fn frf(&self) -> Option<Frf<'_>> {
         match self {
             Arm::EbFractional(m) => Some(Frf::Modal(m)),
-            Arm::TimoshenkoKv(m) => Some(Frf::StateSpace(m.state_space())),
+            Arm::TimoshenkoKv(m) => Some(Frf::StateSpace(Box::new(m.state_space()))),
             Arm::Rotating(_) => None,
         }
     }

@@ -313,10 +313,10 @@ pub fn simulate_scenario(
     let opts = step_options(scn, Method::ImplicitMidpoint);
     match model.root {
         RootBoundary::Pinned => {
-            nonlinear::simulate_pinned_nonlinear(&model, &scn.input.signal, &init, &opts, observer)
+            nonlinear::simulate_pinned_nonlinear(&model, &scn.input.signal, &init, opts, observer)
         }
         RootBoundary::Clamped => {
-            nonlinear::simulate_clamped(&model, &scn.input.signal, &init, &opts, observer)
+            nonlinear::simulate_clamped(&model, &scn.input.signal, &init, opts, observer)
         }
     }
 }

@@ -377,7 +377,7 @@ pub fn solve(
         modes.push(Mode {
             omega: link.omega_of_lambda(lambda),
             lambda,
-            shape: ModeShape::Fem(shape),
+            shape: ModeShape::Piecewise(std::sync::Arc::new(shape)),
         });
     }
     Ok(ModeSet {

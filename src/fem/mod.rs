@@ -8,7 +8,7 @@ pub mod eb;
 pub mod timoshenko;
 
 use crate::beam::{Link, Theory};
-use crate::modes::{ModeError, ModeSet, ShapePoint};
+use crate::modes::{ModeError, ModeSet, PiecewiseShape, ShapePoint};
 
 /// A finite-element mode shape on a uniform mesh of `displacement.len() - 1` elements: nodal
 /// displacements `Phi(x_i)` (m) and rotations `Psi(x_i) = Phi'(x_i)`, already scaled to modal
@@ -61,6 +61,18 @@ impl FemShape {
             psi: dphi,
             dpsi: ddphi,
         }
+    }
+}
+
+impl PiecewiseShape for FemShape {
+    fn eval(&self, x: f64) -> ShapePoint {
+        FemShape::eval(self, x)
+    }
+
+    /// `None`: the modal integrals of these shapes have always been taken across the element
+    /// boundaries (their numbers are the reference of the cross-checks).
+    fn aligned_elements(&self) -> Option<usize> {
+        None
     }
 }
 

@@ -30,7 +30,7 @@
 
 use crate::beam::{Link, RootBoundary};
 use crate::modes::timoshenko::sign_convention;
-use crate::modes::{Method, Mode, ModeError, ModeSet, ModeShape, ShapePoint};
+use crate::modes::{Method, Mode, ModeError, ModeSet, ModeShape, PiecewiseShape, ShapePoint};
 use crate::quadrature::gauss_legendre;
 use nalgebra::{DMatrix, Matrix4, RowVector4};
 
@@ -306,6 +306,17 @@ impl TimoshenkoFemShape {
     }
 }
 
+impl PiecewiseShape for TimoshenkoFemShape {
+    fn eval(&self, x: f64) -> ShapePoint {
+        TimoshenkoFemShape::eval(self, x)
+    }
+
+    /// The elements: the shape is a cubic on each, where the Gauss-Legendre panels are exact.
+    fn aligned_elements(&self) -> Option<usize> {
+        Some(self.elements())
+    }
+}
+
 /// Number of FE natural frequencies strictly below `omega` (rad/s), the rigid mode included:
 /// the number of negative eigenvalues of `K - omega^2 M` (Sylvester's law of inertia).
 pub fn count_below(
@@ -403,7 +414,7 @@ pub fn solve(
         modes.push(Mode {
             omega,
             lambda: link.lambda_of_omega(omega),
-            shape: ModeShape::TimoshenkoFem(shape),
+            shape: ModeShape::Piecewise(std::sync::Arc::new(shape)),
         });
     }
     Ok(ModeSet {

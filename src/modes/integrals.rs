@@ -6,10 +6,12 @@
 //! frequency of the set (module [`super::timoshenko`]). The error of an `n`-point rule on a panel
 //! where the integrand (a product of two modes, wavenumber `<= 2 k_max`, times a polynomial of
 //! degree `<= 2`) turns by `2 k_max h <= 2 pi` is below `(2 pi)^{2n} (n!)^4 / ((2n+1) ((2n)!)^3)`
-//! `~ 1e-28` for `n = 16`: the integrals are exact to round-off. For Timoshenko finite-element
-//! shapes (piecewise polynomials of degree 3) the panels are aligned with the elements, where the
-//! rule is exact. Shapes of other piecewise variants ([`ModeShape::Fem`]) are integrated across
-//! their element boundaries and are only as accurate as that allows.
+//! `~ 1e-28` for `n = 16`: the integrals are exact to round-off. For piecewise shapes
+//! ([`ModeShape::Piecewise`]) that ask for it ([`super::PiecewiseShape::aligned_elements`]: the
+//! Timoshenko finite-element shapes, polynomials of degree 3) the panels are aligned with the
+//! elements, where the rule is exact. Other piecewise shapes (the Euler-Bernoulli Hermite
+//! elements) are integrated across their element boundaries and are only as accurate as that
+//! allows.
 //!
 //! Indices run over all modes of the set, the rigid mode included.
 
@@ -45,7 +47,7 @@ fn default_panels(set: &ModeSet) -> usize {
         .modes
         .iter()
         .filter_map(|m| match &m.shape {
-            ModeShape::TimoshenkoFem(s) => Some(s.elements()),
+            ModeShape::Piecewise(s) => s.aligned_elements(),
             _ => None,
         })
         .max();

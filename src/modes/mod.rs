@@ -2,11 +2,15 @@
 //! the models need (MODEL.md section 1).
 //!
 //! The exact solvers live in [`eb`] (Euler-Bernoulli) and [`timoshenko`] (Rayleigh, shear,
-//! Timoshenko); the independent finite-element cross-check in [`crate::fem`].
+//! Timoshenko). The independent finite-element cross-check (module `fem`, above this one) fills
+//! [`ModeShape::Piecewise`] with its own shapes through the [`PiecewiseShape`] trait: this
+//! module knows nothing of it.
 
 pub mod eb;
 pub mod integrals;
 pub mod timoshenko;
+
+use std::sync::Arc;
 
 use crate::beam::{Link, RootBoundary, Theory};
 
@@ -35,10 +39,22 @@ pub enum ModeShape {
     EulerBernoulli(eb::EbShape),
     /// A Rayleigh, shear or Timoshenko mode.
     Timoshenko(timoshenko::TimoshenkoShape),
-    /// A finite-element mode (piecewise Hermite cubic).
-    Fem(crate::fem::FemShape),
-    /// A Timoshenko finite-element mode (interdependent interpolation element).
-    TimoshenkoFem(crate::fem::timoshenko::TimoshenkoFemShape),
+    /// A piecewise-polynomial mode computed elsewhere, e.g. a finite-element mode (piecewise
+    /// Hermite cubic, or the Timoshenko interdependent interpolation element).
+    Piecewise(Arc<dyn PiecewiseShape>),
+}
+
+/// A mode shape that is a polynomial on each of a set of elements (a finite-element mode),
+/// evaluable anywhere on `[0, L]`, already scaled to modal mass `J`. Implemented by the
+/// finite-element solvers, which live above this module.
+pub trait PiecewiseShape: std::fmt::Debug + Send + Sync {
+    /// Evaluate the shape at `x` (m).
+    fn eval(&self, x: f64) -> ShapePoint;
+
+    /// The number of equal elements on `[0, L]` the modal integrals
+    /// ([`integrals::ModalIntegrals`]) align their quadrature panels with, where the rule is
+    /// exact on each; `None` to integrate across the element boundaries.
+    fn aligned_elements(&self) -> Option<usize>;
 }
 
 impl ModeShape {
@@ -53,8 +69,7 @@ impl ModeShape {
             },
             ModeShape::EulerBernoulli(s) => s.eval(x),
             ModeShape::Timoshenko(s) => s.eval(x),
-            ModeShape::Fem(s) => s.eval(x),
-            ModeShape::TimoshenkoFem(s) => s.eval(x),
+            ModeShape::Piecewise(s) => s.eval(x),
         }
     }
 }
