@@ -75,9 +75,9 @@ fn rotating_error(e: RotatingError) -> SimulationError {
             key,
             reason: e.to_string(),
         },
-        RotatingError::Modes(reason) => SimulationError::Invalid {
+        RotatingError::Modes(m) => SimulationError::Invalid {
             key: "modes",
-            reason,
+            reason: m.to_string(),
         },
     }
 }
@@ -249,7 +249,7 @@ pub fn eb_model(scn: &Scenario, set: &ModeSet) -> EbFractionalModel {
 /// `H = K_D I ∫Psi'Psi' + c_a ∫Phi Phi` and the joint.
 ///
 /// # Errors
-/// [`TimoshenkoKvError::Unsupported`] for a clamped hub (the linear torque-driven model is
+/// [`TimoshenkoKvError::NotFreeJointModes`] for a clamped hub (the linear torque-driven model is
 /// pinned), [`TimoshenkoKvError::Invalid`] for parameters out of range.
 pub fn timoshenko_model(scn: &Scenario, set: &ModeSet) -> Result<TimoshenkoKvModel, TimoshenkoKvError> {
     TimoshenkoKvModel::new(

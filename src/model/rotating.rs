@@ -83,8 +83,8 @@ pub enum RotatingError {
         order: f64,
     },
     /// The mode set does not fit the hub boundary or has no flexible mode.
-    #[error("{0}")]
-    Modes(String),
+    #[error(transparent)]
+    Modes(#[from] ModeSetMismatch),
     /// A parameter out of range.
     #[error("invalid {key}: {reason}")]
     Invalid {
@@ -93,6 +93,23 @@ pub enum RotatingError {
         /// Why.
         reason: String,
     },
+}
+
+/// How a mode set does not fit the rotating model.
+#[derive(Clone, Copy, Debug, thiserror::Error, PartialEq, Eq)]
+pub enum ModeSetMismatch {
+    /// A pinned hub without the free-joint modes.
+    #[error(
+        "the rotating model of a pinned hub needs the free-joint modes (joint_stiffness = 0, \
+         rigid mode first)"
+    )]
+    PinnedNeedsFreeJointModes,
+    /// No flexible mode.
+    #[error("the rotating model needs at least one flexible mode")]
+    NoFlexibleMode,
+    /// `modes --spin` on a pinned hub.
+    #[error("modes --spin needs the clamped-free modes (hub.boundary = \"clamped\")")]
+    SpinNeedsClampedModes,
 }
 
 /// The physical parameters of the rotating model besides the modes.
@@ -167,20 +184,14 @@ fn first_flexible(set: &ModeSet) -> Result<usize, RotatingError> {
     let first = match set.link.root {
         RootBoundary::Pinned => {
             if !set.has_rigid_mode() {
-                return Err(RotatingError::Modes(
-                    "the rotating model of a pinned hub needs the free-joint modes \
-                     (joint_stiffness = 0, rigid mode first)"
-                        .into(),
-                ));
+                return Err(ModeSetMismatch::PinnedNeedsFreeJointModes.into());
             }
             1
         }
         RootBoundary::Clamped => 0,
     };
     if set.modes.len() <= first {
-        return Err(RotatingError::Modes(
-            "the rotating model needs at least one flexible mode".into(),
-        ));
+        return Err(ModeSetMismatch::NoFlexibleMode.into());
     }
     Ok(first)
 }
@@ -328,9 +339,7 @@ pub fn spinning_eigenvalues(
     stiffening: bool,
 ) -> Result<Vec<f64>, RotatingError> {
     if set.link.root != RootBoundary::Clamped {
-        return Err(RotatingError::Modes(
-            "modes --spin needs the clamped-free modes (hub.boundary = \"clamped\")".into(),
-        ));
+        return Err(ModeSetMismatch::SpinNeedsClampedModes.into());
     }
     if !omega_spin.is_finite() {
         return Err(RotatingError::Invalid {

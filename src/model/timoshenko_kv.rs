@@ -39,9 +39,13 @@ use crate::modes::ModeSet;
 /// Why a [`TimoshenkoKvModel`] cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum TimoshenkoKvError {
-    /// The mode set does not fit the linear torque-driven model.
-    #[error("{0}")]
-    Unsupported(String),
+    /// The mode set does not fit the linear torque-driven model: it needs the free-joint modes
+    /// of a pinned hub.
+    #[error(
+        "the linear torque-driven timoshenko-kv model needs the free-joint modes of a pinned hub \
+         (rigid mode first)"
+    )]
+    NotFreeJointModes,
     /// A parameter is out of range.
     #[error("invalid {key}: {reason}")]
     Invalid {
@@ -175,7 +179,7 @@ impl TimoshenkoKvModel {
     /// `K_D` (Pa s), `c_a` (N s/m^2) and the joint.
     ///
     /// # Errors
-    /// [`TimoshenkoKvError::Unsupported`] for a clamped hub or a set without its rigid mode;
+    /// [`TimoshenkoKvError::NotFreeJointModes`] for a clamped hub or a set without its rigid mode;
     /// [`TimoshenkoKvError::Invalid`] for negative damping or an order outside `(0, 1]`.
     pub fn new(
         set: &ModeSet,
@@ -185,11 +189,7 @@ impl TimoshenkoKvModel {
         derivative: Derivative,
     ) -> Result<Self, TimoshenkoKvError> {
         if set.link.root != RootBoundary::Pinned || !set.has_rigid_mode() {
-            return Err(TimoshenkoKvError::Unsupported(
-                "the linear torque-driven timoshenko-kv model needs the free-joint modes of a \
-                 pinned hub (rigid mode first)"
-                    .into(),
-            ));
+            return Err(TimoshenkoKvError::NotFreeJointModes);
         }
         for (key, v) in [
             ("beam.kelvin_voigt", kelvin_voigt),
