@@ -162,8 +162,10 @@ pub fn linear_arm(scn: &Scenario, set: &ModeSet) -> Result<Arm, BuildError> {
     match scn.model {
         ModelKind::EbFractional => Ok(Arm::EbFractional(eb_model(scn, set))),
         ModelKind::TimoshenkoKv if scn.hub.boundary == RootBoundary::Clamped => {
+            // the message of the linear model this asks for
             Err(BuildError::NotLti {
-                reason: "a clamped hub has its angle prescribed, so the arm has no closed loop",
+                reason: "the linear torque-driven timoshenko-kv model needs the free-joint modes \
+                         of a pinned hub (rigid mode first)",
             })
         }
         ModelKind::TimoshenkoKv => Ok(Arm::TimoshenkoKv(timoshenko_model(scn, set)?)),
