@@ -214,16 +214,18 @@ pub fn solve(
     elements: usize,
 ) -> Result<ModeSet, ModeError> {
     if link.theory != Theory::EulerBernoulli {
-        return Err(ModeError::Unsupported(format!(
-            "the Euler-Bernoulli finite-element model was given a {} link",
-            link.theory.name()
-        )));
+        return Err(ModeError::Theory {
+            solver: "Euler-Bernoulli finite-element model",
+            theory: link.theory.name(),
+        });
     }
     validate(link, joint_stiffness)?;
     if elements == 0 || elements > MAX_ELEMENTS {
-        return Err(ModeError::Unsupported(format!(
-            "the finite-element model takes 1 to {MAX_ELEMENTS} elements, got {elements}"
-        )));
+        return Err(ModeError::Elements {
+            model: "the finite-element model",
+            max: MAX_ELEMENTS,
+            elements,
+        });
     }
     let pinned = link.root == RootBoundary::Pinned;
     let (mu, l, ei) = (
@@ -243,10 +245,11 @@ pub fn solve(
     let fixed = if pinned { 1 } else { 2 };
     let ndof = 2 * (elements + 1) - fixed;
     if wanted > ndof {
-        return Err(ModeError::Unsupported(format!(
-            "{wanted} modes asked of a finite-element model with {ndof} degrees of freedom; \
-             use more elements"
-        )));
+        return Err(ModeError::TooFewFreedoms {
+            wanted,
+            model: "a finite-element model",
+            freedoms: ndof,
+        });
     }
     let h = 1.0 / elements as f64;
     let (ke, me) = element(h);
@@ -279,17 +282,17 @@ pub fn solve(
     // whose beta^4 can be tiny beside the 1/h^4 of the mesh) are resolved to relative accuracy.
     const SIGMA: f64 = 1.0;
     let shifted = &k + &m * SIGMA;
-    let chol = shifted.cholesky().ok_or_else(|| {
-        ModeError::Unsupported("finite-element stiffness matrix is not positive definite".into())
-    })?;
+    let chol = shifted.cholesky().ok_or(ModeError::Factorisation(
+        "finite-element stiffness matrix is not positive definite",
+    ))?;
     let lower = chol.l();
     // C = L^-1 M L^-T = L^-1 (L^-1 M)^T (M symmetric).
     let a = lower
         .solve_lower_triangular(&m)
-        .ok_or_else(|| ModeError::Unsupported("singular Cholesky factor".into()))?;
+        .ok_or(ModeError::Factorisation("singular Cholesky factor"))?;
     let c = lower
         .solve_lower_triangular(&a.transpose())
-        .ok_or_else(|| ModeError::Unsupported("singular Cholesky factor".into()))?;
+        .ok_or(ModeError::Factorisation("singular Cholesky factor"))?;
     let c = (&c + c.transpose()) * 0.5;
     let eig = SymmetricEigen::new(c);
     // Descending 1 / (beta^4 + sigma) = ascending beta^4.
@@ -309,7 +312,7 @@ pub fn solve(
         let y = eig.eigenvectors.column(idx).into_owned();
         let v0 = lower
             .tr_solve_lower_triangular(&y)
-            .ok_or_else(|| ModeError::Unsupported("singular Cholesky factor".into()))?;
+            .ok_or(ModeError::Factorisation("singular Cholesky factor"))?;
         // nalgebra's SymmetricEigen can return the eigenvectors of a close pair mixed (its
         // 2x2 deflation pairs them wrongly: dimforge/nalgebra#1109, residuals ~1e-5 seen here
         // with a very heavy hub and tip), while its eigenvalues are right. So the eigenvector is

@@ -157,9 +157,11 @@ fn validate(
     limit: usize,
 ) -> Result<(), ModeError> {
     if elements == 0 || elements > limit {
-        return Err(ModeError::Unsupported(format!(
-            "this use of the Timoshenko FE model takes 1 to {limit} elements, got {elements}"
-        )));
+        return Err(ModeError::Elements {
+            model: "this use of the Timoshenko FE model",
+            max: limit,
+            elements,
+        });
     }
     let values = [
         link.length,
@@ -169,16 +171,14 @@ fn validate(
         link.second_moment,
     ];
     if values.iter().any(|v| !(v.is_finite() && *v > 0.0)) {
-        return Err(ModeError::Unsupported(
-            "length, density, E, A and I must be positive and finite".into(),
+        return Err(ModeError::Parameters(
+            "length, density, E, A and I must be positive and finite",
         ));
     }
     if link.theory.has_shear()
         && !(link.shear_rigidity() > 0.0 && link.shear_rigidity().is_finite())
     {
-        return Err(ModeError::Unsupported(
-            "k G A must be positive and finite".into(),
-        ));
+        return Err(ModeError::Parameters("k G A must be positive and finite"));
     }
     let lumped = [
         link.hub_inertia,
@@ -187,8 +187,8 @@ fn validate(
         joint_stiffness,
     ];
     if lumped.iter().any(|v| !(v.is_finite() && *v >= 0.0)) {
-        return Err(ModeError::Unsupported(
-            "hub inertia, tip mass, tip inertia and joint stiffness must be non-negative".into(),
+        return Err(ModeError::Parameters(
+            "hub inertia, tip mass, tip inertia and joint stiffness must be non-negative",
         ));
     }
     Ok(())
@@ -348,9 +348,11 @@ pub fn solve(
     };
     let n = model.free.len();
     if wanted > n {
-        return Err(ModeError::Unsupported(format!(
-            "{wanted} modes asked of an FE model with {n} freedoms; use more elements"
-        )));
+        return Err(ModeError::TooFewFreedoms {
+            wanted,
+            model: "an FE model",
+            freedoms: n,
+        });
     }
     // Shift-invert: with sigma > 0, A = K + sigma M is positive definite; the eigenvalues
     // nu = 1 / (omega^2 + sigma) of C = L^-1 M L^-T (A = L L^T) are largest for the lowest
@@ -360,15 +362,15 @@ pub fn solve(
     let k = model.stiffness.to_dense();
     let m = model.mass.to_dense();
     let a = &k + &m * sigma;
-    let chol = a.cholesky().ok_or_else(|| {
-        ModeError::Unsupported("FE matrix K + sigma M is not positive definite".into())
-    })?;
+    let chol = a.cholesky().ok_or(ModeError::Factorisation(
+        "FE matrix K + sigma M is not positive definite",
+    ))?;
     let l = chol.l();
-    let singular = || ModeError::Unsupported("singular FE factor".into());
-    let x = l.solve_lower_triangular(&m).ok_or_else(singular)?;
+    const SINGULAR: ModeError = ModeError::Factorisation("singular FE factor");
+    let x = l.solve_lower_triangular(&m).ok_or(SINGULAR)?;
     let c = l
         .solve_lower_triangular(&x.transpose())
-        .ok_or_else(singular)?;
+        .ok_or(SINGULAR)?;
     let c = (&c + c.transpose()) * 0.5;
     let eig = c.symmetric_eigen();
     let mut order: Vec<usize> = (0..n).collect();
@@ -389,7 +391,7 @@ pub fn solve(
         let nu = eig.eigenvalues[idx];
         let y = eig.eigenvectors.column(idx).into_owned();
         // v = L^-T y has v^T M v = y^T C y = nu: divide by sqrt(nu) for unit mass.
-        let v = lt.solve_upper_triangular(&y).ok_or_else(singular)? / nu.sqrt();
+        let v = lt.solve_upper_triangular(&y).ok_or(SINGULAR)? / nu.sqrt();
         let mut nodal = vec![0.0; dofs];
         for (i, &g) in model.free.iter().enumerate() {
             nodal[g] = v[i];

@@ -767,9 +767,11 @@ pub(crate) fn validate(link: &Link, joint_stiffness: f64) -> Result<(), ModeErro
     ];
     for (name, v) in positive {
         if !(v.is_finite() && v > 0.0) {
-            return Err(ModeError::Unsupported(format!(
-                "{name} must be finite and positive, got {v}"
-            )));
+            return Err(ModeError::Parameter {
+                name,
+                value: v,
+                requirement: "finite and positive",
+            });
         }
     }
     let nonneg = [
@@ -780,9 +782,11 @@ pub(crate) fn validate(link: &Link, joint_stiffness: f64) -> Result<(), ModeErro
     ];
     for (name, v) in nonneg {
         if !(v.is_finite() && v >= 0.0) {
-            return Err(ModeError::Unsupported(format!(
-                "{name} must be finite and non-negative, got {v}"
-            )));
+            return Err(ModeError::Parameter {
+                name,
+                value: v,
+                requirement: "finite and non-negative",
+            });
         }
     }
     Ok(())
@@ -805,16 +809,17 @@ pub(crate) fn validate(link: &Link, joint_stiffness: f64) -> Result<(), ModeErro
 /// parameters, or (not expected) a root the count and the determinant disagree on.
 pub fn solve(link: &Link, count: usize, joint_stiffness: f64) -> Result<ModeSet, ModeError> {
     if link.theory != Theory::EulerBernoulli {
-        return Err(ModeError::Unsupported(format!(
-            "the exact Euler-Bernoulli solver was given a {} link",
-            link.theory.name()
-        )));
+        return Err(ModeError::Theory {
+            solver: "exact Euler-Bernoulli solver",
+            theory: link.theory.name(),
+        });
     }
     validate(link, joint_stiffness)?;
     if count > MAX_MODES {
-        return Err(ModeError::Unsupported(format!(
-            "{count} modes asked; the exact solver computes at most {MAX_MODES}"
-        )));
+        return Err(ModeError::TooManyModes {
+            count,
+            max: MAX_MODES,
+        });
     }
     let p = Params::new(link, joint_stiffness);
     let n = if p.pinned && p.kappa > 0.0 {

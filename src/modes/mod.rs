@@ -139,9 +139,66 @@ pub enum ModeError {
         /// Why.
         reason: String,
     },
-    /// The link description is not usable by this solver.
+    /// A link or joint parameter is out of range.
+    #[error("{name} must be {requirement}, got {value}")]
+    Parameter {
+        /// The parameter (`beam.length`, `hub inertia`, ...).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+        /// What it must be (`finite and positive`, ...).
+        requirement: &'static str,
+    },
+    /// Several link parameters checked together are out of range.
     #[error("{0}")]
-    Unsupported(String),
+    Parameters(&'static str),
+    /// A shear-deformable theory without a usable shear rigidity.
+    #[error("the {theory} theory needs a positive finite k G A (got {value})")]
+    ShearRigidity {
+        /// The theory's name.
+        theory: &'static str,
+        /// `k G A`, N.
+        value: f64,
+    },
+    /// A solver was given a link of a theory it does not handle.
+    #[error("the {solver} was given a {theory} link")]
+    Theory {
+        /// The solver.
+        solver: &'static str,
+        /// The link's theory.
+        theory: &'static str,
+    },
+    /// More modes asked than the exact solver computes.
+    #[error("{count} modes asked; the exact solver computes at most {max}")]
+    TooManyModes {
+        /// Modes asked.
+        count: usize,
+        /// The limit.
+        max: usize,
+    },
+    /// An element count out of a finite-element model's range.
+    #[error("{model} takes 1 to {max} elements, got {elements}")]
+    Elements {
+        /// Which model (and use).
+        model: &'static str,
+        /// The limit.
+        max: usize,
+        /// The count given.
+        elements: usize,
+    },
+    /// More modes asked than a finite-element model has freedoms.
+    #[error("{wanted} modes asked of {model} with {freedoms} degrees of freedom; use more elements")]
+    TooFewFreedoms {
+        /// Modes asked.
+        wanted: usize,
+        /// Which model.
+        model: &'static str,
+        /// Its freedoms.
+        freedoms: usize,
+    },
+    /// A factorisation of the finite-element matrices failed.
+    #[error("{0}")]
+    Factorisation(&'static str),
 }
 
 /// Solve `count` flexible modes (plus the rigid mode for a pinned root with `joint_stiffness = 0`)

@@ -750,11 +750,10 @@ fn validate(link: &Link, joint_stiffness: f64) -> Result<(), ModeError> {
     if link.theory.has_shear()
         && !(link.shear_rigidity().is_finite() && link.shear_rigidity() > 0.0)
     {
-        return Err(ModeError::Unsupported(format!(
-            "the {} theory needs a positive finite k G A (got {})",
-            link.theory.name(),
-            link.shear_rigidity()
-        )));
+        return Err(ModeError::ShearRigidity {
+            theory: link.theory.name(),
+            value: link.shear_rigidity(),
+        });
     }
     Ok(())
 }
@@ -770,9 +769,10 @@ fn validate(link: &Link, joint_stiffness: f64) -> Result<(), ModeError> {
 pub fn solve(link: &Link, count: usize, joint_stiffness: f64) -> Result<ModeSet, ModeError> {
     validate(link, joint_stiffness)?;
     if count > MAX_MODES {
-        return Err(ModeError::Unsupported(format!(
-            "{count} modes asked; the exact solver computes at most {MAX_MODES}"
-        )));
+        return Err(ModeError::TooManyModes {
+            count,
+            max: MAX_MODES,
+        });
     }
     let problem = Problem::of(link, joint_stiffness);
     let rigid = link.root == RootBoundary::Pinned && joint_stiffness == 0.0;
