@@ -22,7 +22,7 @@ use crate::integrate::{self, InitialState, Observer, SimulationError, StepOption
 use crate::joint::FractionalJoint;
 use crate::model::commensurate::CommensurateStateSpace;
 use crate::model::eb_fractional::EbFractionalModel;
-use crate::model::input::Input;
+use crate::input::Input;
 use crate::model::pole::Pole;
 use crate::model::rotating::RotatingModel;
 use crate::model::timoshenko_kv::{LinearStateSpace, TimoshenkoKvModel};

@@ -11,7 +11,7 @@ use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
 use crate::integrate::{InitialState, Method, Observer, SimulationError, StepOptions};
 use crate::joint::FractionalJoint;
 use crate::model::eb_fractional::EbFractionalModel;
-use crate::model::input::Input;
+use crate::input::Input;
 use crate::model::rotating::{RotatingError, RotatingModel, RotatingParameters};
 use crate::model::timoshenko_kv::{TimoshenkoKvError, TimoshenkoKvModel};
 use crate::modes::{self, ModeError, ModeSet};

@@ -26,7 +26,7 @@ use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptio
 use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
 use crate::model::commensurate::CommensurateStateSpace;
 use crate::model::eb_fractional::EbFractionalModel;
-use crate::model::input::Input;
+use crate::input::Input;
 
 // Its old home, kept for the callers outside the stepper layer.
 pub use crate::fractional::MAX_STATE_SPACE_DENOMINATOR;

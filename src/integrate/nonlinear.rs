@@ -33,7 +33,7 @@ use nalgebra::{DMatrix, DVector};
 use super::{InitialState, Method, Observer, SimulationError, StepOptions, Trajectory};
 use crate::beam::RootBoundary;
 use crate::fractional::HistoryMode;
-use crate::model::input::Input;
+use crate::input::Input;
 use crate::model::rotating::RotatingModel;
 
 /// Name of the stepper in error messages.

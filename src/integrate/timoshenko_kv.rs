@@ -20,7 +20,7 @@ use super::cq::{CqJoint, RlTerm};
 use super::invalid;
 use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptions, Trajectory};
 use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
-use crate::model::input::Input;
+use crate::input::Input;
 use crate::model::timoshenko_kv::{scaled, LinearStateSpace, TimoshenkoKvModel};
 
 /// Steps between two calls of [`Observer::observe_step`] (and finiteness checks of `exact`).
