@@ -17,12 +17,12 @@
 use num_complex::Complex64;
 
 use crate::beam::RootBoundary;
+use crate::input::Input;
 use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
 use crate::integrate::{self, InitialState, Observer, SimulationError, StepOptions, Trajectory};
 use crate::joint::FractionalJoint;
 use crate::model::commensurate::CommensurateStateSpace;
 use crate::model::eb_fractional::EbFractionalModel;
-use crate::input::Input;
 use crate::model::pole::Pole;
 use crate::model::rotating::RotatingModel;
 use crate::model::timoshenko_kv::{LinearStateSpace, TimoshenkoKvModel};

@@ -7,11 +7,11 @@
 
 use crate::arm::Arm;
 use crate::beam::RootBoundary;
+use crate::input::Input;
 use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
 use crate::integrate::{InitialState, Method, Observer, SimulationError, StepOptions};
 use crate::joint::FractionalJoint;
 use crate::model::eb_fractional::EbFractionalModel;
-use crate::input::Input;
 use crate::model::rotating::{RotatingError, RotatingModel, RotatingParameters};
 use crate::model::timoshenko_kv::{TimoshenkoKvError, TimoshenkoKvModel};
 use crate::modes::{self, ModeError, ModeSet};
@@ -253,7 +253,10 @@ pub fn eb_model(scn: &Scenario, set: &ModeSet) -> EbFractionalModel {
 /// # Errors
 /// [`TimoshenkoKvError::NotFreeJointModes`] for a clamped hub (the linear torque-driven model is
 /// pinned), [`TimoshenkoKvError::Invalid`] for parameters out of range.
-pub fn timoshenko_model(scn: &Scenario, set: &ModeSet) -> Result<TimoshenkoKvModel, TimoshenkoKvError> {
+pub fn timoshenko_model(
+    scn: &Scenario,
+    set: &ModeSet,
+) -> Result<TimoshenkoKvModel, TimoshenkoKvError> {
     TimoshenkoKvModel::new(
         set,
         scn.beam.kelvin_voigt,
@@ -320,5 +323,92 @@ pub fn simulate_scenario(
         RootBoundary::Clamped => {
             nonlinear::simulate_clamped(&model, &scn.input.signal, &init, opts, observer)
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::{InputKind, Output};
+    use crate::integrate::NoObserver;
+    use crate::scenario::{load, Source};
+
+    fn scenario(file: &str, sets: &[&str]) -> Scenario {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(file);
+        let sets: Vec<String> = sets.iter().map(|s| (*s).to_owned()).collect();
+        load(&Source::read(&path).unwrap(), &sets).unwrap()
+    }
+
+    /// Every model is reached through the one interface: the builder picks the arm, the
+    /// method and the options; the arm says what it takes and whether it is LTI.
+    #[test]
+    fn the_builder_picks_the_arm_method_and_input() {
+        let cases = [
+            ("seed-eb-fractional.toml", vec![], "trapezoidal", true),
+            ("timoshenko-kv-arm.toml", vec![], "exact", true),
+            (
+                "timoshenko-kv-arm.toml",
+                vec!["simulation.dynamics=\"nonlinear\""],
+                "implicit-midpoint",
+                false,
+            ),
+            ("spin-up.toml", vec![], "implicit-midpoint", false),
+        ];
+        for (file, sets, method, lti) in cases {
+            let scn = scenario(file, &sets);
+            let sim = simulation(&scn).unwrap();
+            assert_eq!(sim.options.method.name(), method, "{file} {sets:?}");
+            assert_eq!(sim.arm.is_lti(), lti, "{file} {sets:?}");
+            assert_eq!(sim.arm.poles().is_some(), lti, "{file} {sets:?}");
+            assert_eq!(sim.arm.frf().is_some(), lti, "{file} {sets:?}");
+            assert_eq!(sim.options.steps(), scn.simulation.steps());
+            // the linearisation of a pinned nonlinear arm is the linear timoshenko-kv model
+            let linear = linear_arm(&scn, &sim.modes);
+            assert_eq!(
+                linear.is_ok(),
+                scn.hub.boundary == RootBoundary::Pinned,
+                "{file} {sets:?}"
+            );
+        }
+        let clamped = simulation(&scenario("spin-up.toml", &[])).unwrap();
+        assert_eq!(clamped.arm.input_kind(), InputKind::HubAngle);
+    }
+
+    /// The interface gives the numbers of the stepper it wraps, and the outputs it derives
+    /// are those of the model: `theta = b . q`, `w(L) - L theta`.
+    #[test]
+    fn the_arm_simulates_as_its_stepper() {
+        let scn = scenario(
+            "seed-eb-fractional.toml",
+            &["simulation.duration=0.05", "output.every=5"],
+        );
+        let sim = simulation(&scn).unwrap();
+        let series = sim.run(&mut NoObserver).unwrap();
+        let Arm::EbFractional(model) = &sim.arm else {
+            panic!("eb-fractional scenario")
+        };
+        let traj = crate::integrate::simulate(
+            model,
+            &sim.input,
+            &sim.initial,
+            &sim.options,
+            &mut NoObserver,
+        )
+        .unwrap();
+        assert_eq!(series.modal, traj);
+        for (k, q) in traj.q.iter().enumerate() {
+            let th = model.hub_angle(q);
+            assert_eq!(series.output(Output::HubAngle)[k], th);
+            assert_eq!(
+                series.output(Output::TipDeflection)[k],
+                model.tip_position(q) - model.length * th
+            );
+        }
+        // a method of another model (validation refuses it; built by hand) is a typed error
+        let mut scn = scn;
+        scn.simulation.method = MethodChoice::Exact;
+        assert!(matches!(simulation(&scn), Err(BuildError::Method { .. })));
     }
 }

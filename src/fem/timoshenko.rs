@@ -368,9 +368,7 @@ pub fn solve(
     let l = chol.l();
     const SINGULAR: ModeError = ModeError::Factorisation("singular FE factor");
     let x = l.solve_lower_triangular(&m).ok_or(SINGULAR)?;
-    let c = l
-        .solve_lower_triangular(&x.transpose())
-        .ok_or(SINGULAR)?;
+    let c = l.solve_lower_triangular(&x.transpose()).ok_or(SINGULAR)?;
     let c = (&c + c.transpose()) * 0.5;
     let eig = c.symmetric_eigen();
     let mut order: Vec<usize> = (0..n).collect();

@@ -24,9 +24,9 @@
 use super::cq::{CqJoint, RlTerm};
 use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptions, Trajectory};
 use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
+use crate::input::Input;
 use crate::model::commensurate::CommensurateStateSpace;
 use crate::model::eb_fractional::EbFractionalModel;
-use crate::input::Input;
 
 // Its old home, kept for the callers outside the stepper layer.
 pub use crate::fractional::MAX_STATE_SPACE_DENOMINATOR;

@@ -236,8 +236,9 @@ fn run_exact(
     let mut y_new = vec![0.0; dim];
     let mut rec = Recorder::new(opts.every, steps);
     // viscous joint: D theta = theta' = b . q'
-    let torque =
-        |x: &[f64], tau: f64| joint.torque(tau, model.hub_angle(&x[..nm]), model.hub_angle(&x[nm..]));
+    let torque = |x: &[f64], tau: f64| {
+        joint.torque(tau, model.hub_angle(&x[..nm]), model.hub_angle(&x[nm..]))
+    };
     let tau0 = input.value(0.0);
     rec.record(0.0, &x[..nm], &x[nm..], tau0, torque(&x, tau0));
     let mut u0 = tau0;

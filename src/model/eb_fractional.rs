@@ -13,8 +13,8 @@ use super::commensurate::commensurate_form;
 
 // Old homes of the shared pieces, kept for the callers outside the model layer.
 pub use super::commensurate::CommensurateStateSpace;
-pub use crate::fractional::commensurate_order;
 pub use super::pole::Pole;
+pub use crate::fractional::commensurate_order;
 pub use crate::joint::{Derivative, FractionalJoint};
 
 /// The assembled modal system of model `eb-fractional`. Index 0 is the rigid mode

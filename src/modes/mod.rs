@@ -187,7 +187,9 @@ pub enum ModeError {
         elements: usize,
     },
     /// More modes asked than a finite-element model has freedoms.
-    #[error("{wanted} modes asked of {model} with {freedoms} degrees of freedom; use more elements")]
+    #[error(
+        "{wanted} modes asked of {model} with {freedoms} degrees of freedom; use more elements"
+    )]
     TooFewFreedoms {
         /// Modes asked.
         wanted: usize,
