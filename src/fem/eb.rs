@@ -249,6 +249,7 @@ pub fn solve(
             wanted,
             model: "a finite-element model",
             freedoms: ndof,
+            unit: "degrees of freedom",
         });
     }
     let h = 1.0 / elements as f64;

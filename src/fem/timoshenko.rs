@@ -352,6 +352,7 @@ pub fn solve(
             wanted,
             model: "an FE model",
             freedoms: n,
+            unit: "freedoms",
         });
     }
     // Shift-invert: with sigma > 0, A = K + sigma M is positive definite; the eigenvalues

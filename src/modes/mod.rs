@@ -187,9 +187,7 @@ pub enum ModeError {
         elements: usize,
     },
     /// More modes asked than a finite-element model has freedoms.
-    #[error(
-        "{wanted} modes asked of {model} with {freedoms} degrees of freedom; use more elements"
-    )]
+    #[error("{wanted} modes asked of {model} with {freedoms} {unit}; use more elements")]
     TooFewFreedoms {
         /// Modes asked.
         wanted: usize,
@@ -197,6 +195,8 @@ pub enum ModeError {
         model: &'static str,
         /// Its freedoms.
         freedoms: usize,
+        /// What the model calls them (`degrees of freedom`, `freedoms`).
+        unit: &'static str,
     },
     /// A factorisation of the finite-element matrices failed.
     #[error("{0}")]
