@@ -4,6 +4,22 @@
 //! (MODEL.md sections 2 and 3), resolves `simulation.method` into the one [`Method`], and
 //! translates `[initial]`, `[simulation]` and `output.every` into the steppers' types. Below it
 //! the physics and the steppers see only their own types.
+//!
+//! A scenario built in code, simulated through the model interface, its tip deflection read:
+//! ```
+//! use flexlink::arm::Output;
+//! use flexlink::integrate::NoObserver;
+//! use flexlink::scenario::{load, Source};
+//!
+//! let scn = load(&Source::builtin(), &["simulation.duration=0.05".into()])?;
+//! let sim = flexlink::build::simulation(&scn)?;
+//! let series = sim.run(&mut NoObserver)?;
+//! let deflection = series.output(Output::TipDeflection);
+//! assert_eq!(deflection.len(), series.time().len());
+//! let peak = deflection.iter().fold(0.0f64, |a, w| a.max(w.abs()));
+//! println!("{}: peak tip deflection {peak:.3e} m ({})", scn.name, sim.options.method.name());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 
 use crate::arm::Arm;
 use crate::beam::RootBoundary;
