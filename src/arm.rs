@@ -11,8 +11,15 @@
 //! returns `None`. A trait would spread each capability over the model files, need boxing and
 //! object safety for `simulate` with its observer, and hide which models lack a linearisation.
 //!
-//! Outputs per kept sample ([`Series`], [`Output`]): hub angle, hub rate, tip position, tip
-//! deflection, joint torque (SPEC.md `tip.csv`), and the modal coordinates (`modal.csv`).
+//! Input ([`InputKind`]): the motor torque, or the prescribed hub angle of a clamped hub.
+//! State: the modal coordinates `q, q'` in the layout of the linear models (rigid coordinate
+//! first for a pinned hub; [`InitialState`] at the start, [`Series::modal`] along the run); the
+//! fractional models also carry the history of `theta`, internal to their steppers. Outputs per
+//! kept sample ([`Series`], [`Output`]): hub angle, hub rate, tip position, tip deflection, joint
+//! torque (SPEC.md `tip.csv`); the sensor outputs of MODEL.md section 6 are the next variants of
+//! [`Output`]. Linearisation where LTI: [`Arm::poles`], [`Arm::frf`] / [`Arm::transfer`],
+//! [`Arm::state_space`] (`None` for the rotating model; [`crate::build::linear_arm`] gives the
+//! linearisation about rest of a nonlinear pinned arm).
 
 use num_complex::Complex64;
 
@@ -229,6 +236,11 @@ impl Arm {
             Arm::TimoshenkoKv(m) => m.mode_count(),
             Arm::Rotating(m) => m.mode_count() + usize::from(m.root == RootBoundary::Pinned),
         }
+    }
+
+    /// The state at rest, `q = q' = 0`.
+    pub fn at_rest(&self) -> InitialState {
+        InitialState::at_rest(self.coordinates())
     }
 
     /// Simulate from `initial` (modal coordinates in the layout of the linear models, hub
