@@ -51,6 +51,17 @@ pub enum ModeMethodArg {
     Fem,
 }
 
+impl From<ModesFormat> for flexlink::output::format::Format {
+    fn from(f: ModesFormat) -> Self {
+        use flexlink::output::format::Format;
+        match f {
+            ModesFormat::Table => Format::Table,
+            ModesFormat::Csv => Format::Csv,
+            ModesFormat::Json => Format::Json,
+        }
+    }
+}
+
 /// Format of `statespace`.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum MatrixFormat {

@@ -1,38 +1,101 @@
-//! The commands, each `fn(...) -> anyhow::Result<()>`: build typed options, validate, run,
-//! export. Errors that are the user's input (scenario, flags) exit 2, others 1.
+//! The commands, each `fn(...) -> Result<(), CommandError>`: build typed options, validate,
+//! run, export through the one formatter per format of [`flexlink::output::format`]. Errors
+//! are typed here; `main.rs` turns them into text and the exit code (2 for the user's input,
+//! scenario and flags, 1 for a failure while running).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
 use clap::CommandFactory;
 
 use flexlink::beam::RootBoundary;
-use flexlink::modes::{self, ModeSet};
-use flexlink::output::{self, Table};
+use flexlink::model::eb_fractional::Pole;
+use flexlink::model::rotating::RotatingError;
+use flexlink::modes::{self, ModeError, ModeSet};
+use flexlink::output::format::csv::table_string;
+use flexlink::output::format::Format;
+use flexlink::output::records::{self, listing, ModeRecord, PoleRecord, SpinRecord};
+use flexlink::output::statespace::StateSpaceExport;
+use flexlink::output::{self, OutputError, Table};
+use flexlink::plot::PlotError;
 use flexlink::progress::ProgressObserver;
-use flexlink::report;
-use flexlink::run;
+use flexlink::run::{self, RunError};
 use flexlink::scenario::{self, ModelKind, Scenario, ScenarioError, Source};
+use flexlink::sweep::{SweepArgError, SweepError};
 
-use crate::cli::{Cli, Command, ModeMethodArg, ModelArg, ModesFormat, ScenarioArgs};
+use crate::cli::{Cli, Command, MatrixFormat, ModeMethodArg, ModelArg, ModesFormat, ScenarioArgs};
 
-/// A bad command line: exit code 2.
+/// What a command can fail with.
 #[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct UsageError(pub String);
+pub enum CommandError {
+    /// A bad command line (exit 2).
+    #[error("{0}")]
+    Usage(String),
+    /// A bad `--vary` or `--shard` (exit 2).
+    #[error(transparent)]
+    SweepArg(#[from] SweepArgError),
+    /// A bad scenario (exit 2).
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// No combination of a sweep is a valid scenario (exit 2).
+    #[error("no combination of the sweep is a valid scenario")]
+    NoValidCombination(#[source] ScenarioError),
+    /// The mode solver failed; `what` says which modes.
+    #[error("{what}")]
+    Modes {
+        /// Which modes were being computed.
+        what: &'static str,
+        /// The solver's error.
+        source: ModeError,
+    },
+    /// The modes of a spinning link.
+    #[error(transparent)]
+    Spin(#[from] RotatingError),
+    /// The closed-loop poles could not be computed reliably.
+    #[error("the closed-loop poles of joint.order = {order} could not be computed reliably: they come from A_r for commensurate orders alpha = k/m (m <= 100), otherwise by continuation in alpha, which needs joint.stiffness > 0; every pole is checked against the characteristic function, and extreme joint constants (here c = {stiffness}, d = {damping}) make A_r too badly scaled")]
+    NoPoles {
+        /// `joint.order`.
+        order: f64,
+        /// `joint.stiffness`.
+        stiffness: f64,
+        /// `joint.damping`.
+        damping: f64,
+    },
+    /// A run.
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// A sweep that could not start.
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+    /// Drawing a plot.
+    #[error(transparent)]
+    Plot(#[from] PlotError),
+    /// Writing a file.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+    /// Writing to stdout.
+    #[error(transparent)]
+    Io(#[from] std::io::Error),
+}
 
-/// Exit code of an error: 2 for the user's input, 1 otherwise.
-pub fn exit_code(e: &anyhow::Error) -> u8 {
-    let usage = e
-        .chain()
-        .any(|c| c.is::<ScenarioError>() || c.is::<UsageError>());
-    if usage {
-        2
-    } else {
-        1
+impl CommandError {
+    /// Whether the error is the user's input (scenario, flags) rather than a failed run.
+    pub fn is_usage(&self) -> bool {
+        matches!(
+            self,
+            CommandError::Usage(_)
+                | CommandError::SweepArg(_)
+                | CommandError::Scenario(_)
+                | CommandError::NoValidCombination(_)
+        )
     }
 }
+
+fn usage<T>(msg: String) -> Result<T> {
+    Err(CommandError::Usage(msg))
+}
+
+type Result<T> = std::result::Result<T, CommandError>;
 
 /// Run one command.
 pub fn run(cli: Cli) -> Result<()> {
@@ -72,9 +135,7 @@ pub fn run(cli: Cli) -> Result<()> {
             let scn = load(&scenario, &extra)?;
             if let Some(w) = spin {
                 if !w.is_finite() {
-                    return Err(
-                        UsageError(format!("--spin {w}: must be a finite rate in rad/s")).into(),
-                    );
+                    return usage(format!("--spin {w}: must be a finite rate in rad/s"));
                 }
                 return modes_spin(&scn, w, format, output.as_deref());
             }
@@ -119,13 +180,12 @@ pub fn run(cli: Cli) -> Result<()> {
             let scn = load(&scenario, &[])?;
             let table = frf_table(&scn, from, to, points)?;
             match output.as_deref() {
-                Some(p) => table.save(p, &[])?,
-                None => emit(None, &csv_string(&table, &[]))?,
+                Some(p) => table.save(p)?,
+                None => emit(None, &table_string(&table))?,
             }
             if plot {
                 // the Bode plot: FILE.svg beside -o FILE, else frf.svg
-                let svg =
-                    flexlink::plot::bode_svg(&table, &scn.name).map_err(anyhow::Error::msg)?;
+                let svg = flexlink::plot::bode_svg(&table, &scn.name)?;
                 let path =
                     output.map_or_else(|| PathBuf::from("frf.svg"), |p| p.with_extension("svg"));
                 output::write_atomic(&path, |w| w.write_all(svg.as_bytes()))?;
@@ -168,11 +228,10 @@ fn init(file: Option<&Path>, model: ModelArg, quiet: bool) -> Result<()> {
         }
         Some(p) => {
             if p.exists() {
-                return Err(UsageError(format!(
+                return usage(format!(
                     "{} exists already; flexlink init does not overwrite files",
                     p.display()
-                ))
-                .into());
+                ));
             }
             output::write_atomic(p, |w| w.write_all(text.as_bytes()))?;
             if !quiet {
@@ -203,7 +262,10 @@ fn solve_modes(scn: &Scenario, method: ModeMethodArg, joint_stiffness: f64) -> R
             flexlink::fem::solve(&link, count, joint_stiffness, fem_elements(count))
         }
     };
-    set.context("computing the modes")
+    set.map_err(|source| CommandError::Modes {
+        what: "computing the modes",
+        source,
+    })
 }
 
 fn emit(output: Option<&Path>, text: &str) -> Result<()> {
@@ -218,12 +280,9 @@ fn emit(output: Option<&Path>, text: &str) -> Result<()> {
     Ok(())
 }
 
-fn csv_string(t: &Table, integer_columns: &[usize]) -> String {
-    let mut buf = Vec::new();
-    let _ = t.write_csv(&mut buf, integer_columns);
-    String::from_utf8(buf).unwrap_or_default()
-}
-
+/// `flexlink modes`: the mode basis (`modes.csv`'s columns); the table adds the modal mass,
+/// the Timoshenko cut-off and, for a pinned hub with a joint spring, the undamped natural
+/// frequencies of the arm.
 fn modes_cmd(
     scn: &Scenario,
     format: ModesFormat,
@@ -232,78 +291,61 @@ fn modes_cmd(
     shapes: Option<&Path>,
 ) -> Result<()> {
     let set = solve_modes(scn, method, 0.0)?;
-    let table = report::mode_table(&set);
-    let text = match format {
-        ModesFormat::Csv => csv_string(&table, &[0]),
-        ModesFormat::Json => {
-            let modes: Vec<serde_json::Value> = table
-                .rows
-                .iter()
-                .map(|r| serde_json::json!({"mode": r[0] as i64, "lambda_per_m": r[1], "lambda_l": r[2], "omega_rad_s": r[3], "frequency_hz": r[4]}))
-                .collect();
-            let v = serde_json::json!({
-                "scenario": scn.name,
-                "model": scn.model.name(),
-                "theory": scn.beam.theory.name(),
-                "method": match method { ModeMethodArg::Exact => "exact", ModeMethodArg::Fem => "fem" },
-                "modal_mass_kg_m2": set.modal_mass,
-                "cutoff_rad_s": set.cutoff(),
-                "modes": modes,
-            });
-            serde_json::to_string_pretty(&v)? + "\n"
-        }
-        ModesFormat::Table => {
-            let mut s = String::new();
-            s.push_str(&format!(
-                "{} ({}, {} theory, {} hub), {} modes\nmodal mass J = {:.6e} kg m^2\n",
-                scn.name,
-                scn.model.name(),
-                scn.beam.theory.name(),
-                match scn.hub.boundary {
-                    RootBoundary::Pinned => "pinned",
-                    RootBoundary::Clamped => "clamped",
-                },
-                match method {
-                    ModeMethodArg::Exact => "exact",
-                    ModeMethodArg::Fem => "finite-element",
-                },
-                set.modal_mass
-            ));
-            if let Some(wc) = set.cutoff() {
-                s.push_str(&format!(
-                    "Timoshenko cut-off omega_c = {wc:.6e} rad/s ({:.6e} Hz)\n",
-                    wc / (2.0 * std::f64::consts::PI)
-                ));
-            }
-            s.push_str(&format!(
-                "{:>5}  {:>14}  {:>14}  {:>16}  {:>16}\n",
-                "mode", "lambda_per_m", "lambda_l", "omega_rad_s", "frequency_hz"
-            ));
-            for r in &table.rows {
-                s.push_str(&format!(
-                    "{:>5}  {:>14.8}  {:>14.10}  {:>16.8}  {:>16.8}\n",
-                    r[0] as i64, r[1], r[2], r[3], r[4]
-                ));
-            }
-            if scn.hub.boundary == RootBoundary::Pinned && scn.joint.stiffness > 0.0 {
-                let with = solve_modes(scn, method, scn.joint.stiffness)?;
-                s.push_str(&format!("\nwith the joint spring c = {} N m/rad (undamped natural frequencies of the arm):\n", scn.joint.stiffness));
-                for (i, m) in with.modes.iter().enumerate() {
-                    s.push_str(&format!(
-                        "{:>5}  {:>16.8} rad/s  {:>16.8} Hz\n",
-                        i,
-                        m.omega,
-                        m.omega / (2.0 * std::f64::consts::PI)
-                    ));
-                }
-            }
-            s
-        }
+    let (method_word, method_name) = match method {
+        ModeMethodArg::Exact => ("exact", "exact"),
+        ModeMethodArg::Fem => ("fem", "finite-element"),
     };
-    if let Some(p) = shapes {
-        report::shape_table(&set, 201).save(p, &[])?;
+    let mut listing = listing(&ModeRecord::of(&set), "modes")
+        .fact("scenario", scn.name.clone())
+        .fact("model", scn.model.name())
+        .fact("theory", scn.beam.theory.name())
+        .fact("method", method_word)
+        .fact("modal_mass_kg_m2", set.modal_mass)
+        .fact("cutoff_rad_s", set.cutoff());
+    if format == ModesFormat::Table {
+        listing.heading = format!(
+            "{} ({}, {} theory, {} hub), {} modes\nmodal mass J = {:.6e} kg m^2\n",
+            scn.name,
+            scn.model.name(),
+            scn.beam.theory.name(),
+            match scn.hub.boundary {
+                RootBoundary::Pinned => "pinned",
+                RootBoundary::Clamped => "clamped",
+            },
+            method_name,
+            set.modal_mass
+        );
+        if let Some(wc) = set.cutoff() {
+            listing.heading.push_str(&format!(
+                "Timoshenko cut-off omega_c = {wc:.6e} rad/s ({:.6e} Hz)\n",
+                wc / (2.0 * std::f64::consts::PI)
+            ));
+        }
+        if scn.hub.boundary == RootBoundary::Pinned && scn.joint.stiffness > 0.0 {
+            listing.footer = spring_footer(scn, &solve_modes(scn, method, scn.joint.stiffness)?);
+        }
     }
-    emit(out, &text)
+    if let Some(p) = shapes {
+        records::shape_table(&set, 201).save(p)?;
+    }
+    emit(out, &Format::from(format).render(&listing)?)
+}
+
+/// The table's lines of the arm's undamped natural frequencies with the joint spring `c`.
+fn spring_footer(scn: &Scenario, with: &ModeSet) -> String {
+    let mut s = format!(
+        "\nwith the joint spring c = {} N m/rad (undamped natural frequencies of the arm):\n",
+        scn.joint.stiffness
+    );
+    for (i, m) in with.modes.iter().enumerate() {
+        s.push_str(&format!(
+            "{:>5}  {:>16.8} rad/s  {:>16.8} Hz\n",
+            i,
+            m.omega,
+            m.omega / (2.0 * std::f64::consts::PI)
+        ));
+    }
+    s
 }
 
 /// `modes --spin RAD_S`: the constant-rate modes of the link about a clamped hub in the rotating
@@ -314,112 +356,71 @@ fn modes_cmd(
 fn modes_spin(scn: &Scenario, spin: f64, format: ModesFormat, out: Option<&Path>) -> Result<()> {
     let mut link = scn.link();
     link.root = RootBoundary::Clamped;
-    let set = modes::solve_exact(&link, scn.modes.count, 0.0)
-        .context("computing the clamped-free modes")?;
+    let set =
+        modes::solve_exact(&link, scn.modes.count, 0.0).map_err(|source| CommandError::Modes {
+            what: "computing the clamped-free modes",
+            source,
+        })?;
     let stiffening = scn.simulation.geometric_stiffening;
-    let w2 = flexlink::model::rotating::spinning_eigenvalues(&set, spin, stiffening)
-        .map_err(anyhow::Error::msg)?;
-    let fmt = |x: f64| {
-        if x.is_finite() {
-            flexlink::output::fmt_num(x)
-        } else {
-            String::new()
-        }
-    };
-    let rows: Vec<(usize, f64, f64)> = w2
-        .iter()
-        .enumerate()
-        .map(|(i, &v)| (i, v, if v >= 0.0 { v.sqrt() } else { f64::NAN }))
-        .collect();
-    let two_pi = 2.0 * std::f64::consts::PI;
-    let text = match format {
-        ModesFormat::Csv => {
-            let mut t = String::from(
-                "mode,lambda_per_m,lambda_l,omega_rad_s,frequency_hz,omega_squared_rad2_s2\n",
-            );
-            for (i, v, w) in &rows {
-                let lam = link.lambda_of_omega(*w);
-                t.push_str(&format!(
-                    "{i},{},{},{},{},{}\n",
-                    fmt(lam),
-                    fmt(lam * link.length),
-                    fmt(*w),
-                    fmt(w / two_pi),
-                    fmt(*v)
-                ));
-            }
-            t
-        }
-        ModesFormat::Json => {
-            let modes: Vec<serde_json::Value> = rows
-                .iter()
-                .map(|(i, v, w)| {
-                    let f = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
-                    serde_json::json!({"mode": i, "omega_rad_s": f(*w), "frequency_hz": f(w / two_pi), "omega_squared_rad2_s2": v, "stable": *v >= 0.0})
-                })
-                .collect();
-            serde_json::to_string_pretty(&serde_json::json!({
-                "scenario": scn.name, "spin_rad_s": spin, "geometric_stiffening": stiffening, "modal_mass_kg_m2": set.modal_mass, "modes": modes
-            }))? + "\n"
-        }
-        ModesFormat::Table => {
-            let gamma = spin
-                * (link.mass_per_length() * link.length.powi(4) / link.flexural_rigidity()).sqrt();
-            let mut t = format!(
-                "{}: clamped-free modes spinning at {spin} rad/s (gamma = Omega sqrt(rho A L^4/EI) = {gamma:.6}), geometric stiffening {}\n",
-                scn.name,
-                if stiffening { "on" } else { "off" }
-            );
-            t.push_str(&format!(
-                "{:>5}  {:>16}  {:>16}  {:>22}\n",
-                "mode", "omega_rad_s", "frequency_hz", "omega*sqrt(rhoAL^4/EI)"
-            ));
-            for (i, v, w) in &rows {
-                if *v >= 0.0 {
-                    let p = w
-                        * (link.mass_per_length() * link.length.powi(4) / link.flexural_rigidity())
-                            .sqrt();
-                    t.push_str(&format!(
-                        "{i:>5}  {w:>16.8}  {:>16.8}  {p:>22.8}\n",
-                        w / two_pi
-                    ));
-                } else {
-                    t.push_str(&format!(
-                        "{i:>5}  UNSTABLE: divergence, growth rate {:.6} 1/s\n",
-                        (-v).sqrt()
-                    ));
-                }
-            }
-            t
-        }
-    };
-    emit(out, &text)
+    let w2 = flexlink::model::rotating::spinning_eigenvalues(&set, spin, stiffening)?;
+    let mut listing = listing(&SpinRecord::of(&link, &w2), "modes")
+        .fact("scenario", scn.name.clone())
+        .fact("spin_rad_s", spin)
+        .fact("geometric_stiffening", stiffening)
+        .fact("modal_mass_kg_m2", set.modal_mass);
+    let gamma =
+        spin * (link.mass_per_length() * link.length.powi(4) / link.flexural_rigidity()).sqrt();
+    listing.heading = format!(
+        "{}: clamped-free modes spinning at {spin} rad/s (gamma = Omega sqrt(rho A L^4/EI) = {gamma:.6}), geometric stiffening {}\n",
+        scn.name,
+        if stiffening { "on" } else { "off" }
+    );
+    emit(out, &Format::from(format).render(&listing)?)
 }
 
-fn modes_poles(scn: &Scenario, format: ModesFormat, out: Option<&Path>) -> Result<()> {
-    let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
-    let model = run::eb_model(scn, &set);
+/// The closed-loop poles of a scenario's arm with its joint, and how they were found.
+struct ClosedLoopPoles {
+    /// The poles, `None` where they could not be computed reliably.
+    poles: Option<Vec<Pole>>,
+    /// How they were computed, in words.
+    how: String,
+}
+
+/// The model dispatch of `modes --poles` (to be replaced by the model interface): the linear
+/// timoshenko-kv model with its full damping matrix `H` (MODEL.md section 3), else the
+/// eb-fractional poles (MODEL.md section 2).
+fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
+    let model = run::eb_model(scn, set);
     let poles = if scn.model == ModelKind::TimoshenkoKv {
         if scn.hub.boundary == RootBoundary::Clamped {
-            return Err(UsageError(
+            return usage(
                 "modes --poles: a clamped hub has its angle prescribed, so the arm has no closed-loop poles; use modes --spin for the modes of a spinning link".into(),
-            )
-            .into());
+            );
         }
-        // the linear timoshenko-kv model with its full damping matrix H (MODEL.md section 3)
-        run::timoshenko_model(scn, &set)?
+        run::timoshenko_model(scn, set)?
             .poles(100, run::MAX_POLE_STATES)
             .map(run::merge_origin)
     } else {
         run::eb_poles(&model)
     };
+    let how = match model.commensurate_order(100) {
+        _ if scn.joint.damping == 0.0 => "no damper: eigenvalues of the ODE".to_owned(),
+        Some((k, m)) => format!("eigenvalues of A_r, alpha = {k}/{m}"),
+        None => "continuation in alpha".to_owned(),
+    };
+    Ok(ClosedLoopPoles { poles, how })
+}
+
+/// `modes --poles`: the closed-loop poles (`poles.csv`'s columns) and the stability verdict.
+fn modes_poles(scn: &Scenario, format: ModesFormat, out: Option<&Path>) -> Result<()> {
+    let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
+    let ClosedLoopPoles { poles, how } = closed_loop_poles(scn, &set)?;
     let Some(poles) = poles else {
-        bail!(
-            "the closed-loop poles of joint.order = {} could not be computed reliably: they come from A_r for commensurate orders alpha = k/m (m <= 100), otherwise by continuation in alpha, which needs joint.stiffness > 0; every pole is checked against the characteristic function, and extreme joint constants (here c = {}, d = {}) make A_r too badly scaled",
-            scn.joint.order,
-            scn.joint.stiffness,
-            scn.joint.damping
-        );
+        return Err(CommandError::NoPoles {
+            order: scn.joint.order,
+            stiffness: scn.joint.stiffness,
+            damping: scn.joint.damping,
+        });
     };
     // Stable iff no pole on the principal sheet has Re s >= 0 (for commensurate orders this is
     // Matignon's |arg mu| > pi/(2m) on the eigenvalues of A_r).
@@ -433,43 +434,17 @@ fn modes_poles(scn: &Scenario, format: ModesFormat, out: Option<&Path>) -> Resul
         }
         (true, false) => "stable",
     };
-    let how = match model.commensurate_order(100) {
-        _ if scn.joint.damping == 0.0 => "no damper: eigenvalues of the ODE".to_owned(),
-        Some((k, m)) => format!("eigenvalues of A_r, alpha = {k}/{m}"),
-        None => "continuation in alpha".to_owned(),
-    };
-    let table = report::pole_table(&poles);
-    let text = match format {
-        ModesFormat::Csv => csv_string(&table, &[0]),
-        ModesFormat::Json => {
-            let rows: Vec<serde_json::Value> = table
-                .rows
-                .iter()
-                .map(|r| serde_json::json!({"index": r[0] as i64, "real_per_s": r[1], "imag_rad_s": r[2], "frequency_hz": r[3], "damping_ratio": r[4]}))
-                .collect();
-            serde_json::to_string_pretty(&serde_json::json!({
-                "scenario": scn.name, "order": scn.joint.order, "method": how, "stable": stable, "pole_at_origin": at_origin, "poles": rows
-            }))? + "\n"
-        }
-        ModesFormat::Table => {
-            let mut s = format!(
-                "{}: closed-loop poles with the joint (c = {}, d = {}, alpha = {}; {how}): {}\n",
-                scn.name, scn.joint.stiffness, scn.joint.damping, scn.joint.order, verdict
-            );
-            s.push_str(&format!(
-                "{:>5}  {:>16}  {:>16}  {:>14}  {:>14}\n",
-                "index", "real_per_s", "imag_rad_s", "frequency_hz", "damping_ratio"
-            ));
-            for r in &table.rows {
-                s.push_str(&format!(
-                    "{:>5}  {:>16.8}  {:>16.8}  {:>14.8}  {:>14.8}\n",
-                    r[0] as i64, r[1], r[2], r[3], r[4]
-                ));
-            }
-            s
-        }
-    };
-    emit(out, &text)
+    let mut listing = listing(&PoleRecord::of(&poles), "poles")
+        .fact("scenario", scn.name.clone())
+        .fact("order", scn.joint.order)
+        .fact("method", how.clone())
+        .fact("stable", stable)
+        .fact("pole_at_origin", at_origin);
+    listing.heading = format!(
+        "{}: closed-loop poles with the joint (c = {}, d = {}, alpha = {}; {how}): {}\n",
+        scn.name, scn.joint.stiffness, scn.joint.damping, scn.joint.order, verdict
+    );
+    emit(out, &Format::from(format).render(&listing)?)
 }
 
 fn frf_table(
@@ -481,15 +456,13 @@ fn frf_table(
     for (flag, v) in [("--from", from), ("--to", to)] {
         if let Some(v) = v {
             if !(v.is_finite() && v > 0.0) {
-                return Err(
-                    UsageError(format!("{flag} {v}: must be a positive frequency in Hz")).into(),
-                );
+                return usage(format!("{flag} {v}: must be a positive frequency in Hz"));
             }
         }
     }
     let points = points.unwrap_or(500);
     if points < 2 {
-        return Err(UsageError(format!("--points {points}: need at least 2")).into());
+        return usage(format!("--points {points}: need at least 2"));
     }
     let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
     let top = set
@@ -499,57 +472,62 @@ fn frf_table(
     let from = from.unwrap_or(0.1);
     let to = to.unwrap_or(1.5 * top);
     if from >= to {
-        return Err(UsageError(format!("--from {from} Hz must be below --to {to} Hz")).into());
+        return usage(format!("--from {from} Hz must be below --to {to} Hz"));
     }
-    let freqs = report::log_space(from, to, points);
+    let freqs = records::log_space(from, to, points);
+    frequency_response(scn, &set, &freqs)
+}
+
+/// The model dispatch of `flexlink frf` (to be replaced by the model interface): `frf.csv` of
+/// tip position over motor torque at `freqs` Hz. timoshenko-kv: `C (j omega I - A)^-1 B` (with
+/// the fractional damper's feedback for `alpha < 1`), from the matrices the simulator steps;
+/// eb-fractional: the closed-loop transfer function of MODEL.md section 2.
+fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Table> {
     let jw = |f: f64| num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
     let table = if scn.model == ModelKind::TimoshenkoKv {
-        // tip position over motor torque, C (j omega I - A)^-1 B (with the fractional damper's
-        // feedback for alpha < 1), from the matrices the simulator steps
-        let ss = run::timoshenko_model(scn, &set)?.state_space();
-        report::frf_table(&freqs, |f| ss.frequency_response(jw(f))[1])
+        let ss = run::timoshenko_model(scn, set)?.state_space();
+        records::frf_table(freqs, |f| ss.frequency_response(jw(f))[1])
     } else {
-        let model = run::eb_model(scn, &set);
-        report::frf_table(&freqs, |f| model.closed_loop(jw(f)).1)
+        let model = run::eb_model(scn, set);
+        records::frf_table(freqs, |f| model.closed_loop(jw(f)).1)
     };
     Ok(table)
 }
 
-fn statespace(scn: &Scenario, format: crate::cli::MatrixFormat, out: Option<&Path>) -> Result<()> {
-    use flexlink::output::statespace::StateSpaceExport;
-    let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
+/// The model dispatch of `flexlink statespace` (to be replaced by the model interface):
+/// timoshenko-kv as `A, B, C, D` of `[q, dq]`; eb-fractional in the commensurate form of
+/// seed 000 (`alpha = k/m`, `m <= 16`).
+fn state_space_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport> {
     if scn.model == ModelKind::TimoshenkoKv {
-        let ss = run::timoshenko_model(scn, &set)?.state_space();
-        return write_export(&StateSpaceExport::ode(&scn.name, &ss), format, out);
+        let ss = run::timoshenko_model(scn, set)?.state_space();
+        return Ok(StateSpaceExport::ode(&scn.name, &ss));
     }
-    let model = run::eb_model(scn, &set);
+    let model = run::eb_model(scn, set);
     let Some(ss) = model.commensurate_state_space(16) else {
-        return Err(UsageError(format!(
+        return usage(format!(
             "joint.order = {}: the commensurate state space needs alpha = k/m with m <= 16",
             scn.joint.order
-        ))
-        .into());
+        ));
     };
-    let export = StateSpaceExport::commensurate(&scn.name, scn.joint.order, &ss);
-    write_export(&export, format, out)
+    Ok(StateSpaceExport::commensurate(
+        &scn.name,
+        scn.joint.order,
+        &ss,
+    ))
 }
 
-fn write_export(
-    export: &flexlink::output::statespace::StateSpaceExport,
-    format: crate::cli::MatrixFormat,
-    out: Option<&Path>,
-) -> Result<()> {
+fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>) -> Result<()> {
+    let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
+    let export = state_space_export(scn, &set)?;
     match (format, out) {
-        (crate::cli::MatrixFormat::Json, None) => emit(None, &export.to_json()),
-        (crate::cli::MatrixFormat::Json, Some(p)) => Ok(export.save_json(p)?),
-        (crate::cli::MatrixFormat::Csv, Some(dir)) => Ok(export.save_csv(dir)?),
-        (crate::cli::MatrixFormat::Csv, None) => Err(UsageError(
-            "--format csv writes one file per matrix: give the directory with -o DIR".into(),
-        )
-        .into()),
+        (MatrixFormat::Json, None) => emit(None, &export.to_json()),
+        (MatrixFormat::Json, Some(p)) => Ok(export.save_json(p)?),
+        (MatrixFormat::Csv, Some(dir)) => Ok(export.save_csv(dir)?),
+        (MatrixFormat::Csv, None) => {
+            usage("--format csv writes one file per matrix: give the directory with -o DIR".into())
+        }
     }
 }
-
 fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: bool) -> Result<()> {
     let scn = load(args, &[])?;
     let dir = output.unwrap_or_else(|| scn.output.directory.clone());
@@ -592,21 +570,17 @@ fn sweep(
     let varies = vary
         .iter()
         .map(|v| parse_vary(v))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| UsageError(e.to_string()))?;
+        .collect::<std::result::Result<Vec<_>, _>>()?;
     for (i, v) in varies.iter().enumerate() {
         if varies[..i].iter().any(|w| w.key == v.key) {
-            return Err(UsageError(format!("--vary {}: the key is varied twice", v.key)).into());
+            return usage(format!("--vary {}: the key is varied twice", v.key));
         }
     }
     if jobs == Some(0) {
-        return Err(UsageError("-j 0: need at least one job".into()).into());
+        return usage("-j 0: need at least one job".into());
     }
-    let combos = combinations(&varies).map_err(|e| UsageError(e.to_string()))?;
-    let shard = shard
-        .map(Shard::parse)
-        .transpose()
-        .map_err(|e| UsageError(e.to_string()))?;
+    let combos = combinations(&varies)?;
+    let shard = shard.map(Shard::parse).transpose()?;
     let selected: Vec<usize> = (0..combos.len())
         .filter(|k| shard.is_none_or(|s| s.contains(*k)))
         .collect();
@@ -619,9 +593,7 @@ fn sweep(
             Some(e) => Ok(first.or(Some(e))),
         });
     if let Ok(Some(e)) = first_err {
-        return Err(
-            anyhow::Error::new(e).context("no combination of the sweep is a valid scenario")
-        );
+        return Err(CommandError::NoValidCombination(e));
     }
     let dir = output
         .unwrap_or_else(|| PathBuf::from(format!("{}-sweep", base.output.directory.display())));
@@ -643,8 +615,7 @@ fn sweep(
         jobs,
         (!no_series).then_some(dir.as_path()),
         &tick,
-    )
-    .map_err(anyhow::Error::msg)?;
+    )?;
     bar.finish_and_clear();
     let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
     let name = match shard {
@@ -673,12 +644,16 @@ fn sweep(
             .map(|r| {
                 r.outcome
                     .as_ref()
-                    .map_or(f64::NAN, |(m, _)| m.peak_tip_deflection_m)
+                    .map_or(f64::NAN, |o| o.metrics.peak_tip_deflection_m)
             })
             .collect();
-        let svg =
-            flexlink::plot::sweep_svg(&keys, &values, "peak_tip_deflection_m", &metric, &base.name)
-                .map_err(anyhow::Error::msg)?;
+        let svg = flexlink::plot::sweep_svg(
+            &keys,
+            &values,
+            "peak_tip_deflection_m",
+            &metric,
+            &base.name,
+        )?;
         let svg_name = name.replace(".csv", ".svg");
         output::write_atomic(&dir.join(svg_name), |w| w.write_all(svg.as_bytes()))?;
     }

@@ -21,7 +21,6 @@ pub mod output;
 pub mod plot;
 pub mod progress;
 pub mod quadrature;
-pub mod report;
 pub mod run;
 pub mod scenario;
 pub mod sweep;

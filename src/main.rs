@@ -31,8 +31,30 @@ fn main() -> ExitCode {
     match commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::from(commands::exit_code(&e))
+            eprintln!("error: {}", message(&e));
+            ExitCode::from(exit_code(&e))
         }
+    }
+}
+
+/// The error and its chain of sources, `outer: inner: ...`.
+fn message(e: &commands::CommandError) -> String {
+    let mut text = e.to_string();
+    let mut source = std::error::Error::source(e);
+    while let Some(s) = source {
+        text.push_str(": ");
+        text.push_str(&s.to_string());
+        source = s.source();
+    }
+    text
+}
+
+/// SPEC.md "Exit codes": 2 for the user's input (the scenario, the flags), 1 for a failure
+/// while running.
+fn exit_code(e: &commands::CommandError) -> u8 {
+    if e.is_usage() {
+        2
+    } else {
+        1
     }
 }

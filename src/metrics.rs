@@ -21,6 +21,22 @@ pub struct Metrics {
     pub min_damping_ratio: f64,
 }
 
+impl Metrics {
+    /// The metric called `name` (its field name, the column of `sweep.csv` and the key of
+    /// `summary.json`).
+    pub fn get(&self, name: &str) -> Option<f64> {
+        Some(match name {
+            "peak_tip_deflection_m" => self.peak_tip_deflection_m,
+            "rms_tip_deflection_m" => self.rms_tip_deflection_m,
+            "settling_time_s" => self.settling_time_s,
+            "final_hub_angle_rad" => self.final_hub_angle_rad,
+            "dominant_frequency_hz" => self.dominant_frequency_hz,
+            "min_damping_ratio" => self.min_damping_ratio,
+            _ => return None,
+        })
+    }
+}
+
 /// Peak of `|x|`.
 pub fn peak_abs(x: &[f64]) -> f64 {
     x.iter().fold(0.0, |m, v| m.max(v.abs()))

@@ -1,20 +1,18 @@
-//! One simulation run of a scenario, from the validated [`Scenario`] to the output files
-//! (SPEC.md "Output files"). Used by `flexlink simulate` and by every run of `flexlink sweep`.
-//!
-//! Nothing is written until the whole run has succeeded; each file is then written atomically.
+//! One simulation run of a scenario, from the validated [`Scenario`] to a [`RunResult`]. Used
+//! by `flexlink simulate` and by every run of `flexlink sweep`; the output files of a result
+//! (SPEC.md "Output files") are in [`crate::output::run_files`].
 
-use std::path::Path;
 use std::time::Instant;
 
 use crate::beam::RootBoundary;
 use crate::integrate::timoshenko_kv::{LinearMethod, LinearOptions};
-use crate::integrate::{self, InitialState, Observer, StepOptions, Trajectory};
-use crate::metrics::{self, Metrics};
+use crate::integrate::{self, InitialState, Observer, StepOptions};
+use crate::metrics::Metrics;
 use crate::model::eb_fractional::{EbFractionalModel, FractionalJoint, Pole};
 use crate::model::timoshenko_kv::TimoshenkoKvModel;
 use crate::modes::{self, ModeSet};
+use crate::output::run_files::{self, run_metrics, tables, timoshenko_tables};
 use crate::output::{self, Table};
-use crate::report;
 use crate::scenario::{Dynamics, MethodChoice, ModelKind, Scenario};
 
 /// Largest commensurate state for which poles are computed: `2 m (n + 1)` states.
@@ -339,25 +337,7 @@ fn run_rotating(
     let link = scn.link();
     let set = modes::solve_exact(&link, scn.modes.count, 0.0)?;
     let rt = integrate::nonlinear::simulate_scenario(scn, &set, observer)?;
-    let clamped = scn.hub.boundary == RootBoundary::Clamped;
-    let mut tip = Table::new(TIP_COLUMNS);
-    for k in 0..rt.time.len() {
-        let torque = if clamped {
-            rt.motor_torque[k]
-        } else {
-            rt.joint_torque[k]
-        };
-        tip.rows.push(vec![
-            rt.time[k],
-            rt.hub_angle[k],
-            rt.hub_rate[k],
-            rt.tip_position[k],
-            rt.tip_deflection[k],
-            rt.input[k],
-            torque,
-        ]);
-    }
-    let modal = modal_table(&rt.to_trajectory(scn.hub.boundary));
+    let (tip, modal) = run_files::rotating_tables(&rt, scn.hub.boundary);
     let metrics = run_metrics(scn, &tip, None);
     Ok(RunResult {
         scenario: scn.clone(),
@@ -370,168 +350,4 @@ fn run_rotating(
         steps: rt.steps,
         wall_s: started.elapsed().as_secs_f64(),
     })
-}
-
-/// `tip.csv` and `modal.csv` of a trajectory: hub angle `theta = sum b_i q_i`, hub rate
-/// `sum b_i dq_i`, tip position `w(L) = sum Phi_i(L) q_i`, tip deflection `w(L) - L theta`.
-pub fn tables(model: &EbFractionalModel, traj: &Trajectory) -> (Table, Table) {
-    series_tables(
-        traj,
-        model.length,
-        |q| model.hub_angle(q),
-        |q| model.tip_position(q),
-    )
-}
-
-/// `tip.csv` and `modal.csv` of a timoshenko-kv trajectory, the same columns:
-/// `theta = sum Psi_i(0) q_i`, hub rate `sum Psi_i(0) dq_i`, `w(L) = sum Phi_i(L) q_i`,
-/// tip deflection `w(L) - L theta`.
-pub fn timoshenko_tables(model: &TimoshenkoKvModel, traj: &Trajectory) -> (Table, Table) {
-    series_tables(
-        traj,
-        model.length,
-        |q| model.hub_angle(q),
-        |q| model.tip_position(q),
-    )
-}
-
-/// The column names of `tip.csv` (SPEC.md).
-pub const TIP_COLUMNS: [&str; 7] = [
-    "time_s",
-    "hub_angle_rad",
-    "hub_rate_rad_s",
-    "tip_position_m",
-    "tip_deflection_m",
-    "input",
-    "joint_torque_nm",
-];
-
-/// `modal.csv` with the header `time_s, q0.., dq0..`.
-fn modal_table(traj: &Trajectory) -> Table {
-    let n = traj.q.first().map_or(0, Vec::len);
-    let mut header = vec!["time_s".to_owned()];
-    header.extend((0..n).map(|i| format!("q{i}")));
-    header.extend((0..n).map(|i| format!("dq{i}")));
-    let mut modal = Table::new(header);
-    for k in 0..traj.time.len() {
-        let mut row = Vec::with_capacity(2 * n + 1);
-        row.push(traj.time[k]);
-        row.extend_from_slice(&traj.q[k]);
-        row.extend_from_slice(&traj.dq[k]);
-        modal.rows.push(row);
-    }
-    modal
-}
-
-/// `tip.csv` and `modal.csv` of a linear modal trajectory: hub angle `theta(q)` (linear in `q`,
-/// so the hub rate is `theta(dq)`), tip position `w(L) = tip(q)`, tip deflection
-/// `w(L) - L theta`.
-fn series_tables(
-    traj: &Trajectory,
-    length: f64,
-    theta: impl Fn(&[f64]) -> f64,
-    tip_of: impl Fn(&[f64]) -> f64,
-) -> (Table, Table) {
-    let mut tip = Table::new(TIP_COLUMNS);
-    for k in 0..traj.time.len() {
-        let (q, dq) = (&traj.q[k], &traj.dq[k]);
-        let th = theta(q);
-        let w = tip_of(q);
-        tip.rows.push(vec![
-            traj.time[k],
-            th,
-            theta(dq),
-            w,
-            w - length * th,
-            traj.input[k],
-            traj.joint_torque[k],
-        ]);
-    }
-    (tip, modal_table(traj))
-}
-
-/// The metrics of a run from its `tip.csv` table (README "Metrics").
-fn run_metrics(scn: &Scenario, tip: &Table, poles: Option<&[Pole]>) -> Metrics {
-    let time: Vec<f64> = tip.rows.iter().map(|r| r[0]).collect();
-    let hub: Vec<f64> = tip.rows.iter().map(|r| r[1]).collect();
-    let defl: Vec<f64> = tip.rows.iter().map(|r| r[4]).collect();
-    let dt = scn.simulation.step * scn.output.every as f64;
-    Metrics {
-        peak_tip_deflection_m: metrics::peak_abs(&defl),
-        rms_tip_deflection_m: metrics::rms(&defl),
-        settling_time_s: metrics::settling_time(&time, &hub),
-        final_hub_angle_rad: hub.last().copied().unwrap_or(0.0),
-        dominant_frequency_hz: metrics::dominant_frequency(&defl, dt),
-        min_damping_ratio: poles.map_or(f64::NAN, |p| {
-            p.iter()
-                .filter(|p| p.s.norm() > 1e-9)
-                .map(|p| p.damping_ratio())
-                .fold(f64::INFINITY, f64::min)
-        }),
-    }
-}
-
-impl RunResult {
-    /// `summary.json`.
-    pub fn summary(&self) -> serde_json::Value {
-        let m = &self.metrics;
-        let finite = |x: f64| {
-            if x.is_finite() {
-                serde_json::json!(x)
-            } else {
-                serde_json::Value::Null
-            }
-        };
-        serde_json::json!({
-            "flexlink_version": env!("CARGO_PKG_VERSION"),
-            "scenario": self.scenario.name,
-            "model": self.scenario.model.name(),
-            "method": self.method,
-            "history": self.scenario.simulation.history.name(),
-            "step_s": self.scenario.simulation.step,
-            "steps": self.steps,
-            "wall_time_s": self.wall_s,
-            "modal_mass_kg_m2": self.modes.modal_mass,
-            "poles_computed": self.poles.is_some(),
-            "metrics": {
-                "peak_tip_deflection_m": m.peak_tip_deflection_m,
-                "rms_tip_deflection_m": m.rms_tip_deflection_m,
-                "settling_time_s": m.settling_time_s,
-                "final_hub_angle_rad": m.final_hub_angle_rad,
-                "dominant_frequency_hz": m.dominant_frequency_hz,
-                "min_damping_ratio": finite(m.min_damping_ratio),
-            }
-        })
-    }
-
-    /// Write `tip.svg` (tip position, tip deflection and hub angle over time) and `modes.svg`
-    /// (the mode shapes) into `dir`.
-    pub fn write_plots(&self, dir: &Path) -> Result<(), RunError> {
-        let title = &self.scenario.name;
-        let tip = crate::plot::tip_svg(&self.tip, title)
-            .map_err(|e| RunError::Unsupported(e.to_string()))?;
-        let shapes = report::shape_table(&self.modes, 201);
-        let modes = crate::plot::modes_svg(&shapes, title)
-            .map_err(|e| RunError::Unsupported(e.to_string()))?;
-        output::write_atomic(&dir.join("tip.svg"), |w| w.write_all(tip.as_bytes()))?;
-        output::write_atomic(&dir.join("modes.svg"), |w| w.write_all(modes.as_bytes()))?;
-        Ok(())
-    }
-
-    /// Write every output file into `dir` (created if needed).
-    pub fn write(&self, dir: &Path) -> Result<(), RunError> {
-        output::create_dir(dir)?;
-        self.tip.save(&dir.join("tip.csv"), &[])?;
-        self.modal.save(&dir.join("modal.csv"), &[])?;
-        report::mode_table(&self.modes).save(&dir.join("modes.csv"), &[0])?;
-        let poles = report::pole_table(self.poles.as_deref().unwrap_or(&[]));
-        poles.save(&dir.join("poles.csv"), &[0])?;
-        let toml = self.scenario.to_toml();
-        output::write_atomic(&dir.join("scenario.toml"), |w| w.write_all(toml.as_bytes()))?;
-        let summary = serde_json::to_string_pretty(&self.summary()).unwrap_or_default() + "\n";
-        output::write_atomic(&dir.join("summary.json"), |w| {
-            w.write_all(summary.as_bytes())
-        })?;
-        Ok(())
-    }
 }

@@ -5,6 +5,13 @@
 //! exponent), so `0.1:0.3:0.1` gives exactly the values `0.1, 0.2, 0.3` as written, with no
 //! drift; each value is handed to `--set` as decimal text and parsed once by TOML.
 
+use std::path::Path;
+
+use crate::metrics::Metrics;
+use crate::output::{columns, fmt_num, write_atomic, Column, OutputError};
+use crate::run::RunError;
+use crate::scenario::{ScenarioError, Source};
+
 /// One `--vary KEY=LIST`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Vary {
@@ -312,35 +319,79 @@ mod tests {
     }
 }
 
+/// A sweep that cannot start.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepError {
+    /// The thread pool of `-j`.
+    #[error("cannot start the worker threads")]
+    Threads(#[from] rayon::ThreadPoolBuildError),
+}
+
+/// Why one run of a sweep failed: its row of `sweep.csv` holds the message, and the sweep goes
+/// on.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepRunError {
+    /// The combination is not a valid scenario.
+    #[error(transparent)]
+    Scenario(#[from] ScenarioError),
+    /// The run failed.
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// Its series could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// What one successful run of a sweep gives: its metrics and wall time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SweepOutcome {
+    /// The run's metrics.
+    pub metrics: Metrics,
+    /// Its wall time, s.
+    pub wall_s: f64,
+}
+
+impl SweepOutcome {
+    /// The value of the `sweep.csv` column `column` ([`columns::SWEEP_METRICS`]), by name.
+    pub fn value(&self, column: &Column) -> Option<f64> {
+        match column.name {
+            "wall_s" => Some(self.wall_s),
+            name => self.metrics.get(name),
+        }
+    }
+}
+
 /// One row of `sweep.csv`.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub struct SweepRow {
     /// Run number, 1-based over the whole sweep (not the shard).
     pub run: usize,
     /// The varied values as given.
     pub values: Vec<String>,
     /// The metrics and the run's wall time, or the error that stopped it.
-    pub outcome: Result<(crate::metrics::Metrics, f64), String>,
+    pub outcome: Result<SweepOutcome, SweepRunError>,
 }
 
 /// Run the combinations `selected` (0-based indices into `combos`) of a sweep on `source` with
 /// the user's `base_sets`, in parallel on `jobs` threads (all cores if `None`), writing each
 /// run's series into `series_dir/run-NNNN/` when given. `tick` is called after every run.
 /// A run that fails is a row with its error; the sweep goes on.
+///
+/// # Errors
+/// [`SweepError::Threads`] if the worker threads cannot be started.
 pub fn run_sweep(
-    source: &crate::scenario::Source,
+    source: &Source,
     base_sets: &[String],
     combos: &[Vec<String>],
     selected: &[usize],
     jobs: Option<usize>,
-    series_dir: Option<&std::path::Path>,
+    series_dir: Option<&Path>,
     tick: &(dyn Fn() + Sync),
-) -> Result<Vec<SweepRow>, String> {
+) -> Result<Vec<SweepRow>, SweepError> {
     use rayon::prelude::*;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs.unwrap_or(0))
-        .build()
-        .map_err(|e| format!("cannot start the worker threads: {e}"))?;
+        .build()?;
     let one = |k: usize| -> SweepRow {
         let mut sets = base_sets.to_vec();
         sets.extend_from_slice(&combos[k]);
@@ -351,16 +402,16 @@ pub fn run_sweep(
                     .map_or(String::new(), |(_, v)| v.to_owned())
             })
             .collect();
-        let outcome = (|| -> Result<(crate::metrics::Metrics, f64), String> {
-            let scn = crate::scenario::load(source, &sets).map_err(|e| e.to_string())?;
-            let result =
-                crate::run::run(&scn, &mut crate::progress::Silent).map_err(|e| e.to_string())?;
+        let outcome = (|| -> Result<SweepOutcome, SweepRunError> {
+            let scn = crate::scenario::load(source, &sets)?;
+            let result = crate::run::run(&scn, &mut crate::progress::Silent)?;
             if let Some(dir) = series_dir {
-                result
-                    .write(&dir.join(format!("run-{:04}", k + 1)))
-                    .map_err(|e| e.to_string())?;
+                result.write(&dir.join(format!("run-{:04}", k + 1)))?;
             }
-            Ok((result.metrics, result.wall_s))
+            Ok(SweepOutcome {
+                metrics: result.metrics,
+                wall_s: result.wall_s,
+            })
         })();
         tick();
         SweepRow {
@@ -372,46 +423,23 @@ pub fn run_sweep(
     Ok(pool.install(|| selected.par_iter().map(|&k| one(k)).collect()))
 }
 
-/// Columns of `sweep.csv` after `run` and the varied keys.
-pub const METRIC_COLUMNS: [&str; 7] = [
-    "peak_tip_deflection_m",
-    "rms_tip_deflection_m",
-    "settling_time_s",
-    "final_hub_angle_rad",
-    "dominant_frequency_hz",
-    "min_damping_ratio",
-    "wall_s",
-];
-
-/// Write `sweep.csv`: `run`, one column per varied key, the metrics, and `error` (empty for
-/// a run that succeeded; the metrics are empty for one that failed).
-pub fn write_sweep_csv(
-    path: &std::path::Path,
-    keys: &[String],
-    rows: &[SweepRow],
-) -> Result<(), crate::output::OutputError> {
-    use crate::output::fmt_num;
-    crate::output::write_atomic(path, |w| {
+/// Write `sweep.csv` ([`columns::sweep_header`]): `run`, one column per varied key, the
+/// metrics, and `error` (empty for a run that succeeded; the metrics are empty for one that
+/// failed, and a metric that never happens, such as a settling time, is empty too).
+///
+/// # Errors
+/// [`OutputError::Io`] if the file cannot be written.
+pub fn write_sweep_csv(path: &Path, keys: &[String], rows: &[SweepRow]) -> Result<(), OutputError> {
+    write_atomic(path, |w| {
         let mut wtr = csv::Writer::from_writer(w);
-        let mut header = vec!["run".to_owned()];
-        header.extend(keys.iter().cloned());
-        header.extend(METRIC_COLUMNS.iter().map(|s| s.to_string()));
-        header.push("error".to_owned());
-        wtr.write_record(&header)?;
+        wtr.write_record(columns::sweep_header(keys))?;
         for r in rows {
             let mut rec = vec![r.run.to_string()];
             rec.extend(r.values.iter().cloned());
             match &r.outcome {
-                Ok((m, wall)) => {
-                    for x in [
-                        m.peak_tip_deflection_m,
-                        m.rms_tip_deflection_m,
-                        m.settling_time_s,
-                        m.final_hub_angle_rad,
-                        m.dominant_frequency_hz,
-                        m.min_damping_ratio,
-                        *wall,
-                    ] {
+                Ok(outcome) => {
+                    for c in &columns::SWEEP_METRICS {
+                        let x = outcome.value(c).unwrap_or(f64::NAN);
                         rec.push(if x.is_finite() {
                             fmt_num(x)
                         } else {
@@ -421,8 +449,11 @@ pub fn write_sweep_csv(
                     rec.push(String::new());
                 }
                 Err(e) => {
-                    rec.extend(std::iter::repeat_n(String::new(), METRIC_COLUMNS.len()));
-                    rec.push(e.replace('\n', " "));
+                    rec.extend(std::iter::repeat_n(
+                        String::new(),
+                        columns::SWEEP_METRICS.len(),
+                    ));
+                    rec.push(e.to_string().replace('\n', " "));
                 }
             }
             wtr.write_record(&rec)?;

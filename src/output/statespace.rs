@@ -7,6 +7,13 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
+use super::columns::{
+    self,
+    statespace::{
+        self as names, COMMENSURATE_OUTPUTS, MODAL_COORDINATE_UNIT, MODAL_RATE_UNIT, ODE_OUTPUTS,
+        TAU,
+    },
+};
 use super::{fmt_num, write_atomic, OutputError};
 use crate::model::eb_fractional::CommensurateStateSpace;
 use crate::model::timoshenko_kv::LinearStateSpace;
@@ -80,19 +87,17 @@ impl StateSpaceExport {
             .iter()
             .map(|n| {
                 let u = if n.starts_with('q') {
-                    "rad (modal coordinate, scaled to modal mass J)".to_owned()
+                    MODAL_COORDINATE_UNIT.to_owned()
                 } else if n.starts_with("dq") {
-                    "rad/s".to_owned()
+                    MODAL_RATE_UNIT.to_owned()
                 } else {
                     let p = n.trim_start_matches("D^").split(' ').next().unwrap_or("");
                     format!("rad/s^{p}")
                 };
                 (n.clone(), u)
             })
-            .chain([
-                ("tau".to_owned(), "N m (motor torque)".to_owned()),
-                ("tip_position".to_owned(), "m".to_owned()),
-            ])
+            .chain(names::units(&[TAU]))
+            .chain(names::units(&COMMENSURATE_OUTPUTS))
             .collect();
         StateSpaceExport {
             scenario: scenario.to_owned(),
@@ -111,8 +116,11 @@ impl StateSpaceExport {
                 NamedMatrix::row("c", &ss.c),
             ],
             states: ss.state_names.clone(),
-            inputs: vec!["tau".to_owned()],
-            outputs: vec!["tip_position".to_owned()],
+            inputs: vec![TAU.name.to_owned()],
+            outputs: columns::names(&COMMENSURATE_OUTPUTS)
+                .into_iter()
+                .map(str::to_owned)
+                .collect(),
             units,
         }
     }
@@ -129,19 +137,15 @@ impl StateSpaceExport {
             .enumerate()
             .map(|(k, name)| {
                 let u = if k < n {
-                    "rad (modal coordinate, scaled to modal mass J)"
+                    MODAL_COORDINATE_UNIT
                 } else {
-                    "rad/s"
+                    MODAL_RATE_UNIT
                 };
                 (name.clone(), u.to_owned())
             })
             .collect();
-        units.extend([
-            ("tau".to_owned(), "N m (motor torque)".to_owned()),
-            ("hub_angle".to_owned(), "rad".to_owned()),
-            ("tip_position".to_owned(), "m".to_owned()),
-            ("tip_deflection".to_owned(), "m".to_owned()),
-        ]);
+        units.extend(names::units(&[TAU]));
+        units.extend(names::units(&ODE_OUTPUTS));
         let mut matrices = vec![
             NamedMatrix::from_matrix("A", &ss.a),
             NamedMatrix::column("B", &ss.b),

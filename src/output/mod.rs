@@ -3,9 +3,16 @@
 //! truncated file; numbers are written in Rust's shortest round-trip form (`{:?}`), so they read
 //! back exactly.
 
+pub mod columns;
+pub mod format;
+pub mod records;
+pub mod run_files;
 pub mod statespace;
 
+pub use columns::Column;
+
 use std::io::{BufWriter, Write};
+
 use std::path::{Path, PathBuf};
 
 /// Errors of writing outputs.
@@ -19,6 +26,12 @@ pub enum OutputError {
         /// The OS error.
         reason: String,
     },
+    /// Drawing a plot.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
+    /// Serialising JSON.
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
@@ -96,49 +109,51 @@ pub fn fmt_num(x: f64) -> String {
     format!("{x:?}")
 }
 
-/// A table of named columns of numbers, written as CSV with a header row.
+/// A table of named columns of numbers (a time series, a shape table), written as CSV with a
+/// header row by [`format::csv::write_table`].
 #[derive(Clone, Debug, Default)]
 pub struct Table {
     /// Column names.
     pub header: Vec<String>,
     /// Rows, each as long as the header.
     pub rows: Vec<Vec<f64>>,
+    /// Indices of the columns written as integers.
+    pub integer_columns: Vec<usize>,
 }
 
 impl Table {
-    /// A table with these column names.
+    /// A table with these column names, all real-valued.
     pub fn new<S: Into<String>>(header: impl IntoIterator<Item = S>) -> Self {
         Table {
             header: header.into_iter().map(Into::into).collect(),
             rows: Vec::new(),
+            integer_columns: Vec::new(),
         }
     }
 
-    /// Write as CSV to `w`. Integral columns listed in `integer_columns` are written as integers.
-    pub fn write_csv(&self, w: &mut dyn Write, integer_columns: &[usize]) -> std::io::Result<()> {
-        writeln!(w, "{}", self.header.join(","))?;
-        let mut line = String::new();
-        for row in &self.rows {
-            line.clear();
-            for (j, x) in row.iter().enumerate() {
-                if j > 0 {
-                    line.push(',');
-                }
-                if integer_columns.contains(&j) {
-                    line.push_str(&format!("{}", *x as i64));
-                } else {
-                    line.push_str(&fmt_num(*x));
-                }
-            }
-            line.push('\n');
-            w.write_all(line.as_bytes())?;
+    /// A table of these columns (names and integer columns from their definitions).
+    pub fn of(columns: &[Column]) -> Self {
+        Table {
+            integer_columns: (0..columns.len()).filter(|&j| columns[j].integer).collect(),
+            ..Table::new(columns::names(columns))
         }
-        Ok(())
+    }
+
+    /// Position of the column called `name`.
+    pub fn position(&self, name: &str) -> Option<usize> {
+        self.header.iter().position(|h| h == name)
+    }
+
+    /// The values of the column `column`, empty if the table has no such column.
+    pub fn column(&self, column: &Column) -> Vec<f64> {
+        self.position(column.name)
+            .map(|j| self.rows.iter().map(|r| r[j]).collect())
+            .unwrap_or_default()
     }
 
     /// Write as CSV atomically to `path`.
-    pub fn save(&self, path: &Path, integer_columns: &[usize]) -> Result<(), OutputError> {
-        write_atomic(path, |w| self.write_csv(w, integer_columns))
+    pub fn save(&self, path: &Path) -> Result<(), OutputError> {
+        write_atomic(path, |w| format::csv::write_table(w, self))
     }
 }
 
@@ -158,9 +173,9 @@ mod tests {
     fn atomic_write_leaves_no_temporary() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.csv");
-        let mut t = Table::new(["mode", "x"]);
+        let mut t = Table::of(&[Column::integer("mode", ""), Column::real("x", "")]);
         t.rows.push(vec![0.0, 0.5]);
-        t.save(&p, &[0]).unwrap();
+        t.save(&p).unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "mode,x\n0,0.5\n");
         let failing = write_atomic(&dir.path().join("b.csv"), |w| {
             w.write_all(b"partial")?;

@@ -1,0 +1,252 @@
+//! Every column set of SPEC.md "Output files", defined once: `tip.csv`, `modal.csv`,
+//! `modes.csv`, `poles.csv`, `sweep.csv`, `frf.csv`, the `--shapes` file, the extra column of
+//! `modes --spin`, and the input, output and unit names of `flexlink statespace`.
+//!
+//! A column is its name (the CSV header, the JSON key), its unit or meaning, and whether its
+//! values are integers. Readers (the metrics, the plots) find a column by its name through these
+//! definitions, never by position. To add a column (SPEC.md's sensor columns `root_strain,
+//! tip_acceleration_m_s2, tip_x_m, tip_y_m` of `tip.csv`), add it here, to the set's row type,
+//! and where the value is computed.
+
+/// One output column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Column {
+    /// Header name in CSV, key in JSON.
+    pub name: &'static str,
+    /// Unit, or what the column is where it has no unit.
+    pub unit: &'static str,
+    /// Written as an integer (`0`, not `0.0`).
+    pub integer: bool,
+}
+
+impl Column {
+    /// A real-valued column.
+    pub const fn real(name: &'static str, unit: &'static str) -> Self {
+        Column {
+            name,
+            unit,
+            integer: false,
+        }
+    }
+    /// An integer column (a row number).
+    pub const fn integer(name: &'static str, unit: &'static str) -> Self {
+        Column {
+            name,
+            unit,
+            integer: true,
+        }
+    }
+}
+
+/// The names of a column set, in order.
+pub fn names(columns: &[Column]) -> Vec<&'static str> {
+    columns.iter().map(|c| c.name).collect()
+}
+
+/// `tip.csv` (SPEC.md): the sampled outputs of a run.
+pub mod tip {
+    use super::Column;
+
+    /// Sample time.
+    pub const TIME: Column = Column::real("time_s", "s");
+    /// Hub angle `theta`.
+    pub const HUB_ANGLE: Column = Column::real("hub_angle_rad", "rad");
+    /// Hub rate `dtheta/dt`.
+    pub const HUB_RATE: Column = Column::real("hub_rate_rad_s", "rad/s");
+    /// Tip position `w(L, t)` in the inertial frame.
+    pub const TIP_POSITION: Column = Column::real("tip_position_m", "m");
+    /// Tip deflection `w(L, t) - L theta(t)`.
+    pub const TIP_DEFLECTION: Column = Column::real("tip_deflection_m", "m");
+    /// Motor torque (N m) or prescribed hub angle (rad, clamped hub).
+    pub const INPUT: Column = Column::real("input", "N m, or rad for a prescribed hub angle");
+    /// Joint torque `T_j` (the motor torque the motion needs, clamped hub).
+    pub const JOINT_TORQUE: Column = Column::real("joint_torque_nm", "N m");
+
+    /// The columns of `tip.csv`, in order.
+    pub const COLUMNS: [Column; 7] = [
+        TIME,
+        HUB_ANGLE,
+        HUB_RATE,
+        TIP_POSITION,
+        TIP_DEFLECTION,
+        INPUT,
+        JOINT_TORQUE,
+    ];
+
+    /// One row of `tip.csv`, one field per column of [`COLUMNS`].
+    #[derive(Clone, Copy, Debug, PartialEq)]
+    pub struct TipRow {
+        /// [`TIME`].
+        pub time_s: f64,
+        /// [`HUB_ANGLE`].
+        pub hub_angle_rad: f64,
+        /// [`HUB_RATE`].
+        pub hub_rate_rad_s: f64,
+        /// [`TIP_POSITION`].
+        pub tip_position_m: f64,
+        /// [`TIP_DEFLECTION`].
+        pub tip_deflection_m: f64,
+        /// [`INPUT`].
+        pub input: f64,
+        /// [`JOINT_TORQUE`].
+        pub joint_torque_nm: f64,
+    }
+
+    impl TipRow {
+        /// The values in the order of [`COLUMNS`].
+        pub fn values(&self) -> Vec<f64> {
+            vec![
+                self.time_s,
+                self.hub_angle_rad,
+                self.hub_rate_rad_s,
+                self.tip_position_m,
+                self.tip_deflection_m,
+                self.input,
+                self.joint_torque_nm,
+            ]
+        }
+    }
+}
+
+/// `modal.csv`: `time_s, q0, ..., q(n-1), dq0, ..., dq(n-1)` for `n` modal coordinates.
+pub fn modal_header(n: usize) -> Vec<String> {
+    let mut header = vec![tip::TIME.name.to_owned()];
+    header.extend((0..n).map(|i| format!("q{i}")));
+    header.extend((0..n).map(|i| format!("dq{i}")));
+    header
+}
+
+/// The `--shapes` file: `x_m, phi0, psi0, phi1, psi1, ...` for `n` modes.
+pub fn shapes_header(n: usize) -> Vec<String> {
+    let mut header = vec![SHAPE_X.name.to_owned()];
+    for i in 0..n {
+        header.push(format!("phi{i}"));
+        header.push(format!("psi{i}"));
+    }
+    header
+}
+
+/// Position along the link in the `--shapes` file.
+pub const SHAPE_X: Column = Column::real("x_m", "m");
+
+/// `modes.csv` (and `flexlink modes`): the mode basis.
+pub const MODES: [Column; 5] = [
+    Column::integer("mode", "index, 0 the rigid mode where there is one"),
+    Column::real("lambda_per_m", "1/m"),
+    Column::real("lambda_l", "1"),
+    Column::real("omega_rad_s", "rad/s"),
+    Column::real("frequency_hz", "Hz"),
+];
+
+/// The extra column of `modes --spin`: `omega^2`, negative for a divergent mode.
+pub const OMEGA_SQUARED: Column = Column::real("omega_squared_rad2_s2", "rad^2/s^2");
+
+/// Whether a spinning mode is stable (`omega^2 >= 0`), JSON of `modes --spin` only (a truth
+/// value, neither real nor integer).
+pub const STABLE: Column = Column::real("stable", "true or false");
+
+/// The dimensionless frequency `omega sqrt(rho A L^4/(E I))` of a spinning mode, in the table
+/// of `modes --spin` only.
+pub const SCALED_FREQUENCY: Column = Column::real("omega_scaled", "omega sqrt(rho A L^4/(E I)), 1");
+
+/// `poles.csv` (and `modes --poles`): the closed-loop poles.
+pub const POLES: [Column; 5] = [
+    Column::integer("index", "index"),
+    Column::real("real_per_s", "1/s"),
+    Column::real("imag_rad_s", "rad/s"),
+    Column::real("frequency_hz", "Hz"),
+    Column::real("damping_ratio", "1"),
+];
+
+/// `frf.csv`: tip position over motor torque.
+pub const FRF: [Column; 3] = [
+    Column::real("frequency_hz", "Hz"),
+    Column::real("magnitude_db", "dB re 1 m/(N m)"),
+    Column::real("phase_deg", "degree, unwrapped"),
+];
+
+/// `sweep.csv`: the first column, then one per varied key (named by the key), then
+/// [`SWEEP_METRICS`], then [`SWEEP_ERROR`].
+pub const SWEEP_RUN: Column = Column::integer("run", "1-based over the whole sweep");
+
+/// The metric columns of `sweep.csv` (README "Metrics") and the run's wall time.
+pub const SWEEP_METRICS: [Column; 7] = [
+    Column::real("peak_tip_deflection_m", "m"),
+    Column::real("rms_tip_deflection_m", "m"),
+    Column::real("settling_time_s", "s, empty if the hub never settles"),
+    Column::real("final_hub_angle_rad", "rad"),
+    Column::real("dominant_frequency_hz", "Hz"),
+    Column::real("min_damping_ratio", "1, empty where poles are not computed"),
+    Column::real("wall_s", "s"),
+];
+
+/// The last column of `sweep.csv`: the error of a run that failed, empty otherwise.
+pub const SWEEP_ERROR: Column = Column::real("error", "text");
+
+/// `sweep.csv`'s header for the varied `keys`.
+pub fn sweep_header(keys: &[String]) -> Vec<String> {
+    let mut header = vec![SWEEP_RUN.name.to_owned()];
+    header.extend(keys.iter().cloned());
+    header.extend(SWEEP_METRICS.iter().map(|c| c.name.to_owned()));
+    header.push(SWEEP_ERROR.name.to_owned());
+    header
+}
+
+/// Names and units of `flexlink statespace` (SPEC.md): the input and the outputs.
+pub mod statespace {
+    use super::Column;
+
+    /// The input: motor torque.
+    pub const TAU: Column = Column::real("tau", "N m (motor torque)");
+    /// The hub angle output.
+    pub const HUB_ANGLE: Column = Column::real("hub_angle", "rad");
+    /// The tip position output.
+    pub const TIP_POSITION: Column = Column::real("tip_position", "m");
+    /// The tip deflection output.
+    pub const TIP_DEFLECTION: Column = Column::real("tip_deflection", "m");
+    /// Outputs of the commensurate eb-fractional form.
+    pub const COMMENSURATE_OUTPUTS: [Column; 1] = [TIP_POSITION];
+    /// Outputs of the timoshenko-kv ODE form.
+    pub const ODE_OUTPUTS: [Column; 3] = [HUB_ANGLE, TIP_POSITION, TIP_DEFLECTION];
+    /// Unit of a modal coordinate `q_i`.
+    pub const MODAL_COORDINATE_UNIT: &str = "rad (modal coordinate, scaled to modal mass J)";
+    /// Unit of a modal rate `dq_i`.
+    pub const MODAL_RATE_UNIT: &str = "rad/s";
+
+    /// `(name, unit)` pairs of columns.
+    pub fn units(columns: &[Column]) -> Vec<(String, String)> {
+        columns
+            .iter()
+            .map(|c| (c.name.to_owned(), c.unit.to_owned()))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tip_row_values_follow_the_columns() {
+        let r = tip::TipRow {
+            time_s: 0.0,
+            hub_angle_rad: 1.0,
+            hub_rate_rad_s: 2.0,
+            tip_position_m: 3.0,
+            tip_deflection_m: 4.0,
+            input: 5.0,
+            joint_torque_nm: 6.0,
+        };
+        assert_eq!(r.values().len(), tip::COLUMNS.len());
+        assert_eq!(r.values()[4], 4.0);
+        assert_eq!(tip::COLUMNS[4], tip::TIP_DEFLECTION);
+    }
+
+    #[test]
+    fn headers() {
+        assert_eq!(modal_header(2), ["time_s", "q0", "q1", "dq0", "dq1"]);
+        assert_eq!(shapes_header(1), ["x_m", "phi0", "psi0"]);
+        assert_eq!(sweep_header(&["a".into()])[..2], ["run", "a"]);
+        assert_eq!(sweep_header(&[]).last().map(String::as_str), Some("error"));
+    }
+}

@@ -1,0 +1,186 @@
+//! One formatter per format (as hyperfine's exporters): a command builds a [`Listing`], typed
+//! rows of the columns of [`crate::output::columns`] with the facts around them, and
+//! [`Format::render`] turns it into an aligned table ([`table`]), CSV ([`csv`]) or one JSON
+//! object ([`json`]). No formatter knows which command it prints.
+
+pub mod csv;
+pub mod json;
+pub mod table;
+
+use super::{Column, OutputError};
+
+/// One value of a row.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Cell {
+    /// An integer (a row number).
+    Int(i64),
+    /// A number, written in shortest round-trip form (JSON `null` if not finite).
+    Num(f64),
+    /// A truth value.
+    Bool(bool),
+    /// No value: empty in CSV, `null` in JSON.
+    Empty,
+}
+
+impl Cell {
+    /// A number, or [`Cell::Empty`] where it is not finite.
+    pub fn finite(x: f64) -> Cell {
+        if x.is_finite() {
+            Cell::Num(x)
+        } else {
+            Cell::Empty
+        }
+    }
+}
+
+/// How a field shows in the aligned table: right-aligned in `width` characters, numbers with
+/// `precision` decimals, headed by `label` (the column's name if `None`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableStyle {
+    /// Header text, if not the column name.
+    pub label: Option<&'static str>,
+    /// Width of the field.
+    pub width: usize,
+    /// Decimals of a number.
+    pub precision: usize,
+}
+
+/// A column of a listing and the formats that show it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Field {
+    /// The column (CSV header, JSON key).
+    pub column: Column,
+    /// Its style in the table format, `None` to leave it out of the table.
+    pub table: Option<TableStyle>,
+    /// Shown in CSV.
+    pub csv: bool,
+    /// Shown in JSON.
+    pub json: bool,
+}
+
+impl Field {
+    /// A field of every format, `width` wide with `precision` decimals in the table.
+    pub const fn all(column: Column, width: usize, precision: usize) -> Self {
+        Field {
+            column,
+            table: Some(TableStyle {
+                label: None,
+                width,
+                precision,
+            }),
+            csv: true,
+            json: true,
+        }
+    }
+    /// Leave the field out of the table.
+    pub const fn no_table(mut self) -> Self {
+        self.table = None;
+        self
+    }
+    /// Leave the field out of CSV.
+    pub const fn no_csv(mut self) -> Self {
+        self.csv = false;
+        self
+    }
+    /// Leave the field out of JSON.
+    pub const fn no_json(mut self) -> Self {
+        self.json = false;
+        self
+    }
+    /// Head the field by `label` in the table.
+    pub const fn labelled(mut self, label: &'static str) -> Self {
+        if let Some(t) = &mut self.table {
+            t.label = Some(label);
+        }
+        self
+    }
+}
+
+/// One row of a listing: a cell per field; `note`, where given, replaces every cell but the
+/// first in the table format (a divergent mode, for example).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// One cell per field of the listing.
+    pub cells: Vec<Cell>,
+    /// The table's text for this row after its first cell.
+    pub note: Option<String>,
+}
+
+impl From<Vec<Cell>> for Row {
+    fn from(cells: Vec<Cell>) -> Self {
+        Row { cells, note: None }
+    }
+}
+
+/// What a command prints: rows of fields, and the facts around them.
+#[derive(Clone, Debug, Default)]
+pub struct Listing {
+    /// The fields, in order.
+    pub fields: Vec<Field>,
+    /// The rows.
+    pub rows: Vec<Row>,
+    /// Text above the table (table format only).
+    pub heading: String,
+    /// Text below the table (table format only).
+    pub footer: String,
+    /// Top-level keys of the JSON object besides the rows.
+    pub facts: serde_json::Map<String, serde_json::Value>,
+    /// JSON key of the array of rows.
+    pub rows_key: &'static str,
+}
+
+impl Listing {
+    /// A listing of `fields` with `rows`, the JSON array under `rows_key`.
+    pub fn new(fields: Vec<Field>, rows: Vec<Row>, rows_key: &'static str) -> Self {
+        Listing {
+            fields,
+            rows,
+            rows_key,
+            ..Listing::default()
+        }
+    }
+    /// Add a JSON fact.
+    pub fn fact(mut self, key: &str, value: impl Into<serde_json::Value>) -> Self {
+        self.facts.insert(key.to_owned(), value.into());
+        self
+    }
+}
+
+/// An exporter of a listing in one format.
+pub trait Exporter {
+    /// The listing as text.
+    ///
+    /// # Errors
+    /// [`OutputError::Json`] if serialising fails.
+    fn render(&self, listing: &Listing) -> Result<String, OutputError>;
+}
+
+/// The formats of a listing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Format {
+    /// Aligned table with the facts ([`table::TableExporter`]).
+    Table,
+    /// CSV, header row first, nothing else ([`csv::CsvExporter`]).
+    Csv,
+    /// One JSON object ([`json::JsonExporter`]).
+    Json,
+}
+
+impl Format {
+    /// The exporter of this format.
+    pub fn exporter(self) -> &'static dyn Exporter {
+        match self {
+            Format::Table => &table::TableExporter,
+            Format::Csv => &csv::CsvExporter,
+            Format::Json => &json::JsonExporter,
+        }
+    }
+
+    /// Render `listing` in this format.
+    ///
+    /// # Errors
+    /// As [`Exporter::render`].
+    pub fn render(self, listing: &Listing) -> Result<String, OutputError> {
+        self.exporter().render(listing)
+    }
+}

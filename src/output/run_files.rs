@@ -1,0 +1,211 @@
+//! The files of one run (SPEC.md "Output files"): `tip.csv` and `modal.csv` from a trajectory,
+//! the metrics read from `tip.csv` by column name, `summary.json`, and the writing of the whole
+//! set (`tip.csv, modal.csv, modes.csv, poles.csv, scenario.toml, summary.json`) and of the plots.
+//!
+//! Nothing is written until the whole run has succeeded; each file is then written atomically.
+
+use std::path::Path;
+
+use super::columns::tip::{self, TipRow};
+use super::columns::{self};
+use super::format::csv::CsvExporter;
+use super::format::Exporter;
+use super::records::{self, listing, ModeRecord, PoleRecord};
+use super::{create_dir, write_atomic, OutputError, Table};
+use crate::beam::RootBoundary;
+use crate::integrate::nonlinear::RotatingTrajectory;
+use crate::integrate::Trajectory;
+use crate::metrics::{self, Metrics};
+use crate::model::eb_fractional::{EbFractionalModel, Pole};
+use crate::model::timoshenko_kv::TimoshenkoKvModel;
+use crate::run::RunResult;
+use crate::scenario::Scenario;
+
+/// A `tip.csv` table of typed rows.
+pub fn tip_table(rows: impl IntoIterator<Item = TipRow>) -> Table {
+    let mut t = Table::of(&tip::COLUMNS);
+    t.rows.extend(rows.into_iter().map(|r| r.values()));
+    t
+}
+
+/// `tip.csv` and `modal.csv` of an eb-fractional trajectory (MODEL.md section 2): hub angle
+/// `theta = sum b_i q_i`, hub rate `sum b_i dq_i`, tip position `w(L) = sum Phi_i(L) q_i`,
+/// tip deflection `w(L) - L theta`.
+pub fn tables(model: &EbFractionalModel, traj: &Trajectory) -> (Table, Table) {
+    series_tables(
+        traj,
+        model.length,
+        |q| model.hub_angle(q),
+        |q| model.tip_position(q),
+    )
+}
+
+/// `tip.csv` and `modal.csv` of a timoshenko-kv trajectory (MODEL.md section 3), the same
+/// columns: `theta = sum Psi_i(0) q_i`, hub rate `sum Psi_i(0) dq_i`, `w(L) = sum Phi_i(L) q_i`,
+/// tip deflection `w(L) - L theta`.
+pub fn timoshenko_tables(model: &TimoshenkoKvModel, traj: &Trajectory) -> (Table, Table) {
+    series_tables(
+        traj,
+        model.length,
+        |q| model.hub_angle(q),
+        |q| model.tip_position(q),
+    )
+}
+
+/// `tip.csv` and `modal.csv` of a rotating-frame trajectory (MODEL.md section 3): the
+/// stepper's own outputs; for a clamped hub `input` is the prescribed hub angle and
+/// `joint_torque_nm` the motor torque the motion needs. `modal.csv` holds `q = [eta,
+/// delta_1..]` (pinned) or `delta` (clamped).
+pub fn rotating_tables(rt: &RotatingTrajectory, root: RootBoundary) -> (Table, Table) {
+    let clamped = root == RootBoundary::Clamped;
+    let tip = tip_table((0..rt.time.len()).map(|k| TipRow {
+        time_s: rt.time[k],
+        hub_angle_rad: rt.hub_angle[k],
+        hub_rate_rad_s: rt.hub_rate[k],
+        tip_position_m: rt.tip_position[k],
+        tip_deflection_m: rt.tip_deflection[k],
+        input: rt.input[k],
+        joint_torque_nm: if clamped {
+            rt.motor_torque[k]
+        } else {
+            rt.joint_torque[k]
+        },
+    }));
+    (tip, modal_table(&rt.to_trajectory(root)))
+}
+
+/// `modal.csv`: `time_s, q0.., dq0..` of a trajectory.
+pub fn modal_table(traj: &Trajectory) -> Table {
+    let n = traj.q.first().map_or(0, Vec::len);
+    let mut modal = Table::new(columns::modal_header(n));
+    for k in 0..traj.time.len() {
+        let mut row = Vec::with_capacity(2 * n + 1);
+        row.push(traj.time[k]);
+        row.extend_from_slice(&traj.q[k]);
+        row.extend_from_slice(&traj.dq[k]);
+        modal.rows.push(row);
+    }
+    modal
+}
+
+/// `tip.csv` and `modal.csv` of a linear modal trajectory: hub angle `theta(q)` (linear in `q`,
+/// so the hub rate is `theta(dq)`), tip position `w(L) = tip(q)`, tip deflection
+/// `w(L) - L theta`.
+pub fn series_tables(
+    traj: &Trajectory,
+    length: f64,
+    theta: impl Fn(&[f64]) -> f64,
+    tip_of: impl Fn(&[f64]) -> f64,
+) -> (Table, Table) {
+    let tip = tip_table((0..traj.time.len()).map(|k| {
+        let (q, dq) = (&traj.q[k], &traj.dq[k]);
+        let th = theta(q);
+        let w = tip_of(q);
+        TipRow {
+            time_s: traj.time[k],
+            hub_angle_rad: th,
+            hub_rate_rad_s: theta(dq),
+            tip_position_m: w,
+            tip_deflection_m: w - length * th,
+            input: traj.input[k],
+            joint_torque_nm: traj.joint_torque[k],
+        }
+    }));
+    (tip, modal_table(traj))
+}
+
+/// The metrics of a run from its `tip.csv` table, its columns found by name (README
+/// "Metrics"): peak and RMS tip deflection, 2% settling time and final value of the hub angle,
+/// dominant frequency of the tip deflection (sampled every `step * every`), and the smallest
+/// damping ratio `-Re s/|s|` of the poles away from the origin (NaN without poles).
+pub fn run_metrics(scn: &Scenario, tip: &Table, poles: Option<&[Pole]>) -> Metrics {
+    let time = tip.column(&tip::TIME);
+    let hub = tip.column(&tip::HUB_ANGLE);
+    let defl = tip.column(&tip::TIP_DEFLECTION);
+    let dt = scn.simulation.step * scn.output.every as f64;
+    Metrics {
+        peak_tip_deflection_m: metrics::peak_abs(&defl),
+        rms_tip_deflection_m: metrics::rms(&defl),
+        settling_time_s: metrics::settling_time(&time, &hub),
+        final_hub_angle_rad: hub.last().copied().unwrap_or(0.0),
+        dominant_frequency_hz: metrics::dominant_frequency(&defl, dt),
+        min_damping_ratio: poles.map_or(f64::NAN, |p| {
+            p.iter()
+                .filter(|p| p.s.norm() > 1e-9)
+                .map(|p| p.damping_ratio())
+                .fold(f64::INFINITY, f64::min)
+        }),
+    }
+}
+
+/// Write `text` atomically to `path`.
+fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
+    write_atomic(path, |w| w.write_all(text.as_bytes()))
+}
+
+impl RunResult {
+    /// `summary.json`.
+    pub fn summary(&self) -> serde_json::Value {
+        let m = &self.metrics;
+        let finite = |x: f64| {
+            if x.is_finite() {
+                serde_json::json!(x)
+            } else {
+                serde_json::Value::Null
+            }
+        };
+        serde_json::json!({
+            "flexlink_version": env!("CARGO_PKG_VERSION"),
+            "scenario": self.scenario.name,
+            "model": self.scenario.model.name(),
+            "method": self.method,
+            "history": self.scenario.simulation.history.name(),
+            "step_s": self.scenario.simulation.step,
+            "steps": self.steps,
+            "wall_time_s": self.wall_s,
+            "modal_mass_kg_m2": self.modes.modal_mass,
+            "poles_computed": self.poles.is_some(),
+            "metrics": {
+                "peak_tip_deflection_m": m.peak_tip_deflection_m,
+                "rms_tip_deflection_m": m.rms_tip_deflection_m,
+                "settling_time_s": m.settling_time_s,
+                "final_hub_angle_rad": m.final_hub_angle_rad,
+                "dominant_frequency_hz": m.dominant_frequency_hz,
+                "min_damping_ratio": finite(m.min_damping_ratio),
+            }
+        })
+    }
+
+    /// Write `tip.svg` (tip position, tip deflection and hub angle over time) and `modes.svg`
+    /// (the mode shapes) into `dir`.
+    ///
+    /// # Errors
+    /// [`OutputError::Plot`] if a plot cannot be drawn, [`OutputError::Io`] if it cannot be
+    /// written.
+    pub fn write_plots(&self, dir: &Path) -> Result<(), OutputError> {
+        let title = &self.scenario.name;
+        let tip = crate::plot::tip_svg(&self.tip, title)?;
+        let shapes = records::shape_table(&self.modes, 201);
+        let modes = crate::plot::modes_svg(&shapes, title)?;
+        write_text(&dir.join("tip.svg"), &tip)?;
+        write_text(&dir.join("modes.svg"), &modes)
+    }
+
+    /// Write every output file into `dir` (created if needed).
+    ///
+    /// # Errors
+    /// [`OutputError`] for the first file that cannot be written.
+    pub fn write(&self, dir: &Path) -> Result<(), OutputError> {
+        create_dir(dir)?;
+        self.tip.save(&dir.join("tip.csv"))?;
+        self.modal.save(&dir.join("modal.csv"))?;
+        let modes = listing(&ModeRecord::of(&self.modes), "modes");
+        write_text(&dir.join("modes.csv"), &CsvExporter.render(&modes)?)?;
+        let poles = PoleRecord::of(self.poles.as_deref().unwrap_or(&[]));
+        let poles = listing(&poles, "poles");
+        write_text(&dir.join("poles.csv"), &CsvExporter.render(&poles)?)?;
+        write_text(&dir.join("scenario.toml"), &self.scenario.to_toml())?;
+        let summary = serde_json::to_string_pretty(&self.summary())? + "\n";
+        write_text(&dir.join("summary.json"), &summary)
+    }
+}
