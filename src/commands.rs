@@ -639,21 +639,14 @@ fn sweep(
                     .collect()
             })
             .collect();
+        // the plotted metric, by its column of sweep.csv
+        let plotted = &flexlink::output::columns::SWEEP_METRICS[0];
         let metric: Vec<f64> = rows
             .iter()
-            .map(|r| {
-                r.outcome
-                    .as_ref()
-                    .map_or(f64::NAN, |o| o.metrics.peak_tip_deflection_m)
-            })
+            .map(|r| r.outcome.as_ref().ok().and_then(|o| o.value(plotted)))
+            .map(|v| v.unwrap_or(f64::NAN))
             .collect();
-        let svg = flexlink::plot::sweep_svg(
-            &keys,
-            &values,
-            "peak_tip_deflection_m",
-            &metric,
-            &base.name,
-        )?;
+        let svg = flexlink::plot::sweep_svg(&keys, &values, plotted.name, &metric, &base.name)?;
         let svg_name = name.replace(".csv", ".svg");
         output::write_atomic(&dir.join(svg_name), |w| w.write_all(svg.as_bytes()))?;
     }

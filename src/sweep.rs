@@ -279,6 +279,24 @@ mod tests {
     }
 
     #[test]
+    fn every_metric_column_has_a_value() {
+        let m = Metrics {
+            peak_tip_deflection_m: 1.0,
+            rms_tip_deflection_m: 2.0,
+            settling_time_s: 3.0,
+            final_hub_angle_rad: 4.0,
+            dominant_frequency_hz: 5.0,
+            min_damping_ratio: 6.0,
+        };
+        let o = SweepOutcome {
+            metrics: m,
+            wall_s: 7.0,
+        };
+        let values: Vec<Option<f64>> = columns::SWEEP_METRICS.iter().map(|c| o.value(c)).collect();
+        assert_eq!(values, (1..=7).map(|k| Some(k as f64)).collect::<Vec<_>>());
+    }
+
+    #[test]
     fn bad_ranges() {
         for a in [
             "x", "=1,2", "x=1:2", "x=1:0:1", "x=0:1:0", "x=a:b:c", "x=1,,2",

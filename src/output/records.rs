@@ -3,12 +3,12 @@
 //! modes of a spinning link (`modes --spin`); and the numeric tables of the `--shapes` file and
 //! `frf.csv`.
 
-use super::columns::{self, MODES, POLES};
+use super::columns::{self, Column, MODES, POLES};
 use super::format::{Cell, Field, Listing, Row};
 use super::Table;
 use crate::beam::Link;
 use crate::model::eb_fractional::Pole;
-use crate::modes::ModeSet;
+use crate::modes::{Mode, ModeSet};
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
@@ -36,107 +36,95 @@ pub fn listing<R: Record>(records: &[R], rows_key: &'static str) -> Listing {
     Listing::new(R::FIELDS.to_vec(), rows, rows_key)
 }
 
-/// One row of `modes.csv`: mode `i`, `lambda = (rho A omega^2/(E I))^(1/4)`, `lambda L`,
-/// `omega` and `omega / 2 pi` (MODEL.md section 1); row 0 the rigid mode where there is one.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ModeRecord {
-    /// Mode index.
-    pub mode: usize,
+/// Fields of every format for `columns`, with their table `(width, precision)`.
+const fn styled<const N: usize>(columns: [Column; N], styles: [(usize, usize); N]) -> [Field; N] {
+    let mut fields = [Field::all(columns[0], 0, 0); N];
+    let mut j = 0;
+    while j < N {
+        fields[j] = Field::all(columns[j], styles[j].0, styles[j].1);
+        j += 1;
+    }
+    fields
+}
+
+/// A numbered record: a row number (an integer column) and real-valued fields, one per
+/// column of `$columns` with its table style.
+macro_rules! numbered_record {
+    ($(#[$doc:meta])* $name:ident of $columns:expr, $styles:expr;
+     $index:ident $(, $(#[$fdoc:meta])* $field:ident)*) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct $name {
+            /// Row number.
+            pub $index: usize,
+            $($(#[$fdoc])* pub $field: f64,)*
+        }
+
+        impl Record for $name {
+            const FIELDS: &'static [Field] = &styled($columns, $styles);
+            fn cells(&self) -> Vec<Cell> {
+                vec![Cell::Int(self.$index as i64), $(Cell::Num(self.$field)),*]
+            }
+        }
+    };
+}
+
+numbered_record! {
+    /// One row of `modes.csv`: mode `i`, `lambda = (rho A omega^2/(E I))^(1/4)`, `lambda L`,
+    /// `omega` and `omega / 2 pi` (MODEL.md section 1); row 0 the rigid mode where there is one.
+    ModeRecord of MODES, [(5, 0), (14, 8), (14, 10), (16, 8), (16, 8)];
+    mode,
     /// Wavenumber, 1/m.
-    pub lambda_per_m: f64,
+    lambda_per_m,
     /// `lambda L`.
-    pub lambda_l: f64,
+    lambda_l,
     /// Natural frequency, rad/s.
-    pub omega_rad_s: f64,
+    omega_rad_s,
     /// Natural frequency, Hz.
-    pub frequency_hz: f64,
+    frequency_hz
 }
 
 impl ModeRecord {
     /// The rows of a mode set.
     pub fn of(set: &ModeSet) -> Vec<ModeRecord> {
-        set.modes
-            .iter()
-            .enumerate()
-            .map(|(mode, m)| ModeRecord {
-                mode,
-                lambda_per_m: m.lambda,
-                lambda_l: m.lambda * set.link.length,
-                omega_rad_s: m.omega,
-                frequency_hz: m.omega / TWO_PI,
-            })
-            .collect()
+        let length = set.link.length;
+        let row = |(mode, m): (usize, &Mode)| ModeRecord {
+            mode,
+            lambda_per_m: m.lambda,
+            lambda_l: m.lambda * length,
+            omega_rad_s: m.omega,
+            frequency_hz: m.omega / TWO_PI,
+        };
+        set.modes.iter().enumerate().map(row).collect()
     }
 }
 
-impl Record for ModeRecord {
-    const FIELDS: &'static [Field] = &[
-        Field::all(MODES[0], 5, 0),
-        Field::all(MODES[1], 14, 8),
-        Field::all(MODES[2], 14, 10),
-        Field::all(MODES[3], 16, 8),
-        Field::all(MODES[4], 16, 8),
-    ];
-    fn cells(&self) -> Vec<Cell> {
-        vec![
-            Cell::Int(self.mode as i64),
-            Cell::Num(self.lambda_per_m),
-            Cell::Num(self.lambda_l),
-            Cell::Num(self.omega_rad_s),
-            Cell::Num(self.frequency_hz),
-        ]
-    }
-}
-
-/// One row of `poles.csv`: pole `s`, its frequency `Im s / 2 pi` and damping ratio
-/// `-Re s / |s|`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PoleRecord {
-    /// Pole index.
-    pub index: usize,
-    /// `Re s`, 1/s.
-    pub real_per_s: f64,
-    /// `Im s`, rad/s.
-    pub imag_rad_s: f64,
-    /// `Im s / 2 pi`, Hz.
-    pub frequency_hz: f64,
+numbered_record! {
+    /// One row of `poles.csv`: pole `s`, its frequency `Im s / 2 pi` and damping ratio
     /// `-Re s / |s|`.
-    pub damping_ratio: f64,
+    PoleRecord of POLES, [(5, 0), (16, 8), (16, 8), (14, 8), (14, 8)];
+    index,
+    /// `Re s`, 1/s.
+    real_per_s,
+    /// `Im s`, rad/s.
+    imag_rad_s,
+    /// `Im s / 2 pi`, Hz.
+    frequency_hz,
+    /// `-Re s / |s|`.
+    damping_ratio
 }
 
 impl PoleRecord {
     /// The rows of a list of poles.
     pub fn of(poles: &[Pole]) -> Vec<PoleRecord> {
-        poles
-            .iter()
-            .enumerate()
-            .map(|(index, p)| PoleRecord {
-                index,
-                real_per_s: p.s.re,
-                imag_rad_s: p.s.im,
-                frequency_hz: p.frequency_hz(),
-                damping_ratio: p.damping_ratio(),
-            })
-            .collect()
-    }
-}
-
-impl Record for PoleRecord {
-    const FIELDS: &'static [Field] = &[
-        Field::all(POLES[0], 5, 0),
-        Field::all(POLES[1], 16, 8),
-        Field::all(POLES[2], 16, 8),
-        Field::all(POLES[3], 14, 8),
-        Field::all(POLES[4], 14, 8),
-    ];
-    fn cells(&self) -> Vec<Cell> {
-        vec![
-            Cell::Int(self.index as i64),
-            Cell::Num(self.real_per_s),
-            Cell::Num(self.imag_rad_s),
-            Cell::Num(self.frequency_hz),
-            Cell::Num(self.damping_ratio),
-        ]
+        let row = |(index, p): (usize, &Pole)| PoleRecord {
+            index,
+            real_per_s: p.s.re,
+            imag_rad_s: p.s.im,
+            frequency_hz: p.frequency_hz(),
+            damping_ratio: p.damping_ratio(),
+        };
+        poles.iter().enumerate().map(row).collect()
     }
 }
 
