@@ -2,6 +2,8 @@
 
 use rustfft::{num_complex::Complex64, FftPlanner};
 
+use crate::output::columns::{metric, Column};
+
 /// The metrics of one run.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Metrics {
@@ -22,16 +24,16 @@ pub struct Metrics {
 }
 
 impl Metrics {
-    /// The metric called `name` (its field name, the column of `sweep.csv` and the key of
-    /// `summary.json`).
-    pub fn get(&self, name: &str) -> Option<f64> {
-        Some(match name {
-            "peak_tip_deflection_m" => self.peak_tip_deflection_m,
-            "rms_tip_deflection_m" => self.rms_tip_deflection_m,
-            "settling_time_s" => self.settling_time_s,
-            "final_hub_angle_rad" => self.final_hub_angle_rad,
-            "dominant_frequency_hz" => self.dominant_frequency_hz,
-            "min_damping_ratio" => self.min_damping_ratio,
+    /// The metric of column `column` ([`crate::output::columns::metric`]), `None` for a column
+    /// that is not a metric.
+    pub fn value(&self, column: &Column) -> Option<f64> {
+        Some(match *column {
+            metric::PEAK_TIP_DEFLECTION => self.peak_tip_deflection_m,
+            metric::RMS_TIP_DEFLECTION => self.rms_tip_deflection_m,
+            metric::SETTLING_TIME => self.settling_time_s,
+            metric::FINAL_HUB_ANGLE => self.final_hub_angle_rad,
+            metric::DOMINANT_FREQUENCY => self.dominant_frequency_hz,
+            metric::MIN_DAMPING_RATIO => self.min_damping_ratio,
             _ => return None,
         })
     }

@@ -19,6 +19,7 @@ use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
+use crate::output::columns::{self, tip, SHAPE_X};
 use crate::output::Table;
 
 /// Errors of building a plot.
@@ -628,11 +629,11 @@ pub fn tip_svg(tip: &Table, title: &str) -> Result<String, PlotError> {
     if tip.rows.is_empty() {
         return Err(PlotError::Empty { what: WHAT });
     }
-    let t = column(tip, "time_s", WHAT)?;
-    let pos = column(tip, "tip_position_m", WHAT)?;
-    let defl = column(tip, "tip_deflection_m", WHAT)?;
-    let hub = column(tip, "hub_angle_rad", WHAT)?;
-    let x_axis = axis(t.iter().copied(), "time_s", WHAT, true)?;
+    let t = column(tip, tip::TIME.name, WHAT)?;
+    let pos = column(tip, tip::TIP_POSITION.name, WHAT)?;
+    let defl = column(tip, tip::TIP_DEFLECTION.name, WHAT)?;
+    let hub = column(tip, tip::HUB_ANGLE.name, WHAT)?;
+    let x_axis = axis(t.iter().copied(), tip::TIME.name, WHAT, true)?;
     let x_fmt = tick_formatter(&x_axis, 10);
     let (w, h) = (1000, 860);
     let buckets = (w * S) as usize;
@@ -678,7 +679,7 @@ pub fn modes_svg(shapes: &Table, title: &str) -> Result<String, PlotError> {
     if shapes.rows.is_empty() {
         return Err(PlotError::Empty { what: WHAT });
     }
-    let x = column(shapes, "x_m", WHAT)?;
+    let x = column(shapes, SHAPE_X.name, WHAT)?;
     let mut series = Vec::new();
     for (j, name) in shapes.header.iter().enumerate() {
         let name = name.trim();
@@ -703,7 +704,7 @@ pub fn modes_svg(shapes: &Table, title: &str) -> Result<String, PlotError> {
         });
     }
     let legend_note = cap_legend(&mut series);
-    let x_axis = axis(x.iter().copied(), "x_m", WHAT, true)?;
+    let x_axis = axis(x.iter().copied(), SHAPE_X.name, WHAT, true)?;
     let x_fmt = tick_formatter(&x_axis, 10);
     figure(1000, 560, title, WHAT, |area| {
         draw_panel(
@@ -744,9 +745,9 @@ pub fn bode_svg(frf: &Table, title: &str) -> Result<String, PlotError> {
     if frf.rows.is_empty() {
         return Err(PlotError::Empty { what: WHAT });
     }
-    let f = column(frf, "frequency_hz", WHAT)?;
-    let mag = column(frf, "magnitude_db", WHAT)?;
-    let phase = column(frf, "phase_deg", WHAT)?;
+    let f = column(frf, columns::frf::FREQUENCY.name, WHAT)?;
+    let mag = column(frf, columns::frf::MAGNITUDE.name, WHAT)?;
+    let phase = column(frf, columns::frf::PHASE.name, WHAT)?;
     for (row, &value) in f.iter().enumerate() {
         if !(MIN_FREQUENCY_HZ..=MAX_FREQUENCY_HZ).contains(&value) {
             return Err(PlotError::FrequencyOutOfRange {

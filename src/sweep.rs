@@ -372,9 +372,10 @@ pub struct SweepOutcome {
 impl SweepOutcome {
     /// The value of the `sweep.csv` column `column` ([`columns::SWEEP_METRICS`]), by name.
     pub fn value(&self, column: &Column) -> Option<f64> {
-        match column.name {
-            "wall_s" => Some(self.wall_s),
-            name => self.metrics.get(name),
+        if *column == columns::WALL {
+            Some(self.wall_s)
+        } else {
+            self.metrics.value(column)
         }
     }
 }

@@ -159,25 +159,64 @@ pub const POLES: [Column; 5] = [
 ];
 
 /// `frf.csv`: tip position over motor torque.
-pub const FRF: [Column; 3] = [
-    Column::real("frequency_hz", "Hz"),
-    Column::real("magnitude_db", "dB re 1 m/(N m)"),
-    Column::real("phase_deg", "degree, unwrapped"),
-];
+pub mod frf {
+    use super::Column;
+
+    /// Frequency.
+    pub const FREQUENCY: Column = Column::real("frequency_hz", "Hz");
+    /// `20 log10 |h(j omega)|`.
+    pub const MAGNITUDE: Column = Column::real("magnitude_db", "dB re 1 m/(N m)");
+    /// Phase of `h(j omega)`, unwrapped along the frequency axis.
+    pub const PHASE: Column = Column::real("phase_deg", "degree, unwrapped");
+    /// The columns of `frf.csv`, in order.
+    pub const COLUMNS: [Column; 3] = [FREQUENCY, MAGNITUDE, PHASE];
+}
 
 /// `sweep.csv`: the first column, then one per varied key (named by the key), then
 /// [`SWEEP_METRICS`], then [`SWEEP_ERROR`].
 pub const SWEEP_RUN: Column = Column::integer("run", "1-based over the whole sweep");
 
-/// The metric columns of `sweep.csv` (README "Metrics") and the run's wall time.
+/// The metrics of a run (README "Metrics"): columns of `sweep.csv`, keys of `summary.json`'s
+/// `metrics`.
+pub mod metric {
+    use super::Column;
+
+    /// `max |w(L,t) - L theta(t)|`.
+    pub const PEAK_TIP_DEFLECTION: Column = Column::real("peak_tip_deflection_m", "m");
+    /// RMS of the tip deflection.
+    pub const RMS_TIP_DEFLECTION: Column = Column::real("rms_tip_deflection_m", "m");
+    /// 2% settling time of the hub angle.
+    pub const SETTLING_TIME: Column = Column::real("settling_time_s", "s, empty if never");
+    /// Hub angle at the last sample.
+    pub const FINAL_HUB_ANGLE: Column = Column::real("final_hub_angle_rad", "rad");
+    /// Largest spectral peak of the tip deflection.
+    pub const DOMINANT_FREQUENCY: Column = Column::real("dominant_frequency_hz", "Hz");
+    /// Smallest damping ratio of the closed-loop poles.
+    pub const MIN_DAMPING_RATIO: Column =
+        Column::real("min_damping_ratio", "1, empty where poles are not computed");
+    /// The metrics, in order.
+    pub const COLUMNS: [Column; 6] = [
+        PEAK_TIP_DEFLECTION,
+        RMS_TIP_DEFLECTION,
+        SETTLING_TIME,
+        FINAL_HUB_ANGLE,
+        DOMINANT_FREQUENCY,
+        MIN_DAMPING_RATIO,
+    ];
+}
+
+/// The wall time of a run in `sweep.csv`.
+pub const WALL: Column = Column::real("wall_s", "s");
+
+/// The metric columns of `sweep.csv` ([`metric::COLUMNS`]) and the run's wall time ([`WALL`]).
 pub const SWEEP_METRICS: [Column; 7] = [
-    Column::real("peak_tip_deflection_m", "m"),
-    Column::real("rms_tip_deflection_m", "m"),
-    Column::real("settling_time_s", "s, empty if the hub never settles"),
-    Column::real("final_hub_angle_rad", "rad"),
-    Column::real("dominant_frequency_hz", "Hz"),
-    Column::real("min_damping_ratio", "1, empty where poles are not computed"),
-    Column::real("wall_s", "s"),
+    metric::PEAK_TIP_DEFLECTION,
+    metric::RMS_TIP_DEFLECTION,
+    metric::SETTLING_TIME,
+    metric::FINAL_HUB_ANGLE,
+    metric::DOMINANT_FREQUENCY,
+    metric::MIN_DAMPING_RATIO,
+    WALL,
 ];
 
 /// The last column of `sweep.csv`: the error of a run that failed, empty otherwise.

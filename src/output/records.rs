@@ -252,7 +252,7 @@ pub fn log_space(from: f64, to: f64, points: usize) -> Vec<f64> {
 /// along the frequency axis so it is continuous, starting in `(-360, 0]` where the low-frequency
 /// behaviour is a lag.
 pub fn frf_table(freqs_hz: &[f64], h: impl Fn(f64) -> num_complex::Complex64) -> Table {
-    let mut t = Table::of(&columns::FRF);
+    let mut t = Table::of(&columns::frf::COLUMNS);
     let mut prev: Option<f64> = None;
     for &f in freqs_hz {
         let v = h(f);

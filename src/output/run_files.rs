@@ -7,7 +7,7 @@
 use std::path::Path;
 
 use super::columns::tip::{self, TipRow};
-use super::columns::{self};
+use super::columns::{self, metric};
 use super::format::csv::CsvExporter;
 use super::format::Exporter;
 use super::records::{self, listing, ModeRecord, PoleRecord};
@@ -146,14 +146,12 @@ fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
 impl RunResult {
     /// `summary.json`.
     pub fn summary(&self) -> serde_json::Value {
-        let m = &self.metrics;
-        let finite = |x: f64| {
-            if x.is_finite() {
-                serde_json::json!(x)
-            } else {
-                serde_json::Value::Null
-            }
-        };
+        // each metric by its column; one that is not finite (a hub that never settles, no
+        // poles) is null
+        let metrics: serde_json::Map<String, serde_json::Value> = metric::COLUMNS
+            .iter()
+            .map(|c| (c.name.to_owned(), self.metrics.value(c).into()))
+            .collect();
         serde_json::json!({
             "flexlink_version": env!("CARGO_PKG_VERSION"),
             "scenario": self.scenario.name,
@@ -165,14 +163,7 @@ impl RunResult {
             "wall_time_s": self.wall_s,
             "modal_mass_kg_m2": self.modes.modal_mass,
             "poles_computed": self.poles.is_some(),
-            "metrics": {
-                "peak_tip_deflection_m": m.peak_tip_deflection_m,
-                "rms_tip_deflection_m": m.rms_tip_deflection_m,
-                "settling_time_s": m.settling_time_s,
-                "final_hub_angle_rad": m.final_hub_angle_rad,
-                "dominant_frequency_hz": m.dominant_frequency_hz,
-                "min_damping_ratio": finite(m.min_damping_ratio),
-            }
+            "metrics": metrics,
         })
     }
 

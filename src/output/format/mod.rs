@@ -184,3 +184,46 @@ impl Format {
         self.exporter().render(listing)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn listing() -> Listing {
+        let fields = vec![
+            Field::all(Column::integer("mode", ""), 5, 0),
+            Field::all(Column::real("omega_rad_s", "rad/s"), 10, 3),
+            Field::all(Column::real("hidden", ""), 4, 1)
+                .no_table()
+                .no_csv(),
+        ];
+        let rows = vec![
+            Row::from(vec![Cell::Int(0), Cell::Num(0.5), Cell::Bool(true)]),
+            Row {
+                cells: vec![Cell::Int(1), Cell::Empty, Cell::Empty],
+                note: Some("UNSTABLE".into()),
+            },
+        ];
+        let mut l = Listing::new(fields, rows, "modes").fact("scenario", "arm");
+        l.heading = "arm\n".into();
+        l
+    }
+
+    #[test]
+    fn one_listing_in_three_formats() {
+        let l = listing();
+        assert_eq!(
+            Format::Table.render(&l).unwrap(),
+            "arm\n mode  omega_rad_s\n    0       0.500\n    1  UNSTABLE\n"
+        );
+        assert_eq!(
+            Format::Csv.render(&l).unwrap(),
+            "mode,omega_rad_s\n0,0.5\n1,\n"
+        );
+        let j: serde_json::Value = serde_json::from_str(&Format::Json.render(&l).unwrap()).unwrap();
+        assert_eq!(j["scenario"], "arm");
+        assert_eq!(j["modes"][0]["omega_rad_s"], 0.5);
+        assert_eq!(j["modes"][0]["hidden"], true);
+        assert!(j["modes"][1]["omega_rad_s"].is_null());
+    }
+}
