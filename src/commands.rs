@@ -176,22 +176,7 @@ pub fn run(cli: Cli) -> Result<()> {
             points,
             output,
             plot,
-        } => {
-            let scn = load(&scenario, &[])?;
-            let table = frf_table(&scn, from, to, points)?;
-            match output.as_deref() {
-                Some(p) => table.save(p)?,
-                None => emit(None, &table_string(&table))?,
-            }
-            if plot {
-                // the Bode plot: FILE.svg beside -o FILE, else frf.svg
-                let svg = flexlink::plot::bode_svg(&table, &scn.name)?;
-                let path =
-                    output.map_or_else(|| PathBuf::from("frf.svg"), |p| p.with_extension("svg"));
-                output::write_atomic(&path, |w| w.write_all(svg.as_bytes()))?;
-            }
-            Ok(())
-        }
+        } => frf(&scenario, (from, to, points), output, plot),
         Command::Statespace {
             scenario,
             format,
@@ -445,6 +430,28 @@ fn modes_poles(scn: &Scenario, format: ModesFormat, out: Option<&Path>) -> Resul
         scn.name, scn.joint.stiffness, scn.joint.damping, scn.joint.order, verdict
     );
     emit(out, &Format::from(format).render(&listing)?)
+}
+
+/// `flexlink frf`: `frf.csv` to `-o FILE` or stdout, and with `--plot` its Bode plot.
+fn frf(
+    args: &ScenarioArgs,
+    (from, to, points): (Option<f64>, Option<f64>, Option<usize>),
+    output: Option<PathBuf>,
+    plot: bool,
+) -> Result<()> {
+    let scn = load(args, &[])?;
+    let table = frf_table(&scn, from, to, points)?;
+    match output.as_deref() {
+        Some(p) => table.save(p)?,
+        None => emit(None, &table_string(&table))?,
+    }
+    if plot {
+        // the Bode plot: FILE.svg beside -o FILE, else frf.svg
+        let svg = flexlink::plot::bode_svg(&table, &scn.name)?;
+        let path = output.map_or_else(|| PathBuf::from("frf.svg"), |p| p.with_extension("svg"));
+        output::write_atomic(&path, |w| w.write_all(svg.as_bytes()))?;
+    }
+    Ok(())
 }
 
 fn frf_table(
