@@ -43,67 +43,60 @@ pub fn names(columns: &[Column]) -> Vec<&'static str> {
     columns.iter().map(|c| c.name).collect()
 }
 
-/// `tip.csv` (SPEC.md): the sampled outputs of a run.
+/// A column set whose rows are a struct of `f64` fields, each field named as its column:
+/// the constants of the columns, `COLUMNS` in order, and the row type with `values()` in the
+/// same order, from one list `CONSTANT = field: "unit"`.
+macro_rules! row_columns {
+    ($(#[$doc:meta])* $row:ident { $( $(#[$fdoc:meta])* $konst:ident = $field:ident : $unit:literal ),* $(,)? }) => {
+        $(
+            $(#[$fdoc])*
+            pub const $konst: Column = Column::real(stringify!($field), $unit);
+        )*
+
+        /// The columns, in order.
+        pub const COLUMNS: &[Column] = &[$($konst),*];
+
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct $row {
+            $(
+                $(#[$fdoc])*
+                pub $field: f64,
+            )*
+        }
+
+        impl $row {
+            /// The values in the order of [`COLUMNS`].
+            pub fn values(&self) -> Vec<f64> {
+                vec![$(self.$field),*]
+            }
+        }
+    };
+}
+
+/// `tip.csv` (SPEC.md): the sampled outputs of a run. A new column (SPEC.md's sensor columns
+/// `root_strain, tip_acceleration_m_s2, tip_x_m, tip_y_m`) is one more line here, and its
+/// value where the rows are computed ([`crate::output::run_files`]).
 pub mod tip {
     use super::Column;
 
-    /// Sample time.
-    pub const TIME: Column = Column::real("time_s", "s");
-    /// Hub angle `theta`.
-    pub const HUB_ANGLE: Column = Column::real("hub_angle_rad", "rad");
-    /// Hub rate `dtheta/dt`.
-    pub const HUB_RATE: Column = Column::real("hub_rate_rad_s", "rad/s");
-    /// Tip position `w(L, t)` in the inertial frame.
-    pub const TIP_POSITION: Column = Column::real("tip_position_m", "m");
-    /// Tip deflection `w(L, t) - L theta(t)`.
-    pub const TIP_DEFLECTION: Column = Column::real("tip_deflection_m", "m");
-    /// Motor torque (N m) or prescribed hub angle (rad, clamped hub).
-    pub const INPUT: Column = Column::real("input", "N m, or rad for a prescribed hub angle");
-    /// Joint torque `T_j` (the motor torque the motion needs, clamped hub).
-    pub const JOINT_TORQUE: Column = Column::real("joint_torque_nm", "N m");
-
-    /// The columns of `tip.csv`, in order.
-    pub const COLUMNS: [Column; 7] = [
-        TIME,
-        HUB_ANGLE,
-        HUB_RATE,
-        TIP_POSITION,
-        TIP_DEFLECTION,
-        INPUT,
-        JOINT_TORQUE,
-    ];
-
-    /// One row of `tip.csv`, one field per column of [`COLUMNS`].
-    #[derive(Clone, Copy, Debug, PartialEq)]
-    pub struct TipRow {
-        /// [`TIME`].
-        pub time_s: f64,
-        /// [`HUB_ANGLE`].
-        pub hub_angle_rad: f64,
-        /// [`HUB_RATE`].
-        pub hub_rate_rad_s: f64,
-        /// [`TIP_POSITION`].
-        pub tip_position_m: f64,
-        /// [`TIP_DEFLECTION`].
-        pub tip_deflection_m: f64,
-        /// [`INPUT`].
-        pub input: f64,
-        /// [`JOINT_TORQUE`].
-        pub joint_torque_nm: f64,
-    }
-
-    impl TipRow {
-        /// The values in the order of [`COLUMNS`].
-        pub fn values(&self) -> Vec<f64> {
-            vec![
-                self.time_s,
-                self.hub_angle_rad,
-                self.hub_rate_rad_s,
-                self.tip_position_m,
-                self.tip_deflection_m,
-                self.input,
-                self.joint_torque_nm,
-            ]
+    row_columns! {
+        /// One row of `tip.csv`, one field per column of [`COLUMNS`].
+        TipRow {
+            /// Sample time.
+            TIME = time_s: "s",
+            /// Hub angle `theta`.
+            HUB_ANGLE = hub_angle_rad: "rad",
+            /// Hub rate `dtheta/dt`.
+            HUB_RATE = hub_rate_rad_s: "rad/s",
+            /// Tip position `w(L, t)` in the inertial frame.
+            TIP_POSITION = tip_position_m: "m",
+            /// Tip deflection `w(L, t) - L theta(t)`.
+            TIP_DEFLECTION = tip_deflection_m: "m",
+            /// Motor torque (N m) or prescribed hub angle (rad, clamped hub).
+            INPUT = input: "N m, or rad for a prescribed hub angle",
+            /// Joint torque `T_j` (the motor torque the motion needs, clamped hub).
+            JOINT_TORQUE = joint_torque_nm: "N m",
         }
     }
 }
@@ -279,6 +272,18 @@ mod tests {
         assert_eq!(r.values().len(), tip::COLUMNS.len());
         assert_eq!(r.values()[4], 4.0);
         assert_eq!(tip::COLUMNS[4], tip::TIP_DEFLECTION);
+        assert_eq!(
+            names(tip::COLUMNS),
+            [
+                "time_s",
+                "hub_angle_rad",
+                "hub_rate_rad_s",
+                "tip_position_m",
+                "tip_deflection_m",
+                "input",
+                "joint_torque_nm"
+            ]
+        );
     }
 
     #[test]

@@ -23,7 +23,7 @@ use crate::scenario::Scenario;
 
 /// A `tip.csv` table of typed rows.
 pub fn tip_table(rows: impl IntoIterator<Item = TipRow>) -> Table {
-    let mut t = Table::of(&tip::COLUMNS);
+    let mut t = Table::of(tip::COLUMNS);
     t.rows.extend(rows.into_iter().map(|r| r.values()));
     t
 }
