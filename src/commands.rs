@@ -631,29 +631,7 @@ fn sweep(
     };
     write_sweep_csv(&dir.join(&name), &keys, &rows)?;
     if plot {
-        // numeric key values as they are; others (method names) by their position in the list
-        let values: Vec<Vec<f64>> = rows
-            .iter()
-            .map(|r| {
-                r.values
-                    .iter()
-                    .zip(&varies)
-                    .map(|(v, var)| {
-                        v.parse::<f64>().unwrap_or_else(|_| {
-                            var.values.iter().position(|x| x == v).unwrap_or(0) as f64
-                        })
-                    })
-                    .collect()
-            })
-            .collect();
-        // the plotted metric, by its column of sweep.csv
-        let plotted = &flexlink::output::columns::SWEEP_METRICS[0];
-        let metric: Vec<f64> = rows
-            .iter()
-            .map(|r| r.outcome.as_ref().ok().and_then(|o| o.value(plotted)))
-            .map(|v| v.unwrap_or(f64::NAN))
-            .collect();
-        let svg = flexlink::plot::sweep_svg(&keys, &values, plotted.name, &metric, &base.name)?;
+        let svg = sweep_plot(&rows, &varies, &keys, &base.name)?;
         let svg_name = name.replace(".csv", ".svg");
         output::write_atomic(&dir.join(svg_name), |w| w.write_all(svg.as_bytes()))?;
     }
@@ -673,4 +651,42 @@ fn sweep(
         );
     }
     Ok(())
+}
+
+/// `sweep --plot`: the peak tip deflection over the varied keys, numeric key values as they
+/// are, others (method names) by their position in the `--vary` list.
+fn sweep_plot(
+    rows: &[flexlink::sweep::SweepRow],
+    varies: &[flexlink::sweep::Vary],
+    keys: &[String],
+    title: &str,
+) -> Result<String> {
+    let values: Vec<Vec<f64>> = rows
+        .iter()
+        .map(|r| {
+            r.values
+                .iter()
+                .zip(varies)
+                .map(|(v, var)| {
+                    v.parse::<f64>().unwrap_or_else(|_| {
+                        var.values.iter().position(|x| x == v).unwrap_or(0) as f64
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    // the plotted metric, by its column of sweep.csv
+    let plotted = &flexlink::output::columns::metric::PEAK_TIP_DEFLECTION;
+    let metric: Vec<f64> = rows
+        .iter()
+        .map(|r| r.outcome.as_ref().ok().and_then(|o| o.value(plotted)))
+        .map(|v| v.unwrap_or(f64::NAN))
+        .collect();
+    Ok(flexlink::plot::sweep_svg(
+        keys,
+        &values,
+        plotted.name,
+        &metric,
+        title,
+    )?)
 }
