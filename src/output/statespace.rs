@@ -7,16 +7,17 @@ use std::path::Path;
 use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
-use super::columns::{
-    self,
-    statespace::{
-        self as names, COMMENSURATE_OUTPUTS, MODAL_COORDINATE_UNIT, MODAL_RATE_UNIT, ODE_OUTPUTS,
-        TAU,
-    },
+use super::columns::statespace::{
+    self as names, COMMENSURATE_OUTPUTS, MODAL_COORDINATE_UNIT, MODAL_RATE_UNIT, ODE_OUTPUTS, TAU,
 };
-use super::{fmt_num, write_atomic, OutputError};
+use super::{fmt_num, write_atomic, Column, OutputError};
 use crate::model::eb_fractional::CommensurateStateSpace;
 use crate::model::timoshenko_kv::LinearStateSpace;
+
+/// The names of `columns` as owned strings.
+fn owned_names(columns: &[Column]) -> Vec<String> {
+    columns.iter().map(|c| c.name.to_owned()).collect()
+}
 
 /// A matrix with its name, row-major.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -116,11 +117,8 @@ impl StateSpaceExport {
                 NamedMatrix::row("c", &ss.c),
             ],
             states: ss.state_names.clone(),
-            inputs: vec![TAU.name.to_owned()],
-            outputs: columns::names(&COMMENSURATE_OUTPUTS)
-                .into_iter()
-                .map(str::to_owned)
-                .collect(),
+            inputs: owned_names(&[TAU]),
+            outputs: owned_names(&COMMENSURATE_OUTPUTS),
             units,
         }
     }
@@ -170,8 +168,8 @@ impl StateSpaceExport {
             base_order: 1.0,
             matrices,
             states: ss.state_names.clone(),
-            inputs: ss.input_names.clone(),
-            outputs: ss.output_names.clone(),
+            inputs: owned_names(&[TAU]),
+            outputs: owned_names(&ODE_OUTPUTS),
             units,
         }
     }
