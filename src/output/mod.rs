@@ -1,7 +1,16 @@
-//! Output files (SPEC.md "Output files"): every file is written to a temporary name in its
-//! destination folder and renamed into place, so an interrupted or failed run leaves no
-//! truncated file; numbers are written in Rust's shortest round-trip form (`{:?}`), so they read
-//! back exactly.
+//! Output files (SPEC.md "Output files") and what the commands print, in one place:
+//!
+//! - [`columns`]: every column set of SPEC.md, defined once (name, unit, integer or not);
+//! - [`records`]: the typed rows the commands print (modes, poles, spinning modes) and the
+//!   numeric tables of `--shapes` and `frf.csv`;
+//! - [`format`](mod@format): one exporter per format (aligned table, CSV, JSON) of a [`format::Listing`];
+//! - [`run_files`]: `tip.csv`, `modal.csv`, the metrics and `summary.json` of a run, and the
+//!   writing of its files and plots;
+//! - [`statespace`]: the named matrices of `flexlink statespace`.
+//!
+//! Every file is written to a temporary name in its destination folder and renamed into place,
+//! so an interrupted or failed run leaves no truncated file; numbers are written in Rust's
+//! shortest round-trip form (`{:?}`), so they read back exactly.
 
 pub mod columns;
 pub mod format;
