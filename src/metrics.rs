@@ -2,6 +2,8 @@
 
 use rustfft::{num_complex::Complex64, FftPlanner};
 
+use crate::output::columns::{metric, Column};
+
 /// The metrics of one run.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct Metrics {
@@ -19,6 +21,22 @@ pub struct Metrics {
     /// Smallest damping ratio `-Re s/|s|` of the closed-loop poles (NaN where poles are not
     /// computed).
     pub min_damping_ratio: f64,
+}
+
+impl Metrics {
+    /// The metric of column `column` ([`crate::output::columns::metric`]), `None` for a column
+    /// that is not a metric.
+    pub fn value(&self, column: &Column) -> Option<f64> {
+        Some(match *column {
+            metric::PEAK_TIP_DEFLECTION => self.peak_tip_deflection_m,
+            metric::RMS_TIP_DEFLECTION => self.rms_tip_deflection_m,
+            metric::SETTLING_TIME => self.settling_time_s,
+            metric::FINAL_HUB_ANGLE => self.final_hub_angle_rad,
+            metric::DOMINANT_FREQUENCY => self.dominant_frequency_hz,
+            metric::MIN_DAMPING_RATIO => self.min_damping_ratio,
+            _ => return None,
+        })
+    }
 }
 
 /// Peak of `|x|`.

@@ -1,0 +1,296 @@
+//! Every column set of SPEC.md "Output files", defined once: `tip.csv`, `modal.csv`,
+//! `modes.csv`, `poles.csv`, `sweep.csv`, `frf.csv`, the `--shapes` file, the extra column of
+//! `modes --spin`, and the input, output and unit names of `flexlink statespace`.
+//!
+//! A column is its name (the CSV header, the JSON key), its unit or meaning, and whether its
+//! values are integers. Readers (the metrics, the plots) find a column by its name through these
+//! definitions, never by position. To add a column (SPEC.md's sensor columns `root_strain,
+//! tip_acceleration_m_s2, tip_x_m, tip_y_m` of `tip.csv`), add it here, to the set's row type,
+//! and where the value is computed.
+
+/// One output column.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Column {
+    /// Header name in CSV, key in JSON.
+    pub name: &'static str,
+    /// Unit, or what the column is where it has no unit.
+    pub unit: &'static str,
+    /// Written as an integer (`0`, not `0.0`).
+    pub integer: bool,
+}
+
+impl Column {
+    /// A real-valued column.
+    pub const fn real(name: &'static str, unit: &'static str) -> Self {
+        Column {
+            name,
+            unit,
+            integer: false,
+        }
+    }
+    /// An integer column (a row number).
+    pub const fn integer(name: &'static str, unit: &'static str) -> Self {
+        Column {
+            name,
+            unit,
+            integer: true,
+        }
+    }
+}
+
+/// The names of a column set, in order.
+pub fn names(columns: &[Column]) -> Vec<&'static str> {
+    columns.iter().map(|c| c.name).collect()
+}
+
+/// A column set whose rows are a struct of `f64` fields, each field named as its column:
+/// the constants of the columns, `COLUMNS` in order, and the row type with `values()` in the
+/// same order, from one list `CONSTANT = field: "unit"`.
+macro_rules! row_columns {
+    ($(#[$doc:meta])* $row:ident { $( $(#[$fdoc:meta])* $konst:ident = $field:ident : $unit:literal ),* $(,)? }) => {
+        $(
+            $(#[$fdoc])*
+            pub const $konst: Column = Column::real(stringify!($field), $unit);
+        )*
+
+        /// The columns, in order.
+        pub const COLUMNS: &[Column] = &[$($konst),*];
+
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        pub struct $row {
+            $(
+                $(#[$fdoc])*
+                pub $field: f64,
+            )*
+        }
+
+        impl $row {
+            /// The values in the order of [`COLUMNS`].
+            pub fn values(&self) -> Vec<f64> {
+                vec![$(self.$field),*]
+            }
+        }
+    };
+}
+
+/// `tip.csv` (SPEC.md): the sampled outputs of a run. A new column (SPEC.md's sensor columns
+/// `root_strain, tip_acceleration_m_s2, tip_x_m, tip_y_m`) is one more line here, and its
+/// value where the rows are computed ([`crate::output::run_files`]).
+pub mod tip {
+    use super::Column;
+
+    row_columns! {
+        /// One row of `tip.csv`, one field per column of [`COLUMNS`].
+        TipRow {
+            /// Sample time.
+            TIME = time_s: "s",
+            /// Hub angle `theta`.
+            HUB_ANGLE = hub_angle_rad: "rad",
+            /// Hub rate `dtheta/dt`.
+            HUB_RATE = hub_rate_rad_s: "rad/s",
+            /// Tip position `w(L, t)` in the inertial frame.
+            TIP_POSITION = tip_position_m: "m",
+            /// Tip deflection `w(L, t) - L theta(t)`.
+            TIP_DEFLECTION = tip_deflection_m: "m",
+            /// Motor torque (N m) or prescribed hub angle (rad, clamped hub).
+            INPUT = input: "N m, or rad for a prescribed hub angle",
+            /// Joint torque `T_j` (the motor torque the motion needs, clamped hub).
+            JOINT_TORQUE = joint_torque_nm: "N m",
+        }
+    }
+}
+
+/// `modal.csv`: `time_s, q0, ..., q(n-1), dq0, ..., dq(n-1)` for `n` modal coordinates.
+pub fn modal_header(n: usize) -> Vec<String> {
+    let mut header = vec![tip::TIME.name.to_owned()];
+    header.extend((0..n).map(|i| format!("q{i}")));
+    header.extend((0..n).map(|i| format!("dq{i}")));
+    header
+}
+
+/// The `--shapes` file: `x_m, phi0, psi0, phi1, psi1, ...` for `n` modes.
+pub fn shapes_header(n: usize) -> Vec<String> {
+    let mut header = vec![SHAPE_X.name.to_owned()];
+    for i in 0..n {
+        header.push(format!("phi{i}"));
+        header.push(format!("psi{i}"));
+    }
+    header
+}
+
+/// Position along the link in the `--shapes` file.
+pub const SHAPE_X: Column = Column::real("x_m", "m");
+
+/// `modes.csv` (and `flexlink modes`): the mode basis.
+pub const MODES: [Column; 5] = [
+    Column::integer("mode", "index, 0 the rigid mode where there is one"),
+    Column::real("lambda_per_m", "1/m"),
+    Column::real("lambda_l", "1"),
+    Column::real("omega_rad_s", "rad/s"),
+    Column::real("frequency_hz", "Hz"),
+];
+
+/// The extra column of `modes --spin`: `omega^2`, negative for a divergent mode.
+pub const OMEGA_SQUARED: Column = Column::real("omega_squared_rad2_s2", "rad^2/s^2");
+
+/// Whether a spinning mode is stable (`omega^2 >= 0`), JSON of `modes --spin` only (a truth
+/// value, neither real nor integer).
+pub const STABLE: Column = Column::real("stable", "true or false");
+
+/// The dimensionless frequency `omega sqrt(rho A L^4/(E I))` of a spinning mode, in the table
+/// of `modes --spin` only.
+pub const SCALED_FREQUENCY: Column = Column::real("omega_scaled", "omega sqrt(rho A L^4/(E I)), 1");
+
+/// `poles.csv` (and `modes --poles`): the closed-loop poles.
+pub const POLES: [Column; 5] = [
+    Column::integer("index", "index"),
+    Column::real("real_per_s", "1/s"),
+    Column::real("imag_rad_s", "rad/s"),
+    Column::real("frequency_hz", "Hz"),
+    Column::real("damping_ratio", "1"),
+];
+
+/// `frf.csv`: tip position over motor torque.
+pub mod frf {
+    use super::Column;
+
+    /// Frequency.
+    pub const FREQUENCY: Column = Column::real("frequency_hz", "Hz");
+    /// `20 log10 |h(j omega)|`.
+    pub const MAGNITUDE: Column = Column::real("magnitude_db", "dB re 1 m/(N m)");
+    /// Phase of `h(j omega)`, unwrapped along the frequency axis.
+    pub const PHASE: Column = Column::real("phase_deg", "degree, unwrapped");
+    /// The columns of `frf.csv`, in order.
+    pub const COLUMNS: [Column; 3] = [FREQUENCY, MAGNITUDE, PHASE];
+}
+
+/// `sweep.csv`: the first column, then one per varied key (named by the key), then
+/// [`SWEEP_METRICS`], then [`SWEEP_ERROR`].
+pub const SWEEP_RUN: Column = Column::integer("run", "1-based over the whole sweep");
+
+/// The metrics of a run (README "Metrics"): columns of `sweep.csv`, keys of `summary.json`'s
+/// `metrics`.
+pub mod metric {
+    use super::Column;
+
+    /// `max |w(L,t) - L theta(t)|`.
+    pub const PEAK_TIP_DEFLECTION: Column = Column::real("peak_tip_deflection_m", "m");
+    /// RMS of the tip deflection.
+    pub const RMS_TIP_DEFLECTION: Column = Column::real("rms_tip_deflection_m", "m");
+    /// 2% settling time of the hub angle.
+    pub const SETTLING_TIME: Column = Column::real("settling_time_s", "s, empty if never");
+    /// Hub angle at the last sample.
+    pub const FINAL_HUB_ANGLE: Column = Column::real("final_hub_angle_rad", "rad");
+    /// Largest spectral peak of the tip deflection.
+    pub const DOMINANT_FREQUENCY: Column = Column::real("dominant_frequency_hz", "Hz");
+    /// Smallest damping ratio of the closed-loop poles.
+    pub const MIN_DAMPING_RATIO: Column =
+        Column::real("min_damping_ratio", "1, empty where poles are not computed");
+    /// The metrics, in order.
+    pub const COLUMNS: [Column; 6] = [
+        PEAK_TIP_DEFLECTION,
+        RMS_TIP_DEFLECTION,
+        SETTLING_TIME,
+        FINAL_HUB_ANGLE,
+        DOMINANT_FREQUENCY,
+        MIN_DAMPING_RATIO,
+    ];
+}
+
+/// The wall time of a run in `sweep.csv`.
+pub const WALL: Column = Column::real("wall_s", "s");
+
+/// The metric columns of `sweep.csv` ([`metric::COLUMNS`]) and the run's wall time ([`WALL`]).
+pub const SWEEP_METRICS: [Column; 7] = [
+    metric::PEAK_TIP_DEFLECTION,
+    metric::RMS_TIP_DEFLECTION,
+    metric::SETTLING_TIME,
+    metric::FINAL_HUB_ANGLE,
+    metric::DOMINANT_FREQUENCY,
+    metric::MIN_DAMPING_RATIO,
+    WALL,
+];
+
+/// The last column of `sweep.csv`: the error of a run that failed, empty otherwise.
+pub const SWEEP_ERROR: Column = Column::real("error", "text");
+
+/// `sweep.csv`'s header for the varied `keys`.
+pub fn sweep_header(keys: &[String]) -> Vec<String> {
+    let mut header = vec![SWEEP_RUN.name.to_owned()];
+    header.extend(keys.iter().cloned());
+    header.extend(SWEEP_METRICS.iter().map(|c| c.name.to_owned()));
+    header.push(SWEEP_ERROR.name.to_owned());
+    header
+}
+
+/// Names and units of `flexlink statespace` (SPEC.md): the input and the outputs.
+pub mod statespace {
+    use super::Column;
+
+    /// The input: motor torque.
+    pub const TAU: Column = Column::real("tau", "N m (motor torque)");
+    /// The hub angle output.
+    pub const HUB_ANGLE: Column = Column::real("hub_angle", "rad");
+    /// The tip position output.
+    pub const TIP_POSITION: Column = Column::real("tip_position", "m");
+    /// The tip deflection output.
+    pub const TIP_DEFLECTION: Column = Column::real("tip_deflection", "m");
+    /// Outputs of the commensurate eb-fractional form.
+    pub const COMMENSURATE_OUTPUTS: [Column; 1] = [TIP_POSITION];
+    /// Outputs of the timoshenko-kv ODE form.
+    pub const ODE_OUTPUTS: [Column; 3] = [HUB_ANGLE, TIP_POSITION, TIP_DEFLECTION];
+    /// Unit of a modal coordinate `q_i`.
+    pub const MODAL_COORDINATE_UNIT: &str = "rad (modal coordinate, scaled to modal mass J)";
+    /// Unit of a modal rate `dq_i`.
+    pub const MODAL_RATE_UNIT: &str = "rad/s";
+
+    /// `(name, unit)` pairs of columns.
+    pub fn units(columns: &[Column]) -> Vec<(String, String)> {
+        columns
+            .iter()
+            .map(|c| (c.name.to_owned(), c.unit.to_owned()))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tip_row_values_follow_the_columns() {
+        let r = tip::TipRow {
+            time_s: 0.0,
+            hub_angle_rad: 1.0,
+            hub_rate_rad_s: 2.0,
+            tip_position_m: 3.0,
+            tip_deflection_m: 4.0,
+            input: 5.0,
+            joint_torque_nm: 6.0,
+        };
+        assert_eq!(r.values().len(), tip::COLUMNS.len());
+        assert_eq!(r.values()[4], 4.0);
+        assert_eq!(tip::COLUMNS[4], tip::TIP_DEFLECTION);
+        assert_eq!(
+            names(tip::COLUMNS),
+            [
+                "time_s",
+                "hub_angle_rad",
+                "hub_rate_rad_s",
+                "tip_position_m",
+                "tip_deflection_m",
+                "input",
+                "joint_torque_nm"
+            ]
+        );
+    }
+
+    #[test]
+    fn headers() {
+        assert_eq!(modal_header(2), ["time_s", "q0", "q1", "dq0", "dq1"]);
+        assert_eq!(shapes_header(1), ["x_m", "phi0", "psi0"]);
+        assert_eq!(sweep_header(&["a".into()])[..2], ["run", "a"]);
+        assert_eq!(sweep_header(&[]).last().map(String::as_str), Some("error"));
+    }
+}

@@ -1,0 +1,145 @@
+//! The files of one run (SPEC.md "Output files"): `tip.csv` and `modal.csv` from a trajectory,
+//! the metrics read from `tip.csv` by column name, `summary.json`, and the writing of the whole
+//! set (`tip.csv, modal.csv, modes.csv, poles.csv, scenario.toml, summary.json`) and of the plots.
+//!
+//! Nothing is written until the whole run has succeeded; each file is then written atomically.
+
+use std::path::Path;
+
+use super::columns::tip::{self, TipRow};
+use super::columns::{self, metric};
+use super::format::csv::CsvExporter;
+use super::format::Exporter;
+use super::records::{self, listing, ModeRecord, PoleRecord};
+use super::{create_dir, write_atomic, OutputError, Table};
+use crate::arm::Series;
+use crate::integrate::Trajectory;
+use crate::metrics::{self, Metrics};
+use crate::model::Pole;
+use crate::run::RunResult;
+use crate::scenario::Scenario;
+
+/// A `tip.csv` table of typed rows.
+pub fn tip_table(rows: impl IntoIterator<Item = TipRow>) -> Table {
+    let mut t = Table::of(tip::COLUMNS);
+    t.rows.extend(rows.into_iter().map(|r| r.values()));
+    t
+}
+
+/// `tip.csv` of a run's series (the outputs of the model interface, [`crate::arm::Output`]):
+/// hub angle `theta`, hub rate, tip position `w(L)`, tip deflection `w(L) - L theta`, the
+/// input and the joint torque `T_j` (MODEL.md sections 2 and 3; for a clamped hub the input is
+/// the prescribed hub angle and the torque the motor torque the motion needs).
+pub fn series_table(series: &Series) -> Table {
+    let traj = &series.modal;
+    tip_table((0..traj.time.len()).map(|k| TipRow {
+        time_s: traj.time[k],
+        hub_angle_rad: series.hub_angle[k],
+        hub_rate_rad_s: series.hub_rate[k],
+        tip_position_m: series.tip_position[k],
+        tip_deflection_m: series.tip_deflection[k],
+        input: traj.input[k],
+        joint_torque_nm: traj.joint_torque[k],
+    }))
+}
+
+/// `modal.csv`: `time_s, q0.., dq0..` of a trajectory.
+pub fn modal_table(traj: &Trajectory) -> Table {
+    let n = traj.q.first().map_or(0, Vec::len);
+    let mut modal = Table::new(columns::modal_header(n));
+    for k in 0..traj.time.len() {
+        let mut row = Vec::with_capacity(2 * n + 1);
+        row.push(traj.time[k]);
+        row.extend_from_slice(&traj.q[k]);
+        row.extend_from_slice(&traj.dq[k]);
+        modal.rows.push(row);
+    }
+    modal
+}
+
+/// The metrics of a run from its `tip.csv` table, its columns found by name (README
+/// "Metrics"): peak and RMS tip deflection, 2% settling time and final value of the hub angle,
+/// dominant frequency of the tip deflection (sampled every `step * every`), and the smallest
+/// damping ratio `-Re s/|s|` of the poles away from the origin (NaN without poles).
+pub fn run_metrics(scn: &Scenario, tip: &Table, poles: Option<&[Pole]>) -> Metrics {
+    let time = tip.column(&tip::TIME);
+    let hub = tip.column(&tip::HUB_ANGLE);
+    let defl = tip.column(&tip::TIP_DEFLECTION);
+    let dt = scn.simulation.step * scn.output.every as f64;
+    Metrics {
+        peak_tip_deflection_m: metrics::peak_abs(&defl),
+        rms_tip_deflection_m: metrics::rms(&defl),
+        settling_time_s: metrics::settling_time(&time, &hub),
+        final_hub_angle_rad: hub.last().copied().unwrap_or(0.0),
+        dominant_frequency_hz: metrics::dominant_frequency(&defl, dt),
+        min_damping_ratio: poles.map_or(f64::NAN, |p| {
+            p.iter()
+                .filter(|p| p.s.norm() > 1e-9)
+                .map(|p| p.damping_ratio())
+                .fold(f64::INFINITY, f64::min)
+        }),
+    }
+}
+
+/// Write `text` atomically to `path`.
+fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
+    write_atomic(path, |w| w.write_all(text.as_bytes()))
+}
+
+impl RunResult {
+    /// `summary.json`.
+    pub fn summary(&self) -> serde_json::Value {
+        // each metric by its column; one that is not finite (a hub that never settles, no
+        // poles) is null
+        let metrics: serde_json::Map<String, serde_json::Value> = metric::COLUMNS
+            .iter()
+            .map(|c| (c.name.to_owned(), self.metrics.value(c).into()))
+            .collect();
+        serde_json::json!({
+            "flexlink_version": env!("CARGO_PKG_VERSION"),
+            "scenario": self.scenario.name,
+            "model": self.scenario.model.name(),
+            "method": self.method,
+            "history": self.scenario.simulation.history.name(),
+            "step_s": self.scenario.simulation.step,
+            "steps": self.steps,
+            "wall_time_s": self.wall_s,
+            "modal_mass_kg_m2": self.modes.modal_mass,
+            "poles_computed": self.poles.is_some(),
+            "metrics": metrics,
+        })
+    }
+
+    /// Write `tip.svg` (tip position, tip deflection and hub angle over time) and `modes.svg`
+    /// (the mode shapes) into `dir`.
+    ///
+    /// # Errors
+    /// [`OutputError::Plot`] if a plot cannot be drawn, [`OutputError::Io`] if it cannot be
+    /// written.
+    pub fn write_plots(&self, dir: &Path) -> Result<(), OutputError> {
+        let title = &self.scenario.name;
+        let tip = crate::plot::tip_svg(&self.tip, title)?;
+        let shapes = records::shape_table(&self.modes, 201);
+        let modes = crate::plot::modes_svg(&shapes, title)?;
+        write_text(&dir.join("tip.svg"), &tip)?;
+        write_text(&dir.join("modes.svg"), &modes)
+    }
+
+    /// Write every output file into `dir` (created if needed).
+    ///
+    /// # Errors
+    /// [`OutputError`] for the first file that cannot be written.
+    pub fn write(&self, dir: &Path) -> Result<(), OutputError> {
+        create_dir(dir)?;
+        self.tip.save(&dir.join("tip.csv"))?;
+        self.modal.save(&dir.join("modal.csv"))?;
+        let modes = listing(&ModeRecord::of(&self.modes), "modes");
+        write_text(&dir.join("modes.csv"), &CsvExporter.render(&modes)?)?;
+        let poles = PoleRecord::of(self.poles.as_deref().unwrap_or(&[]));
+        let poles = listing(&poles, "poles");
+        write_text(&dir.join("poles.csv"), &CsvExporter.render(&poles)?)?;
+        write_text(&dir.join("scenario.toml"), &self.scenario.to_toml())?;
+        let summary = serde_json::to_string_pretty(&self.summary())? + "\n";
+        write_text(&dir.join("summary.json"), &summary)
+    }
+}
