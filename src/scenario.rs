@@ -4,8 +4,13 @@
 //! the rest of the document untouched) -> serde into [`raw::RawScenario`] (unknown keys and wrong
 //! types refused, with toml's spans) -> [`validate`]: defaults, ranges, consistency, keys of the
 //! other model -> a resolved [`Scenario`]. Every error names the dotted key and where it is: the
-//! file, line and column, or the `--set` argument that put it there.
+//! file, line and column with the source line and a caret under the span, or the `--set`
+//! argument (or option, [`Override`]) that put it there. Every problem is reported at once,
+//! sorted by line ([`diagnostic::Diagnostics`]); keys that are accepted but have no effect are
+//! warnings ([`Loaded::warnings`]).
 
+mod deps;
+pub mod diagnostic;
 pub mod locate;
 pub mod raw;
 pub mod render;
@@ -15,8 +20,12 @@ pub mod validate;
 
 use std::path::{Path, PathBuf};
 
+use toml_edit::ImDocument;
+
 use crate::beam::{Link, RootBoundary, Section, Theory};
-use crate::model::input::Input;
+use deps::Input;
+pub use diagnostic::{Diagnostic, Diagnostics, Location, Problem};
+pub use set::{Edit, Override};
 
 /// The built-in default scenario: the seed eb-fractional arm.
 pub const DEFAULT_SCENARIO: &str = include_str!("../scenarios/seed-eb-fractional.toml");
@@ -203,6 +212,23 @@ impl InputKind {
             .map(|(_, n)| *n)
             .unwrap_or("none")
     }
+
+    /// Whether this kind reads key `key` of `[input]` (SPEC.md: `amplitude` for step, pulse,
+    /// bang-bang and sine; `start` for every kind but none and table; `duration` for pulse and
+    /// bang-bang; `frequency` for sine; `rate` and `ramp_time` for spin-up; `file` for table).
+    pub fn uses(self, key: &str) -> bool {
+        use InputKind::*;
+        match key {
+            "kind" => true,
+            "amplitude" => matches!(self, Step | Pulse | BangBang | Sine),
+            "start" => !matches!(self, None | Table),
+            "duration" => matches!(self, Pulse | BangBang),
+            "frequency" => self == Sine,
+            "rate" | "ramp_time" => self == SpinUp,
+            "file" => self == Table,
+            _ => false,
+        }
+    }
 }
 
 /// `[input]`, as given (for printing back) and resolved into a signal.
@@ -274,7 +300,7 @@ impl MethodChoice {
 }
 
 /// `simulation.derivative`.
-pub use crate::model::eb_fractional::Derivative;
+pub use deps::Derivative;
 
 /// `simulation.history`: the history mode of the steppers themselves.
 pub use crate::fractional::HistoryMode;
@@ -417,9 +443,9 @@ impl Source {
     }
     /// Read a scenario file.
     pub fn read(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Read {
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
             path: path.to_owned(),
-            reason: e.to_string(),
+            source,
         })?;
         Ok(Source {
             text,
@@ -446,45 +472,93 @@ impl Source {
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file cannot be read.
-    #[error("cannot read scenario file {}: {reason}", path.display())]
+    #[error("cannot read scenario file {}", path.display())]
     Read {
         /// The file.
         path: PathBuf,
         /// The OS error.
-        reason: String,
+        #[source]
+        source: std::io::Error,
     },
-    /// A `--set` argument is malformed.
-    #[error("--set {arg}: {reason}")]
+    /// A `--set` argument (or an option that sets a key) is malformed.
+    #[error("{arg}: {reason}")]
     BadSet {
-        /// The argument.
+        /// The argument: `--set KEY=VALUE`, `--count 0`.
         arg: String,
         /// What is wrong.
         reason: String,
     },
-    /// A key is missing, unknown, of the wrong type or out of range.
-    #[error("{location}: {}{message}", key.as_ref().map(|k| format!("{k}: ")).unwrap_or_default())]
-    Invalid {
-        /// Dotted key, where one is known.
-        key: Option<String>,
-        /// What is wrong and what would be right.
-        message: String,
-        /// `file:line:column`, or the `--set` argument.
-        location: String,
-    },
+    /// Keys missing, unknown, of the wrong type or out of range: every one found, sorted by
+    /// line, each with its key and location.
+    #[error("{0}")]
+    Invalid(Diagnostics),
 }
 
 impl ScenarioError {
-    /// The dotted key the error is about, if any.
+    /// The dotted key the (first) error is about, if any.
     pub fn key(&self) -> Option<&str> {
         match self {
-            ScenarioError::Invalid { key, .. } => key.as_deref(),
+            ScenarioError::Invalid(d) => d.0.first().and_then(|d| d.key.as_deref()),
             _ => None,
+        }
+    }
+
+    /// Every diagnostic (none for a file that cannot be read or a malformed `--set`).
+    pub fn diagnostics(&self) -> &[Diagnostic] {
+        match self {
+            ScenarioError::Invalid(d) => &d.0,
+            _ => &[],
         }
     }
 }
 
-/// Load, edit (`--set KEY=VALUE`, in order) and validate a scenario.
+/// A validated scenario and the warnings of its loading.
+#[derive(Debug)]
+pub struct Loaded {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Keys accepted that have no effect (`input.frequency` with a step input), in file order.
+    /// `Display` gives the full text with the source line; the binary prints each as
+    /// `warning: {w}` on stderr unless `--quiet`.
+    pub warnings: Vec<Diagnostic>,
+}
+
+/// Load, edit (`--set KEY=VALUE`, in order) and validate a scenario; the warnings are dropped
+/// (see [`load_with`]).
 pub fn load(source: &Source, sets: &[String]) -> Result<Scenario, ScenarioError> {
-    let edited = set::apply(&source.text, sets)?;
-    validate::validate(source, &edited)
+    load_with(source, sets, &[]).map(|l| l.scenario)
+}
+
+/// Load, edit (`sets`, then `overrides` such as `flexlink modes --count N`, each named by its
+/// option in errors) and validate a scenario, with its warnings.
+pub fn load_with(
+    source: &Source,
+    sets: &[String],
+    overrides: &[Override],
+) -> Result<Loaded, ScenarioError> {
+    let original = ImDocument::parse(source.text.clone()).map_err(|e| {
+        let span = e.span().unwrap_or(0..0);
+        let (line, column) = locate::line_col(&source.text, span.start);
+        ScenarioError::Invalid(Diagnostics(vec![Diagnostic {
+            key: None,
+            location: Location::File {
+                label: source.label(),
+                line,
+                column,
+                excerpt: diagnostic::Excerpt::of(&source.text, span),
+            },
+            problem: Problem::Syntax(e),
+        }]))
+    })?;
+    let mut edits = sets
+        .iter()
+        .map(|a| Edit::parse_set(a))
+        .collect::<Result<Vec<_>, _>>()?;
+    edits.extend(overrides.iter().map(Override::edit));
+    let edited = set::apply(&source.text, &edits)?;
+    let v = validate::validate(source, &original, &edited)?;
+    Ok(Loaded {
+        scenario: v.scenario,
+        warnings: v.warnings,
+    })
 }

@@ -94,6 +94,49 @@ pub fn offset_of(text: &str, path: &str) -> Option<usize> {
     best
 }
 
+/// The spans of the deepest entry of a dotted `path` that `doc` has.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Found {
+    /// Span of the key (for a `[table]`, its name in the header).
+    pub key: Option<std::ops::Range<usize>>,
+    /// Span of the value (none for a `[table]`).
+    pub value: Option<std::ops::Range<usize>>,
+    /// Whether the whole path was found (else its deepest table).
+    pub exact: bool,
+}
+
+/// Find `path` in `doc`, or the deepest table on the way to it.
+pub fn find(doc: &ImDocument<String>, path: &str) -> Option<Found> {
+    let mut item = doc.as_item();
+    let mut best: Option<Found> = None;
+    for part in path.split('.') {
+        let (key, next) = match item {
+            Item::Table(t) => t.get_key_value(part),
+            Item::Value(Value::InlineTable(t)) => t.get_key_value(part),
+            _ => None,
+        }
+        .map_or((None, None), |(k, v)| (Some(k), Some(v)));
+        let (Some(key), Some(next)) = (key, next) else {
+            return best.map(|b| Found { exact: false, ..b });
+        };
+        let value = match next {
+            Item::Value(v) => v.span(),
+            _ => None,
+        };
+        let key_span = key.span().or_else(|| match next {
+            Item::Table(t) => t.span(),
+            _ => None,
+        });
+        best = Some(Found {
+            key: key_span.or_else(|| best.as_ref().and_then(|b| b.key.clone())),
+            value,
+            exact: true,
+        });
+        item = next;
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -124,17 +124,7 @@ pub fn render(s: &Scenario) -> String {
     }
     let i = &s.input;
     let _ = writeln!(o, "\n[input]\nkind = {}", quote(i.kind.name()));
-    let uses = |k: &str| -> bool {
-        matches!(
-            (i.kind, k),
-            (
-                InputKind::Step | InputKind::Pulse | InputKind::BangBang | InputKind::Sine,
-                "amplitude"
-            ) | (InputKind::Pulse | InputKind::BangBang, "duration")
-                | (InputKind::Sine, "frequency")
-                | (InputKind::SpinUp, "rate" | "ramp_time")
-        )
-    };
+    let uses = |k: &str| i.kind.uses(k);
     if i.kind != InputKind::None && i.kind != InputKind::Table {
         let _ = writeln!(o, "start = {}", num(i.start));
     }

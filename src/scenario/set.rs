@@ -10,56 +10,117 @@ use toml_edit::{DocumentMut, Item, Table, Value};
 
 use super::ScenarioError;
 
-/// The edited document and which keys `--set` wrote.
-#[derive(Clone, Debug)]
-pub struct Edited {
-    /// The TOML text after every edit.
-    pub text: String,
-    /// `(dotted key, the --set argument)` for every edit, in order.
-    pub set_keys: Vec<(String, String)>,
+/// One edit of the document: a key, its new value, and the argument that asked for it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Edit {
+    /// Dotted key.
+    pub key: String,
+    /// The value as written (a TOML value, or else a string).
+    pub value: String,
+    /// How errors name the edit: `--set joint.order=2`, `--count 0`.
+    pub origin: String,
 }
 
-impl Edited {
-    /// The `--set` argument that last wrote `key` or a table containing it.
-    pub fn set_origin(&self, key: &str) -> Option<&str> {
-        self.set_keys
-            .iter()
-            .rev()
-            .find(|(k, _)| key == k || key.starts_with(&format!("{k}.")))
-            .map(|(_, a)| a.as_str())
-    }
-}
-
-/// Apply `sets` to `text` in order.
-pub fn apply(text: &str, sets: &[String]) -> Result<Edited, ScenarioError> {
-    if sets.is_empty() {
-        return Ok(Edited {
-            text: text.to_owned(),
-            set_keys: Vec::new(),
-        });
-    }
-    let mut doc = DocumentMut::from_str(text).map_err(|e| ScenarioError::Invalid {
-        key: None,
-        message: format!("not valid TOML: {}", e.message()),
-        location: "scenario".to_owned(),
-    })?;
-    let mut set_keys = Vec::with_capacity(sets.len());
-    for arg in sets {
+impl Edit {
+    /// Parse `--set KEY=VALUE`.
+    pub fn parse_set(arg: &str) -> Result<Edit, ScenarioError> {
         let bad = |reason: &str| ScenarioError::BadSet {
-            arg: arg.clone(),
+            arg: format!("--set {arg}"),
             reason: reason.to_owned(),
         };
         let (key, value) = arg
             .split_once('=')
             .ok_or_else(|| bad("expected KEY=VALUE, for example --set joint.stiffness=2.5"))?;
         let key = key.trim();
-        let parts: Vec<&str> = key.split('.').collect();
-        if key.is_empty() || parts.iter().any(|p| p.is_empty()) {
+        if key.is_empty() || key.split('.').any(str::is_empty) {
             return Err(bad(
                 "the key must be a dotted TOML path such as joint.stiffness",
             ));
         }
-        let value = value.trim();
+        Ok(Edit {
+            key: key.to_owned(),
+            value: value.trim().to_owned(),
+            origin: format!("--set {arg}"),
+        })
+    }
+}
+
+/// A value given by a command-line option rather than `--set`: `flexlink modes --count 0` is
+/// `Override::new("modes.count", "0", "--count")`, and errors about it name `--count 0`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Override {
+    /// Dotted key.
+    pub key: String,
+    /// The value as written.
+    pub value: String,
+    /// The option, e.g. `--count`.
+    pub option: String,
+}
+
+impl Override {
+    /// `option value` sets `key`.
+    pub fn new(key: &str, value: impl Into<String>, option: &str) -> Self {
+        Override {
+            key: key.to_owned(),
+            value: value.into(),
+            option: option.to_owned(),
+        }
+    }
+    /// As an edit.
+    pub fn edit(&self) -> Edit {
+        Edit {
+            key: self.key.clone(),
+            value: self.value.clone(),
+            origin: format!("{} {}", self.option, self.value),
+        }
+    }
+}
+
+/// The edited document and which keys the edits wrote.
+#[derive(Clone, Debug)]
+pub struct Edited {
+    /// The TOML text after every edit.
+    pub text: String,
+    /// `(dotted key, the argument)` for every edit, in order.
+    pub set_keys: Vec<(String, String)>,
+}
+
+impl Edited {
+    /// The index and argument of the edit that last wrote `key`, a table containing it, or (a
+    /// table the edit created) a key below it.
+    pub fn set_origin(&self, key: &str) -> Option<(usize, &str)> {
+        self.set_keys
+            .iter()
+            .enumerate()
+            .rev()
+            .find(|(_, (k, _))| {
+                key == k || key.starts_with(&format!("{k}.")) || k.starts_with(&format!("{key}."))
+            })
+            .map(|(i, (_, a))| (i, a.as_str()))
+    }
+}
+
+/// Apply `edits` to `text` (valid TOML) in order.
+pub fn apply(text: &str, edits: &[Edit]) -> Result<Edited, ScenarioError> {
+    if edits.is_empty() {
+        return Ok(Edited {
+            text: text.to_owned(),
+            set_keys: Vec::new(),
+        });
+    }
+    let mut doc = DocumentMut::from_str(text).map_err(|e| ScenarioError::BadSet {
+        arg: edits[0].origin.clone(),
+        reason: format!("the scenario is not valid TOML: {}", e.message()),
+    })?;
+    let mut set_keys = Vec::with_capacity(edits.len());
+    for edit in edits {
+        let bad = |reason: &str| ScenarioError::BadSet {
+            arg: edit.origin.clone(),
+            reason: reason.to_owned(),
+        };
+        let key = edit.key.as_str();
+        let parts: Vec<&str> = key.split('.').collect();
+        let value = edit.value.as_str();
         let parsed = Value::from_str(value).unwrap_or_else(|_| Value::from(value));
         let mut table: &mut Table = doc.as_table_mut();
         for (depth, part) in parts[..parts.len() - 1].iter().enumerate() {
@@ -89,7 +150,7 @@ pub fn apply(text: &str, sets: &[String]) -> Result<Edited, ScenarioError> {
             )));
         }
         table[last] = Item::Value(parsed);
-        set_keys.push((key.to_owned(), arg.clone()));
+        set_keys.push((key.to_owned(), edit.origin.clone()));
     }
     Ok(Edited {
         text: doc.to_string(),
@@ -103,27 +164,25 @@ mod tests {
 
     #[test]
     fn edits_and_creates() {
-        let e = apply(
-            "model = \"eb-fractional\"\n[beam]\nlength = 1.0\n",
-            &[
-                "beam.length=2.5".into(),
-                "joint.order=0.3".into(),
-                "input.kind=step".into(),
-            ],
-        )
-        .unwrap();
+        let edits: Vec<Edit> = ["beam.length=2.5", "joint.order=0.3", "input.kind=step"]
+            .iter()
+            .map(|a| Edit::parse_set(a).unwrap())
+            .collect();
+        let e = apply("model = \"eb-fractional\"\n[beam]\nlength = 1.0\n", &edits).unwrap();
         let v: toml::Value = toml::from_str(&e.text).unwrap();
         assert_eq!(v["beam"]["length"].as_float(), Some(2.5));
         assert_eq!(v["joint"]["order"].as_float(), Some(0.3));
         assert_eq!(v["input"]["kind"].as_str(), Some("step"));
-        assert_eq!(e.set_origin("joint.order"), Some("joint.order=0.3"));
+        assert_eq!(e.set_origin("joint.order"), Some((1, "--set joint.order=0.3")));
+        assert_eq!(e.set_origin("joint"), Some((1, "--set joint.order=0.3")));
     }
 
     #[test]
     fn refuses_malformed() {
-        assert!(apply("", &["nokey".into()]).is_err());
-        assert!(apply("", &["a..b=1".into()]).is_err());
-        assert!(apply("[beam]\nlength = 1\n", &["beam.length.x=1".into()]).is_err());
-        assert!(apply("[beam]\nlength = 1\n", &["beam=1".into()]).is_err());
+        assert!(Edit::parse_set("nokey").is_err());
+        assert!(Edit::parse_set("a..b=1").is_err());
+        let one = |a: &str| [Edit::parse_set(a).unwrap()];
+        assert!(apply("[beam]\nlength = 1\n", &one("beam.length.x=1")).is_err());
+        assert!(apply("[beam]\nlength = 1\n", &one("beam=1")).is_err());
     }
 }

@@ -1,0 +1,69 @@
+//! `[initial]`: the initial state.
+
+use super::{finite, Checked, Ctx};
+use crate::beam::RootBoundary;
+use crate::scenario::raw::RawInitial;
+use crate::scenario::Initial;
+
+/// `[initial]`: `hub_angle` finite (not with a clamped hub); `modal_amplitudes` and
+/// `modal_velocities` empty or one finite value per coordinate (rigid mode first for a pinned
+/// hub). `boundary_count` is the hub's boundary and `modes.count`, `None` when `[hub]` or
+/// `[modes]` is in error (the checks that need them are skipped).
+pub(super) fn initial(
+    ctx: &Ctx,
+    raw: Option<RawInitial>,
+    boundary_count: Option<(RootBoundary, usize)>,
+) -> Checked<Initial> {
+    let Some(i) = raw else {
+        return Ok(Initial {
+            hub_angle: 0.0,
+            modal_amplitudes: vec![],
+            modal_velocities: vec![],
+        });
+    };
+    let hub_angle = match i.hub_angle {
+        None => Ok(0.0),
+        Some(a) => finite(ctx, "initial.hub_angle", a),
+    };
+    if let (Ok(a), Some((RootBoundary::Clamped, _))) = (hub_angle, boundary_count) {
+        if a != 0.0 {
+            return Err(ctx.err(
+                "initial.hub_angle",
+                "does not apply to a clamped hub: the input prescribes the hub angle",
+            ));
+        }
+    }
+    let mut lists = Vec::new();
+    for (key, v) in [
+        ("initial.modal_amplitudes", i.modal_amplitudes),
+        ("initial.modal_velocities", i.modal_velocities),
+    ] {
+        let v = v.unwrap_or_default();
+        if let Some((boundary, count)) = boundary_count {
+            let coordinates = count + usize::from(boundary == RootBoundary::Pinned);
+            if !v.is_empty() && v.len() != coordinates {
+                let what = if boundary == RootBoundary::Pinned {
+                    format!("{coordinates} (the rigid mode first, then modes.count = {count})")
+                } else {
+                    format!("modes.count = {count}")
+                };
+                lists.push(Err(
+                    ctx.err(key, format!("has {} values; give none or {what}", v.len()))
+                ));
+                continue;
+            }
+        }
+        lists.push(
+            v.iter()
+                .try_for_each(|x| finite(ctx, key, *x).map(drop))
+                .map(|()| v),
+        );
+    }
+    let modal_velocities = lists.pop().unwrap_or(Ok(vec![]));
+    let modal_amplitudes = lists.pop().unwrap_or(Ok(vec![]));
+    Ok(Initial {
+        hub_angle: hub_angle?,
+        modal_amplitudes: modal_amplitudes?,
+        modal_velocities: modal_velocities?,
+    })
+}

@@ -1,0 +1,221 @@
+//! `[input]`: the motor torque (pinned hub) or hub angle (clamped hub) signal.
+
+use std::path::Path;
+
+use super::{choice, finite, non_negative, positive, Checked, Ctx};
+use crate::beam::RootBoundary;
+use crate::scenario::deps::Input;
+use crate::scenario::diagnostic::{Problem, TableError};
+use crate::scenario::raw::RawInput;
+use crate::scenario::{InputKind, InputSpec};
+
+/// `[input]`: `kind` (default none) and the keys it needs: `amplitude` (step, pulse, bang-bang,
+/// sine), `duration` (pulse, bang-bang), `frequency` (sine), `rate` + `ramp_time` (spin-up, a
+/// clamped hub only: `boundary`, `None` when `[hub]` is in error, skips that check), `file`
+/// (table, relative to the scenario's folder). A key given that the kind does not use is a
+/// warning.
+pub(super) fn input(
+    ctx: &Ctx,
+    raw: Option<RawInput>,
+    boundary: Option<RootBoundary>,
+    scenario_path: Option<&Path>,
+) -> Checked<InputSpec> {
+    let Some(ri) = raw else {
+        return Ok(InputSpec {
+            kind: InputKind::None,
+            amplitude: None,
+            start: 0.0,
+            duration: None,
+            frequency: None,
+            rate: None,
+            ramp_time: None,
+            file: None,
+            signal: Input::None,
+        });
+    };
+    let kind = choice(
+        ctx,
+        "input.kind",
+        ri.kind.as_deref(),
+        &InputKind::ALL,
+        InputKind::None,
+    );
+    let start = non_negative(ctx, "input.start", ri.start, 0.0);
+    let amplitude = ri
+        .amplitude
+        .map(|a| finite(ctx, "input.amplitude", a))
+        .transpose();
+    let duration = positive(ctx, "input.duration", ri.duration);
+    let frequency = positive(ctx, "input.frequency", ri.frequency);
+    let rate = ri.rate.map(|r| finite(ctx, "input.rate", r)).transpose();
+    let ramp_time = positive(ctx, "input.ramp_time", ri.ramp_time);
+    let kind = kind?;
+    for (key, given) in [
+        ("amplitude", ri.amplitude.is_some()),
+        ("start", ri.start.is_some()),
+        ("duration", ri.duration.is_some()),
+        ("frequency", ri.frequency.is_some()),
+        ("rate", ri.rate.is_some()),
+        ("ramp_time", ri.ramp_time.is_some()),
+        ("file", ri.file.is_some()),
+    ] {
+        if given && !kind.uses(key) {
+            ctx.warn(
+                &format!("input.{key}"),
+                format!(
+                    "does not apply to input.kind = \"{}\" and is ignored",
+                    kind.name()
+                ),
+            );
+        }
+    }
+    let (start, amplitude, duration, frequency, rate, ramp_time) =
+        (start?, amplitude?, duration?, frequency?, rate?, ramp_time?);
+    let need_amp = || {
+        amplitude.ok_or_else(|| {
+            ctx.err_because(
+                "input.amplitude",
+                "input.kind",
+                format!("is required for input.kind = \"{}\"", kind.name()),
+            )
+        })
+    };
+    let need = |key: &str, v: Option<f64>, what: &str| {
+        v.ok_or_else(|| {
+            ctx.err_because(
+                key,
+                "input.kind",
+                format!("is required for input.kind = \"{}\" ({what})", kind.name()),
+            )
+        })
+    };
+    let signal = match kind {
+        InputKind::None => Input::None,
+        InputKind::Step => Input::Step {
+            amplitude: need_amp()?,
+            start,
+        },
+        InputKind::Pulse => {
+            let (amplitude, duration) = (
+                need_amp(),
+                need("input.duration", duration, "pulse length in s"),
+            );
+            Input::Pulse {
+                amplitude: amplitude?,
+                start,
+                duration: duration?,
+            }
+        }
+        InputKind::BangBang => {
+            let (amplitude, duration) = (
+                need_amp(),
+                need("input.duration", duration, "total length in s"),
+            );
+            Input::BangBang {
+                amplitude: amplitude?,
+                start,
+                duration: duration?,
+            }
+        }
+        InputKind::Sine => {
+            let (amplitude, frequency) = (need_amp(), need("input.frequency", frequency, "Hz"));
+            Input::Sine {
+                amplitude: amplitude?,
+                start,
+                frequency: frequency?,
+            }
+        }
+        InputKind::SpinUp => {
+            if boundary.is_some_and(|b| b != RootBoundary::Clamped) {
+                return Err(ctx.err("input.kind", "\"spin-up\" prescribes the hub angle: it needs hub.boundary = \"clamped\" (model timoshenko-kv)"));
+            }
+            let (rate, ramp_time) = (
+                need("input.rate", rate, "final spin rate in rad/s"),
+                need("input.ramp_time", ramp_time, "s"),
+            );
+            Input::SpinUp {
+                rate: rate?,
+                ramp_time: ramp_time?,
+                start,
+            }
+        }
+        InputKind::Table => {
+            let file = ri.file.as_deref().ok_or_else(|| {
+                ctx.err_because(
+                    "input.file",
+                    "input.kind",
+                    "is required for input.kind = \"table\" (a CSV with columns time_s,value)",
+                )
+            })?;
+            let base = scenario_path
+                .and_then(Path::parent)
+                .unwrap_or_else(|| Path::new("."));
+            let path = base.join(file);
+            let (times, values) = read_table(&path).map_err(|source| {
+                ctx.report(
+                    "input.file",
+                    super::Part::Entry,
+                    Problem::Table { path, source },
+                )
+            })?;
+            Input::Table { times, values }
+        }
+    };
+    Ok(InputSpec {
+        kind,
+        amplitude,
+        start,
+        duration,
+        frequency,
+        rate,
+        ramp_time,
+        file: ri.file,
+        signal,
+    })
+}
+
+/// Read an input table: header `time_s,value`, then rows of finite numbers with strictly
+/// increasing times.
+pub fn read_table(path: &Path) -> Result<(Vec<f64>, Vec<f64>), TableError> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_path(path)?;
+    let headers = rdr.headers()?.clone();
+    if headers.len() != 2 || &headers[0] != "time_s" || &headers[1] != "value" {
+        return Err(TableError::Header(
+            headers.iter().collect::<Vec<_>>().join(","),
+        ));
+    }
+    let (mut times, mut values) = (Vec::new(), Vec::new());
+    for (i, rec) in rdr.records().enumerate() {
+        let row = i + 2;
+        let rec = rec?;
+        let num = |j: usize| -> Result<f64, TableError> {
+            let v: f64 = rec[j].parse().map_err(|_| TableError::NotANumber {
+                row,
+                text: rec[j].to_owned(),
+            })?;
+            if v.is_finite() {
+                Ok(v)
+            } else {
+                Err(TableError::NotFinite { row, value: v })
+            }
+        };
+        let (t, v) = (num(0)?, num(1)?);
+        if let Some(&last) = times.last() {
+            if t <= last {
+                return Err(TableError::NotIncreasing {
+                    row,
+                    time: t,
+                    last,
+                });
+            }
+        }
+        times.push(t);
+        values.push(v);
+    }
+    if times.is_empty() {
+        return Err(TableError::Empty);
+    }
+    Ok((times, values))
+}

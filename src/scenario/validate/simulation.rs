@@ -1,0 +1,136 @@
+//! `[simulation]`: duration, step, method and the method's options.
+
+use super::{choice, not_for, positive, Checked, Ctx};
+use crate::scenario::deps::{commensurate_order, MAX_STATE_SPACE_DENOMINATOR};
+use crate::scenario::raw::RawSimulation;
+use crate::scenario::{
+    Derivative, Dynamics, HistoryMode, MethodChoice, ModelKind, Simulation, MAX_STEPS,
+    MAX_STEP_STATES,
+};
+
+/// `[simulation]`: `duration` and `step` positive (defaults 5 s, 1e-4 s), step at most the
+/// duration; a method of the model; at most [`MAX_STEPS`] steps and [`MAX_STEP_STATES`]
+/// state values of history, estimated from the joint order and the number of coordinates
+/// (`order_coordinates`, skipped when `[joint]`, `[hub]` or `[modes]` is in error).
+pub(super) fn simulation(
+    ctx: &Ctx,
+    raw: Option<RawSimulation>,
+    model: ModelKind,
+    order_coordinates: Option<(f64, usize)>,
+) -> Checked<Simulation> {
+    let eb = model == ModelKind::EbFractional;
+    let (duration, step, method, derivative, history, dynamics, stiffening) = match raw {
+        None => (None, None, None, None, None, None, None),
+        Some(s) => (
+            s.duration,
+            s.step,
+            s.method,
+            s.derivative,
+            s.history,
+            s.dynamics,
+            s.geometric_stiffening,
+        ),
+    };
+    not_for(ctx, "simulation.dynamics", eb && dynamics.is_some(), model)?;
+    not_for(
+        ctx,
+        "simulation.geometric_stiffening",
+        eb && stiffening.is_some(),
+        model,
+    )?;
+    let duration = positive(ctx, "simulation.duration", duration).map(|d| d.unwrap_or(5.0));
+    let step = positive(ctx, "simulation.step", step).map(|s| s.unwrap_or(1.0e-4));
+    let methods: Vec<(MethodChoice, &str)> = MethodChoice::ALL
+        .iter()
+        .copied()
+        .filter(|(m, _)| match model {
+            ModelKind::EbFractional => *m != MethodChoice::Exact,
+            ModelKind::TimoshenkoKv => !matches!(m, MethodChoice::GlStateSpace | MethodChoice::Gl),
+        })
+        .collect();
+    let method = choice(
+        ctx,
+        "simulation.method",
+        method.as_deref(),
+        &methods,
+        MethodChoice::Auto,
+    );
+    let derivative = choice(
+        ctx,
+        "simulation.derivative",
+        derivative.as_deref(),
+        &[
+            (Derivative::Caputo, "caputo"),
+            (Derivative::RiemannLiouville, "riemann-liouville"),
+        ],
+        Derivative::Caputo,
+    );
+    let history = choice(
+        ctx,
+        "simulation.history",
+        history.as_deref(),
+        &[(HistoryMode::Fast, "fast"), (HistoryMode::Direct, "direct")],
+        HistoryMode::Fast,
+    );
+    let dynamics = choice(
+        ctx,
+        "simulation.dynamics",
+        dynamics.as_deref(),
+        &[
+            (Dynamics::Linear, "linear"),
+            (Dynamics::Nonlinear, "nonlinear"),
+        ],
+        Dynamics::Linear,
+    );
+    let (duration, step, method) = (duration?, step?, method?);
+    if step > duration {
+        return Err(ctx.err(
+            "simulation.step",
+            format!("{step} s is larger than simulation.duration = {duration} s"),
+        ));
+    }
+    if let Some((order, coordinates)) = order_coordinates {
+        limits(ctx, duration, step, method, order, coordinates)?;
+    }
+    Ok(Simulation {
+        duration,
+        step,
+        method,
+        derivative: derivative?,
+        history: history?,
+        dynamics: dynamics?,
+        geometric_stiffening: stiffening.unwrap_or(true),
+    })
+}
+
+/// Steps `round(duration / step)` at most [`MAX_STEPS`]; steps x states kept in the history at
+/// most [`MAX_STEP_STATES`]: 2 states per coordinate (`[q, q']`), or 2m for the commensurate
+/// state of `alpha = k/m` with gl-state-space (m up to the stepper's limit).
+fn limits(
+    ctx: &Ctx,
+    duration: f64,
+    step: f64,
+    method: MethodChoice,
+    order: f64,
+    coordinates: usize,
+) -> Checked<()> {
+    let steps = (duration / step).round();
+    let per_coordinate = if method == MethodChoice::GlStateSpace {
+        commensurate_order(order, MAX_STATE_SPACE_DENOMINATOR).map_or(2, |(_, m)| 2 * m as usize)
+    } else {
+        2
+    };
+    let states_per_step = per_coordinate * coordinates;
+    if steps > MAX_STEPS {
+        return Err(ctx.err("simulation.step", format!(
+            "{duration} s in steps of {step} s is {steps:.3e} steps, more than the limit of {MAX_STEPS:.0e}; use a larger step"
+        )));
+    }
+    if steps * states_per_step as f64 > MAX_STEP_STATES {
+        return Err(ctx.err("simulation.step", format!(
+            "{steps:.3e} steps x {states_per_step} states = {:.3e} values, more than the limit of {MAX_STEP_STATES:.0e} (about {:.0} GB of history); use a larger step, a shorter duration or fewer modes",
+            steps * states_per_step as f64, steps * states_per_step as f64 * 8.0 / 1e9
+        )));
+    }
+    Ok(())
+}
