@@ -173,7 +173,10 @@ mod tests {
         assert_eq!(v["beam"]["length"].as_float(), Some(2.5));
         assert_eq!(v["joint"]["order"].as_float(), Some(0.3));
         assert_eq!(v["input"]["kind"].as_str(), Some("step"));
-        assert_eq!(e.set_origin("joint.order"), Some((1, "--set joint.order=0.3")));
+        assert_eq!(
+            e.set_origin("joint.order"),
+            Some((1, "--set joint.order=0.3"))
+        );
         assert_eq!(e.set_origin("joint"), Some((1, "--set joint.order=0.3")));
     }
 

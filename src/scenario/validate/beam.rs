@@ -67,7 +67,8 @@ pub(super) fn beam(ctx: &Ctx, raw: Option<RawBeam>, model: ModelKind) -> Checked
             ));
         }
     }
-    let (length, density, youngs_modulus, geometry) = (length?, density?, youngs_modulus?, geometry?);
+    let (length, density, youngs_modulus, geometry) =
+        (length?, density?, youngs_modulus?, geometry?);
     if let (Some(g), Geometry::Section(_)) = (shear_modulus, geometry) {
         let nu = youngs_modulus / (2.0 * g) - 1.0;
         if !(-1.0..0.5).contains(&nu) && shear_coefficient.is_none() {
@@ -201,7 +202,9 @@ fn section_of(ctx: &Ctx, s: RawSection) -> Checked<Section> {
             let close = if hint.starts_with(':') { ")" } else { "" };
             Err(ctx.err(
                 "beam.section.shape",
-                format!("unknown shape \"{other}\"{hint} \"rectangle\", \"circle\" or \"tube\"{close}"),
+                format!(
+                    "unknown shape \"{other}\"{hint} \"rectangle\", \"circle\" or \"tube\"{close}"
+                ),
             ))
         }
     }

@@ -11,10 +11,7 @@ pub(super) fn hub(ctx: &Ctx, raw: Option<RawHub>, model: ModelKind) -> Checked<H
     let eb = model == ModelKind::EbFractional;
     let (inertia, boundary) = match raw {
         None => (Ok(0.0), None),
-        Some(h) => (
-            non_negative(ctx, "hub.inertia", h.inertia, 0.0),
-            h.boundary,
-        ),
+        Some(h) => (non_negative(ctx, "hub.inertia", h.inertia, 0.0), h.boundary),
     };
     not_for(ctx, "hub.boundary", eb && boundary.is_some(), model)?;
     let boundary = choice(

@@ -204,11 +204,7 @@ pub fn read_table(path: &Path) -> Result<(Vec<f64>, Vec<f64>), TableError> {
         let (t, v) = (num(0)?, num(1)?);
         if let Some(&last) = times.last() {
             if t <= last {
-                return Err(TableError::NotIncreasing {
-                    row,
-                    time: t,
-                    last,
-                });
+                return Err(TableError::NotIncreasing { row, time: t, last });
             }
         }
         times.push(t);
