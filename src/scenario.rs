@@ -555,7 +555,14 @@ pub fn load_with(
         .map(|a| Edit::parse_set(a))
         .collect::<Result<Vec<_>, _>>()?;
     edits.extend(overrides.iter().map(Override::edit));
-    let edited = set::apply(&source.text, &edits)?;
+    let edited = if edits.is_empty() {
+        set::Edited {
+            text: source.text.clone(),
+            set_keys: Vec::new(),
+        }
+    } else {
+        set::apply(original.clone().into_mut(), &edits)?
+    };
     let v = validate::validate(source, &original, &edited)?;
     Ok(Loaded {
         scenario: v.scenario,

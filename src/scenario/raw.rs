@@ -309,7 +309,7 @@ fn describe(item: &Item) -> String {
     match item {
         Item::Value(Value::String(s)) => format!("\"{}\" in quotes", s.value()),
         Item::Value(Value::Integer(i)) => format!("the whole number {}", i.value()),
-        Item::Value(Value::Float(f)) => format!("the number {}", f.value()),
+        Item::Value(Value::Float(f)) => format!("the number {:?}", f.value()),
         Item::Value(Value::Boolean(b)) => format!("{}", b.value()),
         Item::Value(Value::Datetime(d)) => format!("the date {}", d.value()),
         Item::Value(Value::Array(_)) => "a list".to_owned(),

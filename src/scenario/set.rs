@@ -53,17 +53,26 @@ pub struct Override {
     pub key: String,
     /// The value as written.
     pub value: String,
-    /// The option, e.g. `--count`.
-    pub option: String,
+    /// How errors name it: `--count 0`.
+    pub origin: String,
 }
 
 impl Override {
-    /// `option value` sets `key`.
+    /// `option value` sets `key`; errors name `option value`.
     pub fn new(key: &str, value: impl Into<String>, option: &str) -> Self {
+        let value = value.into();
+        Override {
+            key: key.to_owned(),
+            origin: format!("{option} {value}"),
+            value,
+        }
+    }
+    /// `key = value`, named in errors by `origin` as given (`--vary joint.order=1.5`).
+    pub fn with_origin(key: &str, value: impl Into<String>, origin: impl Into<String>) -> Self {
         Override {
             key: key.to_owned(),
             value: value.into(),
-            option: option.to_owned(),
+            origin: origin.into(),
         }
     }
     /// As an edit.
@@ -71,7 +80,7 @@ impl Override {
         Edit {
             key: self.key.clone(),
             value: self.value.clone(),
-            origin: format!("{} {}", self.option, self.value),
+            origin: self.origin.clone(),
         }
     }
 }
@@ -100,18 +109,9 @@ impl Edited {
     }
 }
 
-/// Apply `edits` to `text` (valid TOML) in order.
-pub fn apply(text: &str, edits: &[Edit]) -> Result<Edited, ScenarioError> {
-    if edits.is_empty() {
-        return Ok(Edited {
-            text: text.to_owned(),
-            set_keys: Vec::new(),
-        });
-    }
-    let mut doc = DocumentMut::from_str(text).map_err(|e| ScenarioError::BadSet {
-        arg: edits[0].origin.clone(),
-        reason: format!("the scenario is not valid TOML: {}", e.message()),
-    })?;
+/// Apply `edits` in order to `doc` (the scenario as parsed, which keeps the rest of the
+/// text as written).
+pub fn apply(mut doc: DocumentMut, edits: &[Edit]) -> Result<Edited, ScenarioError> {
     let mut set_keys = Vec::with_capacity(edits.len());
     for edit in edits {
         let bad = |reason: &str| ScenarioError::BadSet {
@@ -162,13 +162,21 @@ pub fn apply(text: &str, edits: &[Edit]) -> Result<Edited, ScenarioError> {
 mod tests {
     use super::*;
 
+    fn doc(text: &str) -> DocumentMut {
+        DocumentMut::from_str(text).unwrap()
+    }
+
     #[test]
     fn edits_and_creates() {
         let edits: Vec<Edit> = ["beam.length=2.5", "joint.order=0.3", "input.kind=step"]
             .iter()
             .map(|a| Edit::parse_set(a).unwrap())
             .collect();
-        let e = apply("model = \"eb-fractional\"\n[beam]\nlength = 1.0\n", &edits).unwrap();
+        let e = apply(
+            doc("model = \"eb-fractional\"\n[beam]\nlength = 1.0\n"),
+            &edits,
+        )
+        .unwrap();
         let v: toml::Value = toml::from_str(&e.text).unwrap();
         assert_eq!(v["beam"]["length"].as_float(), Some(2.5));
         assert_eq!(v["joint"]["order"].as_float(), Some(0.3));
@@ -185,7 +193,7 @@ mod tests {
         assert!(Edit::parse_set("nokey").is_err());
         assert!(Edit::parse_set("a..b=1").is_err());
         let one = |a: &str| [Edit::parse_set(a).unwrap()];
-        assert!(apply("[beam]\nlength = 1\n", &one("beam.length.x=1")).is_err());
-        assert!(apply("[beam]\nlength = 1\n", &one("beam=1")).is_err());
+        assert!(apply(doc("[beam]\nlength = 1\n"), &one("beam.length.x=1")).is_err());
+        assert!(apply(doc("[beam]\nlength = 1\n"), &one("beam=1")).is_err());
     }
 }
