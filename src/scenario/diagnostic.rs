@@ -91,7 +91,8 @@ impl Excerpt {
             .unwrap_or(text.len());
         let len = text[start..end].chars().count().max(1);
         Excerpt {
-            text: line.to_owned(),
+            // a tab would shift the caret: shown as one space
+            text: line.replace('\t', " "),
             start: col,
             len,
         }

@@ -96,12 +96,16 @@ impl Ctx<'_> {
 
     /// Report `problem` about `key` (once per key: a key already in error is not reported again).
     pub fn report(&self, key: &str, part: Part, problem: Problem) -> Reported {
+        self.push(key, problem, || self.location(key, part))
+    }
+
+    fn push(&self, key: &str, problem: Problem, location: impl FnOnce() -> Location) -> Reported {
         let mut errors = self.errors.borrow_mut();
         if !errors.iter().any(|d| d.key.as_deref() == Some(key)) {
             errors.push(Diagnostic {
                 key: (!key.is_empty()).then(|| key.to_owned()),
                 problem,
-                location: self.location(key, part),
+                location: location(),
             });
         }
         Reported
@@ -118,18 +122,11 @@ impl Ctx<'_> {
     pub fn err_because(&self, key: &str, cause: &str, message: impl Into<String>) -> Reported {
         if !self.is_written(key) {
             if let Some((index, arg)) = self.edited.set_origin(cause) {
-                let mut errors = self.errors.borrow_mut();
-                if !errors.iter().any(|d| d.key.as_deref() == Some(key)) {
-                    errors.push(Diagnostic {
-                        key: Some(key.to_owned()),
-                        problem: Problem::Check(message.into()),
-                        location: Location::Argument {
-                            arg: arg.to_owned(),
-                            index,
-                        },
-                    });
-                }
-                return Reported;
+                let location = || Location::Argument {
+                    arg: arg.to_owned(),
+                    index,
+                };
+                return self.push(key, Problem::Check(message.into()), location);
             }
         }
         self.err(key, message)
