@@ -85,7 +85,7 @@ impl Excerpt {
         let line_end = text[start..].find('\n').map_or(text.len(), |i| start + i);
         let line = text[line_start..line_end].trim_end_matches('\r');
         let col = text[line_start..start].chars().count();
-        let end = span.end.clamp(start, line_start + line.len());
+        let end = span.end.clamp(start, (line_start + line.len()).max(start));
         let end = (end..=text.len())
             .find(|i| text.is_char_boundary(*i))
             .unwrap_or(text.len());
@@ -335,5 +335,10 @@ mod tests {
         assert_eq!((e.text.as_str(), e.start, e.len), ("length = -0.96", 0, 14));
         let e = Excerpt::of(text, 15..100);
         assert_eq!((e.start, e.len), (9, 5));
+        // a span on the `\r` of a CRLF line, an empty text, a span past the end
+        let e = Excerpt::of("a = 1\r\nb = 2\r\n", 5..7);
+        assert_eq!((e.text.as_str(), e.start, e.len), ("a = 1", 5, 1));
+        assert_eq!(Excerpt::of("", 0..0).len, 1);
+        assert_eq!(Excerpt::of("é = 1", 1..30).text, "é = 1");
     }
 }

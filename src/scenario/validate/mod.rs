@@ -314,3 +314,51 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         output: output?,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::{load, Source};
+
+    fn errors(sets: &[&str]) -> Vec<(String, String)> {
+        let sets: Vec<String> = sets.iter().map(|s| (*s).to_owned()).collect();
+        load(&Source::builtin(), &sets)
+            .unwrap_err()
+            .diagnostics()
+            .iter()
+            .map(|d| (d.key.clone().unwrap_or_default(), d.problem.to_string()))
+            .collect()
+    }
+
+    #[test]
+    fn whole_numbers_accept_exact_floats_only() {
+        let ok = load(&Source::builtin(), &["modes.count=2e1".into()]).unwrap();
+        assert_eq!(ok.modes.count, 20);
+        let e = errors(&["modes.count=2.5"]);
+        assert_eq!(e[0].1, "expected a whole number, found the number 2.5");
+        let e = errors(&["output.every=1e30"]);
+        assert_eq!(e[0].1, "expected a whole number, found the number 1e30");
+    }
+
+    #[test]
+    fn independent_tables_are_all_checked_and_a_key_is_reported_once() {
+        let e = errors(&[
+            "tip.mass=-1",
+            "joint.order=2",
+            "joint.damping=-1",
+            "simulation.history=\"fastt\"",
+            "tip.mass=\"heavy\"",
+        ]);
+        let keys: Vec<&str> = e.iter().map(|(k, _)| k.as_str()).collect();
+        // sorted by the --set that wrote each key (the last one for tip.mass)
+        assert_eq!(
+            keys,
+            [
+                "joint.order",
+                "joint.damping",
+                "simulation.history",
+                "tip.mass"
+            ]
+        );
+        assert!(e[2].1.contains("did you mean \"fast\"?"), "{e:?}");
+    }
+}
