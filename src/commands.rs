@@ -22,7 +22,7 @@ use flexlink::output::{self, OutputError, Table};
 use flexlink::plot::PlotError;
 use flexlink::progress::ProgressObserver;
 use flexlink::run::{self, RunError};
-use flexlink::scenario::{self, ModelKind, Scenario, ScenarioError, Source};
+use flexlink::scenario::{self, ModelKind, Override, Scenario, ScenarioError, Source};
 use flexlink::sweep::{SweepArgError, SweepError};
 
 use crate::cli::{Cli, Command, MatrixFormat, ModeMethodArg, ModelArg, ModesFormat, ScenarioArgs};
@@ -102,6 +102,7 @@ type Result<T> = std::result::Result<T, CommandError>;
 /// Run one command.
 pub fn run(cli: Cli) -> Result<()> {
     let quiet = cli.quiet;
+    QUIET.store(quiet, std::sync::atomic::Ordering::Relaxed);
     match cli.command {
         Command::Check { scenario, set } => {
             let scn = load(
@@ -130,8 +131,8 @@ pub fn run(cli: Cli) -> Result<()> {
             poles,
             spin,
         } => {
-            let extra: Vec<String> = count
-                .map(|c| format!("modes.count={c}"))
+            let extra: Vec<Override> = count
+                .map(|c| Override::new("modes.count", c.to_string(), "--count"))
                 .into_iter()
                 .collect();
             let scn = load(&scenario, &extra)?;
@@ -190,17 +191,25 @@ pub fn run(cli: Cli) -> Result<()> {
     }
 }
 
-/// Load the scenario of `args` (the built-in one if no file), applying `extra` edits after the
-/// user's `--set`s.
-pub fn load(args: &ScenarioArgs, extra: &[String]) -> Result<Scenario> {
+/// Load the scenario of `args` (the built-in one if no file), applying `overrides` (options
+/// that set a key, such as `--count`, named by the option in errors) after the user's `--set`s;
+/// print the warnings (keys that do not apply) on stderr unless `--quiet`.
+pub fn load(args: &ScenarioArgs, overrides: &[Override]) -> Result<Scenario> {
     let source = match &args.scenario {
         Some(p) => Source::read(p)?,
         None => Source::builtin(),
     };
-    let mut sets = args.set.clone();
-    sets.extend_from_slice(extra);
-    Ok(scenario::load(&source, &sets)?)
+    let loaded = scenario::load_with(&source, &args.set, overrides)?;
+    if !QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        for w in &loaded.warnings {
+            eprintln!("warning: {w}");
+        }
+    }
+    Ok(loaded.scenario)
 }
+
+/// `--quiet` of this invocation (set once by [`run`]): silences the scenario's warnings.
+static QUIET: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 fn init(file: Option<&Path>, model: ModelArg, quiet: bool) -> Result<()> {
     let kind = match model {

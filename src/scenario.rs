@@ -9,7 +9,6 @@
 //! sorted by line ([`diagnostic::Diagnostics`]); keys that are accepted but have no effect are
 //! warnings ([`Loaded::warnings`]).
 
-mod deps;
 pub mod diagnostic;
 pub mod locate;
 pub mod raw;
@@ -23,7 +22,7 @@ use std::path::{Path, PathBuf};
 use toml_edit::ImDocument;
 
 use crate::beam::{Link, RootBoundary, Section, Theory};
-use deps::Input;
+use crate::input::Input;
 pub use diagnostic::{Diagnostic, Diagnostics, Location, Problem};
 pub use set::{Edit, Override};
 
@@ -300,7 +299,7 @@ impl MethodChoice {
 }
 
 /// `simulation.derivative`.
-pub use deps::Derivative;
+pub use crate::joint::Derivative;
 
 /// `simulation.history`: the history mode of the steppers themselves.
 pub use crate::fractional::HistoryMode;

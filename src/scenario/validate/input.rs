@@ -4,7 +4,7 @@ use std::path::Path;
 
 use super::{choice, finite, non_negative, positive, Checked, Ctx};
 use crate::beam::RootBoundary;
-use crate::scenario::deps::Input;
+use crate::input::Input;
 use crate::scenario::diagnostic::{Problem, TableError};
 use crate::scenario::raw::RawInput;
 use crate::scenario::{InputKind, InputSpec};

@@ -1,7 +1,7 @@
 //! `[simulation]`: duration, step, method and the method's options.
 
 use super::{choice, not_for, positive, Checked, Ctx};
-use crate::scenario::deps::{commensurate_order, MAX_STATE_SPACE_DENOMINATOR};
+use crate::fractional::{commensurate_order, MAX_STATE_SPACE_DENOMINATOR};
 use crate::scenario::raw::RawSimulation;
 use crate::scenario::{
     Derivative, Dynamics, HistoryMode, MethodChoice, ModelKind, Simulation, MAX_STEPS,
