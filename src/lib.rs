@@ -5,8 +5,8 @@
 //! the four beam theories) -> [`modes`] (frequency equations, shapes, modal integrals) with the
 //! independent finite-element cross-check in [`fem`] -> [`model`] (the assembled modal system of
 //! each model) -> [`fractional`] (weights, fast history convolution) and [`integrate`] (steppers)
-//! -> [`output`] (CSV, JSON, progress). [`oracle`] holds answers computed without time stepping,
-//! used by the tests.
+//! -> [`output`] (CSV, JSON, progress). [`poles`] finds the closed-loop poles of `eb-fractional`
+//! without the state space.
 #![warn(missing_docs)]
 
 pub mod beam;
@@ -16,9 +16,9 @@ pub mod integrate;
 pub mod metrics;
 pub mod model;
 pub mod modes;
-pub mod oracle;
 pub mod output;
 pub mod plot;
+pub mod poles;
 pub mod progress;
 pub mod quadrature;
 pub mod report;

@@ -63,7 +63,7 @@ pub fn eb_model(scn: &Scenario, set: &ModeSet) -> EbFractionalModel {
 /// Closed-loop poles of an eb-fractional model: for a commensurate order (`alpha = k/m`,
 /// `m <= 100`, state not larger than [`MAX_POLE_STATES`]) the eigenvalues of `A_r` mapped by
 /// `s = mu^m` (MODEL.md section 2); otherwise the principal-sheet zeros of
-/// `1 + (c + d s^alpha) G(s)` found by [`crate::oracle::poles`] (continuation in `alpha` from a
+/// `1 + (c + d s^alpha) G(s)` found by [`crate::poles::poles`] (continuation in `alpha` from a
 /// nearby commensurate order, with the argument principle checking the count). `None` where
 /// neither applies (e.g. a free joint `c = 0` with a rigid mode for the continuation).
 pub fn eb_poles(model: &EbFractionalModel) -> Option<Vec<Pole>> {
@@ -79,7 +79,7 @@ pub fn eb_poles(model: &EbFractionalModel) -> Option<Vec<Pole>> {
         .and_then(|_| model.commensurate_state_space(100));
     let poles = match commensurate {
         Some(ss) => ss.poles()?,
-        None => crate::oracle::poles(model)
+        None => crate::poles::poles(model)
             .ok()
             .map(|v| v.into_iter().map(|s| Pole { s }).collect())?,
     };
@@ -98,11 +98,11 @@ pub fn eb_poles(model: &EbFractionalModel) -> Option<Vec<Pole>> {
 /// Polish each pole by Newton's method on the characteristic function
 /// `phi(s) = 1 + (c + d s^alpha) G_theta(s)` (derivative by a central difference), and drop
 /// what is not a zero of it: `|phi| > 1e-6` of its rounding scale
-/// ([`crate::oracle::characteristic`]). This removes the spurious eigenvalues that a badly
+/// ([`crate::poles::characteristic`]). This removes the spurious eigenvalues that a badly
 /// scaled `A_r` (extreme joint constants, e.g. `d = 1e12`) can produce. The pole at the origin
 /// of a free rigid mode is kept as it is (and dropped if the joint has a spring).
 fn refine_poles(model: &EbFractionalModel, poles: Vec<Pole>) -> Vec<Pole> {
-    use crate::oracle::characteristic;
+    use crate::poles::characteristic;
     poles
         .into_iter()
         .filter_map(|p| {

@@ -15,10 +15,11 @@
 //! `[[0, omega], [-omega, -2 xi omega]]` of norm `~omega` instead of `omega^2`.
 //! Outputs: `theta = b^T q`, `w(L) = Phi(L)^T q`, `T_j = 1 - c theta - d theta'`.
 
+use flexlink::model::eb_fractional::EbFractionalModel;
+use flexlink::poles::Plant;
 use nalgebra::DMatrix;
 
 use super::{ExactSample, OracleError};
-use crate::model::eb_fractional::EbFractionalModel;
 
 /// Exact step response (unit motor torque step at `t = 0`, from rest) of a model with
 /// `alpha = 1` via the matrix exponential. Samples at `t < 0` are at rest (zero torque), at
@@ -27,7 +28,7 @@ pub fn ode_step_response(
     model: &EbFractionalModel,
     times: &[f64],
 ) -> Result<Vec<ExactSample>, OracleError> {
-    let plant = super::plant::Plant::new(model)?;
+    let plant = Plant::new(model)?;
     if plant.alpha != 1.0 {
         return Err(OracleError::NotViscous(plant.alpha));
     }

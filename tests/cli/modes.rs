@@ -1,40 +1,7 @@
 //! `flexlink modes`, `statespace` and `frf` through the binary (SPEC.md).
 
-use assert_cmd::Command;
-use std::path::{Path, PathBuf};
-
-fn scenarios() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios")
-}
-
-fn ok(args: &[&str]) -> String {
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .args(args)
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
-    let mut lines = text.lines();
-    let header = lines
-        .next()
-        .unwrap()
-        .split(',')
-        .map(str::to_owned)
-        .collect();
-    let rows = lines
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect();
-    (header, rows)
-}
+use crate::common::bin::{ok, scenarios};
+use crate::common::data::parse_csv;
 
 #[test]
 fn modes_csv_is_exactly_modes_csv() {

@@ -1,4 +1,6 @@
-//! Answers computed without time stepping, the oracles of the tests (MODEL.md section 4).
+//! The exact step response of model `eb-fractional`, computed without time stepping: the oracle
+//! of the tests (MODEL.md section 4). Test-only: it is compiled into the test crates alone and
+//! builds on the library's public pole finder ([`flexlink::poles`]).
 //!
 //! # The step response of model `eb-fractional` (MODEL.md sections 2 and 4)
 //!
@@ -10,9 +12,9 @@
 //!      + sum_k Res_{s = s_k} e^{st} Y(s)/s                      poles on the principal sheet
 //!      - (1/pi) ∫_0^inf e^{-rt} Im Y(r e^{-i pi}) / r dr        branch cut, alpha < 1 only
 //! ```
-//! (derivation in the source of `oracle/branch.rs`). The residues are
+//! (derivation in the source of `branch.rs` beside this file). The residues are
 //! `e^{s_k t} num(s_k) / (s_k psi'(s_k))` at the simple zeros `s_k` of the characteristic
-//! function `psi` (`oracle/plant.rs`), with the analytic derivative `psi'`. The conjugate pole
+//! function `psi` ([`flexlink::poles::Plant`]), with the analytic derivative `psi'`. The conjugate pole
 //! `conj s_k` contributes the conjugate, so each complex pair gives `2 Re`.
 //!
 //! The joint torque `T_j = tau - c theta - d D^alpha theta` has the transfer function
@@ -22,7 +24,7 @@
 //! continuous at `t = 0+`, where it gives 1. Samples at `t = 0` are right limits (the state is
 //! at rest, the torque is already 1), at `t < 0` everything is zero.
 //!
-//! Poles: see `oracle/roots.rs` (companion linearisation in `mu = s^{1/m}`, Newton refinement,
+//! Poles: see [`flexlink::poles`] (companion linearisation in `mu = s^{1/m}`, Newton refinement,
 //! argument-principle count). For `alpha = 1` there is no cut and [`ode_step_response`]
 //! (matrix exponential) gives an independent answer.
 //!
@@ -37,18 +39,17 @@
 // index loops.
 #![allow(clippy::needless_range_loop)]
 
-mod branch;
+pub mod branch;
 mod ode;
-mod plant;
-mod poly;
-mod roots;
 
+// used by the physics crate only
+#[allow(unused_imports)]
 pub use ode::ode_step_response;
 
+use flexlink::model::eb_fractional::EbFractionalModel;
+use flexlink::model::input::Input;
+use flexlink::poles::{self, Plant, PoleError};
 use num_complex::Complex64;
-
-use crate::model::eb_fractional::EbFractionalModel;
-use crate::model::input::Input;
 
 /// One exact sample of the response.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,41 +67,15 @@ pub struct ExactSample {
 /// Why the oracle cannot answer.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum OracleError {
-    /// The modal data are inconsistent or out of range.
-    #[error("invalid model: {0}")]
-    InvalidModel(String),
-    /// The joint order is outside `(0, 1]`.
-    #[error("joint order alpha = {0} is outside (0, 1]")]
-    InvalidOrder(f64),
+    /// The plant is invalid or its poles cannot be found.
+    #[error(transparent)]
+    Poles(#[from] PoleError),
     /// Rigid mode with a free joint spring.
     #[error(
         "joint stiffness c = 0 with a rigid mode: the step response grows without bound and has \
          no static term; the residue oracle needs c != 0"
     )]
     NoStaticTerm,
-    /// The closed loop has a pole at `s = 0`.
-    #[error("the closed loop has a pole at s = 0 (1 + c G(0) = 0)")]
-    PoleAtOrigin,
-    /// Newton's method did not converge from a seed.
-    #[error("Newton's method did not converge to a pole from the seed s = {seed}")]
-    NewtonFailed {
-        /// The seed.
-        seed: Complex64,
-    },
-    /// The root finder lost or duplicated a pole.
-    #[error("pole finding failed: {0}")]
-    RootFinding(String),
-    /// The argument principle disagrees with the poles found.
-    #[error(
-        "the argument principle counts {counted} poles on the principal sheet, the root finder \
-         found {found}"
-    )]
-    PoleCount {
-        /// From the argument principle.
-        counted: usize,
-        /// From the root finder.
-        found: usize,
-    },
     /// The input is not a sum of delayed steps.
     #[error(
         "input `{0}` is not a sum of delayed steps; the oracle supports none, step, pulse and \
@@ -138,14 +113,13 @@ pub struct StepOracle {
 impl StepOracle {
     /// Find the poles and residues and set up the branch-cut quadrature (MODEL.md section 4).
     pub fn new(model: &EbFractionalModel) -> Result<StepOracle, OracleError> {
-        let plant = plant::Plant::new(model)?;
-        let static_term = plant.static_gain()?;
-        let found = roots::all_poles(&plant)?;
+        let plant = Plant::new(model)?;
+        let static_term = static_gain(&plant)?;
+        let found = poles::all_poles(&plant)?;
         let mut terms = Vec::new();
         for root in found {
             let s = root.s;
-            let real =
-                root.z.im == 0.0 || (plant.alpha == 1.0 && root.z.im.abs() == std::f64::consts::PI);
+            let real = poles::is_real(&plant, &root);
             if !real && root.z.im < 0.0 {
                 continue;
             }
@@ -243,6 +217,47 @@ impl StepOracle {
     }
 }
 
+/// The static gains `lim_{s->0} Y(s)` of the three outputs: the residue of `Y(s)/s` at the
+/// origin, i.e. the final value of the step response (MODEL.md section 4).
+///
+/// With rigid modes (`omega_i = 0`, set `R`), `G ~ beta_R / s^2`, so
+/// `Y_theta(0) = 1/c`, `Y_tip(0) = (gamma_R / beta_R) / c`, `Y_torque(0) = 0`; this needs
+/// `c != 0` (for `c = 0` the rigid mode makes the response grow without bound) and
+/// `beta_R > 0`. Without rigid modes, `Y(0) = G(0) / (1 + c G(0))`.
+fn static_gain(plant: &Plant) -> Result<[f64; 3], OracleError> {
+    let (mut beta_r, mut gamma_r, mut g0, mut gt0) = (0.0, 0.0, 0.0, 0.0);
+    let mut rigid = false;
+    for i in 0..plant.modes() {
+        if plant.omega2[i] == 0.0 {
+            rigid = true;
+            beta_r += plant.beta[i];
+            gamma_r += plant.gamma[i];
+        } else {
+            g0 += plant.beta[i] / plant.omega2[i];
+            gt0 += plant.gamma[i] / plant.omega2[i];
+        }
+    }
+    if rigid {
+        if beta_r == 0.0 {
+            return Err(OracleError::Poles(PoleError::InvalidModel(
+                "a rigid mode has zero root slope: it is not driven by the joint and the \
+                 response has a double pole at s = 0"
+                    .into(),
+            )));
+        }
+        if plant.c == 0.0 {
+            return Err(OracleError::NoStaticTerm);
+        }
+        Ok([1.0 / plant.c, gamma_r / beta_r / plant.c, 0.0])
+    } else {
+        let den = 1.0 + plant.c * g0;
+        if den.abs() < 1e-14 * (1.0 + (plant.c * g0).abs()) {
+            return Err(PoleError::PoleAtOrigin.into());
+        }
+        Ok([g0 / den, gt0 / den, 1.0 / den])
+    }
+}
+
 fn check_times(times: &[f64]) -> Result<(), OracleError> {
     match times.iter().find(|t| !t.is_finite()) {
         Some(&t) => Err(OracleError::InvalidTime(t)),
@@ -321,47 +336,4 @@ pub fn response(
             }
         })
         .collect())
-}
-
-/// The closed-loop poles on the principal sheet (upper half plane and real axis, sorted by
-/// imaginary then real part), from the companion linearisation in `mu = s^{1/m}` refined by
-/// Newton's method, independent of `A_r` (MODEL.md section 4).
-pub fn poles(model: &EbFractionalModel) -> Result<Vec<Complex64>, OracleError> {
-    let plant = plant::Plant::new(model)?;
-    let mut out: Vec<Complex64> = roots::all_poles(&plant)?
-        .into_iter()
-        .filter_map(|r| {
-            let real =
-                r.z.im == 0.0 || (plant.alpha == 1.0 && r.z.im.abs() == std::f64::consts::PI);
-            if real {
-                Some(Complex64::new(r.s.re, 0.0))
-            } else if r.z.im > 0.0 {
-                Some(r.s)
-            } else {
-                None
-            }
-        })
-        .collect();
-    out.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
-    Ok(out)
-}
-
-/// The characteristic function `phi(s) = 1 + (c + d s^alpha) G_theta(s)` (principal branch,
-/// from `EbFractionalModel::open_loop`) and the scale of its rounding error,
-/// `1 + |K| sum_i beta_i (|s|^2 + 2 xi_i omega_i |s| + omega_i^2) / |D_i(s)|^2`
-/// (each `D_i` is computed with an error `~u` times the sum of the magnitudes of its terms,
-/// which `G` amplifies by `beta_i / |D_i|^2`): `|phi| / scale` is the relative residual, ~`u` at
-/// an exact zero even where a pole sits close to an open-loop pole.
-pub fn characteristic(model: &EbFractionalModel, s: Complex64) -> (Complex64, f64) {
-    let (g, _) = model.open_loop(s);
-    let k = model.joint.stiffness + model.joint.damping * s.powf(model.joint.order);
-    let mut spread = 0.0;
-    for i in 0..model.mode_count() {
-        let w = model.omega[i];
-        let two_xw = 2.0 * model.damping_ratio[i] * w;
-        let di = s * s + two_xw * s + w * w;
-        let terms = s.norm_sqr() + two_xw * s.norm() + w * w;
-        spread += model.root_slope[i].powi(2) / model.modal_mass * terms / di.norm_sqr();
-    }
-    (1.0 + k * g, 1.0 + (k * g).norm() + k.norm() * spread)
 }

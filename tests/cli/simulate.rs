@@ -1,34 +1,8 @@
 //! `flexlink simulate` and `flexlink sweep` through the binary (SPEC.md, issues 3 and 6).
 
-use assert_cmd::Command;
-use std::path::{Path, PathBuf};
-
-fn seed() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/seed-eb-fractional.toml")
-}
-
-fn run(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
-
-fn read_csv(p: &Path) -> (Vec<String>, Vec<Vec<String>>) {
-    let mut rdr = csv::Reader::from_path(p).unwrap();
-    let header = rdr.headers().unwrap().iter().map(str::to_owned).collect();
-    let rows = rdr
-        .records()
-        .map(|r| r.unwrap().iter().map(str::to_owned).collect())
-        .collect();
-    (header, rows)
-}
+use crate::common::bin::{run, scenario, seed};
+use crate::common::data::read_csv;
+use std::path::Path;
 
 const SHORT: [&str; 4] = [
     "--set",
@@ -368,14 +342,8 @@ fn plots_are_written_as_svg() {
     roxmltree::Document::parse(&std::fs::read_to_string(sw.join("sweep.svg")).unwrap()).unwrap();
 }
 
-fn scenario(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenarios")
-        .join(name)
-}
-
 /// The spin-up benchmark through the binary: with stiffening the tip deflection stays bounded
-/// (peak 0.53 m, the quasi-static value of the same model is 0.527 m: tests/rotating.rs) and
+/// (peak 0.53 m, the quasi-static value of the same model is 0.527 m: tests/physics/rotating.rs) and
 /// the motor torque is the joint_torque_nm column; without stiffening the run diverges and the
 /// message says what to change, or the deflection is far beyond the beam's length.
 #[test]

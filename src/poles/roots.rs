@@ -23,9 +23,9 @@
 
 use num_complex::Complex64;
 
-use super::plant::Plant;
+use super::plant::{Eval, Plant};
 use super::poly::{characteristic_polynomial, roots};
-use super::OracleError;
+use super::PoleError;
 
 /// Largest denominator `m` of `alpha = k/m` solved with the companion matrix directly (its
 /// size is `2 m N`).
@@ -36,7 +36,7 @@ const RESIDUAL_TOL: f64 = 1e-11;
 
 /// A refined pole.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Root {
+pub struct Root {
     /// `s`, 1/s.
     pub s: Complex64,
     /// `z = ln s` on the principal sheet (`alpha < 1`), or `Log s` (`alpha = 1`).
@@ -53,7 +53,7 @@ pub(crate) fn commensurate(alpha: f64, max_den: u32) -> Option<(u32, u32)> {
 }
 
 /// Newton's method in `s` (`alpha = 1`, where `s^alpha = s` has no cut).
-fn newton_s(plant: &Plant, s0: Complex64) -> Result<Complex64, OracleError> {
+fn newton_s(plant: &Plant, s0: Complex64) -> Result<Complex64, PoleError> {
     let mut s = s0;
     let one = Complex64::new(1.0, 0.0);
     let mut last = f64::INFINITY;
@@ -70,11 +70,11 @@ fn newton_s(plant: &Plant, s0: Complex64) -> Result<Complex64, OracleError> {
         }
         last = size;
     }
-    Err(OracleError::NewtonFailed { seed: s0 })
+    Err(PoleError::NewtonFailed { seed: s0 })
 }
 
 /// Newton's method in `z = ln s`.
-fn newton_z(plant: &Plant, z0: Complex64) -> Result<Complex64, OracleError> {
+fn newton_z(plant: &Plant, z0: Complex64) -> Result<Complex64, PoleError> {
     let mut z = z0;
     let mut last = f64::INFINITY;
     for _ in 0..100 {
@@ -94,29 +94,24 @@ fn newton_z(plant: &Plant, z0: Complex64) -> Result<Complex64, OracleError> {
         }
         last = size;
     }
-    Err(OracleError::NewtonFailed { seed: z0.exp() })
+    Err(PoleError::NewtonFailed { seed: z0.exp() })
 }
 
-fn check(
-    _plant: &Plant,
-    s: Complex64,
-    e: super::plant::Eval,
-    seed: Complex64,
-) -> Result<Complex64, OracleError> {
+fn check(_plant: &Plant, s: Complex64, e: Eval, seed: Complex64) -> Result<Complex64, PoleError> {
     if e.psi.norm() <= RESIDUAL_TOL * e.scale {
         Ok(s)
     } else {
-        Err(OracleError::NewtonFailed { seed })
+        Err(PoleError::NewtonFailed { seed })
     }
 }
 
 /// Sort and check that no two refined roots coincide (two seeds converging to one root would
 /// lose another root).
-fn dedupe_check(mut zs: Vec<Complex64>) -> Result<Vec<Complex64>, OracleError> {
+fn dedupe_check(mut zs: Vec<Complex64>) -> Result<Vec<Complex64>, PoleError> {
     zs.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
     for w in zs.windows(2) {
         if (w[0] - w[1]).norm() <= 1e-9 * w[0].norm().max(1.0) {
-            return Err(OracleError::RootFinding(format!(
+            return Err(PoleError::RootFinding(format!(
                 "two seeds converged to the same pole s = {}",
                 w[0].exp()
             )));
@@ -126,12 +121,12 @@ fn dedupe_check(mut zs: Vec<Complex64>) -> Result<Vec<Complex64>, OracleError> {
 }
 
 /// All poles (both half planes) of the closed loop on the principal sheet.
-pub(crate) fn all_poles(plant: &Plant) -> Result<Vec<Root>, OracleError> {
+pub fn all_poles(plant: &Plant) -> Result<Vec<Root>, PoleError> {
     let alpha = plant.alpha;
     if alpha == 1.0 {
         let f = characteristic_polynomial(plant, 1, 1);
         if f[0] == 0.0 {
-            return Err(OracleError::PoleAtOrigin);
+            return Err(PoleError::PoleAtOrigin);
         }
         let mut out = Vec::new();
         for s0 in roots(&f) {
@@ -144,7 +139,7 @@ pub(crate) fn all_poles(plant: &Plant) -> Result<Vec<Root>, OracleError> {
     let zs = if let Some((k, m)) = commensurate(alpha, MAX_COMPANION_DENOMINATOR) {
         let f = characteristic_polynomial(plant, k as usize, m as usize);
         if f[0] == 0.0 {
-            return Err(OracleError::PoleAtOrigin);
+            return Err(PoleError::PoleAtOrigin);
         }
         let mf = m as f64;
         let mut zs = Vec::new();
@@ -163,7 +158,7 @@ pub(crate) fn all_poles(plant: &Plant) -> Result<Vec<Root>, OracleError> {
     };
     let counted = count_zeros(plant)?;
     if counted != zs.len() {
-        return Err(OracleError::PoleCount {
+        return Err(PoleError::PoleCount {
             counted,
             found: zs.len(),
         });
@@ -180,7 +175,7 @@ pub(crate) fn all_poles(plant: &Plant) -> Result<Vec<Root>, OracleError> {
 /// Continuation in `alpha` from the nearest `k0/m0` with `m0 <= 12`: seeds are all roots with
 /// `|Im z| < 3 pi` there (the companion roots and their copies shifted by the period
 /// `2 pi m0 i` of `F(e^z)` at `alpha0 = k0/m0`).
-fn continuation(plant: &Plant) -> Result<Vec<Complex64>, OracleError> {
+fn continuation(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
     use std::f64::consts::PI;
     let alpha = plant.alpha;
     let (mut k0, mut m0) = (1u32, 1u32);
@@ -195,7 +190,7 @@ fn continuation(plant: &Plant) -> Result<Vec<Complex64>, OracleError> {
     start.alpha = alpha0;
     let f = characteristic_polynomial(&start, k0 as usize, m0 as usize);
     if f[0] == 0.0 {
-        return Err(OracleError::PoleAtOrigin);
+        return Err(PoleError::PoleAtOrigin);
     }
     let period = 2.0 * PI * m0 as f64;
     let mut zs = Vec::new();
@@ -261,7 +256,7 @@ fn continuation(plant: &Plant) -> Result<Vec<Complex64>, OracleError> {
 /// keyhole domain of the cut `s` plane), by the argument principle: the change of
 /// `arg F = arg phi + sum_i arg D_i` around the boundary, each factor tracked separately with
 /// steps bisected until its argument changes by less than `pi/4`.
-pub(crate) fn count_zeros(plant: &Plant) -> Result<usize, OracleError> {
+pub(crate) fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
     use std::f64::consts::PI;
     let big = plant.outer_radius();
     // |F(s) - F(0)| <= |F(0)|/2 for |s| <= eps: F(0) = c Q(0) with a rigid mode; the deviations are
@@ -301,7 +296,7 @@ pub(crate) fn count_zeros(plant: &Plant) -> Result<usize, OracleError> {
     let n = total / (2.0 * PI);
     let rounded = n.round();
     if (n - rounded).abs() > 0.05 || rounded < 0.0 {
-        return Err(OracleError::RootFinding(format!(
+        return Err(PoleError::RootFinding(format!(
             "argument principle gave a non-integer count {n}"
         )));
     }
@@ -313,7 +308,7 @@ fn winding_piece(
     za: Complex64,
     zb: Complex64,
     depth: u32,
-) -> Result<f64, OracleError> {
+) -> Result<f64, PoleError> {
     let (fa, fb) = (factors(za), factors(zb));
     let mut sum = 0.0;
     let mut fine = true;
@@ -329,7 +324,7 @@ fn winding_piece(
         return Ok(sum);
     }
     if depth > 40 {
-        return Err(OracleError::RootFinding(
+        return Err(PoleError::RootFinding(
             "argument principle: a zero lies on the contour".into(),
         ));
     }

@@ -1,5 +1,6 @@
 //! Exact Rayleigh, shear and Timoshenko modes against closed forms, limits and the FE model.
 
+use crate::common::links::unit_link;
 use flexlink::beam::{Link, RootBoundary, Theory};
 use flexlink::fem::timoshenko as fe;
 use flexlink::modes::integrals::ModalIntegrals;
@@ -13,25 +14,6 @@ const THEORIES: [Theory; 4] = [
     Theory::Timoshenko,
 ];
 const ROOTS: [RootBoundary; 2] = [RootBoundary::Pinned, RootBoundary::Clamped];
-
-fn unit_link(theory: Theory, root: RootBoundary, slenderness: f64, e_over_kg: f64) -> Link {
-    // L = 1, A = 1, rho = 1, E = 1, r = L / slenderness, k = 1, G = E / e_over_kg.
-    let r = 1.0 / slenderness;
-    Link {
-        length: 1.0,
-        density: 1.0,
-        youngs_modulus: 1.0,
-        area: 1.0,
-        second_moment: r * r,
-        shear_modulus: 1.0 / e_over_kg,
-        shear_coefficient: 1.0,
-        theory,
-        hub_inertia: 0.0,
-        tip_mass: 0.0,
-        tip_inertia: 0.0,
-        root,
-    }
-}
 
 /// A link with hub inertia, tip mass and tip inertia comparable to the beam's own.
 fn loaded_link(theory: Theory, root: RootBoundary, slenderness: f64) -> Link {

@@ -192,7 +192,7 @@ fn joint_torque_converges_at_order_two_for_a_moving_hub() {
     // The state converges at order 2 with or without starting weights (the trapezoidal rule
     // averages the alternating error of the CQ away), but D^alpha theta itself, hence the joint
     // torque, carries that error, O(h^(2 - 2 alpha) t^(alpha-1)) for a hub that starts moving
-    // (tests/fractional.rs, p = 1): order 1 at alpha = 1/2. The starting weight for t^1
+    // (tests/physics/fractional.rs, p = 1): order 1 at alpha = 1/2. The starting weight for t^1
     // removes it; what remains comes from the t^2 part of u_1 and from t^(3-alpha), alternating
     // terms O(h^(3 - 2 alpha)) and O(h^(4 - 3 alpha)): order 2 at alpha = 1/2. (At alpha = 0.8
     // they are O(h^1.4), O(h^1.6) and of opposite signs, so successive differences do not give
@@ -457,7 +457,7 @@ fn caputo_and_riemann_liouville() {
 
 #[test]
 fn fast_and_direct_history_give_the_same_run() {
-    // The history sums differ by <~ (n + 16 log2 N) eps sum|w||x| per step (tests/fractional.rs);
+    // The history sums differ by <~ (n + 16 log2 N) eps sum|w||x| per step (tests/physics/fractional.rs);
     // with sum|w| <= 2 for GL weights and a dissipative (non-amplifying) recursion, the runs
     // differ by at most N times that: tol = N (N + 16 log2 N) eps * 2 max|x|, loose but derived.
     let m = model(0.5, 3.0, 0.4, [0.02, 0.01]);

@@ -4,7 +4,10 @@
 //! Kelvin-Voigt and air damping on; the trapezoidal stepper's order at alpha = 1 and 0.5 (against
 //! the exact propagator and the eb-fractional oracle); energy; the CLI export and FRF.
 
-use assert_cmd::Command;
+use crate::common::arms::{joint, seed_arm};
+use crate::common::bin::{flexlink, ok};
+use crate::common::data::{matrix, read_csv_numbers};
+use crate::common::oracle;
 use flexlink::beam::{Link, RootBoundary, Theory};
 use flexlink::fractional::HistoryMode;
 use flexlink::integrate::timoshenko_kv::{simulate, LinearMethod, LinearOptions};
@@ -12,8 +15,8 @@ use flexlink::integrate::{InitialState, NoObserver, Trajectory};
 use flexlink::model::eb_fractional::{Derivative, EbFractionalModel, FractionalJoint};
 use flexlink::model::input::Input;
 use flexlink::model::timoshenko_kv::TimoshenkoKvModel;
+use flexlink::modes;
 use flexlink::output::statespace::StateSpaceExport;
-use flexlink::{modes, oracle};
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
@@ -48,14 +51,6 @@ fn model(
 ) -> TimoshenkoKvModel {
     let set = modes::solve_exact(&link(theory), count, 0.0).unwrap();
     TimoshenkoKvModel::new(&set, kv, air, joint, Derivative::Caputo).unwrap()
-}
-
-fn joint(c: f64, d: f64, order: f64) -> FractionalJoint {
-    FractionalJoint {
-        stiffness: c,
-        damping: d,
-        order,
-    }
 }
 
 fn run(
@@ -224,16 +219,7 @@ fn exact_propagator_equals_the_contour_oracle_at_any_step_for_each_theory() {
 fn contour_oracle_reproduces_the_eb_matrix_exponential_oracle() {
     // The oracle itself against oracle::ode_step_response (an independent matrix exponential)
     // on a model with diagonal H, built from the same numbers as an EbFractionalModel.
-    let eb = EbFractionalModel {
-        omega: vec![0.0, 26.9, 102.4, 228.2],
-        damping_ratio: vec![0.0, 0.01, 0.02, 0.03],
-        root_slope: vec![1.0, 2.93, 6.98, 9.84],
-        tip_displacement: vec![0.96, -0.38, 0.36, -0.33],
-        modal_mass: 0.2329,
-        length: 0.96,
-        joint: joint(2.0, 0.05, 1.0),
-        derivative: Derivative::Caputo,
-    };
+    let eb = seed_arm([0.0, 0.01, 0.02, 0.03], joint(2.0, 0.05, 1.0));
     let m = from_eb(&eb);
     let oracle = ContourOracle::new(&m, 1.0);
     let times: Vec<f64> = (1..50).map(|k| 0.02 * k as f64).collect();
@@ -298,23 +284,14 @@ fn trapezoidal_at_order_one_converges_to_the_exact_propagator_at_order_two() {
     );
     let order = (e1 / e2).log2();
     eprintln!("trapezoidal alpha = 1: errors {e1:.2e}, {e2:.2e}, order {order:.3}");
-    // order 2 (jumps on the grid keep it, Input::left_value); slack as in tests/steppers_vs_oracle.rs
+    // order 2 (jumps on the grid keep it, Input::left_value); slack as in tests/physics/steppers_vs_oracle.rs
     assert!((1.75..2.6).contains(&order), "order {order}");
 }
 
 #[test]
 fn fractional_trapezoidal_with_diagonal_h_matches_the_eb_oracle_and_stepper() {
     use flexlink::integrate::{simulate as eb_simulate, Method, StepOptions};
-    let eb = EbFractionalModel {
-        omega: vec![0.0, 26.9, 102.4, 228.2],
-        damping_ratio: vec![0.0, 0.01, 0.01, 0.01],
-        root_slope: vec![1.0, 2.93, 6.98, 9.84],
-        tip_displacement: vec![0.96, -0.38, 0.36, -0.33],
-        modal_mass: 0.2329,
-        length: 0.96,
-        joint: joint(2.0, 0.5, 0.5),
-        derivative: Derivative::Caputo,
-    };
+    let eb = seed_arm([0.0, 0.01, 0.01, 0.01], joint(2.0, 0.5, 0.5));
     let m = from_eb(&eb);
     let init = InitialState::at_rest(m.mode_count());
     let input = Input::BangBang {
@@ -457,35 +434,6 @@ const SETS: [&str; 6] = [
     "beam.air_damping=0.5",
 ];
 
-fn ok(args: &[&str]) -> String {
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .args(args)
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn matrix(e: &StateSpaceExport, name: &str) -> DMatrix<f64> {
-    let m = e.matrix(name).unwrap();
-    DMatrix::from_fn(m.rows.len(), m.rows[0].len(), |i, j| m.rows[i][j])
-}
-
-fn read_csv(path: &std::path::Path) -> Vec<Vec<f64>> {
-    std::fs::read_to_string(path)
-        .unwrap()
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
-        .collect()
-}
-
 #[test]
 fn statespace_round_trips_its_eigenvalues_are_the_poles_and_it_reproduces_simulate() {
     let dir = tempfile::tempdir().unwrap();
@@ -533,7 +481,7 @@ fn statespace_round_trips_its_eigenvalues_are_the_poles_and_it_reproduces_simula
     ];
     args.extend(SETS);
     ok(&args);
-    let poles = read_csv(&out.join("poles.csv"));
+    let poles = read_csv_numbers(&out.join("poles.csv"));
     // eigenvalues of the exported A (unbalanced here: error ~ eps |A| ~ 2e-16 * 1e7, relative
     // to the smallest pole |s| ~ 7 below 1e-8)
     let mut eig: Vec<Complex64> = a
@@ -551,7 +499,7 @@ fn statespace_round_trips_its_eigenvalues_are_the_poles_and_it_reproduces_simula
     // the step response of the exported matrices alone, y(t) = C ∫_0^t e^{A r} dr B u by one
     // exponential per sample (Van Loan), against tip.csv (the propagator stepped N times).
     // The exponential is taken on the balanced S M S^-1 (S = diag(|A_{n+i,i}|^(1/2), 1, ...)).
-    let tip = read_csv(&out.join("tip.csv"));
+    let tip = read_csv_numbers(&out.join("tip.csv"));
     let n = nx / 2;
     let sig: Vec<f64> = (0..n)
         .map(|i| (-a[(n + i, i)]).abs().sqrt().max(1.0))
@@ -603,7 +551,7 @@ fn frf_equals_the_modal_transfer_function() {
         ];
         args.extend(SETS);
         ok(&args);
-        let rows = read_csv(&path);
+        let rows = read_csv_numbers(&path);
         let alpha: f64 = order.parse().unwrap();
         let mut m = model(Theory::Timoshenko, 4, KV, 0.5, joint(2.0, 0.01, alpha));
         // the scenario's section uses Cowper's shear coefficient: rebuild from the scenario
@@ -649,9 +597,8 @@ fn frf_equals_the_modal_transfer_function() {
 
 #[test]
 fn gl_is_refused_with_a_reason() {
-    // (nonlinear dynamics and the clamped hub run through the rotating-frame model: tests/rotating.rs)
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
+    // (nonlinear dynamics and the clamped hub run through the rotating-frame model: tests/physics/rotating.rs)
+    let out = flexlink()
         .args([
             "simulate",
             SCN,

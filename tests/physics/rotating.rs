@@ -3,6 +3,7 @@
 //! the undamped motion, the rotating-cantilever frequencies of the literature, and the
 //! quasi-static and exponential-growth solutions of the spin-up.
 
+use crate::common::links::unit_link;
 use flexlink::beam::{Link, RootBoundary, Theory};
 use flexlink::integrate::nonlinear::{
     simulate_clamped, simulate_pinned_nonlinear, simulate_scenario, NonlinearOptions,
@@ -15,20 +16,12 @@ use flexlink::modes::integrals::ModalIntegrals;
 use flexlink::modes::{solve_exact, ModeSet};
 use nalgebra::{DMatrix, DVector};
 
+/// The unit clamped Euler-Bernoulli cantilever (`L = rho A = E I = 1`).
 fn unit_cantilever() -> Link {
     Link {
-        length: 1.0,
-        density: 1.0,
-        youngs_modulus: 1.0,
-        area: 1.0,
-        second_moment: 1.0,
         shear_modulus: f64::INFINITY,
         shear_coefficient: 5.0 / 6.0,
-        theory: Theory::EulerBernoulli,
-        hub_inertia: 0.0,
-        tip_mass: 0.0,
-        tip_inertia: 0.0,
-        root: RootBoundary::Clamped,
+        ..unit_link(Theory::EulerBernoulli, RootBoundary::Clamped, 1.0, 1.0)
     }
 }
 

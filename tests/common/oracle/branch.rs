@@ -43,14 +43,13 @@
 //!   more than `1e-16` of the scale; the sum of the differences, `|I_8 - I_16|`, is reported as
 //!   the error estimate (an upper estimate: it is the error of the 8-point rule).
 
+use flexlink::poles::Plant;
+use flexlink::quadrature::gauss_legendre;
 use num_complex::Complex64;
-
-use super::plant::Plant;
-use crate::quadrature::gauss_legendre;
 
 /// Nodes, weighted integrand values, and error estimate of the branch-cut integral.
 #[derive(Clone, Debug)]
-pub(crate) struct BranchCut {
+pub struct BranchCut {
     /// Quadrature nodes `r_k` (ascending).
     nodes: Vec<f64>,
     /// `w_k f(r_k)` for the three outputs.
@@ -62,7 +61,7 @@ pub(crate) struct BranchCut {
 }
 
 /// `f(r) = -(1/pi) Im Y(r e^{-i pi}) / r` for `[theta, tip, torque]`.
-pub(crate) fn integrand(plant: &Plant, r: f64) -> [f64; 3] {
+pub fn integrand(plant: &Plant, r: f64) -> [f64; 3] {
     // G = sum beta_i / D_i(-r) is accumulated as (dmin / G, G_tip / G) with dmin = min_i D_i, so
     // that nothing overflows when r^2 (the rigid mode's D) underflows.
     let den = |i: usize| r * r - plant.two_xi_omega[i] * r + plant.omega2[i];
@@ -86,7 +85,7 @@ pub(crate) fn integrand(plant: &Plant, r: f64) -> [f64; 3] {
 impl BranchCut {
     /// Build the quadrature for a plant with `alpha < 1`; `scale` is the magnitude of each
     /// output (for the tolerances).
-    pub(crate) fn new(plant: &Plant, scale: [f64; 3]) -> BranchCut {
+    pub fn new(plant: &Plant, scale: [f64; 3]) -> BranchCut {
         let alpha = plant.alpha;
         let tiny = |v: [f64; 3], r: f64, factor: f64, tol: f64| {
             (0..3).all(|o| (r * v[o]).abs() * factor <= tol * scale[o])
@@ -179,7 +178,7 @@ impl BranchCut {
     }
 
     /// `∫_0^inf e^{-rt} f(r) dr` for the three outputs, `t >= 0`.
-    pub(crate) fn at(&self, t: f64) -> [f64; 3] {
+    pub fn at(&self, t: f64) -> [f64; 3] {
         let mut sum = self.low_tail;
         // e^{-60} ~ 1e-26: later nodes contribute nothing at double precision
         let cut = if t > 0.0 { 60.0 / t } else { f64::INFINITY };
@@ -196,58 +195,7 @@ impl BranchCut {
     }
 
     /// Number of quadrature nodes.
-    pub(crate) fn len(&self) -> usize {
+    pub fn len(&self) -> usize {
         self.nodes.len()
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::model::eb_fractional::{Derivative, EbFractionalModel, FractionalJoint};
-
-    fn model(order: f64) -> EbFractionalModel {
-        EbFractionalModel {
-            omega: vec![0.0, 30.0, 90.0],
-            damping_ratio: vec![0.0, 0.01, 0.02],
-            root_slope: vec![1.0, 2.5, 4.0],
-            tip_displacement: vec![0.96, -0.4, 0.2],
-            modal_mass: 0.3,
-            length: 0.96,
-            joint: FractionalJoint {
-                stiffness: 2.0,
-                damping: 0.5,
-                order,
-            },
-            derivative: Derivative::Caputo,
-        }
-    }
-
-    #[test]
-    fn integrand_is_minus_im_y_over_pi_r_on_the_lower_side_of_the_cut() {
-        // Direct evaluation with the model's own closed_loop at s = -r - 0i (principal powf,
-        // arg = -pi), against the cancellation-free form used by the quadrature: they agree to
-        // the rounding of the direct form, ~u |Y| / |Im Y| relative (1e-9 covers |Im Y|/|Y| >
-        // 1e-6 here).
-        for order in [0.3, 0.5, 0.9] {
-            let m = model(order);
-            let plant = Plant::new(&m).unwrap();
-            for r in [1e-6, 0.3, 2.0, 29.0, 100.0, 1e4] {
-                let s = Complex64::new(-r, -0.0);
-                let (yt, yw) = m.closed_loop(s);
-                let (g, _) = m.open_loop(s);
-                let torque = 1.0 / (1.0 + (2.0 + 0.5 * s.powf(order)) * g);
-                let want = [yt, yw, torque].map(|y| -y.im / (std::f64::consts::PI * r));
-                let got = integrand(&plant, r);
-                for o in 0..3 {
-                    assert!(
-                        (got[o] - want[o]).abs() <= 1e-9 * want[o].abs(),
-                        "order {order} r {r} output {o}: {} vs {}",
-                        got[o],
-                        want[o]
-                    );
-                }
-            }
-        }
     }
 }

@@ -1,29 +1,10 @@
 //! `flexlink statespace` (issue 8): the exported matrices are the model's, their eigenvalues are
 //! the poles `modes --poles` reports, JSON and CSV round-trip exactly.
 
-use assert_cmd::Command;
+use crate::common::bin::{flexlink, ok};
+use crate::common::data::matrix;
 use flexlink::output::statespace::StateSpaceExport;
 use nalgebra::DMatrix;
-
-fn ok(args: &[&str]) -> String {
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .args(args)
-        .output()
-        .unwrap();
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout).unwrap()
-}
-
-fn matrix(e: &StateSpaceExport, name: &str) -> DMatrix<f64> {
-    let m = e.matrix(name).unwrap();
-    DMatrix::from_fn(m.rows.len(), m.rows[0].len(), |i, j| m.rows[i][j])
-}
 
 #[test]
 fn json_has_the_paper_structure_and_the_reported_poles() {
@@ -99,8 +80,7 @@ fn csv_round_trips_exactly() {
     let states = std::fs::read_to_string(dir.path().join("states.csv")).unwrap();
     assert_eq!(states.lines().collect::<Vec<_>>(), e.states);
     // csv without a directory is a usage error
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
+    let out = flexlink()
         .args(["statespace", "--format", "csv"])
         .output()
         .unwrap();

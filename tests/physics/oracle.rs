@@ -3,9 +3,11 @@
 //! computed response against `Y(s)/s`, the Taylor expansion at `t = 0+`, the large-time
 //! asymptotic expansion, continuity in `alpha`, and the commensurate state space `A_r`.
 
-use flexlink::model::eb_fractional::{Derivative, EbFractionalModel, FractionalJoint};
+use crate::common::arms::{eb_arm, joint};
+use crate::common::oracle::{self, OracleError, StepOracle};
+use flexlink::model::eb_fractional::EbFractionalModel;
 use flexlink::model::input::Input;
-use flexlink::oracle::{self, OracleError, StepOracle};
+use flexlink::poles::{self, PoleError};
 use flexlink::quadrature::gauss_legendre;
 use num_complex::Complex64;
 
@@ -14,39 +16,27 @@ const PI: f64 = std::f64::consts::PI;
 /// A realistic arm: rigid mode + 4 flexible modes at 20, 60, 150, 300 rad/s, J = 0.3,
 /// c = 2, d = 0.5.
 fn arm(order: f64) -> EbFractionalModel {
-    EbFractionalModel {
-        omega: vec![0.0, 20.0, 60.0, 150.0, 300.0],
-        damping_ratio: vec![0.0, 0.01, 0.015, 0.02, 0.005],
-        root_slope: vec![1.0, 2.0, 4.0, 6.5, 9.0],
-        tip_displacement: vec![0.96, -0.35, 0.25, -0.2, 0.15],
-        modal_mass: 0.3,
-        length: 0.96,
-        joint: FractionalJoint {
-            stiffness: 2.0,
-            damping: 0.5,
-            order,
-        },
-        derivative: Derivative::Caputo,
-    }
+    eb_arm(
+        &[0.0, 20.0, 60.0, 150.0, 300.0],
+        &[0.0, 0.01, 0.015, 0.02, 0.005],
+        &[1.0, 2.0, 4.0, 6.5, 9.0],
+        &[0.96, -0.35, 0.25, -0.2, 0.15],
+        0.3,
+        joint(2.0, 0.5, order),
+    )
 }
 
 /// A lightly damped arm: small modal damping, weak joint damper, small root slopes, so the
 /// closed-loop flexible poles sit close to the imaginary axis (damping ratios ~1e-3).
 fn light(order: f64) -> EbFractionalModel {
-    EbFractionalModel {
-        omega: vec![0.0, 25.0, 80.0, 170.0],
-        damping_ratio: vec![0.0, 0.002, 0.001, 0.003],
-        root_slope: vec![1.0, 1.2, 0.8, 0.5],
-        tip_displacement: vec![0.96, -0.3, 0.2, -0.1],
-        modal_mass: 0.3,
-        length: 0.96,
-        joint: FractionalJoint {
-            stiffness: 2.0,
-            damping: 0.02,
-            order,
-        },
-        derivative: Derivative::Caputo,
-    }
+    eb_arm(
+        &[0.0, 25.0, 80.0, 170.0],
+        &[0.0, 0.002, 0.001, 0.003],
+        &[1.0, 1.2, 0.8, 0.5],
+        &[0.96, -0.3, 0.2, -0.1],
+        0.3,
+        joint(2.0, 0.02, order),
+    )
 }
 
 fn outputs(s: &oracle::ExactSample) -> [f64; 3] {
@@ -279,10 +269,10 @@ fn final_value_and_algebraic_decay_at_alpha_one_half() {
 /// `phi(s) / phi'(s)` with `phi = 1 + K G` (principal branch), `phi'` by a central difference
 /// (only to size the Newton correction of an `A_r` eigenvalue, not for any result).
 fn newton_correction(model: &EbFractionalModel, s: Complex64) -> Complex64 {
-    let (f, _) = oracle::characteristic(model, s);
+    let (f, _) = poles::characteristic(model, s);
     let h = 1e-6 * s.norm();
-    let (fp, _) = oracle::characteristic(model, s + h);
-    let (fm, _) = oracle::characteristic(model, s - h);
+    let (fp, _) = poles::characteristic(model, s + h);
+    let (fm, _) = poles::characteristic(model, s - h);
     f / ((fp - fm) / (2.0 * h))
 }
 
@@ -302,7 +292,7 @@ fn poles_match_the_commensurate_state_space_and_zero_the_characteristic_function
         light(0.75),
     ] {
         let alpha = model.joint.order;
-        let mine = oracle::poles(&model).unwrap();
+        let mine = poles::poles(&model).unwrap();
         let ss = model.commensurate_state_space(20).unwrap();
         let theirs: Vec<Complex64> = ss.poles().unwrap().iter().map(|p| p.s).collect();
         assert_eq!(
@@ -313,7 +303,7 @@ fn poles_match_the_commensurate_state_space_and_zero_the_characteristic_function
         let mut worst_res = 0.0_f64;
         let mut worst_dist = 0.0_f64;
         for p in &mine {
-            let (f, scale) = oracle::characteristic(&model, *p);
+            let (f, scale) = poles::characteristic(&model, *p);
             worst_res = worst_res.max(f.norm() / scale);
             assert!(
                 f.norm() <= 1e-12 * scale,
@@ -430,7 +420,7 @@ fn refuses_what_it_cannot_answer() {
     );
     assert_eq!(
         oracle::step_response(&arm(1.5), &[0.1]).unwrap_err(),
-        OracleError::InvalidOrder(1.5)
+        OracleError::Poles(PoleError::InvalidOrder(1.5))
     );
     assert_eq!(
         oracle::ode_step_response(&arm(0.5), &[0.1]).unwrap_err(),
@@ -500,7 +490,7 @@ fn sweep_alpha_and_damping() {
 }
 
 /// Timing of `step_response` at 2000 time points for the 5-mode arm (release build:
-/// `cargo test --release --test oracle timing -- --ignored --nocapture`).
+/// `cargo test --release --test physics oracle::timing -- --ignored --nocapture`).
 #[test]
 #[ignore]
 fn timing_step_response_2000_points() {
@@ -598,4 +588,41 @@ fn talbot_inversion_fails_on_lightly_damped_modes() {
     );
     assert!(err > 1e-3 * peak, "Talbot unexpectedly accurate: {err}");
     assert!(our_err < 1e-10 * peak);
+}
+
+/// The branch-cut integrand in its cancellation-free form (`common::oracle::branch`) against a
+/// direct evaluation with the model's own `closed_loop` at `s = -r - 0i` (principal powf,
+/// arg = -pi): they agree to the rounding of the direct form, ~u |Y| / |Im Y| relative (1e-9
+/// covers |Im Y|/|Y| > 1e-6 here).
+#[test]
+fn integrand_is_minus_im_y_over_pi_r_on_the_lower_side_of_the_cut() {
+    use crate::common::oracle::branch::integrand;
+    use flexlink::poles::Plant;
+    for order in [0.3, 0.5, 0.9] {
+        let m = eb_arm(
+            &[0.0, 30.0, 90.0],
+            &[0.0, 0.01, 0.02],
+            &[1.0, 2.5, 4.0],
+            &[0.96, -0.4, 0.2],
+            0.3,
+            joint(2.0, 0.5, order),
+        );
+        let plant = Plant::new(&m).unwrap();
+        for r in [1e-6, 0.3, 2.0, 29.0, 100.0, 1e4] {
+            let s = Complex64::new(-r, -0.0);
+            let (yt, yw) = m.closed_loop(s);
+            let (g, _) = m.open_loop(s);
+            let torque = 1.0 / (1.0 + (2.0 + 0.5 * s.powf(order)) * g);
+            let want = [yt, yw, torque].map(|y| -y.im / (PI * r));
+            let got = integrand(&plant, r);
+            for o in 0..3 {
+                assert!(
+                    (got[o] - want[o]).abs() <= 1e-9 * want[o].abs(),
+                    "order {order} r {r} output {o}: {} vs {}",
+                    got[o],
+                    want[o]
+                );
+            }
+        }
+    }
 }

@@ -19,23 +19,31 @@ use num_complex::Complex64;
 
 use crate::model::eb_fractional::EbFractionalModel;
 
-use super::OracleError;
+use super::PoleError;
 
-/// The closed-loop plant in the form used by the oracle.
+/// The closed-loop plant in the form used by the pole finder (and the exact step response of
+/// the tests).
 #[derive(Clone, Debug)]
-pub(crate) struct Plant {
+pub struct Plant {
+    /// `beta_i = b_i^2 / J` (`b_i = Phi_i'(0)`), 1/(kg m^2).
     pub beta: Vec<f64>,
+    /// `gamma_i = b_i Phi_i(L) / J`, m/(kg m^2).
     pub gamma: Vec<f64>,
+    /// `2 xi_i omega_i`, 1/s.
     pub two_xi_omega: Vec<f64>,
+    /// `omega_i^2`, 1/s^2.
     pub omega2: Vec<f64>,
+    /// Joint stiffness `c`, N m/rad.
     pub c: f64,
+    /// Joint damping `d`, N m s^alpha/rad.
     pub d: f64,
+    /// Joint order `alpha` in `(0, 1]`.
     pub alpha: f64,
 }
 
 /// Values of the characteristic function and of the numerators at one point.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Eval {
+pub struct Eval {
     /// `psi` (either `phi` or `psi_j`).
     pub psi: Complex64,
     /// `d psi / ds`.
@@ -47,44 +55,46 @@ pub(crate) struct Eval {
 }
 
 impl Plant {
-    pub fn new(model: &EbFractionalModel) -> Result<Self, OracleError> {
+    /// The plant of a model, its data checked: at least one mode, consistent lengths, `J > 0`,
+    /// `0 < alpha <= 1`, finite joint constants, `omega_i >= 0` and `0 <= xi_i < 1`.
+    pub fn new(model: &EbFractionalModel) -> Result<Self, PoleError> {
         let n = model.mode_count();
         if n == 0 {
-            return Err(OracleError::InvalidModel("the model has no modes".into()));
+            return Err(PoleError::InvalidModel("the model has no modes".into()));
         }
         if model.damping_ratio.len() != n
             || model.root_slope.len() != n
             || model.tip_displacement.len() != n
         {
-            return Err(OracleError::InvalidModel(
+            return Err(PoleError::InvalidModel(
                 "omega, damping_ratio, root_slope and tip_displacement differ in length".into(),
             ));
         }
         let jm = model.modal_mass;
         if !(jm.is_finite() && jm > 0.0) {
-            return Err(OracleError::InvalidModel(format!(
+            return Err(PoleError::InvalidModel(format!(
                 "modal mass J = {jm} must be positive"
             )));
         }
         let alpha = model.joint.order;
         if !(alpha > 0.0 && alpha <= 1.0) {
-            return Err(OracleError::InvalidOrder(alpha));
+            return Err(PoleError::InvalidOrder(alpha));
         }
         let (c, d) = (model.joint.stiffness, model.joint.damping);
         if !(c.is_finite() && d.is_finite()) {
-            return Err(OracleError::InvalidModel(format!(
+            return Err(PoleError::InvalidModel(format!(
                 "joint stiffness {c} and damping {d} must be finite"
             )));
         }
         for i in 0..n {
             let (w, xi) = (model.omega[i], model.damping_ratio[i]);
             if !(w.is_finite() && w >= 0.0 && xi.is_finite() && (0.0..1.0).contains(&xi)) {
-                return Err(OracleError::InvalidModel(format!(
+                return Err(PoleError::InvalidModel(format!(
                     "mode {i}: omega = {w} must be >= 0 and damping ratio {xi} in [0, 1)"
                 )));
             }
             if !(model.root_slope[i].is_finite() && model.tip_displacement[i].is_finite()) {
-                return Err(OracleError::InvalidModel(format!(
+                return Err(PoleError::InvalidModel(format!(
                     "mode {i}: root slope and tip displacement must be finite"
                 )));
             }
@@ -110,6 +120,7 @@ impl Plant {
         })
     }
 
+    /// Number of modes `N`.
     pub fn modes(&self) -> usize {
         self.beta.len()
     }
@@ -200,47 +211,6 @@ impl Plant {
         };
         e.scale *= 1.0 + z.norm();
         (s, e)
-    }
-
-    /// The static gains `lim_{s->0} Y(s)` of the three outputs: the residue of `Y(s)/s` at the
-    /// origin, i.e. the final value of the step response (MODEL.md section 4).
-    ///
-    /// With rigid modes (`omega_i = 0`, set `R`), `G ~ beta_R / s^2`, so
-    /// `Y_theta(0) = 1/c`, `Y_tip(0) = (gamma_R / beta_R) / c`, `Y_torque(0) = 0`; this needs
-    /// `c != 0` (for `c = 0` the rigid mode makes the response grow without bound) and
-    /// `beta_R > 0`. Without rigid modes, `Y(0) = G(0) / (1 + c G(0))`.
-    pub fn static_gain(&self) -> Result<[f64; 3], OracleError> {
-        let (mut beta_r, mut gamma_r, mut g0, mut gt0) = (0.0, 0.0, 0.0, 0.0);
-        let mut rigid = false;
-        for i in 0..self.modes() {
-            if self.omega2[i] == 0.0 {
-                rigid = true;
-                beta_r += self.beta[i];
-                gamma_r += self.gamma[i];
-            } else {
-                g0 += self.beta[i] / self.omega2[i];
-                gt0 += self.gamma[i] / self.omega2[i];
-            }
-        }
-        if rigid {
-            if beta_r == 0.0 {
-                return Err(OracleError::InvalidModel(
-                    "a rigid mode has zero root slope: it is not driven by the joint and the \
-                     response has a double pole at s = 0"
-                        .into(),
-                ));
-            }
-            if self.c == 0.0 {
-                return Err(OracleError::NoStaticTerm);
-            }
-            Ok([1.0 / self.c, gamma_r / beta_r / self.c, 0.0])
-        } else {
-            let den = 1.0 + self.c * g0;
-            if den.abs() < 1e-14 * (1.0 + (self.c * g0).abs()) {
-                return Err(OracleError::PoleAtOrigin);
-            }
-            Ok([g0 / den, gt0 / den, 1.0 / den])
-        }
     }
 
     /// A radius beyond which `|K(s) G(s)| < 1/2` and no `D_i` vanishes, so `phi` has no zeros

@@ -1,36 +1,22 @@
 //! Every eb-fractional stepper against the oracle that involves no time stepping (MODEL.md
 //! section 4, issue 3): static term + pole residues + branch cut, itself validated in
-//! tests/oracle.rs against the matrix exponential and the forward Laplace transform.
+//! tests/physics/oracle.rs against the matrix exponential and the forward Laplace transform.
 //!
 //! Tolerances are derived from each method's order: halving `h` must divide the error by
 //! `2^p` (observed order within [p - 0.25, p + 0.6]: the upper slack allows the error
 //! constant to change sign between terms), and the error at the finer step must be below the
 //! bound `C h^p` implied by the coarser one.
 
+use crate::common::arms::{joint, seed_arm};
+use crate::common::oracle;
 use flexlink::fractional::HistoryMode;
 use flexlink::integrate::{simulate, InitialState, Method, NoObserver, StepOptions};
-use flexlink::model::eb_fractional::{Derivative, EbFractionalModel, FractionalJoint};
+use flexlink::model::eb_fractional::EbFractionalModel;
 use flexlink::model::input::Input;
-use flexlink::oracle;
 
-/// The seed arm's modal data (rigid + 3 modes of the 0.96 m aluminium strip with a 0.2 kg tip:
-/// omega = 26.9, 102.4, 228.2 rad/s), written out so the test does not depend on the mode
-/// solver: b_i, Phi_i(L) and J are of the same orders as the solver's.
+/// The seed arm (`common::arms::seed_arm`) with modal damping 0.01 and the seed's joint.
 fn arm(order: f64) -> EbFractionalModel {
-    EbFractionalModel {
-        omega: vec![0.0, 26.9, 102.4, 228.2],
-        damping_ratio: vec![0.0, 0.01, 0.01, 0.01],
-        root_slope: vec![1.0, 2.93, 6.98, 9.84],
-        tip_displacement: vec![0.96, -0.38, 0.36, -0.33],
-        modal_mass: 0.2329,
-        length: 0.96,
-        joint: FractionalJoint {
-            stiffness: 2.0,
-            damping: 0.5,
-            order,
-        },
-        derivative: Derivative::Caputo,
-    }
+    seed_arm([0.0, 0.01, 0.01, 0.01], joint(2.0, 0.5, order))
 }
 
 /// Max error of hub angle and tip position over the kept samples, relative to their peaks.

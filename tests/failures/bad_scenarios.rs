@@ -2,7 +2,7 @@
 //! Every one must exit with code 2, name the key and its location in the message, and write
 //! nothing (SPEC.md "Exit codes").
 
-use assert_cmd::Command;
+use crate::common::bin::{flexlink, run};
 use std::path::Path;
 
 #[test]
@@ -38,7 +38,7 @@ fn every_bad_scenario_is_refused_with_its_key_and_writes_nothing() {
                 "--quiet".to_owned(),
             ],
         ] {
-            let assert = Command::cargo_bin("flexlink").unwrap().args(&args).assert();
+            let assert = flexlink().args(&args).assert();
             let output = assert.get_output();
             let stderr = String::from_utf8_lossy(&output.stderr);
             assert_eq!(
@@ -78,25 +78,14 @@ fn every_bad_scenario_is_refused_with_its_key_and_writes_nothing() {
 #[test]
 fn errors_point_at_line_and_column() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .arg("check")
-        .arg(dir.join("negative-length.toml"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let check = |name: &str| run(&["check", dir.join(name).to_str().unwrap()]).2;
+    let stderr = check("negative-length.toml");
     // line 1 is the expect comment, line 2 model, line 3 [beam], line 4 `length = -0.96`
     assert!(
         stderr.contains("negative-length.toml:4:1: beam.length"),
         "{stderr}"
     );
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .arg("check")
-        .arg(dir.join("string-for-number.toml"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = check("string-for-number.toml");
     assert!(
         stderr.contains("string-for-number.toml:5:11: beam.density"),
         "{stderr}"

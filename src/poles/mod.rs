@@ -1,0 +1,112 @@
+//! The closed-loop poles of model `eb-fractional` on the principal sheet, found without the
+//! commensurate state space (MODEL.md sections 2 and 4).
+//!
+//! The poles are the zeros of the characteristic function
+//! ```text
+//! phi(s) = 1 + (c + d s^alpha) G(s),   G(s) = sum_i (Phi_i'(0)^2 / J) / (s^2 + 2 xi_i omega_i s + omega_i^2)
+//! ```
+//! with `|arg s| < pi` (MODEL.md section 4: "the zeros of `1 + (c + d s^alpha) G(s)`; for
+//! `alpha = k/m` all of them come from the eigenvalues of the companion linearisation in
+//! `mu = s^{1/m}`"). [`poles`] finds them all: companion roots of the cleared polynomial in
+//! `mu = s^{1/m}` for a commensurate order, continuation in `alpha` from a nearby commensurate
+//! order otherwise, each refined by Newton's method on the regular form of [`Plant`], and for
+//! `alpha < 1` counted by the argument principle. [`characteristic`] evaluates `phi` with the
+//! scale of its rounding error: the residual with which `run::eb_poles` polishes (and filters)
+//! the eigenvalues of `A_r`.
+//!
+//! The plant ([`Plant`], [`Eval`]) and the refined roots ([`all_poles`], [`Root`]) are public so
+//! that an exact step response (static term + residues + branch cut, the oracle of the tests) can
+//! be built on them.
+
+mod plant;
+mod poly;
+mod roots;
+
+pub use plant::{Eval, Plant};
+pub use roots::{all_poles, Root};
+
+use num_complex::Complex64;
+
+use crate::model::eb_fractional::EbFractionalModel;
+
+/// Why the poles cannot be found.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PoleError {
+    /// The modal data are inconsistent or out of range.
+    #[error("invalid model: {0}")]
+    InvalidModel(String),
+    /// The joint order is outside `(0, 1]`.
+    #[error("joint order alpha = {0} is outside (0, 1]")]
+    InvalidOrder(f64),
+    /// The closed loop has a pole at `s = 0`.
+    #[error("the closed loop has a pole at s = 0 (1 + c G(0) = 0)")]
+    PoleAtOrigin,
+    /// Newton's method did not converge from a seed.
+    #[error("Newton's method did not converge to a pole from the seed s = {seed}")]
+    NewtonFailed {
+        /// The seed.
+        seed: Complex64,
+    },
+    /// The root finder lost or duplicated a pole.
+    #[error("pole finding failed: {0}")]
+    RootFinding(String),
+    /// The argument principle disagrees with the poles found.
+    #[error(
+        "the argument principle counts {counted} poles on the principal sheet, the root finder \
+         found {found}"
+    )]
+    PoleCount {
+        /// From the argument principle.
+        counted: usize,
+        /// From the root finder.
+        found: usize,
+    },
+}
+
+/// Whether a refined root lies on the real axis: `Im z = 0` exactly (real seed, real Newton
+/// iteration), or for `alpha = 1` (`z = Log s`) on the negative real axis `|Im z| = pi`.
+pub fn is_real(plant: &Plant, root: &Root) -> bool {
+    root.z.im == 0.0 || (plant.alpha == 1.0 && root.z.im.abs() == std::f64::consts::PI)
+}
+
+/// The closed-loop poles on the principal sheet (upper half plane and real axis, sorted by
+/// imaginary then real part): the zeros of `1 + (c + d s^alpha) G(s)` with `|arg s| < pi`, from
+/// the companion linearisation in `mu = s^{1/m}` refined by Newton's method, independent of `A_r`
+/// (MODEL.md section 4).
+pub fn poles(model: &EbFractionalModel) -> Result<Vec<Complex64>, PoleError> {
+    let plant = Plant::new(model)?;
+    let mut out: Vec<Complex64> = all_poles(&plant)?
+        .into_iter()
+        .filter_map(|r| {
+            if is_real(&plant, &r) {
+                Some(Complex64::new(r.s.re, 0.0))
+            } else if r.z.im > 0.0 {
+                Some(r.s)
+            } else {
+                None
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
+    Ok(out)
+}
+
+/// The characteristic function `phi(s) = 1 + (c + d s^alpha) G_theta(s)` (MODEL.md section 4;
+/// principal branch, from `EbFractionalModel::open_loop`) and the scale of its rounding error,
+/// `1 + |K| sum_i beta_i (|s|^2 + 2 xi_i omega_i |s| + omega_i^2) / |D_i(s)|^2`
+/// (each `D_i` is computed with an error `~u` times the sum of the magnitudes of its terms,
+/// which `G` amplifies by `beta_i / |D_i|^2`): `|phi| / scale` is the relative residual, ~`u` at
+/// an exact zero even where a pole sits close to an open-loop pole.
+pub fn characteristic(model: &EbFractionalModel, s: Complex64) -> (Complex64, f64) {
+    let (g, _) = model.open_loop(s);
+    let k = model.joint.stiffness + model.joint.damping * s.powf(model.joint.order);
+    let mut spread = 0.0;
+    for i in 0..model.mode_count() {
+        let w = model.omega[i];
+        let two_xw = 2.0 * model.damping_ratio[i] * w;
+        let di = s * s + two_xw * s + w * w;
+        let terms = s.norm_sqr() + two_xw * s.norm() + w * w;
+        spread += model.root_slope[i].powi(2) / model.modal_mass * terms / di.norm_sqr();
+    }
+    (1.0 + k * g, 1.0 + (k * g).norm() + k.norm() * spread)
+}

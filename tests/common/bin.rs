@@ -1,0 +1,46 @@
+//! Running the `flexlink` binary and finding the shipped scenarios.
+
+use assert_cmd::Command;
+use std::path::{Path, PathBuf};
+
+/// The `flexlink` binary of this package.
+pub fn flexlink() -> Command {
+    Command::cargo_bin("flexlink").unwrap()
+}
+
+/// `scenarios/` of the package.
+pub fn scenarios() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios")
+}
+
+/// A shipped scenario by file name.
+pub fn scenario(name: &str) -> PathBuf {
+    scenarios().join(name)
+}
+
+/// The seed scenario, `scenarios/seed-eb-fractional.toml`.
+pub fn seed() -> PathBuf {
+    scenario("seed-eb-fractional.toml")
+}
+
+/// Run the binary: exit code, stdout, stderr.
+pub fn run(args: &[&str]) -> (Option<i32>, String, String) {
+    let out = flexlink().args(args).output().unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+/// Run the binary, assert exit code 0 (showing stderr otherwise), return stdout.
+pub fn ok(args: &[&str]) -> String {
+    let out = flexlink().args(args).output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}

@@ -1,0 +1,17 @@
+//! Helpers shared by the test crates (`tests/cli.rs`, `tests/physics.rs`, `tests/properties.rs`,
+//! `tests/failures.rs`), each defined once:
+//!
+//! * [`bin`]: running the `flexlink` binary, the shipped scenarios;
+//! * [`data`]: CSV readers, the matrices of a `statespace` export;
+//! * [`arms`]: eb-fractional arms written out as modal data, the joint constructor;
+//! * [`links`]: the unit link of the mode-solver tests;
+//! * [`oracle`]: the exact step response of `eb-fractional` (MODEL.md section 4), test-only.
+//!
+//! Each crate uses a part of them, so unused items are allowed here.
+#![allow(dead_code)]
+
+pub mod arms;
+pub mod bin;
+pub mod data;
+pub mod links;
+pub mod oracle;

@@ -1,0 +1,23 @@
+//! The numerics against independent answers (MODEL.md section 4): mode solvers against closed
+//! forms and finite elements, fractional weights and history, the steppers against the exact
+//! step response (`common::oracle`), the linear and rotating Timoshenko models, and the oracle
+//! itself.
+
+mod common;
+
+#[path = "physics/fractional.rs"]
+mod fractional;
+#[path = "physics/modes_eb.rs"]
+mod modes_eb;
+#[path = "physics/modes_timoshenko.rs"]
+mod modes_timoshenko;
+#[path = "physics/oracle.rs"]
+mod oracle;
+#[path = "physics/rotating.rs"]
+mod rotating;
+#[path = "physics/steppers.rs"]
+mod steppers;
+#[path = "physics/steppers_vs_oracle.rs"]
+mod steppers_vs_oracle;
+#[path = "physics/timoshenko_linear.rs"]
+mod timoshenko_linear;
