@@ -170,21 +170,29 @@ fn has_text(s: &Svg, want: &str) -> bool {
     s.texts.iter().any(|t| t == want)
 }
 
+/// Keep a figure (`FLEXLINK_PLOT_DIR`), parse it, and check its number of data series and that
+/// every label is among its texts.
+fn checked(name: &str, svg: &str, series: usize, labels: &[&str]) -> Svg {
+    keep(name, svg);
+    let s = parse(svg);
+    assert_eq!(s.series, series, "{name}");
+    for label in labels {
+        assert!(has_text(&s, label), "missing text {label:?}: {:?}", s.texts);
+    }
+    s
+}
+
 #[test]
 fn tip_plot_has_three_panels_with_units() {
     let svg = tip_svg(&tip_table(), "step of 0.05 rad").unwrap();
-    keep("tip.svg", &svg);
-    let s = parse(&svg);
-    assert_eq!(s.series, 3);
-    for label in [
-        "step of 0.05 rad",
+    let axes = [
         "time (s)",
         "tip position (m)",
         "tip deflection (m)",
         "hub angle (rad)",
-    ] {
-        assert!(has_text(&s, label), "missing text {label:?}: {:?}", s.texts);
-    }
+    ];
+    let s = checked("tip.svg", &svg, 3, &axes);
+    assert!(has_text(&s, "step of 0.05 rad"), "{:?}", s.texts);
     // 1e-3 m deflection ticks carry a common exponent, not 0.000 or 0.001 rounding.
     assert!(s.texts.iter().any(|t| t.ends_with("e-3")), "{:?}", s.texts);
     // 5001 samples are thinned to at most 4 per pixel column of a 1000 px wide figure.
@@ -194,30 +202,22 @@ fn tip_plot_has_three_panels_with_units() {
 #[test]
 fn modes_plot_has_one_line_per_mode_and_a_legend() {
     let svg = modes_svg(&shapes_table(), "pinned-free modes").unwrap();
-    keep("modes.svg", &svg);
-    let s = parse(&svg);
-    assert_eq!(s.series, 4);
-    assert_eq!(s.legend_samples, 4);
+    let legend = ["mode 0", "mode 1", "mode 2", "mode 3"];
+    let s = checked("modes.svg", &svg, 4, &legend);
     for label in [
-        "mode 0",
-        "mode 1",
-        "mode 2",
-        "mode 3",
         "position along the link x (m)",
         "displacement shape phi_i(x) (m per unit q_i)",
     ] {
         assert!(has_text(&s, label), "missing text {label:?}: {:?}", s.texts);
     }
+    assert_eq!(s.legend_samples, 4);
     assert!(!s.texts.iter().any(|t| t.starts_with("mode psi")));
 }
 
 #[test]
 fn bode_plot_has_magnitude_and_phase_over_log_frequency() {
     let svg = bode_svg(&frf_table(), "tip position / motor torque").unwrap();
-    keep("frf.svg", &svg);
-    let s = parse(&svg);
-    assert_eq!(s.series, 2);
-    for label in [
+    let labels = [
         "frequency (Hz)",
         "magnitude (dB)",
         "phase (deg)",
@@ -225,27 +225,19 @@ fn bode_plot_has_magnitude_and_phase_over_log_frequency() {
         "1",
         "10",
         "100",
-    ] {
-        assert!(has_text(&s, label), "missing text {label:?}: {:?}", s.texts);
-    }
+    ];
+    checked("frf.svg", &svg, 2, &labels);
 }
 
 #[test]
 fn sweep_plot_has_one_line_per_second_key_value() {
     let (keys, values, metric) = sweep_data();
     let svg = sweep_svg(&keys, &values, "peak_tip_deflection_m", &metric, "sweep").unwrap();
-    keep("sweep.svg", &svg);
-    let s = parse(&svg);
-    assert_eq!(s.series, 3);
+    let legend = ["hub.inertia_kg_m2=0.1", "hub.inertia_kg_m2=0.4"];
+    let s = checked("sweep.svg", &svg, 3, &legend);
+    assert!(has_text(&s, "joint.alpha"), "{:?}", s.texts);
+    assert!(has_text(&s, "peak_tip_deflection_m"), "{:?}", s.texts);
     assert_eq!(s.legend_samples, 3);
-    for label in [
-        "joint.alpha",
-        "peak_tip_deflection_m",
-        "hub.inertia_kg_m2=0.1",
-        "hub.inertia_kg_m2=0.4",
-    ] {
-        assert!(has_text(&s, label), "missing text {label:?}: {:?}", s.texts);
-    }
     // One key: one line, no legend.
     let one: Vec<Vec<f64>> = values[..7].iter().map(|v| vec![v[0]]).collect();
     let svg = sweep_svg(&keys[..1], &one, "peak_tip_deflection_m", &metric[..7], "s").unwrap();

@@ -43,6 +43,12 @@ fn error(model: &EbFractionalModel, input: &Input, method: Method, h: f64, durat
     (e_th / p_th).max(e_tip / p_tip)
 }
 
+/// A step of 0.1 N m at `t = 0`.
+const STEP: Input = Input::Step {
+    amplitude: 0.1,
+    start: 0.0,
+};
+
 fn check_order(
     name: &str,
     model: &EbFractionalModel,
@@ -82,15 +88,11 @@ fn check_order_over(
 
 #[test]
 fn trapezoidal_is_second_order_at_every_alpha() {
-    let step = Input::Step {
-        amplitude: 0.1,
-        start: 0.0,
-    };
     for alpha in [0.3, 0.5, 0.8, 1.0] {
         check_order(
             &format!("trapezoidal alpha={alpha}"),
             &arm(alpha),
-            &step,
+            &STEP,
             Method::Trapezoidal,
             2.0,
             1e-3,
@@ -105,15 +107,11 @@ fn trapezoidal_is_second_order_at_every_alpha() {
 // top mode, and halving h changes little (observed "order" 0.5).
 #[test]
 fn gl_is_first_order_at_every_alpha() {
-    let step = Input::Step {
-        amplitude: 0.1,
-        start: 0.0,
-    };
     for alpha in [0.3, 0.5, 0.8, 1.0] {
         check_order_over(
             &format!("gl alpha={alpha}"),
             &arm(alpha),
-            &step,
+            &STEP,
             Method::Gl,
             1.0,
             2e-5,
@@ -125,14 +123,10 @@ fn gl_is_first_order_at_every_alpha() {
 
 #[test]
 fn gl_state_space_is_first_order_at_one_half() {
-    let step = Input::Step {
-        amplitude: 0.1,
-        start: 0.0,
-    };
     check_order_over(
         "gl-state-space alpha=0.5",
         &arm(0.5),
-        &step,
+        &STEP,
         Method::GlStateSpace,
         1.0,
         2e-5,
