@@ -5,6 +5,8 @@
 //! * [`data`]: CSV readers, the matrices of a `statespace` export;
 //! * [`arms`]: eb-fractional arms written out as modal data, the joint constructor;
 //! * [`links`]: the unit link of the mode-solver tests;
+//! * [`orders`]: observed orders of convergence;
+//! * [`props`]: the number of proptest cases;
 //! * [`oracle`]: the exact step response of `eb-fractional` (MODEL.md section 4), test-only.
 //!
 //! Each crate uses a part of them, so unused items are allowed here.
@@ -15,3 +17,5 @@ pub mod bin;
 pub mod data;
 pub mod links;
 pub mod oracle;
+pub mod orders;
+pub mod props;

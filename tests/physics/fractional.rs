@@ -2,6 +2,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
+use crate::common::orders::observed_orders;
 use flexlink::fractional::{
     binomial_series, gamma, grunwald_letnikov_weights, power_derivative, trapezoidal_weights,
     History, HistoryMode, StartingWeights,
@@ -76,10 +77,6 @@ fn cq_at_one(weights: &[f64], sw: Option<&StartingWeights>, alpha: f64, p: f64, 
         }
     }
     h.powf(-alpha) * s
-}
-
-fn observed_orders(errors: &[f64]) -> Vec<f64> {
-    errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect()
 }
 
 #[test]

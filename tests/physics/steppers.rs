@@ -4,6 +4,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
+use crate::common::orders::observed_orders;
 use flexlink::fractional::HistoryMode;
 use flexlink::integrate::{
     simulate, InitialState, Method, NoObserver, Observer, SimulationError, StepOptions, Trajectory,
@@ -100,10 +101,6 @@ fn exact_alpha_one(m: &EbFractionalModel, tau: f64, init: &InitialState, t: f64)
     x.as_slice()[..2 * n].to_vec()
 }
 
-fn orders(errors: &[f64]) -> Vec<f64> {
-    errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect()
-}
-
 #[test]
 fn alpha_one_converges_to_the_matrix_exponential_at_the_theoretical_order() {
     // Viscous joint (alpha = 1): the model is an ODE and the matrix exponential is exact.
@@ -127,7 +124,7 @@ fn alpha_one_converges_to_the_matrix_exponential_at_the_theoretical_order() {
                 max_diff(&last_state(&tr), &exact)
             })
             .collect();
-        let o = orders(&errs);
+        let o = observed_orders(&errs);
         eprintln!("{method:?} alpha=1: errors {errs:?} orders {o:.3?}");
         for oi in o {
             assert!(
@@ -152,7 +149,7 @@ fn richardson_orders(
         .map(|&n| last_state(&run(m, input, init, method, t / n as f64, t, n)))
         .collect();
     let diffs: Vec<f64> = finals.windows(2).map(|w| max_diff(&w[0], &w[1])).collect();
-    orders(&diffs)
+    observed_orders(&diffs)
 }
 
 #[test]
@@ -214,7 +211,7 @@ fn joint_torque_converges_at_order_two_for_a_moving_hub() {
             })
             .collect();
         let diffs: Vec<f64> = torques.windows(2).map(|w| (w[0] - w[1]).abs()).collect();
-        let o = orders(&diffs);
+        let o = observed_orders(&diffs);
         eprintln!("alpha {alpha}: joint torque differences {diffs:?} orders {o:.3?}");
         for oi in o {
             assert!((oi - 2.0).abs() < 0.1, "alpha {alpha}: torque order {oi}");

@@ -4,6 +4,7 @@
 //! every failure has a message. The case count is small by default; the long runs of the
 //! hardening issue set `PROPTEST_CASES` (see the README).
 
+use crate::common::props::cases;
 use flexlink::progress::Silent;
 use flexlink::scenario::{self, Source};
 use proptest::prelude::*;
@@ -132,12 +133,4 @@ proptest! {
             Err(e) => prop_assert!(!e.to_string().is_empty()),
         }
     }
-}
-
-/// The case count: `PROPTEST_CASES` if set (the long fuzzing runs), else `default`.
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
 }

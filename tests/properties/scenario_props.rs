@@ -2,6 +2,7 @@
 //! refusal names a key or a location, and every accepted scenario renders to TOML that
 //! resolves to the same scenario (a fixed point of `check`).
 
+use crate::common::props::cases;
 use flexlink::scenario::{self, Source};
 use proptest::prelude::*;
 
@@ -145,12 +146,4 @@ proptest! {
         text.insert_str(at, &insert);
         let _ = scenario::load(&Source { text, path: None }, &[]);
     }
-}
-
-/// The case count: `PROPTEST_CASES` if set (the long fuzzing runs), else `default`.
-fn cases(default: u32) -> u32 {
-    std::env::var("PROPTEST_CASES")
-        .ok()
-        .and_then(|v| v.parse().ok())
-        .unwrap_or(default)
 }
