@@ -25,9 +25,9 @@ use super::PoleError;
 /// the tests).
 #[derive(Clone, Debug)]
 pub struct Plant {
-    /// `beta_i = b_i^2 / J` (`b_i = Phi_i'(0)`), 1/(kg m^2).
+    /// `beta_i = b_i^2 / J` (`b_i = Phi_i'(0)`, `J` the modal mass).
     pub beta: Vec<f64>,
-    /// `gamma_i = b_i Phi_i(L) / J`, m/(kg m^2).
+    /// `gamma_i = b_i Phi_i(L) / J`.
     pub gamma: Vec<f64>,
     /// `2 xi_i omega_i`, 1/s.
     pub two_xi_omega: Vec<f64>,
