@@ -8,8 +8,8 @@
 //! assembled modal system of each model) -> [`fractional`] (weights, fast history convolution)
 //! and [`integrate`] (steppers) -> [`arm`] (the one model interface: simulate, outputs, poles,
 //! transfer function, state space) built by [`build`] (the only Scenario -> physics
-//! translation) -> [`run`] / [`sweep`] -> [`output`] (CSV, JSON, progress). [`oracle`] holds
-//! answers computed without time stepping, used by the tests.
+//! translation) -> [`run`] / [`sweep`] -> [`output`] (CSV, JSON, progress). [`poles`] finds
+//! the closed-loop poles of `eb-fractional` as zeros of its characteristic function.
 #![warn(missing_docs)]
 
 pub mod arm;
@@ -23,9 +23,9 @@ pub mod joint;
 pub mod metrics;
 pub mod model;
 pub mod modes;
-pub mod oracle;
 pub mod output;
 pub mod plot;
+pub mod poles;
 pub mod progress;
 pub mod quadrature;
 pub mod run;

@@ -4,6 +4,7 @@
 
 #![allow(clippy::needless_range_loop)]
 
+use crate::common::orders::observed_orders;
 use flexlink::fractional::HistoryMode;
 use flexlink::integrate::{
     simulate, InitialState, Method, NoObserver, Observer, SimulationError, StepOptions, Trajectory,
@@ -100,10 +101,6 @@ fn exact_alpha_one(m: &EbFractionalModel, tau: f64, init: &InitialState, t: f64)
     x.as_slice()[..2 * n].to_vec()
 }
 
-fn orders(errors: &[f64]) -> Vec<f64> {
-    errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect()
-}
-
 #[test]
 fn alpha_one_converges_to_the_matrix_exponential_at_the_theoretical_order() {
     // Viscous joint (alpha = 1): the model is an ODE and the matrix exponential is exact.
@@ -127,7 +124,7 @@ fn alpha_one_converges_to_the_matrix_exponential_at_the_theoretical_order() {
                 max_diff(&last_state(&tr), &exact)
             })
             .collect();
-        let o = orders(&errs);
+        let o = observed_orders(&errs);
         eprintln!("{method:?} alpha=1: errors {errs:?} orders {o:.3?}");
         for oi in o {
             assert!(
@@ -152,7 +149,7 @@ fn richardson_orders(
         .map(|&n| last_state(&run(m, input, init, method, t / n as f64, t, n)))
         .collect();
     let diffs: Vec<f64> = finals.windows(2).map(|w| max_diff(&w[0], &w[1])).collect();
-    orders(&diffs)
+    observed_orders(&diffs)
 }
 
 #[test]
@@ -192,7 +189,7 @@ fn joint_torque_converges_at_order_two_for_a_moving_hub() {
     // The state converges at order 2 with or without starting weights (the trapezoidal rule
     // averages the alternating error of the CQ away), but D^alpha theta itself, hence the joint
     // torque, carries that error, O(h^(2 - 2 alpha) t^(alpha-1)) for a hub that starts moving
-    // (tests/fractional.rs, p = 1): order 1 at alpha = 1/2. The starting weight for t^1
+    // (tests/physics/fractional.rs, p = 1): order 1 at alpha = 1/2. The starting weight for t^1
     // removes it; what remains comes from the t^2 part of u_1 and from t^(3-alpha), alternating
     // terms O(h^(3 - 2 alpha)) and O(h^(4 - 3 alpha)): order 2 at alpha = 1/2. (At alpha = 0.8
     // they are O(h^1.4), O(h^1.6) and of opposite signs, so successive differences do not give
@@ -214,7 +211,7 @@ fn joint_torque_converges_at_order_two_for_a_moving_hub() {
             })
             .collect();
         let diffs: Vec<f64> = torques.windows(2).map(|w| (w[0] - w[1]).abs()).collect();
-        let o = orders(&diffs);
+        let o = observed_orders(&diffs);
         eprintln!("alpha {alpha}: joint torque differences {diffs:?} orders {o:.3?}");
         for oi in o {
             assert!((oi - 2.0).abs() < 0.1, "alpha {alpha}: torque order {oi}");
@@ -457,7 +454,7 @@ fn caputo_and_riemann_liouville() {
 
 #[test]
 fn fast_and_direct_history_give_the_same_run() {
-    // The history sums differ by <~ (n + 16 log2 N) eps sum|w||x| per step (tests/fractional.rs);
+    // The history sums differ by <~ (n + 16 log2 N) eps sum|w||x| per step (tests/physics/fractional.rs);
     // with sum|w| <= 2 for GL weights and a dissipative (non-amplifying) recursion, the runs
     // differ by at most N times that: tol = N (N + 16 log2 N) eps * 2 max|x|, loose but derived.
     let m = model(0.5, 3.0, 0.4, [0.02, 0.01]);

@@ -2,7 +2,7 @@
 //! Every one must exit with code 2, name the key and its location in the message, and write
 //! nothing (SPEC.md "Exit codes").
 
-use assert_cmd::Command;
+use crate::common::bin::{flexlink, run};
 use std::path::Path;
 
 #[test]
@@ -38,7 +38,7 @@ fn every_bad_scenario_is_refused_with_its_key_and_writes_nothing() {
                 "--quiet".to_owned(),
             ],
         ] {
-            let assert = Command::cargo_bin("flexlink").unwrap().args(&args).assert();
+            let assert = flexlink().args(&args).assert();
             let output = assert.get_output();
             let stderr = String::from_utf8_lossy(&output.stderr);
             assert_eq!(
@@ -78,25 +78,14 @@ fn every_bad_scenario_is_refused_with_its_key_and_writes_nothing() {
 #[test]
 fn errors_point_at_line_and_column() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad");
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .arg("check")
-        .arg(dir.join("negative-length.toml"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let check = |name: &str| run(&["check", dir.join(name).to_str().unwrap()]).2;
+    let stderr = check("negative-length.toml");
     // line 1 is the expect comment, line 2 model, line 3 [beam], line 4 `length = -0.96`
     assert!(
         stderr.contains("negative-length.toml:4:1: beam.length"),
         "{stderr}"
     );
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .arg("check")
-        .arg(dir.join("string-for-number.toml"))
-        .output()
-        .unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = check("string-for-number.toml");
     assert!(
         stderr.contains("string-for-number.toml:5:11: beam.density"),
         "{stderr}"
@@ -104,16 +93,9 @@ fn errors_point_at_line_and_column() {
 }
 
 /// `flexlink ARGS...`: exit code and stderr.
-fn flexlink(args: &[&str]) -> (Option<i32>, String) {
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
+fn code_and_stderr(args: &[&str]) -> (Option<i32>, String) {
+    let (code, _, stderr) = run(args);
+    (code, stderr)
 }
 
 fn bad(name: &str) -> String {
@@ -131,20 +113,20 @@ const SEED: &str = concat!(
 
 #[test]
 fn errors_show_the_line_with_a_caret_under_the_span() {
-    let (code, err) = flexlink(&["check", &bad("negative-length.toml")]);
+    let (code, err) = code_and_stderr(&["check", &bad("negative-length.toml")]);
     assert_eq!(code, Some(2));
     assert!(
         err.contains("\n  |\n4 | length = -0.96\n  | ^^^^^^^^^^^^^^"),
         "{err}"
     );
     // a wrong type underlines the value
-    let (_, err) = flexlink(&["check", &bad("string-for-number.toml")]);
+    let (_, err) = code_and_stderr(&["check", &bad("string-for-number.toml")]);
     assert!(
         err.contains("5 | density = \"2710\"\n  |           ^^^^^^"),
         "{err}"
     );
     // a TOML syntax error too
-    let (code, err) = flexlink(&["check", &bad("not-toml.toml")]);
+    let (code, err) = code_and_stderr(&["check", &bad("not-toml.toml")]);
     assert_eq!(code, Some(2));
     assert!(err.contains("not-toml.toml:2:23: not valid TOML"), "{err}");
     assert!(err.contains("2 | model = \"eb-fractional\n"), "{err}");
@@ -152,23 +134,23 @@ fn errors_show_the_line_with_a_caret_under_the_span() {
 
 #[test]
 fn unknown_keys_and_values_suggest_the_nearest_name() {
-    let (_, err) = flexlink(&["check", &bad("misspelt-key.toml")]);
+    let (_, err) = code_and_stderr(&["check", &bad("misspelt-key.toml")]);
     assert!(
         err.contains("joint.stifness: unknown key `stifness`: did you mean `stiffness`?"),
         "{err}"
     );
-    let (code, err) = flexlink(&["check", SEED, "--set", "input.kind=stepp"]);
+    let (code, err) = code_and_stderr(&["check", SEED, "--set", "input.kind=stepp"]);
     assert_eq!(code, Some(2));
     assert!(err.contains("did you mean \"step\"?"), "{err}");
     // nothing near: no suggestion, the valid names
-    let (_, err) = flexlink(&["check", &bad("unknown-top-key.toml")]);
+    let (_, err) = code_and_stderr(&["check", &bad("unknown-top-key.toml")]);
     assert!(!err.contains("did you mean"), "{err}");
     assert!(err.contains("the top level takes `version`"), "{err}");
 }
 
 #[test]
 fn every_mistake_is_reported_at_once_sorted_by_line() {
-    let (code, err) = flexlink(&["check", &bad("incomplete.toml")]);
+    let (code, err) = code_and_stderr(&["check", &bad("incomplete.toml")]);
     assert_eq!(code, Some(2));
     let keys = [
         "incomplete.toml:3:2: beam.length",
@@ -204,15 +186,14 @@ fn types_are_named_in_words_and_exact_floats_are_whole_numbers() {
             "expected true or false",
         ),
     ] {
-        let (code, err) = flexlink(&["check", SEED, "--set", set]);
+        let (code, err) = code_and_stderr(&["check", SEED, "--set", set]);
         assert_eq!(code, Some(2), "{err}");
         assert!(err.contains(expect), "{set}: {err}");
         for jargon in ["f64", "i64", "invalid type", "floating point"] {
             assert!(!err.contains(jargon), "{set}: {err}");
         }
     }
-    let out = Command::cargo_bin("flexlink")
-        .unwrap()
+    let out = flexlink()
         .args([
             "check",
             SEED,
@@ -234,7 +215,7 @@ fn types_are_named_in_words_and_exact_floats_are_whole_numbers() {
 #[test]
 fn values_from_the_command_line_are_blamed_on_the_argument() {
     // input.frequency is missing because --set made the input a sine
-    let (code, err) = flexlink(&["check", SEED, "--set", "input.kind=sine"]);
+    let (code, err) = code_and_stderr(&["check", SEED, "--set", "input.kind=sine"]);
     assert_eq!(code, Some(2));
     assert!(
         err.starts_with("error: --set input.kind=sine: input.frequency: is required"),
@@ -242,7 +223,7 @@ fn values_from_the_command_line_are_blamed_on_the_argument() {
     );
     assert!(!err.contains(".toml:"), "{err}");
     // a table made by --set
-    let (code, err) = flexlink(&["check", SEED, "--set", "a.b.c.d=1"]);
+    let (code, err) = code_and_stderr(&["check", SEED, "--set", "a.b.c.d=1"]);
     assert_eq!(code, Some(2));
     assert!(
         err.starts_with("error: --set a.b.c.d=1: a: unknown key"),
