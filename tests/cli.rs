@@ -8,6 +8,8 @@ mod common;
 mod contract;
 #[path = "cli/golden.rs"]
 mod golden;
+#[path = "cli/layers.rs"]
+mod layers;
 #[path = "cli/modes.rs"]
 mod modes;
 #[path = "cli/plot.rs"]

@@ -666,10 +666,6 @@ pub fn simulate_clamped(
     Ok(out)
 }
 
-// Its old home, kept for the callers outside the stepper layer (the Scenario -> model
-// translation is in the builder).
-pub use crate::build::simulate_scenario;
-
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -5,9 +5,10 @@
 
 use crate::common::links::unit_link;
 use flexlink::beam::{Link, RootBoundary, Theory};
+use flexlink::build::simulate_scenario;
 use flexlink::integrate::nonlinear::{
-    simulate_clamped, simulate_pinned_nonlinear, simulate_scenario, NonlinearOptions,
-    RotatingInitial, RotatingTrajectory,
+    simulate_clamped, simulate_pinned_nonlinear, NonlinearOptions, RotatingInitial,
+    RotatingTrajectory,
 };
 use flexlink::integrate::NoObserver;
 use flexlink::model::input::Input;
