@@ -63,8 +63,8 @@ pub enum InputKind {
     HubAngle,
 }
 
-/// An output of the arm, one value per kept sample. The sensor outputs of MODEL.md section 6
-/// (root strain `(h/2) w''(x_s)`, tip acceleration) are the next variants.
+/// An output of the arm, one value per kept sample, with the sensor outputs of MODEL.md
+/// section 6 (root strain, tip acceleration).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Output {
     /// Hub angle `theta`, rad.
@@ -77,6 +77,27 @@ pub enum Output {
     TipDeflection,
     /// Joint torque `T_j` (torque-driven), or the motor torque a prescribed hub angle needs, N m.
     JointTorque,
+    /// Surface bending strain at the gauge, `eps = (h/2) sum_i q_i Psi_i'(x_s)` (MODEL.md
+    /// section 6; `Psi' = Phi''` for EB and Rayleigh links), 1 ([`Sensors`]).
+    RootStrain,
+    /// Transverse tip acceleration in the inertial frame, `d^2 w(L)/dt^2`, m/s^2, from the
+    /// model's equations of motion at the sample ([`Arm::simulate`]).
+    TipAcceleration,
+}
+
+/// The sensors of a run: the strain gauge's gain on each modal coordinate,
+/// `g_i = (h/2) Psi_i'(x_s)` (MODEL.md section 6), so that `eps = g . q`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sensors {
+    /// `g_i`, one per modal coordinate (rigid mode first where there is one, `g_0 = 0`).
+    pub strain_gain: Vec<f64>,
+}
+
+impl Sensors {
+    /// `eps = g . q`.
+    pub fn strain(&self, q: &[f64]) -> f64 {
+        self.strain_gain.iter().zip(q).map(|(g, q)| g * q).sum()
+    }
 }
 
 /// The kept samples of a run: the outputs by name and the modal coordinates.
@@ -94,6 +115,10 @@ pub struct Series {
     pub tip_position: Vec<f64>,
     /// [`Output::TipDeflection`].
     pub tip_deflection: Vec<f64>,
+    /// [`Output::RootStrain`].
+    pub root_strain: Vec<f64>,
+    /// [`Output::TipAcceleration`].
+    pub tip_acceleration: Vec<f64>,
 }
 
 impl Series {
@@ -115,6 +140,8 @@ impl Series {
             Output::TipPosition => &self.tip_position,
             Output::TipDeflection => &self.tip_deflection,
             Output::JointTorque => &self.modal.joint_torque,
+            Output::RootStrain => &self.root_strain,
+            Output::TipAcceleration => &self.tip_acceleration,
         }
     }
 
@@ -125,11 +152,14 @@ impl Series {
 
     /// The outputs of a linear modal trajectory: `theta = theta(q)` (linear in `q`, so the hub
     /// rate is `theta(dq)`), `w(L) = tip(q)`, tip deflection `w(L) - L theta`.
+    /// The tip acceleration is `w(L)'' = tip(q'')` with `q''` from `accel(q, q', T_j)`, the
+    /// model's modal equations at the sample.
     fn linear(
         traj: Trajectory,
         length: f64,
         theta: impl Fn(&[f64]) -> f64,
         tip: impl Fn(&[f64]) -> f64,
+        accel: impl Fn(&[f64], &[f64], f64) -> Vec<f64>,
     ) -> Self {
         let k = traj.time.len();
         let mut s = Series {
@@ -137,15 +167,17 @@ impl Series {
             hub_rate: Vec::with_capacity(k),
             tip_position: Vec::with_capacity(k),
             tip_deflection: Vec::with_capacity(k),
-            modal: Trajectory::default(),
+            tip_acceleration: Vec::with_capacity(k),
+            ..Series::default()
         };
-        for (q, dq) in traj.q.iter().zip(&traj.dq) {
+        for ((q, dq), tj) in traj.q.iter().zip(&traj.dq).zip(&traj.joint_torque) {
             let th = theta(q);
             let w = tip(q);
             s.hub_angle.push(th);
             s.hub_rate.push(theta(dq));
             s.tip_position.push(w);
             s.tip_deflection.push(w - length * th);
+            s.tip_acceleration.push(tip(&accel(q, dq, *tj)));
         }
         s.modal = traj;
         s
@@ -164,6 +196,8 @@ impl Series {
             hub_rate: rt.hub_rate,
             tip_position: rt.tip_position,
             tip_deflection: rt.tip_deflection,
+            root_strain: Vec::new(),
+            tip_acceleration: rt.tip_acceleration,
         }
     }
 }
@@ -265,6 +299,7 @@ impl Arm {
                     m.length,
                     |q| m.hub_angle(q),
                     |q| m.tip_position(q),
+                    |q, dq, tj| m.acceleration(q, dq, tj),
                 ))
             }
             Arm::TimoshenkoKv(m) => {
@@ -274,6 +309,7 @@ impl Arm {
                     m.length,
                     |q| m.hub_angle(q),
                     |q| m.tip_position(q),
+                    |q, dq, tj| m.acceleration(q, dq, tj),
                 ))
             }
             Arm::Rotating(m) => {

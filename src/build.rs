@@ -21,7 +21,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::arm::Arm;
+use crate::arm::{Arm, Sensors};
 use crate::beam::RootBoundary;
 use crate::input::Input;
 use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
@@ -112,6 +112,8 @@ pub struct Simulation {
     pub initial: InitialState,
     /// The stepper and its options (`[simulation]`, `output.every`).
     pub options: StepOptions,
+    /// The sensors (`[sensors]`, [`sensors`]).
+    pub sensors: Sensors,
 }
 
 impl Simulation {
@@ -120,8 +122,16 @@ impl Simulation {
     /// # Errors
     /// The stepper's [`SimulationError`].
     pub fn run(&self, observer: &mut dyn Observer) -> Result<crate::arm::Series, SimulationError> {
-        self.arm
-            .simulate(&self.input, &self.initial, &self.options, observer)
+        let mut series = self
+            .arm
+            .simulate(&self.input, &self.initial, &self.options, observer)?;
+        series.root_strain = series
+            .modal
+            .q
+            .iter()
+            .map(|q| self.sensors.strain(q))
+            .collect();
+        Ok(series)
     }
 }
 
@@ -142,13 +152,32 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
     let set = mode_set(scn)?;
     let arm = arm(scn, &set)?;
     let options = step_options(scn, method(scn, &arm)?);
+    let sensors = sensors(scn, &set);
     Ok(Simulation {
         modes: set,
         arm,
         input: scn.input.signal.clone(),
         initial: initial_state(scn),
         options,
+        sensors,
     })
+}
+
+/// The sensors of a scenario on its mode basis `set` (MODEL.md section 6): the strain gain
+/// `g_i = (h/2) Psi_i'(x_s)` of each modal coordinate, `x_s = sensors.strain_gauge`, `h` the
+/// thickness in the bending plane ([`crate::scenario::Geometry::bending_thickness`]). The mode
+/// basis has one mode per modal coordinate of every model (the rigid mode, `Psi' = 0`, first
+/// for a pinned hub; the rotating model's `q = [eta, delta..]` reads the same shapes).
+pub fn sensors(scn: &Scenario, set: &ModeSet) -> Sensors {
+    let half = 0.5 * scn.beam.geometry.bending_thickness();
+    let x = scn.sensors.strain_gauge;
+    Sensors {
+        strain_gain: set
+            .modes
+            .iter()
+            .map(|m| half * m.shape.eval(x).dpsi)
+            .collect(),
+    }
 }
 
 /// The model a scenario simulates, on the mode basis `set` ([`mode_set`]):

@@ -85,6 +85,22 @@ impl Geometry {
             Geometry::Section(s) => s.second_moment(),
         }
     }
+    /// The thickness `h` in the bending plane, m, of the surface strain `(h/2) w''`
+    /// (MODEL.md section 6): a rectangle's `thickness`, a circle's or a tube's outer
+    /// `diameter`. With `area` and `second_moment` given directly the section's shape is not
+    /// known; the strain then takes the solid rectangle of that `A` and `I`,
+    /// `h = sqrt(12 I / A)` (`I = b h^3/12`, `A = b h`), documented in the README.
+    pub fn bending_thickness(&self) -> f64 {
+        match self {
+            Geometry::Explicit {
+                area,
+                second_moment,
+            } => (12.0 * second_moment / area).sqrt(),
+            Geometry::Section(Section::Rectangle { thickness, .. }) => *thickness,
+            Geometry::Section(Section::Circle { diameter })
+            | Geometry::Section(Section::Tube { diameter, .. }) => *diameter,
+        }
+    }
 }
 
 /// `[beam]`, resolved.
@@ -350,6 +366,13 @@ pub struct OutputSpec {
     pub every: usize,
 }
 
+/// `[sensors]` (SPEC.md "Closed loop, sensors, motor").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sensors {
+    /// `strain_gauge`: distance from the root where `root_strain` is taken, m (default 0).
+    pub strain_gauge: f64,
+}
+
 /// A validated scenario with every default applied.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -377,6 +400,8 @@ pub struct Scenario {
     pub simulation: Simulation,
     /// `[output]`.
     pub output: OutputSpec,
+    /// `[sensors]`.
+    pub sensors: Sensors,
 }
 
 impl Scenario {

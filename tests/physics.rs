@@ -15,6 +15,8 @@ mod modes_timoshenko;
 mod oracle;
 #[path = "physics/rotating.rs"]
 mod rotating;
+#[path = "physics/sensors.rs"]
+mod sensors;
 #[path = "physics/steppers.rs"]
 mod steppers;
 #[path = "physics/steppers_vs_oracle.rs"]

@@ -157,6 +157,12 @@ pub struct RotatingTrajectory {
     pub energy: Vec<f64>,
     /// Angular momentum about the hub axis, kg m^2/s ([`RotatingModel::angular_momentum`]).
     pub angular_momentum: Vec<f64>,
+    /// Transverse tip acceleration in the inertial frame, normal to the frame's axis, m/s^2:
+    /// the tip at `(L, w)` in the frame turning by `eta` has
+    /// `a = L eta'' + w'' - eta'^2 w` (`w = Phi(L)^T delta`; the Coriolis term vanishes, the
+    /// tip having no axial velocity in this model), `eta''` and `delta''` from the equations
+    /// of motion at the sample.
+    pub tip_acceleration: Vec<f64>,
     /// `delta_i` at each kept step.
     pub delta: Vec<Vec<f64>>,
     /// `delta_i'`, 1/s.
@@ -206,6 +212,10 @@ struct Sample<'a> {
     input: f64,
     joint_torque: f64,
     motor_torque: f64,
+    /// `eta''`, rad/s^2.
+    eta_accel: f64,
+    /// `delta''`, 1/s^2.
+    delta_accel: DVector<f64>,
 }
 
 fn record(out: &mut RotatingTrajectory, model: &RotatingModel, s: Sample<'_>) {
@@ -228,6 +238,10 @@ fn record(out: &mut RotatingTrajectory, model: &RotatingModel, s: Sample<'_>) {
         .push(model.energy(s.eta, s.eta_rate, s.delta, s.rate));
     out.angular_momentum
         .push(model.angular_momentum(s.eta_rate, s.delta, s.rate));
+    out.tip_acceleration.push(
+        model.length * s.eta_accel + model.tip_displacement.dot(&s.delta_accel)
+            - s.eta_rate * s.eta_rate * w,
+    );
     out.delta.push(s.delta.iter().copied().collect());
     out.delta_rate.push(s.rate.iter().copied().collect());
 }
@@ -414,6 +428,12 @@ pub fn simulate_pinned_nonlinear(
         let theta = model.hub_angle(y[0], &delta);
         let theta_rate = eta_rate + model.root_rotation.dot(&rate);
         let tj = model.joint().torque(tau, theta, theta_rate);
+        // eta = p / m(delta): eta'' = p'/m - p m'/m^2, m' = delta^T (M_e + M_e^T) delta'
+        let f = sys.rhs(tau, y, None);
+        let mass = model.frame_inertia(&delta);
+        let me = &model.effective_centrifugal;
+        let dmass = (me * &rate).dot(&delta) + (me * &delta).dot(&rate);
+        let eta_accel = f[n + 1] / mass - y[n + 1] * dmass / (mass * mass);
         record(
             out,
             model,
@@ -426,6 +446,8 @@ pub fn simulate_pinned_nonlinear(
                 input: tau,
                 joint_torque: tj,
                 motor_torque: tau,
+                eta_accel,
+                delta_accel: f.rows(n + 2, n).into_owned(),
             },
         );
     };
@@ -597,6 +619,8 @@ pub fn simulate_clamped(
                 input: th[0],
                 joint_torque: net,
                 motor_torque: motor,
+                eta_accel: th[2],
+                delta_accel: accel(th, delta, rate),
             },
         );
     };

@@ -50,6 +50,19 @@ impl EbFractionalModel {
         self.root_slope.iter().zip(q).map(|(b, q)| b * q).sum()
     }
 
+    /// The modal accelerations of the modal equations (module docs) given the joint torque
+    /// `T_j`: `q_i'' = b_i T_j / J - 2 xi_i omega_i q_i' - omega_i^2 q_i`.
+    pub fn acceleration(&self, q: &[f64], dq: &[f64], joint_torque: f64) -> Vec<f64> {
+        (0..self.mode_count())
+            .map(|i| {
+                let w = self.omega[i];
+                self.root_slope[i] * joint_torque / self.modal_mass
+                    - 2.0 * self.damping_ratio[i] * w * dq[i]
+                    - w * w * q[i]
+            })
+            .collect()
+    }
+
     /// Tip position `w(L) = sum_i Phi_i(L) q_i`, m.
     pub fn tip_position(&self, q: &[f64]) -> f64 {
         self.tip_displacement

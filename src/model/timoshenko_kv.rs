@@ -233,6 +233,20 @@ impl TimoshenkoKvModel {
         self.root_rotation.iter().zip(q).map(|(b, q)| b * q).sum()
     }
 
+    /// The modal accelerations of the modal equations (module docs) given the joint torque
+    /// `T_j`: `q'' = (Psi(0) T_j - H q') / J - W2 q`.
+    pub fn acceleration(&self, q: &[f64], dq: &[f64], joint_torque: f64) -> Vec<f64> {
+        let n = self.mode_count();
+        let jm = self.modal_mass;
+        (0..n)
+            .map(|i| {
+                let hd: f64 = (0..n).map(|j| self.damping[(i, j)] * dq[j]).sum();
+                (self.root_rotation[i] * joint_torque - hd) / jm
+                    - self.omega[i] * self.omega[i] * q[i]
+            })
+            .collect()
+    }
+
     /// Tip position `w(L) = sum_i Phi_i(L) q_i`, m.
     pub fn tip_position(&self, q: &[f64]) -> f64 {
         self.tip_displacement

@@ -97,6 +97,10 @@ pub mod tip {
             INPUT = input: "N m, or rad for a prescribed hub angle",
             /// Joint torque `T_j` (the motor torque the motion needs, clamped hub).
             JOINT_TORQUE = joint_torque_nm: "N m",
+            /// Surface bending strain `(h/2) w''(x_s)` at `sensors.strain_gauge`.
+            ROOT_STRAIN = root_strain: "1",
+            /// Transverse tip acceleration in the inertial frame.
+            TIP_ACCELERATION = tip_acceleration_m_s2: "m/s^2",
         }
     }
 }
@@ -268,6 +272,8 @@ mod tests {
             tip_deflection_m: 4.0,
             input: 5.0,
             joint_torque_nm: 6.0,
+            root_strain: 7.0,
+            tip_acceleration_m_s2: 8.0,
         };
         assert_eq!(r.values().len(), tip::COLUMNS.len());
         assert_eq!(r.values()[4], 4.0);
@@ -281,7 +287,9 @@ mod tests {
                 "tip_position_m",
                 "tip_deflection_m",
                 "input",
-                "joint_torque_nm"
+                "joint_torque_nm",
+                "root_strain",
+                "tip_acceleration_m_s2"
             ]
         );
     }

@@ -40,6 +40,8 @@ pub fn series_table(series: &Series) -> Table {
         tip_deflection_m: series.tip_deflection[k],
         input: traj.input[k],
         joint_torque_nm: traj.joint_torque[k],
+        root_strain: series.root_strain.get(k).copied().unwrap_or(f64::NAN),
+        tip_acceleration_m_s2: series.tip_acceleration.get(k).copied().unwrap_or(f64::NAN),
     }))
 }
 

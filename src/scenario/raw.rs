@@ -25,6 +25,13 @@ pub struct RawScenario {
     pub initial: Option<RawInitial>,
     pub simulation: Option<RawSimulation>,
     pub output: Option<RawOutput>,
+    pub sensors: Option<RawSensors>,
+}
+
+/// `[sensors]`.
+#[derive(Debug, Default)]
+pub struct RawSensors {
+    pub strain_gauge: Option<f64>,
 }
 
 /// `[beam]`.
@@ -335,6 +342,7 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
         "initial",
         "simulation",
         "output",
+        "sensors",
     ];
     let Some(top) = Reader::new(ctx, "", Some(root), TOP) else {
         return RawScenario::default();
@@ -468,5 +476,8 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
                 directory: t.string("directory"),
                 every: t.whole("every"),
             }),
+        sensors: top.table("sensors", &["strain_gauge"]).map(|t| RawSensors {
+            strain_gauge: t.number("strain_gauge"),
+        }),
     }
 }

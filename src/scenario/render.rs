@@ -184,5 +184,14 @@ pub fn render(s: &Scenario) -> String {
         quote(&s.output.directory.to_string_lossy()),
         s.output.every
     );
+    // written only when given a value other than the default, so that the files of a run
+    // without sensors keep their text
+    if s.sensors.strain_gauge != 0.0 {
+        let _ = writeln!(
+            o,
+            "\n[sensors]\nstrain_gauge = {}",
+            num(s.sensors.strain_gauge)
+        );
+    }
     o
 }

@@ -30,7 +30,9 @@ fn simulate_writes_every_file_with_the_spec_columns() {
             "tip_position_m",
             "tip_deflection_m",
             "input",
-            "joint_torque_nm"
+            "joint_torque_nm",
+            "root_strain",
+            "tip_acceleration_m_s2"
         ]
     );
     // 500 steps kept every 10: t = 0, 0.01, ..., 0.5

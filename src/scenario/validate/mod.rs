@@ -14,6 +14,7 @@ mod input;
 mod joint;
 mod modes;
 mod output;
+mod sensors;
 mod simulation;
 mod tip;
 mod top;
@@ -299,6 +300,8 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
     );
     let name = name?;
     let output = output::output(ctx, raw.output, &name);
+    let length = beam.as_ref().ok().map(|b| b.length);
+    let sensors = sensors::sensors(ctx, raw.sensors, length);
     Ok(Scenario {
         version: 1,
         model,
@@ -312,6 +315,7 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         initial: initial?,
         simulation: simulation?,
         output: output?,
+        sensors: sensors?,
     })
 }
 
