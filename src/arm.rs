@@ -24,7 +24,9 @@
 use num_complex::Complex64;
 
 use crate::beam::RootBoundary;
+use crate::control::{ControlTrace, Controller};
 use crate::input::Input;
+use crate::integrate::closed_loop::{self, Plant};
 use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
 use crate::integrate::{self, InitialState, Observer, SimulationError, StepOptions, Trajectory};
 use crate::joint::FractionalJoint;
@@ -119,6 +121,8 @@ pub struct Series {
     pub root_strain: Vec<f64>,
     /// [`Output::TipAcceleration`].
     pub tip_acceleration: Vec<f64>,
+    /// The controller's trace of a closed-loop run ([`Arm::simulate_controlled`]).
+    pub control: Option<ControlTrace>,
 }
 
 impl Series {
@@ -198,6 +202,7 @@ impl Series {
             tip_deflection: rt.tip_deflection,
             root_strain: Vec::new(),
             tip_acceleration: rt.tip_acceleration,
+            control: None,
         }
     }
 }
@@ -325,6 +330,95 @@ impl Arm {
                 Ok(Series::rotating(rt, m.root))
             }
         }
+    }
+
+    /// Simulate the closed loop of the arm and `controller` ([`crate::integrate::closed_loop`]):
+    /// the hub-angle `reference`, the disturbance torque `disturbance` (`[input]`). Available
+    /// where the arm is an ODE (a viscous joint, `alpha = 1`, or no damper): timoshenko-kv
+    /// linear and eb-fractional, stepped exactly whatever `opts.method` (the closed loop has
+    /// one exact propagator).
+    ///
+    /// # Errors
+    /// [`SimulationError::Unsupported`] for a fractional damper or the rotating model; the
+    /// stepper's errors.
+    pub fn simulate_controlled(
+        &self,
+        controller: &Controller,
+        reference: &Input,
+        disturbance: &Input,
+        initial: &InitialState,
+        opts: &StepOptions,
+        observer: &mut dyn Observer,
+    ) -> Result<Series, SimulationError> {
+        let unsupported = |why: &str| {
+            SimulationError::Unsupported {
+            method: opts.method.name(),
+            reason: format!(
+                "a controller in the loop ([control]) is available for the linear models with a                  viscous joint (joint.order = 1, or joint.damping = 0) so far; {why}"
+            ),
+        }
+        };
+        let (a, b, joint, sigma) = match self {
+            Arm::TimoshenkoKv(m) if m.joint.is_viscous() || m.joint.damping == 0.0 => {
+                let mut m1 = m.clone();
+                m1.joint.order = 1.0;
+                let ss = m1.state_space();
+                (ss.a, ss.b, m1.joint, m.balancing_scale())
+            }
+            Arm::EbFractional(m) => {
+                let (a, b) = m
+                    .ode_state_space()
+                    .ok_or_else(|| unsupported("this joint has a fractional damper"))?;
+                let sigma = m
+                    .omega
+                    .iter()
+                    .map(|w| if *w > 0.0 { *w } else { 1.0 })
+                    .collect();
+                let mut joint = m.joint;
+                joint.order = 1.0;
+                (a, b, joint, sigma)
+            }
+            Arm::TimoshenkoKv(_) => return Err(unsupported("this joint has a fractional damper")),
+            Arm::Rotating(_) => {
+                return Err(unsupported(
+                    "nonlinear dynamics and a clamped hub are not linear",
+                ))
+            }
+        };
+        let plant = Plant {
+            a: &a,
+            b: &b,
+            joint,
+            sigma: &sigma,
+        };
+        let (traj, trace) = closed_loop::simulate(
+            plant,
+            controller,
+            reference,
+            disturbance,
+            initial,
+            opts,
+            observer,
+        )?;
+        let mut series = match self {
+            Arm::TimoshenkoKv(m) => Series::linear(
+                traj,
+                m.length,
+                |q| m.hub_angle(q),
+                |q| m.tip_position(q),
+                |q, dq, tj| m.acceleration(q, dq, tj),
+            ),
+            Arm::EbFractional(m) => Series::linear(
+                traj,
+                m.length,
+                |q| m.hub_angle(q),
+                |q| m.tip_position(q),
+                |q, dq, tj| m.acceleration(q, dq, tj),
+            ),
+            Arm::Rotating(_) => unreachable!("refused above"),
+        };
+        series.control = Some(trace);
+        Ok(series)
     }
 
     /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the

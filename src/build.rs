@@ -23,6 +23,7 @@
 
 use crate::arm::{Arm, Sensors};
 use crate::beam::RootBoundary;
+use crate::control::Controller;
 use crate::input::Input;
 use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
 use crate::integrate::{InitialState, Method, Observer, SimulationError, StepOptions};
@@ -31,7 +32,7 @@ use crate::model::eb_fractional::EbFractionalModel;
 use crate::model::rotating::{RotatingError, RotatingModel, RotatingParameters};
 use crate::model::timoshenko_kv::{TimoshenkoKvError, TimoshenkoKvModel};
 use crate::modes::{self, ModeError, ModeSet};
-use crate::scenario::{Dynamics, MethodChoice, ModelKind, Scenario};
+use crate::scenario::{Control, ControlLaw, Dynamics, MethodChoice, ModelKind, Scenario};
 
 /// Why a scenario cannot be turned into a model.
 #[derive(Debug, thiserror::Error)]
@@ -114,6 +115,11 @@ pub struct Simulation {
     pub options: StepOptions,
     /// The sensors (`[sensors]`, [`sensors`]).
     pub sensors: Sensors,
+    /// The controller (`[control]`, [`controller`]); `None`: open loop, `input` is the motor
+    /// torque. With a controller `input` is a disturbance torque added to its output.
+    pub control: Option<Controller>,
+    /// The hub-angle reference (`[reference]`), rad.
+    pub reference: Input,
 }
 
 impl Simulation {
@@ -122,9 +128,19 @@ impl Simulation {
     /// # Errors
     /// The stepper's [`SimulationError`].
     pub fn run(&self, observer: &mut dyn Observer) -> Result<crate::arm::Series, SimulationError> {
-        let mut series = self
-            .arm
-            .simulate(&self.input, &self.initial, &self.options, observer)?;
+        let mut series = match &self.control {
+            None => self
+                .arm
+                .simulate(&self.input, &self.initial, &self.options, observer)?,
+            Some(ctl) => self.arm.simulate_controlled(
+                ctl,
+                &self.reference,
+                &self.input,
+                &self.initial,
+                &self.options,
+                observer,
+            )?,
+        };
         series.root_strain = series
             .modal
             .q
@@ -153,6 +169,10 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
     let arm = arm(scn, &set)?;
     let options = step_options(scn, method(scn, &arm)?);
     let sensors = sensors(scn, &set);
+    let control = scn
+        .control
+        .as_ref()
+        .map(|c| controller(c, &set, &sensors, scn.simulation.step));
     Ok(Simulation {
         modes: set,
         arm,
@@ -160,7 +180,56 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
         initial: initial_state(scn),
         options,
         sensors,
+        control,
+        reference: scn.reference.clone(),
     })
+}
+
+/// The controller of `[control]` on the mode basis `set` (MODEL.md section 6,
+/// [`crate::control`]): PD / PID as the state feedback `K = [kp b + k_w (Phi(L) - L b) +
+/// k_s g, kd b]`, `k_r = kp` with `b_i = Psi_i(0)`, `Phi_i(L)` and the strain gains `g` of
+/// `sensors`; state feedback as given. The sample period in plant steps is
+/// `round(1 / (sample_rate h))` (validation checked it is whole).
+pub fn controller(c: &Control, set: &ModeSet, sensors: &Sensors, step: f64) -> Controller {
+    let hub: Vec<f64> = set.modes.iter().map(|m| m.root_rotation()).collect();
+    let sample_steps = c
+        .sample_rate
+        .map(|rate| ((1.0 / (rate * step)).round() as usize).max(1));
+    match &c.law {
+        ControlLaw::Pid {
+            kp,
+            ki,
+            kd,
+            tip_gain,
+            strain_gain,
+        } => {
+            let tip: Vec<f64> = set
+                .modes
+                .iter()
+                .map(|m| m.shape.eval(set.link.length).phi)
+                .collect();
+            Controller::pid(
+                [*kp, *ki, *kd, *tip_gain, *strain_gain],
+                &hub,
+                &tip,
+                set.link.length,
+                &sensors.strain_gain,
+                sample_steps,
+                c.torque_limit,
+            )
+        }
+        ControlLaw::StateFeedback {
+            gains,
+            reference_gain,
+        } => Controller {
+            state_gain: gains.clone(),
+            reference_gain: *reference_gain,
+            integral_gain: 0.0,
+            hub,
+            sample_steps,
+            limit: c.torque_limit,
+        },
+    }
 }
 
 /// The sensors of a scenario on its mode basis `set` (MODEL.md section 6): the strain gain

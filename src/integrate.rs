@@ -12,6 +12,7 @@
 //! None needs `omega_max h < 2`: the modal equations are solved implicitly each step, the
 //! current-step term of the history sum inside the solve.
 
+pub mod closed_loop;
 pub(crate) mod cq;
 pub mod eb_fractional;
 pub mod nonlinear;

@@ -15,6 +15,7 @@
 pub mod arm;
 pub mod beam;
 pub mod build;
+pub mod control;
 pub mod fem;
 pub mod fractional;
 pub mod input;

@@ -373,6 +373,44 @@ pub struct Sensors {
     pub strain_gauge: f64,
 }
 
+/// `control.law`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControlLaw {
+    /// `pd` (`ki = 0`) or `pid`: `u = kp (r - theta) + ki ∫(r - theta) - kd theta'
+    /// - tip_gain w_def - strain_gain eps` (MODEL.md section 6).
+    Pid {
+        /// `kp`, N m/rad.
+        kp: f64,
+        /// `ki`, N m/(rad s) (0 for `pd`).
+        ki: f64,
+        /// `kd`, N m s/rad.
+        kd: f64,
+        /// `tip_gain`, N m/m.
+        tip_gain: f64,
+        /// `strain_gain`, N m.
+        strain_gain: f64,
+    },
+    /// `state-feedback`: `u = -K x + reference_gain r`, `x = [q, q']`.
+    StateFeedback {
+        /// The row `K` (from `control.gains`), one entry per state.
+        gains: Vec<f64>,
+        /// `reference_gain`.
+        reference_gain: f64,
+    },
+}
+
+/// `[control]` (SPEC.md "Closed loop, sensors, motor"), present only with a law other than
+/// `none`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Control {
+    /// The law and its gains.
+    pub law: ControlLaw,
+    /// `sample_rate`, Hz: `None` for a continuous controller.
+    pub sample_rate: Option<f64>,
+    /// `torque_limit`, N m: `None` for none.
+    pub torque_limit: Option<f64>,
+}
+
 /// A validated scenario with every default applied.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -402,6 +440,10 @@ pub struct Scenario {
     pub output: OutputSpec,
     /// `[sensors]`.
     pub sensors: Sensors,
+    /// `[control]` (`None`: open loop, or `law = "none"`).
+    pub control: Option<Control>,
+    /// `[reference]`: the hub-angle reference `r(t)`, rad ([`Input::None`] without it).
+    pub reference: Input,
 }
 
 impl Scenario {

@@ -5,6 +5,8 @@
 
 mod common;
 
+#[path = "physics/control.rs"]
+mod control;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/modes_eb.rs"]

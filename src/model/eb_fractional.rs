@@ -63,6 +63,34 @@ impl EbFractionalModel {
             .collect()
     }
 
+    /// The modal equations as an ODE `dx/dt = A x + B tau` on `x = [q, q']` where they are one
+    /// (a viscous joint, `alpha = 1`, or no damper): `A = [[0, I], [-W2 - c b b^T / J,
+    /// -2 Xi W - d b b^T / J]]`, `B = [0; b / J]` (the modal equations of the module docs with
+    /// `D^1 theta = theta'`). `None` for a fractional damper.
+    pub fn ode_state_space(&self) -> Option<(nalgebra::DMatrix<f64>, nalgebra::DVector<f64>)> {
+        let viscous = self.joint.order == 1.0 || self.joint.damping == 0.0;
+        if !viscous {
+            return None;
+        }
+        let n = self.mode_count();
+        let jm = self.modal_mass;
+        let b = &self.root_slope;
+        let (c, d) = (self.joint.stiffness, self.joint.damping);
+        let mut a = nalgebra::DMatrix::zeros(2 * n, 2 * n);
+        let mut bb = nalgebra::DVector::zeros(2 * n);
+        for i in 0..n {
+            a[(i, n + i)] = 1.0;
+            a[(n + i, i)] -= self.omega[i] * self.omega[i];
+            a[(n + i, n + i)] -= 2.0 * self.damping_ratio[i] * self.omega[i];
+            for j in 0..n {
+                a[(n + i, j)] -= c * b[i] * b[j] / jm;
+                a[(n + i, n + j)] -= d * b[i] * b[j] / jm;
+            }
+            bb[n + i] = b[i] / jm;
+        }
+        Some((a, bb))
+    }
+
     /// Tip position `w(L) = sum_i Phi_i(L) q_i`, m.
     pub fn tip_position(&self, q: &[f64]) -> f64 {
         self.tip_displacement

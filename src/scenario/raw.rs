@@ -26,6 +26,36 @@ pub struct RawScenario {
     pub simulation: Option<RawSimulation>,
     pub output: Option<RawOutput>,
     pub sensors: Option<RawSensors>,
+    pub control: Option<RawControl>,
+    pub reference: Option<RawReference>,
+}
+
+/// `[control]`.
+#[derive(Debug, Default)]
+pub struct RawControl {
+    pub law: Option<String>,
+    pub kp: Option<f64>,
+    pub ki: Option<f64>,
+    pub kd: Option<f64>,
+    pub tip_gain: Option<f64>,
+    pub strain_gain: Option<f64>,
+    pub gains: Option<String>,
+    pub reference_gain: Option<f64>,
+    pub sample_rate: Option<f64>,
+    pub torque_limit: Option<f64>,
+    pub shaper: Option<String>,
+    pub shaper_frequency: Option<f64>,
+    pub shaper_damping: Option<f64>,
+}
+
+/// `[reference]`.
+#[derive(Debug, Default)]
+pub struct RawReference {
+    pub kind: Option<String>,
+    pub amplitude: Option<f64>,
+    pub start: Option<f64>,
+    pub duration: Option<f64>,
+    pub frequency: Option<f64>,
 }
 
 /// `[sensors]`.
@@ -343,6 +373,8 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
         "simulation",
         "output",
         "sensors",
+        "control",
+        "reference",
     ];
     let Some(top) = Reader::new(ctx, "", Some(root), TOP) else {
         return RawScenario::default();
@@ -479,5 +511,51 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
         sensors: top.table("sensors", &["strain_gauge"]).map(|t| RawSensors {
             strain_gauge: t.number("strain_gauge"),
         }),
+        control: top
+            .table(
+                "control",
+                &[
+                    "law",
+                    "kp",
+                    "ki",
+                    "kd",
+                    "tip_gain",
+                    "strain_gain",
+                    "gains",
+                    "reference_gain",
+                    "sample_rate",
+                    "torque_limit",
+                    "shaper",
+                    "shaper_frequency",
+                    "shaper_damping",
+                ],
+            )
+            .map(|t| RawControl {
+                law: t.string("law"),
+                kp: t.number("kp"),
+                ki: t.number("ki"),
+                kd: t.number("kd"),
+                tip_gain: t.number("tip_gain"),
+                strain_gain: t.number("strain_gain"),
+                gains: t.string("gains"),
+                reference_gain: t.number("reference_gain"),
+                sample_rate: t.number("sample_rate"),
+                torque_limit: t.number("torque_limit"),
+                shaper: t.string("shaper"),
+                shaper_frequency: t.number("shaper_frequency"),
+                shaper_damping: t.number("shaper_damping"),
+            }),
+        reference: top
+            .table(
+                "reference",
+                &["kind", "amplitude", "start", "duration", "frequency"],
+            )
+            .map(|t| RawReference {
+                kind: t.string("kind"),
+                amplitude: t.number("amplitude"),
+                start: t.number("start"),
+                duration: t.number("duration"),
+                frequency: t.number("frequency"),
+            }),
     }
 }

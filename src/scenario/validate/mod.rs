@@ -8,12 +8,14 @@
 //! are checked before `?`), sorted by line, and returned at once.
 
 mod beam;
+mod control;
 mod hub;
 mod initial;
 mod input;
 mod joint;
 mod modes;
 mod output;
+mod reference;
 mod sensors;
 mod simulation;
 mod tip;
@@ -302,6 +304,15 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
     let output = output::output(ctx, raw.output, &name);
     let length = beam.as_ref().ok().map(|b| b.length);
     let sensors = sensors::sensors(ctx, raw.sensors, length);
+    let step = simulation.as_ref().ok().map(|s| s.step);
+    let control = control::control(
+        ctx,
+        raw.control,
+        coordinates,
+        step,
+        ctx.source.path.as_deref(),
+    );
+    let reference = reference::reference(ctx, raw.reference);
     Ok(Scenario {
         version: 1,
         model,
@@ -316,6 +327,8 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         simulation: simulation?,
         output: output?,
         sensors: sensors?,
+        control: control?,
+        reference: reference?,
     })
 }
 

@@ -1,0 +1,187 @@
+//! `[control]`: the controller in the loop (SPEC.md "Closed loop, sensors, motor", MODEL.md
+//! section 6).
+
+use std::path::Path;
+
+use super::{finite, non_negative, positive, Checked, Ctx};
+use crate::scenario::raw::RawControl;
+use crate::scenario::{Control, ControlLaw};
+
+/// `[control]`: `law` one of `none | pd | pid | state-feedback`; the gains `kp, ki, kd,
+/// tip_gain, strain_gain` zero or positive (a negative gain would feed the error back with
+/// the sign that destabilises; `ki` only with `pid`); `gains` (state feedback) a file of one
+/// row of `2 n` numbers for the `n` modal coordinates, path relative to the scenario;
+/// `reference_gain` finite; `sample_rate` positive with a sample period that is a whole
+/// number of `simulation.step`s (the plant integrates at the step, the controller holds its
+/// output over whole steps); `torque_limit` positive. Input shaping (`shaper`) is not built
+/// yet: any value but `"none"` is refused.
+pub(super) fn control(
+    ctx: &Ctx,
+    raw: Option<RawControl>,
+    coordinates: Option<usize>,
+    step: Option<f64>,
+    scenario_path: Option<&Path>,
+) -> Checked<Option<Control>> {
+    let Some(c) = raw else {
+        return Ok(None);
+    };
+    let law = c.law.as_deref().unwrap_or("none");
+    let kp = non_negative(ctx, "control.kp", c.kp, 0.0);
+    let ki = non_negative(ctx, "control.ki", c.ki, 0.0);
+    let kd = non_negative(ctx, "control.kd", c.kd, 0.0);
+    let tip_gain = non_negative(ctx, "control.tip_gain", c.tip_gain, 0.0);
+    let strain_gain = non_negative(ctx, "control.strain_gain", c.strain_gain, 0.0);
+    let reference_gain = match c.reference_gain {
+        None => Ok(1.0),
+        Some(v) => finite(ctx, "control.reference_gain", v),
+    };
+    let torque_limit = positive(ctx, "control.torque_limit", c.torque_limit);
+    let sample_rate =
+        positive(ctx, "control.sample_rate", c.sample_rate).and_then(|r| match (r, step) {
+            (Some(rate), Some(h)) => {
+                let per = 1.0 / (rate * h);
+                if per.round() < 1.0 || (per - per.round()).abs() > 1e-9 * per {
+                    Err(ctx.err(
+                        "control.sample_rate",
+                        format!(
+                            "the sample period 1/{rate} s must be a whole number of \
+                             simulation.step = {h} s (the plant integrates at the step); got \
+                             {per} steps"
+                        ),
+                    ))
+                } else {
+                    Ok(Some(rate))
+                }
+            }
+            (r, _) => Ok(r),
+        });
+    let shaper = match c.shaper.as_deref() {
+        None | Some("none") => Ok(()),
+        Some(s @ ("zv" | "zvd" | "ei")) => Err(ctx.err(
+            "control.shaper",
+            format!("input shaping (\"{s}\") is not available yet; use \"none\""),
+        )),
+        Some(s) => Err(ctx.err(
+            "control.shaper",
+            format!("must be one of none, zv, zvd, ei; got \"{s}\""),
+        )),
+    };
+    for (key, v) in [
+        ("control.shaper_frequency", c.shaper_frequency),
+        ("control.shaper_damping", c.shaper_damping),
+    ] {
+        if v.is_some() {
+            ctx.warn(key, "has no effect: input shaping is not available yet");
+        }
+    }
+    let law = match law {
+        "none" => Ok(None),
+        "pd" | "pid" => {
+            let ki = ki?;
+            if law == "pd" && ki != 0.0 {
+                return Err(ctx.err(
+                    "control.ki",
+                    "an integral gain needs law = \"pid\" (law = \"pd\" has none)",
+                ));
+            }
+            Ok(Some(ControlLaw::Pid {
+                kp: kp?,
+                ki,
+                kd: kd?,
+                tip_gain: tip_gain?,
+                strain_gain: strain_gain?,
+            }))
+        }
+        "state-feedback" => match c.gains.as_deref() {
+            None => Err(ctx.err(
+                "control.gains",
+                "law = \"state-feedback\" needs gains = \"FILE\": one row of K",
+            )),
+            Some(file) => {
+                let path = match scenario_path.and_then(Path::parent) {
+                    Some(dir) => dir.join(file),
+                    None => Path::new(file).to_path_buf(),
+                };
+                gains(ctx, &path, coordinates).map(|k| {
+                    Some(ControlLaw::StateFeedback {
+                        gains: k,
+                        reference_gain: reference_gain.unwrap_or(1.0),
+                    })
+                })
+            }
+        },
+        other => Err(ctx.err(
+            "control.law",
+            format!("must be one of none, pd, pid, state-feedback; got \"{other}\""),
+        )),
+    };
+    let (law, sample_rate, torque_limit) = (law?, sample_rate?, torque_limit?);
+    shaper?;
+    reference_gain?;
+    Ok(law.map(|law| Control {
+        law,
+        sample_rate,
+        torque_limit,
+    }))
+}
+
+/// The row `K` of a gains file: numbers separated by commas or white space, on one line
+/// (lines starting with `#` and a header line of names are skipped); `2 n` of them for `n`
+/// modal coordinates.
+fn gains(ctx: &Ctx, path: &Path, coordinates: Option<usize>) -> Checked<Vec<f64>> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        ctx.err(
+            "control.gains",
+            format!("cannot read {}: {e}", path.display()),
+        )
+    })?;
+    let mut rows = text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with('#'))
+        .filter(|l| {
+            // a header of state names (q0, dq0, ...)
+            l.split([',', ' ', '\t'])
+                .filter(|w| !w.is_empty())
+                .all(|w| w.parse::<f64>().is_ok())
+        });
+    let Some(row) = rows.next() else {
+        return Err(ctx.err(
+            "control.gains",
+            format!("{} has no row of numbers", path.display()),
+        ));
+    };
+    if rows.next().is_some() {
+        return Err(ctx.err(
+            "control.gains",
+            format!("{} must hold one row of K (a single input)", path.display()),
+        ));
+    }
+    let k: Vec<f64> = row
+        .split([',', ' ', '\t'])
+        .filter(|w| !w.is_empty())
+        .map(|w| w.parse::<f64>().unwrap_or(f64::NAN))
+        .collect();
+    if let Some(bad) = k.iter().find(|v| !v.is_finite()) {
+        return Err(ctx.err(
+            "control.gains",
+            format!("{}: every gain must be finite, got {bad}", path.display()),
+        ));
+    }
+    if let Some(n) = coordinates {
+        if k.len() != 2 * n {
+            return Err(ctx.err(
+                "control.gains",
+                format!(
+                    "{} has {} gains; the state [q0..q{m}, dq0..dq{m}] of {n} modal coordinates \
+                     needs {}",
+                    path.display(),
+                    k.len(),
+                    2 * n,
+                    m = n - 1
+                ),
+            ));
+        }
+    }
+    Ok(k)
+}

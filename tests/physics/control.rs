@@ -1,0 +1,258 @@
+//! The controller in the loop (issue 12 items 2 and 3, MODEL.md section 6) against answers
+//! computed another way: a PD loop against the open-loop arm whose joint carries the PD's
+//! spring and damper; state feedback against the matrix exponential of `A - B K` computed
+//! here; the sampled loop against the exact discrete-time loop computed here.
+
+use std::path::Path;
+
+use flexlink::arm::{Output, StateSpace};
+use flexlink::build;
+use flexlink::integrate::NoObserver;
+use flexlink::scenario::{load, Scenario, Source};
+use nalgebra::{DMatrix, DVector};
+
+/// The scenario `file` of scenarios/ copied into `dir` with `extra` TOML appended (the gains
+/// file of state feedback is relative to it), loaded with `sets`.
+fn scenario_in(dir: &Path, file: &str, extra: &str, sets: &[&str]) -> Scenario {
+    let text = std::fs::read_to_string(crate::common::bin::scenario(file)).unwrap();
+    let path = dir.join(file);
+    std::fs::write(&path, format!("{text}\n{extra}\n")).unwrap();
+    let sets: Vec<String> = sets.iter().map(|s| (*s).to_owned()).collect();
+    load(&Source::read(&path).unwrap(), &sets).unwrap()
+}
+
+fn series(scn: &Scenario) -> flexlink::arm::Series {
+    build::simulation(scn)
+        .unwrap()
+        .run(&mut NoObserver)
+        .unwrap()
+}
+
+fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+fn peak(a: &[f64]) -> f64 {
+    a.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+const PD: &str = "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+/// PD on a step reference, no saturation, equals the open-loop arm with the joint
+/// `c + kp`, `d + kd` (here `c = d = 0`, `alpha = 1`) driven by `kp r` (MODEL.md section 6).
+/// timoshenko-kv: both runs are exact propagators (the closed loop folded into `A - B K`, the
+/// open loop with the joint in `A`), so they agree to round-off: `1e-9` of the peak allows
+/// `~2e4` steps of `1e-16` growth in a propagator of norm `~1`. eb-fractional (`alpha = 1`):
+/// the open loop runs on the second-order trapezoidal stepper, so the difference is its error:
+/// it must fall by about 4 (at least 3) when the step halves.
+#[test]
+fn pd_equals_the_open_loop_arm_with_the_pd_in_the_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    let closed = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        PD,
+        &["input.amplitude=0.0", "simulation.duration=0.5"],
+    );
+    let open = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        "",
+        &[
+            "joint.stiffness=2.0",
+            "joint.damping=0.05",
+            "input.kind=\"step\"",
+            "input.amplitude=0.2",
+            "simulation.duration=0.5",
+        ],
+    );
+    let (c, o) = (series(&closed), series(&open));
+    for out in [Output::HubAngle, Output::TipDeflection, Output::RootStrain] {
+        let d = max_abs_diff(c.output(out), o.output(out)) / peak(o.output(out));
+        println!("timoshenko-kv PD vs open loop, {out:?}: max difference / peak = {d:.2e}");
+        assert!(d < 1e-9, "{out:?}: {d:e}");
+    }
+    // the trace: applied torque kp (r - theta) - kd theta'
+    let trace = c.control.as_ref().unwrap();
+    for k in 0..c.time().len() {
+        let u = 2.0 * (0.1 - c.hub_angle[k]) - 0.05 * c.hub_rate[k];
+        assert!((trace.applied[k] - u).abs() <= 1e-12 * (1.0 + u.abs()));
+    }
+
+    let mut errs = Vec::new();
+    for h in [2e-4, 1e-4] {
+        let step = format!("simulation.step={h}");
+        let closed = scenario_in(
+            dir.path(),
+            "seed-eb-fractional.toml",
+            PD,
+            &[
+                "input.amplitude=0.0",
+                "joint.order=1.0",
+                "simulation.duration=0.5",
+                &step,
+                "output.every=1",
+            ],
+        );
+        let open = scenario_in(
+            dir.path(),
+            "seed-eb-fractional.toml",
+            "",
+            &[
+                &format!("joint.stiffness={}", closed.joint.stiffness + 2.0),
+                &format!("joint.damping={}", closed.joint.damping + 0.05),
+                "joint.order=1.0",
+                "input.kind=\"step\"",
+                "input.amplitude=0.2",
+                "simulation.duration=0.5",
+                &step,
+                "output.every=1",
+            ],
+        );
+        let (c, o) = (series(&closed), series(&open));
+        let d = max_abs_diff(
+            c.output(Output::TipDeflection),
+            o.output(Output::TipDeflection),
+        ) / peak(o.output(Output::TipDeflection));
+        println!("eb-fractional alpha = 1 PD vs open loop (trapezoidal), h {h:e}: {d:.2e}");
+        errs.push(d);
+    }
+    assert!(errs[1] < 1e-3 && errs[0] / errs[1] > 3.0, "{errs:?}");
+}
+
+/// The open-loop `A, B` of the exported state space of a scenario.
+fn plant(scn: &Scenario) -> (DMatrix<f64>, DVector<f64>) {
+    let sim = build::simulation(scn).unwrap();
+    match sim.arm.state_space(100).unwrap() {
+        StateSpace::Ode(ss) => (ss.a, ss.b),
+        StateSpace::Commensurate { .. } => panic!("timoshenko-kv exports an ODE"),
+    }
+}
+
+/// A gain row for the 5-coordinate timoshenko-kv arm: a PD on the rigid coordinate and small
+/// gains on the flexible ones (any `K` serves: the comparison is exact, stable or not).
+const K: [f64; 10] = [2.0, 0.3, -0.1, 0.05, 0.0, 0.08, 0.002, 0.001, 0.0, 0.0];
+
+fn write_gains(dir: &Path) {
+    let row: Vec<String> = K.iter().map(|k| format!("{k:e}")).collect();
+    std::fs::write(
+        dir.join("K.csv"),
+        format!("q0,q1,q2,q3,q4,dq0,dq1,dq2,dq3,dq4\n{}\n", row.join(",")),
+    )
+    .unwrap();
+}
+
+/// State feedback `u = -K x + k_r r` on timoshenko-kv linear: the state equals
+/// `exp([[A - B K, k_r B], [0, 0]] t) [x0; r]` (the reference a step at 0) computed here by
+/// nalgebra's matrix exponential at every kept sample, to `1e-9` of the peak (round-off of
+/// `~1e4` exact steps).
+#[test]
+fn state_feedback_is_the_matrix_exponential_of_a_minus_bk() {
+    let dir = tempfile::tempdir().unwrap();
+    write_gains(dir.path());
+    let extra = "[control]\nlaw = \"state-feedback\"\ngains = \"K.csv\"\nreference_gain = 2.0\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+    let scn = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        extra,
+        &[
+            "input.amplitude=0.0",
+            "simulation.duration=0.3",
+            "output.every=100",
+            "initial.modal_amplitudes=[0.0,1e-4,0.0,0.0,0.0]",
+        ],
+    );
+    let s = series(&scn);
+    let (a, b) = plant(&scn);
+    let n = a.nrows();
+    let k = DVector::from_row_slice(&K);
+    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n))
+        .copy_from(&(&a - &b * k.transpose()));
+    for i in 0..n {
+        m[(i, n)] = 2.0 * b[i];
+    }
+    let mut x0 = DVector::<f64>::zeros(n + 1);
+    x0[1] = 1e-4;
+    x0[n] = 0.1;
+    let mut worst = 0.0f64;
+    let mut scale = 0.0f64;
+    for (i, &t) in s.time().iter().enumerate() {
+        let x = (&m * t).exp() * &x0;
+        let got: Vec<f64> = s.modal.q[i].iter().chain(&s.modal.dq[i]).copied().collect();
+        for j in 0..n {
+            worst = worst.max((got[j] - x[j]).abs());
+            scale = scale.max(x[j].abs());
+        }
+    }
+    println!(
+        "state feedback vs exp((A - BK) t): max difference / peak = {:.2e}",
+        worst / scale
+    );
+    assert!(worst / scale < 1e-9, "{:e}", worst / scale);
+}
+
+/// Sampled state feedback (`sample_rate = 200` Hz, 50 plant steps per sample) with a torque
+/// limit equals the exact discrete-time loop computed here: `x_{k+1} = F x_k + G u_k`,
+/// `[F, G] = exp([[A, B], [0, 0]] T)` top rows, `u_k = clamp(-K x_k + k_r r, -u_max, u_max)`,
+/// to round-off (`1e-9` of the peak).
+#[test]
+fn sampled_control_is_the_exact_discrete_time_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    write_gains(dir.path());
+    let extra = "[control]\nlaw = \"state-feedback\"\ngains = \"K.csv\"\nreference_gain = 2.0\nsample_rate = 200.0\ntorque_limit = 0.15\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+    let scn = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        extra,
+        &[
+            "input.amplitude=0.0",
+            "simulation.duration=0.5",
+            "output.every=50",
+        ],
+    );
+    let s = series(&scn);
+    let (a, b) = plant(&scn);
+    let n = a.nrows();
+    let period = 1.0 / 200.0;
+    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&a);
+    for i in 0..n {
+        m[(i, n)] = b[i];
+    }
+    let e = (m * period).exp();
+    let f = e.view((0, 0), (n, n)).into_owned();
+    let g = e.view((0, n), (n, 1)).into_owned();
+    let mut x = DVector::<f64>::zeros(n);
+    let (mut worst, mut scale, mut saturated) = (0.0f64, 0.0f64, 0usize);
+    let trace = s.control.as_ref().unwrap();
+    for i in 0..s.time().len() {
+        let got: Vec<f64> = s.modal.q[i].iter().chain(&s.modal.dq[i]).copied().collect();
+        for j in 0..n {
+            worst = worst.max((got[j] - x[j]).abs());
+            scale = scale.max(x[j].abs());
+        }
+        let kx: f64 = K.iter().zip(x.iter()).map(|(k, x)| k * x).sum();
+        let u = (-kx + 2.0 * 0.1).clamp(-0.15, 0.15);
+        assert!(
+            (trace.applied[i] - u).abs() <= 1e-9 * 0.15,
+            "{} vs {u}",
+            trace.applied[i]
+        );
+        saturated += usize::from(u.abs() == 0.15);
+        x = &f * &x + &g * u;
+    }
+    println!(
+        "sampled loop vs exact discrete loop: max difference / peak = {:.2e} ({saturated} of {} samples saturated)",
+        worst / scale,
+        s.time().len()
+    );
+    assert!(
+        saturated > 0,
+        "the limit must be reached for the test to test it"
+    );
+    assert!(worst / scale < 1e-9, "{:e}", worst / scale);
+}
