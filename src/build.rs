@@ -221,6 +221,7 @@ pub fn controller(c: &Control, set: &ModeSet, sensors: &Sensors, step: f64) -> C
         ControlLaw::StateFeedback {
             gains,
             reference_gain,
+            ..
         } => Controller {
             state_gain: gains.clone(),
             reference_gain: *reference_gain,

@@ -9,7 +9,7 @@ use crate::integrate::{self, Observer};
 use crate::metrics::Metrics;
 use crate::model::Pole;
 use crate::modes::{self, ModeSet};
-use crate::output::run_files::{modal_table, run_metrics, series_table};
+use crate::output::run_files::{control_table, modal_table, run_metrics, series_table};
 use crate::output::{self, Table};
 use crate::scenario::Scenario;
 
@@ -53,6 +53,8 @@ pub struct RunResult {
     pub tip: Table,
     /// Modal coordinates.
     pub modal: Table,
+    /// `control.csv` of a closed-loop run.
+    pub control: Option<Table>,
     /// Metrics.
     pub metrics: Metrics,
     /// Time steps taken.
@@ -80,6 +82,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         method: sim.options.method.name(),
         tip,
         modal,
+        control: control_table(&series),
         metrics,
         steps: series.steps(),
         wall_s: started.elapsed().as_secs_f64(),

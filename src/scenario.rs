@@ -394,6 +394,8 @@ pub enum ControlLaw {
     StateFeedback {
         /// The row `K` (from `control.gains`), one entry per state.
         gains: Vec<f64>,
+        /// The gains file, resolved against the scenario's folder.
+        file: PathBuf,
         /// `reference_gain`.
         reference_gain: f64,
     },

@@ -6,6 +6,8 @@ mod common;
 
 #[path = "cli/contract.rs"]
 mod contract;
+#[path = "cli/control.rs"]
+mod control;
 #[path = "cli/golden.rs"]
 mod golden;
 #[path = "cli/modes.rs"]

@@ -105,6 +105,28 @@ pub mod tip {
     }
 }
 
+/// `control.csv` (SPEC.md "Closed loop, sensors, motor"): the controller's trace of a
+/// closed-loop run.
+pub mod control {
+    use super::Column;
+
+    row_columns! {
+        /// One row of `control.csv`, one field per column of [`COLUMNS`].
+        ControlRow {
+            /// Sample time.
+            TIME = time_s: "s",
+            /// Hub-angle reference `r(t)`.
+            REFERENCE = reference_rad: "rad",
+            /// `r - theta`.
+            ERROR = error_rad: "rad",
+            /// The controller's command before saturation.
+            COMMAND = command: "N m",
+            /// The torque applied after saturation (without the `[input]` disturbance).
+            APPLIED_TORQUE = applied_torque_nm: "N m",
+        }
+    }
+}
+
 /// `modal.csv`: `time_s, q0, ..., q(n-1), dq0, ..., dq(n-1)` for `n` modal coordinates.
 pub fn modal_header(n: usize) -> Vec<String> {
     let mut header = vec![tip::TIME.name.to_owned()];

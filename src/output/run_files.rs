@@ -45,6 +45,24 @@ pub fn series_table(series: &Series) -> Table {
     }))
 }
 
+/// `control.csv` of a closed-loop run's series (`None` for an open-loop run).
+pub fn control_table(series: &Series) -> Option<Table> {
+    use super::columns::control::{self, ControlRow};
+    let trace = series.control.as_ref()?;
+    let mut t = Table::of(control::COLUMNS);
+    t.rows.extend((0..trace.applied.len()).map(|k| {
+        ControlRow {
+            time_s: series.modal.time[k],
+            reference_rad: trace.reference[k],
+            error_rad: trace.error[k],
+            command: trace.command[k],
+            applied_torque_nm: trace.applied[k],
+        }
+        .values()
+    }));
+    Some(t)
+}
+
 /// `modal.csv`: `time_s, q0.., dq0..` of a trajectory.
 pub fn modal_table(traj: &Trajectory) -> Table {
     let n = traj.q.first().map_or(0, Vec::len);
@@ -135,6 +153,9 @@ impl RunResult {
         create_dir(dir)?;
         self.tip.save(&dir.join("tip.csv"))?;
         self.modal.save(&dir.join("modal.csv"))?;
+        if let Some(control) = &self.control {
+            control.save(&dir.join("control.csv"))?;
+        }
         let modes = listing(&ModeRecord::of(&self.modes), "modes");
         write_text(&dir.join("modes.csv"), &CsvExporter.render(&modes)?)?;
         let poles = PoleRecord::of(self.poles.as_deref().unwrap_or(&[]));

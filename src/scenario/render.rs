@@ -184,6 +184,9 @@ pub fn render(s: &Scenario) -> String {
         quote(&s.output.directory.to_string_lossy()),
         s.output.every
     );
+    if let Some(c) = &s.control {
+        render_control(&mut o, c, &s.reference);
+    }
     // written only when given a value other than the default, so that the files of a run
     // without sensors keep their text
     if s.sensors.strain_gauge != 0.0 {
@@ -194,4 +197,83 @@ pub fn render(s: &Scenario) -> String {
         );
     }
     o
+}
+
+/// `[control]` and `[reference]` of a closed-loop scenario (absent from an open-loop one).
+fn render_control(o: &mut String, c: &crate::scenario::Control, r: &crate::input::Input) {
+    use crate::input::Input;
+    use crate::scenario::ControlLaw;
+    use std::fmt::Write as _;
+    let _ = writeln!(o, "\n[control]");
+    match &c.law {
+        ControlLaw::Pid {
+            kp,
+            ki,
+            kd,
+            tip_gain,
+            strain_gain,
+        } => {
+            let law = if *ki == 0.0 { "pd" } else { "pid" };
+            let _ = writeln!(
+                o,
+                "law = \"{law}\"\nkp = {}\nki = {}\nkd = {}\ntip_gain = {}\nstrain_gain = {}",
+                num(*kp),
+                num(*ki),
+                num(*kd),
+                num(*tip_gain),
+                num(*strain_gain)
+            );
+        }
+        ControlLaw::StateFeedback {
+            file,
+            reference_gain,
+            ..
+        } => {
+            let path = std::path::absolute(file).unwrap_or_else(|_| file.clone());
+            let _ = writeln!(
+                o,
+                "law = \"state-feedback\"\ngains = {}\nreference_gain = {}",
+                quote(&path.to_string_lossy()),
+                num(*reference_gain)
+            );
+        }
+    }
+    if let Some(rate) = c.sample_rate {
+        let _ = writeln!(o, "sample_rate = {}", num(rate));
+    }
+    if let Some(limit) = c.torque_limit {
+        let _ = writeln!(o, "torque_limit = {}", num(limit));
+    }
+    let _ = writeln!(o, "\n[reference]");
+    let _ = match r {
+        Input::Step { amplitude, start } => writeln!(
+            o,
+            "kind = \"step\"\namplitude = {}\nstart = {}",
+            num(*amplitude),
+            num(*start)
+        ),
+        Input::Pulse {
+            amplitude,
+            start,
+            duration,
+        } => writeln!(
+            o,
+            "kind = \"pulse\"\namplitude = {}\nstart = {}\nduration = {}",
+            num(*amplitude),
+            num(*start),
+            num(*duration)
+        ),
+        Input::Sine {
+            amplitude,
+            start,
+            frequency,
+        } => writeln!(
+            o,
+            "kind = \"sine\"\namplitude = {}\nstart = {}\nfrequency = {}",
+            num(*amplitude),
+            num(*start),
+            num(*frequency)
+        ),
+        _ => writeln!(o, "kind = \"none\""),
+    };
 }

@@ -13,7 +13,9 @@ use crate::scenario::{Control, ControlLaw};
 /// row of `2 n` numbers for the `n` modal coordinates, path relative to the scenario;
 /// `reference_gain` finite; `sample_rate` positive with a sample period that is a whole
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
-/// output over whole steps); `torque_limit` positive. Input shaping (`shaper`) is not built
+/// output over whole steps); `torque_limit` positive. A law on a model the closed loop does
+/// not cover yet (`linear_ode` says why: a fractional damper, nonlinear dynamics, a clamped
+/// hub) is refused on `control.law`. Input shaping (`shaper`) is not built
 /// yet: any value but `"none"` is refused.
 pub(super) fn control(
     ctx: &Ctx,
@@ -21,10 +23,21 @@ pub(super) fn control(
     coordinates: Option<usize>,
     step: Option<f64>,
     scenario_path: Option<&Path>,
+    linear_ode: Option<Result<(), &str>>,
 ) -> Checked<Option<Control>> {
     let Some(c) = raw else {
         return Ok(None);
     };
+    if let (Some(Err(why)), Some(l)) = (linear_ode, c.law.as_deref()) {
+        if l != "none" {
+            return Err(ctx.err(
+                "control.law",
+                format!(
+                    "a controller in the loop is available for the linear models with a viscous                      joint so far (timoshenko-kv with simulation.dynamics = \"linear\" and a                      pinned hub, or eb-fractional; joint.order = 1 or joint.damping = 0): {why}"
+                ),
+            ));
+        }
+    }
     let law = c.law.as_deref().unwrap_or("none");
     let kp = non_negative(ctx, "control.kp", c.kp, 0.0);
     let ki = non_negative(ctx, "control.ki", c.ki, 0.0);
@@ -105,6 +118,7 @@ pub(super) fn control(
                 gains(ctx, &path, coordinates).map(|k| {
                     Some(ControlLaw::StateFeedback {
                         gains: k,
+                        file: path.clone(),
                         reference_gain: reference_gain.unwrap_or(1.0),
                     })
                 })

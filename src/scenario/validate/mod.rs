@@ -305,12 +305,25 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
     let length = beam.as_ref().ok().map(|b| b.length);
     let sensors = sensors::sensors(ctx, raw.sensors, length);
     let step = simulation.as_ref().ok().map(|s| s.step);
+    let linear_ode = match (&joint, boundary, &simulation) {
+        (Ok(j), Some(b), Ok(s)) => Some(if j.order != 1.0 && j.damping != 0.0 {
+            Err("the joint has a fractional damper (joint.order < 1)")
+        } else if b == RootBoundary::Clamped {
+            Err("a clamped hub's angle is prescribed")
+        } else if s.dynamics == super::Dynamics::Nonlinear {
+            Err("simulation.dynamics = \"nonlinear\"")
+        } else {
+            Ok(())
+        }),
+        _ => None,
+    };
     let control = control::control(
         ctx,
         raw.control,
         coordinates,
         step,
         ctx.source.path.as_deref(),
+        linear_ode,
     );
     let reference = reference::reference(ctx, raw.reference);
     Ok(Scenario {

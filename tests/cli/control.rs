@@ -1,0 +1,139 @@
+//! Closed-loop runs through the binary (issue 12, SPEC.md "Closed loop, sensors, motor"):
+//! `control.csv` with its columns, a `scenario.toml` that re-runs the same loop, and every
+//! bad `[control]`, `[reference]`, `[sensors]` value refused with exit 2 naming the key.
+
+use crate::common::bin::{run, scenario};
+use crate::common::data::read_csv;
+
+fn closed_loop_scenario(dir: &std::path::Path, extra: &str) -> std::path::PathBuf {
+    let text = std::fs::read_to_string(scenario("timoshenko-kv-arm.toml")).unwrap();
+    let path = dir.join("loop.toml");
+    std::fs::write(&path, format!("{text}\n{extra}\n")).unwrap();
+    path
+}
+
+const PD: &str = "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\ntorque_limit = 0.3\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n\n[sensors]\nstrain_gauge = 0.01\n";
+
+#[test]
+fn a_closed_loop_run_writes_control_csv_and_a_scenario_that_reruns_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = closed_loop_scenario(dir.path(), PD);
+    let out = dir.path().join("run");
+    let args = [
+        "simulate",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+        path.to_str().unwrap(),
+        "--set",
+        "simulation.duration=0.2",
+    ];
+    let (code, _, stderr) = run(&args);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (h, rows) = read_csv(&out.join("control.csv"));
+    assert_eq!(
+        h,
+        [
+            "time_s",
+            "reference_rad",
+            "error_rad",
+            "command",
+            "applied_torque_nm"
+        ]
+    );
+    let applied: Vec<f64> = rows.iter().map(|r| r[4].parse().unwrap()).collect();
+    assert!(applied.iter().all(|u| u.abs() <= 0.3));
+    assert!(
+        applied.iter().any(|u| u.abs() == 0.3),
+        "the limit is reached"
+    );
+    // the written scenario re-runs the same loop
+    let again = dir.path().join("again");
+    let written = out.join("scenario.toml");
+    let (code, _, stderr) = run(&[
+        "simulate",
+        "-q",
+        "-o",
+        again.to_str().unwrap(),
+        written.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(out.join("tip.csv")).unwrap(),
+        std::fs::read_to_string(again.join("tip.csv")).unwrap()
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("control.csv")).unwrap(),
+        std::fs::read_to_string(again.join("control.csv")).unwrap()
+    );
+}
+
+#[test]
+fn bad_control_values_exit_2_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("K3.csv"), "1.0, 2.0, 3.0\n").unwrap();
+    let cases: [(&str, &[&str], &[&str]); 9] = [
+        (
+            "[control]\nlaw = \"pd\"\nkp = -1.0\n",
+            &[],
+            &["control.kp", "zero or positive"],
+        ),
+        (
+            "[control]\nlaw = \"pd\"\nki = 1.0\n",
+            &[],
+            &["control.ki", "pid"],
+        ),
+        (
+            "[control]\nlaw = \"lqr\"\n",
+            &[],
+            &["control.law", "state-feedback"],
+        ),
+        (
+            "[control]\nlaw = \"state-feedback\"\ngains = \"K3.csv\"\n",
+            &[],
+            &["control.gains", "3 gains", "needs 10"],
+        ),
+        (
+            "[control]\nlaw = \"pd\"\nsample_rate = 333.0\n",
+            &[],
+            &["control.sample_rate", "whole number"],
+        ),
+        (
+            "[control]\nlaw = \"pd\"\ntorque_limit = 0.0\n",
+            &[],
+            &["control.torque_limit", "positive"],
+        ),
+        (
+            "[control]\nlaw = \"pd\"\nshaper = \"zv\"\n",
+            &[],
+            &["control.shaper", "not available yet"],
+        ),
+        (
+            "[control]\nlaw = \"pd\"\n",
+            &["simulation.dynamics=\"nonlinear\""],
+            &["control.law", "nonlinear"],
+        ),
+        (
+            "[sensors]\nstrain_gauge = 0.6\n",
+            &[],
+            &["sensors.strain_gauge", "beam.length"],
+        ),
+    ];
+    for (extra, sets, want) in cases {
+        let path = closed_loop_scenario(dir.path(), extra);
+        let mut args = vec!["check", path.to_str().unwrap()];
+        for s in sets {
+            args.push("--set");
+            args.push(s);
+        }
+        let (code, _, stderr) = run(&args);
+        assert_eq!(code, Some(2), "{extra}: {stderr}");
+        for w in want {
+            assert!(stderr.contains(w), "{extra}: {w:?} not in {stderr}");
+        }
+    }
+    let path = closed_loop_scenario(dir.path(), "[reference]\nkind = \"ramp\"\n");
+    let (code, _, stderr) = run(&["check", path.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("reference.kind"), "{stderr}");
+}
