@@ -169,14 +169,20 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
     let arm = arm(scn, &set)?;
     let options = step_options(scn, method(scn, &arm)?);
     let sensors = sensors(scn, &set);
-    let control = scn
+    let mut control = scn
         .control
         .as_ref()
         .map(|c| controller(c, &set, &sensors, scn.simulation.step));
+    let mut input = scn.input.signal.clone();
+    if let Some(m) = &scn.motor {
+        let g = m.torque_per_volt();
+        input = volts_to_torque(&input, g);
+        control = control.map(|c| c.with_motor(g, m.voltage_limit));
+    }
     Ok(Simulation {
         modes: set,
         arm,
-        input: scn.input.signal.clone(),
+        input,
         initial: initial_state(scn),
         options,
         sensors,
@@ -229,8 +235,25 @@ pub fn controller(c: &Control, set: &ModeSet, sensors: &Sensors, step: f64) -> C
             hub,
             sample_steps,
             limit: c.torque_limit,
+            command_unit: 1.0,
         },
     }
+}
+
+/// An input in volts as the hub torque of the motor, `tau = g V`, `g = eta K_g k_t / R_m`
+/// (MODEL.md section 6; the back-EMF is the damper of [`joint`]). The hub-angle input of a
+/// clamped hub has no motor (validation refuses one).
+pub fn volts_to_torque(input: &Input, g: f64) -> Input {
+    let mut out = input.clone();
+    match &mut out {
+        Input::None | Input::SpinUp { .. } => {}
+        Input::Step { amplitude, .. }
+        | Input::Pulse { amplitude, .. }
+        | Input::BangBang { amplitude, .. }
+        | Input::Sine { amplitude, .. } => *amplitude *= g,
+        Input::Table { values, .. } => values.iter_mut().for_each(|v| *v *= g),
+    }
+    out
 }
 
 /// The sensors of a scenario on its mode basis `set` (MODEL.md section 6): the strain gain
@@ -333,12 +356,15 @@ pub fn step_options(scn: &Scenario, method: Method) -> StepOptions {
     }
 }
 
-/// The joint element of a scenario (`[joint]`).
+/// The joint element of a scenario (`[joint]`), with a motor's back-EMF as a viscous damper
+/// in parallel, `eta K_g^2 k_t k_m / R_m` (MODEL.md section 6; validation refuses a motor on a
+/// fractional damper, so the two dampers add with `alpha = 1`, or the joint had none).
 pub fn joint(scn: &Scenario) -> FractionalJoint {
+    let emf = scn.motor.map_or(0.0, |m| m.back_emf_damping());
     FractionalJoint {
         stiffness: scn.joint.stiffness,
-        damping: scn.joint.damping,
-        order: scn.joint.order,
+        damping: scn.joint.damping + emf,
+        order: if emf > 0.0 { 1.0 } else { scn.joint.order },
     }
 }
 
@@ -388,8 +414,8 @@ pub fn rotating_parameters(scn: &Scenario) -> RotatingParameters {
         kelvin_voigt: scn.beam.kelvin_voigt,
         air_damping: scn.beam.air_damping,
         joint_stiffness: scn.joint.stiffness,
-        joint_damping: scn.joint.damping,
-        joint_order: scn.joint.order,
+        joint_damping: joint(scn).damping,
+        joint_order: joint(scn).order,
         geometric_stiffening: scn.simulation.geometric_stiffening,
         nonlinear: scn.simulation.dynamics == Dynamics::Nonlinear,
     }

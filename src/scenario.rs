@@ -401,6 +401,42 @@ pub enum ControlLaw {
     },
 }
 
+/// `[motor]`: a DC servo driving the hub through a gearbox (MODEL.md section 6, armature
+/// inductance neglected): `tau = eta K_g k_t (V - K_g k_m theta') / R_m`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Motor {
+    /// `R_m`, ohm.
+    pub resistance: f64,
+    /// `k_t`, N m/A.
+    pub torque_constant: f64,
+    /// `k_m`, V s/rad.
+    pub back_emf_constant: f64,
+    /// `K_g`.
+    pub gear_ratio: f64,
+    /// `eta = eta_g eta_m`.
+    pub efficiency: f64,
+    /// `J_m`, kg m^2 at the motor shaft.
+    pub rotor_inertia: f64,
+    /// `voltage_limit`, V (`None`: none).
+    pub voltage_limit: Option<f64>,
+}
+
+impl Motor {
+    /// The back-EMF as a viscous damper at the hub, `eta K_g^2 k_t k_m / R_m`, N m s/rad.
+    pub fn back_emf_damping(&self) -> f64 {
+        self.efficiency * self.gear_ratio.powi(2) * self.torque_constant * self.back_emf_constant
+            / self.resistance
+    }
+    /// The hub torque per volt, `eta K_g k_t / R_m`, N m/V.
+    pub fn torque_per_volt(&self) -> f64 {
+        self.efficiency * self.gear_ratio * self.torque_constant / self.resistance
+    }
+    /// The rotor's inertia at the hub, `K_g^2 J_m`, kg m^2.
+    pub fn reflected_inertia(&self) -> f64 {
+        self.gear_ratio.powi(2) * self.rotor_inertia
+    }
+}
+
 /// `[control]` (SPEC.md "Closed loop, sensors, motor"), present only with a law other than
 /// `none`.
 #[derive(Clone, Debug, PartialEq)]
@@ -446,6 +482,8 @@ pub struct Scenario {
     pub control: Option<Control>,
     /// `[reference]`: the hub-angle reference `r(t)`, rad ([`Input::None`] without it).
     pub reference: Input,
+    /// `[motor]` (`None`: `[input]` and the controller give the hub torque directly).
+    pub motor: Option<Motor>,
 }
 
 impl Scenario {
@@ -461,7 +499,7 @@ impl Scenario {
             shear_modulus: b.shear_modulus.unwrap_or(f64::INFINITY),
             shear_coefficient: b.resolved_shear_coefficient(),
             theory: b.theory,
-            hub_inertia: self.hub.inertia,
+            hub_inertia: self.hub.inertia + self.motor.map_or(0.0, |m| m.reflected_inertia()),
             tip_mass: self.tip.mass,
             tip_inertia: self.tip.inertia,
             root: self.hub.boundary,

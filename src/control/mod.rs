@@ -29,6 +29,9 @@ pub struct Controller {
     pub sample_steps: Option<usize>,
     /// `torque_limit`, N m (`None`: no saturation).
     pub limit: Option<f64>,
+    /// The unit of the reported command per N m of hub torque: 1, or `1 / (eta K_g k_t /
+    /// R_m)` V per N m with a motor, whose voltage the controller commands ([`Self::with_motor`]).
+    pub command_unit: f64,
 }
 
 impl Controller {
@@ -58,7 +61,26 @@ impl Controller {
             hub: hub.to_vec(),
             sample_steps,
             limit,
+            command_unit: 1.0,
         }
+    }
+
+    /// The controller whose output is a motor voltage `V` (gains in V per unit of
+    /// measurement), driving the hub with `tau = g V`, `g = eta K_g k_t / R_m` (the back-EMF is
+    /// in the plant as a damper): the same law in hub torque has every gain times `g`, and the
+    /// voltage limit `V_max` is the torque limit `g V_max` (the smaller one with a
+    /// `torque_limit`).
+    pub fn with_motor(mut self, torque_per_volt: f64, voltage_limit: Option<f64>) -> Self {
+        let g = torque_per_volt;
+        self.state_gain.iter_mut().for_each(|k| *k *= g);
+        self.reference_gain *= g;
+        self.integral_gain *= g;
+        self.limit = match (self.limit, voltage_limit.map(|v| v * g)) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        };
+        self.command_unit = 1.0 / g;
+        self
     }
 
     /// `theta = b . q` of a state `x = [q, q']`.
@@ -93,7 +115,7 @@ pub struct ControlTrace {
     pub reference: Vec<f64>,
     /// `r - theta`, rad.
     pub error: Vec<f64>,
-    /// The controller's command before saturation, N m.
+    /// The controller's command before saturation, N m (V with a motor).
     pub command: Vec<f64>,
     /// The torque applied at the hub after saturation (without a disturbance `[input]`), N m.
     pub applied: Vec<f64>,

@@ -168,7 +168,7 @@ fn run(
         );
         trace.reference.push(r);
         trace.error.push(r - th);
-        trace.command.push(command);
+        trace.command.push(command * ctl.command_unit);
         trace.applied.push(applied);
     };
     let non_finite = |t: f64, n: usize| SimulationError::NonFinite {

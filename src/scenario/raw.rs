@@ -28,6 +28,19 @@ pub struct RawScenario {
     pub sensors: Option<RawSensors>,
     pub control: Option<RawControl>,
     pub reference: Option<RawReference>,
+    pub motor: Option<RawMotor>,
+}
+
+/// `[motor]`.
+#[derive(Debug, Default)]
+pub struct RawMotor {
+    pub resistance: Option<f64>,
+    pub torque_constant: Option<f64>,
+    pub back_emf_constant: Option<f64>,
+    pub gear_ratio: Option<f64>,
+    pub efficiency: Option<f64>,
+    pub rotor_inertia: Option<f64>,
+    pub voltage_limit: Option<f64>,
 }
 
 /// `[control]`.
@@ -375,6 +388,7 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
         "sensors",
         "control",
         "reference",
+        "motor",
     ];
     let Some(top) = Reader::new(ctx, "", Some(root), TOP) else {
         return RawScenario::default();
@@ -556,6 +570,28 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
                 start: t.number("start"),
                 duration: t.number("duration"),
                 frequency: t.number("frequency"),
+            }),
+        motor: top
+            .table(
+                "motor",
+                &[
+                    "resistance",
+                    "torque_constant",
+                    "back_emf_constant",
+                    "gear_ratio",
+                    "efficiency",
+                    "rotor_inertia",
+                    "voltage_limit",
+                ],
+            )
+            .map(|t| RawMotor {
+                resistance: t.number("resistance"),
+                torque_constant: t.number("torque_constant"),
+                back_emf_constant: t.number("back_emf_constant"),
+                gear_ratio: t.number("gear_ratio"),
+                efficiency: t.number("efficiency"),
+                rotor_inertia: t.number("rotor_inertia"),
+                voltage_limit: t.number("voltage_limit"),
             }),
     }
 }

@@ -187,6 +187,22 @@ pub fn render(s: &Scenario) -> String {
     if let Some(c) = &s.control {
         render_control(&mut o, c, &s.reference);
     }
+    if let Some(m) = &s.motor {
+        let _ = writeln!(
+            o,
+            "\n[motor]\nresistance = {}\ntorque_constant = {}\nback_emf_constant = {}\n\
+             gear_ratio = {}\nefficiency = {}\nrotor_inertia = {}",
+            num(m.resistance),
+            num(m.torque_constant),
+            num(m.back_emf_constant),
+            num(m.gear_ratio),
+            num(m.efficiency),
+            num(m.rotor_inertia)
+        );
+        if let Some(v) = m.voltage_limit {
+            let _ = writeln!(o, "voltage_limit = {}", num(v));
+        }
+    }
     // written only when given a value other than the default, so that the files of a run
     // without sensors keep their text
     if s.sensors.strain_gauge != 0.0 {

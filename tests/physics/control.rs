@@ -256,3 +256,57 @@ fn sampled_control_is_the_exact_discrete_time_loop() {
     );
     assert!(worst / scale < 1e-9, "{:e}", worst / scale);
 }
+
+const MOTOR: &str = "[motor]\nresistance = 2.6\ntorque_constant = 7.68e-3\nback_emf_constant = 7.68e-3\ngear_ratio = 70.0\nefficiency = 0.9\nrotor_inertia = 3.9e-7\n";
+
+/// The motor's back-EMF is the viscous damper `b = eta K_g^2 k_t k_m / R_m` at the hub
+/// (MODEL.md section 6): under a constant voltage `V` a free joint reaches the terminal rate
+/// where the motor torque `eta K_g k_t (V - K_g k_m theta') / R_m` vanishes,
+/// `theta' = V / (K_g k_m)`, independent of the inertia, approached as `exp(-b t / J_tot)`
+/// (`J_tot` the arm's inertia about the hub plus `K_g^2 J_m`). After 8 s, 20 time
+/// constants here (`b = 0.100 N m s`, `J_tot = J_h + rho A L^3/3 + M_p L^2 + K_g^2 J_m =
+/// 0.040 kg m^2`, `tau = 0.40 s`, `e^-20 = 2e-9`), the relative distance to it must be below
+/// `1e-6` (the Kelvin-Voigt-damped flexible modes have died out as well). And the run
+/// equals the arm without the motor whose joint has the damper `b`, hub inertia `+ K_g^2 J_m`,
+/// driven by the torque `eta K_g k_t V / R_m`, to round-off.
+#[test]
+fn the_back_emf_is_a_viscous_damper_at_the_hub() {
+    let dir = tempfile::tempdir().unwrap();
+    let v = 2.0;
+    let sets = [
+        "input.kind=\"step\"",
+        "input.amplitude=2.0",
+        "simulation.duration=8.0",
+        "output.every=100",
+    ];
+    let scn = scenario_in(dir.path(), "timoshenko-kv-arm.toml", MOTOR, &sets);
+    let s = series(&scn);
+    let terminal = v / (70.0 * 7.68e-3);
+    let last = *s.hub_rate.last().unwrap();
+    let rel = (last - terminal).abs() / terminal;
+    println!(
+        "motor: hub rate after 8 s {last:.9} rad/s, V/(K_g k_m) = {terminal:.9}: rel. {rel:.1e}"
+    );
+    assert!(rel < 1e-6, "{rel:e}");
+
+    let b = 0.9 * 70.0f64.powi(2) * 7.68e-3 * 7.68e-3 / 2.6;
+    let g = 0.9 * 70.0 * 7.68e-3 / 2.6;
+    let inertia = scn.hub.inertia + 70.0f64.powi(2) * 3.9e-7;
+    let open = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        "",
+        &[
+            "input.kind=\"step\"",
+            &format!("input.amplitude={}", g * v),
+            &format!("joint.damping={b}"),
+            &format!("hub.inertia={inertia}"),
+            "simulation.duration=8.0",
+            "output.every=100",
+        ],
+    );
+    let o = series(&open);
+    let d = max_abs_diff(&s.tip_deflection, &o.tip_deflection) / peak(&o.tip_deflection);
+    println!("motor vs damper + torque: tip deflection max difference / peak = {d:.1e}");
+    assert!(d < 1e-9, "{d:e}");
+}

@@ -7,9 +7,9 @@ use super::{finite, non_negative, positive, Checked, Ctx};
 use crate::scenario::raw::RawControl;
 use crate::scenario::{Control, ControlLaw};
 
-/// `[control]`: `law` one of `none | pd | pid | state-feedback`; the gains `kp, ki, kd,
-/// tip_gain, strain_gain` zero or positive (a negative gain would feed the error back with
-/// the sign that destabilises; `ki` only with `pid`); `gains` (state feedback) a file of one
+/// `[control]`: `law` one of `none | pd | pid | state-feedback`; the gains `kp, ki, kd` zero
+/// or positive (a negative one feeds the hub error back with the sign that destabilises; `ki`
+/// only with `pid`), `tip_gain, strain_gain` finite of either sign; `gains` (state feedback) a file of one
 /// row of `2 n` numbers for the `n` modal coordinates, path relative to the scenario;
 /// `reference_gain` finite; `sample_rate` positive with a sample period that is a whole
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
@@ -42,8 +42,14 @@ pub(super) fn control(
     let kp = non_negative(ctx, "control.kp", c.kp, 0.0);
     let ki = non_negative(ctx, "control.ki", c.ki, 0.0);
     let kd = non_negative(ctx, "control.kd", c.kd, 0.0);
-    let tip_gain = non_negative(ctx, "control.tip_gain", c.tip_gain, 0.0);
-    let strain_gain = non_negative(ctx, "control.strain_gain", c.strain_gain, 0.0);
+    // the tip and strain gains may have either sign: which one damps depends on the sign of
+    // the deflection and strain against the hub angle (u = ... - k_w w_def - k_s eps)
+    let tip_gain = c
+        .tip_gain
+        .map_or(Ok(0.0), |v| finite(ctx, "control.tip_gain", v));
+    let strain_gain = c
+        .strain_gain
+        .map_or(Ok(0.0), |v| finite(ctx, "control.strain_gain", v));
     let reference_gain = match c.reference_gain {
         None => Ok(1.0),
         Some(v) => finite(ctx, "control.reference_gain", v),

@@ -14,6 +14,7 @@ mod initial;
 mod input;
 mod joint;
 mod modes;
+mod motor;
 mod output;
 mod reference;
 mod sensors;
@@ -326,6 +327,12 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         linear_ode,
     );
     let reference = reference::reference(ctx, raw.reference);
+    let motor = motor::motor(
+        ctx,
+        raw.motor,
+        linear_ode,
+        order.zip(joint.as_ref().ok().map(|j| j.damping)),
+    );
     Ok(Scenario {
         version: 1,
         model,
@@ -342,6 +349,7 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         sensors: sensors?,
         control: control?,
         reference: reference?,
+        motor: motor?,
     })
 }
 
