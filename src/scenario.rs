@@ -89,7 +89,7 @@ impl Geometry {
     /// (MODEL.md section 6): a rectangle's `thickness`, a circle's or a tube's outer
     /// `diameter`. With `area` and `second_moment` given directly the section's shape is not
     /// known; the strain then takes the solid rectangle of that `A` and `I`,
-    /// `h = sqrt(12 I / A)` (`I = b h^3/12`, `A = b h`), documented in the README.
+    /// `h = sqrt(12 I / A)` (`I = b h^3/12`, `A = b h`).
     pub fn bending_thickness(&self) -> f64 {
         match self {
             Geometry::Explicit {

@@ -310,3 +310,73 @@ fn the_back_emf_is_a_viscous_damper_at_the_hub() {
     println!("motor vs damper + torque: tip deflection max difference / peak = {d:.1e}");
     assert!(d < 1e-9, "{d:e}");
 }
+
+/// Continuous PID on timoshenko-kv linear, no saturation: the state and the error integral
+/// equal `exp(M t) [x0; 0; r]` with
+/// `M = [[A - B K, k_i B, k_p B], [-c_theta, 0, 1], [0, 0, 0]]`, `K = [kp b, kd b]` built
+/// here from the exported `A, B, C` (`c_theta` the hub-angle row of `C`), to `1e-9` of the
+/// peak.
+#[test]
+fn continuous_pid_is_the_matrix_exponential_of_the_augmented_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let extra = "[control]\nlaw = \"pid\"\nkp = 2.0\nki = 3.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+    let scn = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        extra,
+        &[
+            "input.amplitude=0.0",
+            "simulation.duration=0.5",
+            "output.every=250",
+        ],
+    );
+    let s = series(&scn);
+    let sim = build::simulation(&scn).unwrap();
+    let StateSpace::Ode(ss) = sim.arm.state_space(100).unwrap() else {
+        panic!("timoshenko-kv exports an ODE")
+    };
+    let n = ss.a.nrows();
+    let nm = n / 2;
+    let c_theta: Vec<f64> = (0..n).map(|j| ss.c[(0, j)]).collect();
+    let mut m = DMatrix::<f64>::zeros(n + 2, n + 2);
+    for i in 0..n {
+        for j in 0..n {
+            let k = if j < nm {
+                2.0 * c_theta[j]
+            } else {
+                0.05 * c_theta[j - nm]
+            };
+            m[(i, j)] = ss.a[(i, j)] - ss.b[i] * k;
+        }
+        m[(i, n)] = 3.0 * ss.b[i];
+        m[(i, n + 1)] = 2.0 * ss.b[i];
+    }
+    for j in 0..n {
+        m[(n, j)] = -c_theta[j];
+    }
+    m[(n, n + 1)] = 1.0;
+    let mut x0 = DVector::<f64>::zeros(n + 2);
+    x0[n + 1] = 0.1;
+    let (mut worst, mut scale) = (0.0f64, 0.0f64);
+    for (i, &t) in s.time().iter().enumerate() {
+        let x = (&m * t).exp() * &x0;
+        let got: Vec<f64> = s.modal.q[i].iter().chain(&s.modal.dq[i]).copied().collect();
+        for j in 0..n {
+            worst = worst.max((got[j] - x[j]).abs());
+            scale = scale.max(x[j].abs());
+        }
+        // the applied torque kp e + ki z - kd theta'
+        let th = s.hub_angle[i];
+        let u = 2.0 * (0.1 - th) + 3.0 * x[n] - 0.05 * s.hub_rate[i];
+        let applied = s.control.as_ref().unwrap().applied[i];
+        assert!(
+            (applied - u).abs() <= 1e-9 * (1.0 + u.abs()),
+            "{applied} vs {u}"
+        );
+    }
+    println!(
+        "continuous PID vs exp(M t): max difference / peak = {:.2e}",
+        worst / scale
+    );
+    assert!(worst / scale < 1e-9, "{:e}", worst / scale);
+}
