@@ -24,7 +24,9 @@
 use num_complex::Complex64;
 
 use crate::beam::RootBoundary;
+use crate::control::{ControlTrace, Controller};
 use crate::input::Input;
+use crate::integrate::closed_loop::{self, Plant};
 use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
 use crate::integrate::{self, InitialState, Observer, SimulationError, StepOptions, Trajectory};
 use crate::joint::FractionalJoint;
@@ -63,8 +65,8 @@ pub enum InputKind {
     HubAngle,
 }
 
-/// An output of the arm, one value per kept sample. The sensor outputs of MODEL.md section 6
-/// (root strain `(h/2) w''(x_s)`, tip acceleration) are the next variants.
+/// An output of the arm, one value per kept sample, with the sensor outputs of MODEL.md
+/// section 6 (root strain, tip acceleration).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Output {
     /// Hub angle `theta`, rad.
@@ -77,6 +79,27 @@ pub enum Output {
     TipDeflection,
     /// Joint torque `T_j` (torque-driven), or the motor torque a prescribed hub angle needs, N m.
     JointTorque,
+    /// Surface bending strain at the gauge, `eps = (h/2) sum_i q_i Psi_i'(x_s)` (MODEL.md
+    /// section 6; `Psi' = Phi''` for EB and Rayleigh links), 1 ([`Sensors`]).
+    RootStrain,
+    /// Transverse tip acceleration in the inertial frame, `d^2 w(L)/dt^2`, m/s^2, from the
+    /// model's equations of motion at the sample ([`Arm::simulate`]).
+    TipAcceleration,
+}
+
+/// The sensors of a run: the strain gauge's gain on each modal coordinate,
+/// `g_i = (h/2) Psi_i'(x_s)` (MODEL.md section 6), so that `eps = g . q`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Sensors {
+    /// `g_i`, one per modal coordinate (rigid mode first where there is one, `g_0 = 0`).
+    pub strain_gain: Vec<f64>,
+}
+
+impl Sensors {
+    /// `eps = g . q`.
+    pub fn strain(&self, q: &[f64]) -> f64 {
+        self.strain_gain.iter().zip(q).map(|(g, q)| g * q).sum()
+    }
 }
 
 /// The kept samples of a run: the outputs by name and the modal coordinates.
@@ -94,6 +117,12 @@ pub struct Series {
     pub tip_position: Vec<f64>,
     /// [`Output::TipDeflection`].
     pub tip_deflection: Vec<f64>,
+    /// [`Output::RootStrain`].
+    pub root_strain: Vec<f64>,
+    /// [`Output::TipAcceleration`].
+    pub tip_acceleration: Vec<f64>,
+    /// The controller's trace of a closed-loop run ([`Arm::simulate_controlled`]).
+    pub control: Option<ControlTrace>,
 }
 
 impl Series {
@@ -115,6 +144,8 @@ impl Series {
             Output::TipPosition => &self.tip_position,
             Output::TipDeflection => &self.tip_deflection,
             Output::JointTorque => &self.modal.joint_torque,
+            Output::RootStrain => &self.root_strain,
+            Output::TipAcceleration => &self.tip_acceleration,
         }
     }
 
@@ -125,11 +156,14 @@ impl Series {
 
     /// The outputs of a linear modal trajectory: `theta = theta(q)` (linear in `q`, so the hub
     /// rate is `theta(dq)`), `w(L) = tip(q)`, tip deflection `w(L) - L theta`.
+    /// The tip acceleration is `w(L)'' = tip(q'')` with `q''` from `accel(q, q', T_j)`, the
+    /// model's modal equations at the sample.
     fn linear(
         traj: Trajectory,
         length: f64,
         theta: impl Fn(&[f64]) -> f64,
         tip: impl Fn(&[f64]) -> f64,
+        accel: impl Fn(&[f64], &[f64], f64) -> Vec<f64>,
     ) -> Self {
         let k = traj.time.len();
         let mut s = Series {
@@ -137,15 +171,17 @@ impl Series {
             hub_rate: Vec::with_capacity(k),
             tip_position: Vec::with_capacity(k),
             tip_deflection: Vec::with_capacity(k),
-            modal: Trajectory::default(),
+            tip_acceleration: Vec::with_capacity(k),
+            ..Series::default()
         };
-        for (q, dq) in traj.q.iter().zip(&traj.dq) {
+        for ((q, dq), tj) in traj.q.iter().zip(&traj.dq).zip(&traj.joint_torque) {
             let th = theta(q);
             let w = tip(q);
             s.hub_angle.push(th);
             s.hub_rate.push(theta(dq));
             s.tip_position.push(w);
             s.tip_deflection.push(w - length * th);
+            s.tip_acceleration.push(tip(&accel(q, dq, *tj)));
         }
         s.modal = traj;
         s
@@ -164,6 +200,9 @@ impl Series {
             hub_rate: rt.hub_rate,
             tip_position: rt.tip_position,
             tip_deflection: rt.tip_deflection,
+            root_strain: Vec::new(),
+            tip_acceleration: rt.tip_acceleration,
+            control: None,
         }
     }
 }
@@ -265,6 +304,7 @@ impl Arm {
                     m.length,
                     |q| m.hub_angle(q),
                     |q| m.tip_position(q),
+                    |q, dq, tj| m.acceleration(q, dq, tj),
                 ))
             }
             Arm::TimoshenkoKv(m) => {
@@ -274,6 +314,7 @@ impl Arm {
                     m.length,
                     |q| m.hub_angle(q),
                     |q| m.tip_position(q),
+                    |q, dq, tj| m.acceleration(q, dq, tj),
                 ))
             }
             Arm::Rotating(m) => {
@@ -289,6 +330,95 @@ impl Arm {
                 Ok(Series::rotating(rt, m.root))
             }
         }
+    }
+
+    /// Simulate the closed loop of the arm and `controller` ([`crate::integrate::closed_loop`]):
+    /// the hub-angle `reference`, the disturbance torque `disturbance` (`[input]`). Available
+    /// where the arm is an ODE (a viscous joint, `alpha = 1`, or no damper): timoshenko-kv
+    /// linear and eb-fractional, stepped exactly whatever `opts.method` (the closed loop has
+    /// one exact propagator).
+    ///
+    /// # Errors
+    /// [`SimulationError::Unsupported`] for a fractional damper or the rotating model; the
+    /// stepper's errors.
+    pub fn simulate_controlled(
+        &self,
+        controller: &Controller,
+        reference: &Input,
+        disturbance: &Input,
+        initial: &InitialState,
+        opts: &StepOptions,
+        observer: &mut dyn Observer,
+    ) -> Result<Series, SimulationError> {
+        let unsupported = |why: &str| {
+            SimulationError::Unsupported {
+            method: opts.method.name(),
+            reason: format!(
+                "a controller in the loop ([control]) is available for the linear models with a                  viscous joint (joint.order = 1, or joint.damping = 0) so far; {why}"
+            ),
+        }
+        };
+        let (a, b, joint, sigma) = match self {
+            Arm::TimoshenkoKv(m) if m.joint.is_viscous() || m.joint.damping == 0.0 => {
+                let mut m1 = m.clone();
+                m1.joint.order = 1.0;
+                let ss = m1.state_space();
+                (ss.a, ss.b, m1.joint, m.balancing_scale())
+            }
+            Arm::EbFractional(m) => {
+                let (a, b) = m
+                    .ode_state_space()
+                    .ok_or_else(|| unsupported("this joint has a fractional damper"))?;
+                let sigma = m
+                    .omega
+                    .iter()
+                    .map(|w| if *w > 0.0 { *w } else { 1.0 })
+                    .collect();
+                let mut joint = m.joint;
+                joint.order = 1.0;
+                (a, b, joint, sigma)
+            }
+            Arm::TimoshenkoKv(_) => return Err(unsupported("this joint has a fractional damper")),
+            Arm::Rotating(_) => {
+                return Err(unsupported(
+                    "nonlinear dynamics and a clamped hub are not linear",
+                ))
+            }
+        };
+        let plant = Plant {
+            a: &a,
+            b: &b,
+            joint,
+            sigma: &sigma,
+        };
+        let (traj, trace) = closed_loop::simulate(
+            plant,
+            controller,
+            reference,
+            disturbance,
+            initial,
+            opts,
+            observer,
+        )?;
+        let mut series = match self {
+            Arm::TimoshenkoKv(m) => Series::linear(
+                traj,
+                m.length,
+                |q| m.hub_angle(q),
+                |q| m.tip_position(q),
+                |q, dq, tj| m.acceleration(q, dq, tj),
+            ),
+            Arm::EbFractional(m) => Series::linear(
+                traj,
+                m.length,
+                |q| m.hub_angle(q),
+                |q| m.tip_position(q),
+                |q, dq, tj| m.acceleration(q, dq, tj),
+            ),
+            Arm::Rotating(_) => unreachable!("refused above"),
+        };
+        series.control = Some(trace);
+        Ok(series)
     }
 
     /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the

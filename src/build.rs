@@ -21,8 +21,9 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::arm::Arm;
+use crate::arm::{Arm, Sensors};
 use crate::beam::RootBoundary;
+use crate::control::Controller;
 use crate::input::Input;
 use crate::integrate::nonlinear::{self, RotatingInitial, RotatingTrajectory};
 use crate::integrate::{InitialState, Method, Observer, SimulationError, StepOptions};
@@ -31,7 +32,7 @@ use crate::model::eb_fractional::EbFractionalModel;
 use crate::model::rotating::{RotatingError, RotatingModel, RotatingParameters};
 use crate::model::timoshenko_kv::{TimoshenkoKvError, TimoshenkoKvModel};
 use crate::modes::{self, ModeError, ModeSet};
-use crate::scenario::{Dynamics, MethodChoice, ModelKind, Scenario};
+use crate::scenario::{Control, ControlLaw, Dynamics, MethodChoice, ModelKind, Scenario};
 
 /// Why a scenario cannot be turned into a model.
 #[derive(Debug, thiserror::Error)]
@@ -112,6 +113,13 @@ pub struct Simulation {
     pub initial: InitialState,
     /// The stepper and its options (`[simulation]`, `output.every`).
     pub options: StepOptions,
+    /// The sensors (`[sensors]`, [`sensors`]).
+    pub sensors: Sensors,
+    /// The controller (`[control]`, [`controller`]); `None`: open loop, `input` is the motor
+    /// torque. With a controller `input` is a disturbance torque added to its output.
+    pub control: Option<Controller>,
+    /// The hub-angle reference (`[reference]`), rad.
+    pub reference: Input,
 }
 
 impl Simulation {
@@ -120,8 +128,26 @@ impl Simulation {
     /// # Errors
     /// The stepper's [`SimulationError`].
     pub fn run(&self, observer: &mut dyn Observer) -> Result<crate::arm::Series, SimulationError> {
-        self.arm
-            .simulate(&self.input, &self.initial, &self.options, observer)
+        let mut series = match &self.control {
+            None => self
+                .arm
+                .simulate(&self.input, &self.initial, &self.options, observer)?,
+            Some(ctl) => self.arm.simulate_controlled(
+                ctl,
+                &self.reference,
+                &self.input,
+                &self.initial,
+                &self.options,
+                observer,
+            )?,
+        };
+        series.root_strain = series
+            .modal
+            .q
+            .iter()
+            .map(|q| self.sensors.strain(q))
+            .collect();
+        Ok(series)
     }
 }
 
@@ -142,13 +168,109 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
     let set = mode_set(scn)?;
     let arm = arm(scn, &set)?;
     let options = step_options(scn, method(scn, &arm)?);
+    let sensors = sensors(scn, &set);
+    let mut control = scn
+        .control
+        .as_ref()
+        .map(|c| controller(c, &set, &sensors, scn.simulation.step));
+    let mut input = scn.input.signal.clone();
+    if let Some(m) = &scn.motor {
+        let g = m.torque_per_volt();
+        input = volts_to_torque(&input, g);
+        control = control.map(|c| c.with_motor(g, m.voltage_limit));
+    }
     Ok(Simulation {
         modes: set,
         arm,
-        input: scn.input.signal.clone(),
+        input,
         initial: initial_state(scn),
         options,
+        sensors,
+        control,
+        reference: scn.reference.clone(),
     })
+}
+
+/// The controller of `[control]` on the mode basis `set` (MODEL.md section 6,
+/// [`crate::control`]): PD / PID as the state feedback `K = [kp b + k_w (Phi(L) - L b) +
+/// k_s g, kd b]`, `k_r = kp` with `b_i = Psi_i(0)`, `Phi_i(L)` and the strain gains `g` of
+/// `sensors`; state feedback as given. The sample period in plant steps is
+/// `round(1 / (sample_rate h))` (validation checked it is whole).
+pub fn controller(c: &Control, set: &ModeSet, sensors: &Sensors, step: f64) -> Controller {
+    let hub: Vec<f64> = set.modes.iter().map(|m| m.root_rotation()).collect();
+    let sample_steps = c
+        .sample_rate
+        .map(|rate| ((1.0 / (rate * step)).round() as usize).max(1));
+    match &c.law {
+        ControlLaw::Pid {
+            kp,
+            ki,
+            kd,
+            tip_gain,
+            strain_gain,
+        } => {
+            let tip: Vec<f64> = set
+                .modes
+                .iter()
+                .map(|m| m.shape.eval(set.link.length).phi)
+                .collect();
+            Controller::pid(
+                [*kp, *ki, *kd, *tip_gain, *strain_gain],
+                &hub,
+                &tip,
+                set.link.length,
+                &sensors.strain_gain,
+                sample_steps,
+                c.torque_limit,
+            )
+        }
+        ControlLaw::StateFeedback {
+            gains,
+            reference_gain,
+            ..
+        } => Controller {
+            state_gain: gains.clone(),
+            reference_gain: *reference_gain,
+            integral_gain: 0.0,
+            hub,
+            sample_steps,
+            limit: c.torque_limit,
+            command_unit: 1.0,
+        },
+    }
+}
+
+/// An input in volts as the hub torque of the motor, `tau = g V`, `g = eta K_g k_t / R_m`
+/// (MODEL.md section 6; the back-EMF is the damper of [`joint`]). The hub-angle input of a
+/// clamped hub has no motor (validation refuses one).
+pub fn volts_to_torque(input: &Input, g: f64) -> Input {
+    let mut out = input.clone();
+    match &mut out {
+        Input::None | Input::SpinUp { .. } => {}
+        Input::Step { amplitude, .. }
+        | Input::Pulse { amplitude, .. }
+        | Input::BangBang { amplitude, .. }
+        | Input::Sine { amplitude, .. } => *amplitude *= g,
+        Input::Table { values, .. } => values.iter_mut().for_each(|v| *v *= g),
+    }
+    out
+}
+
+/// The sensors of a scenario on its mode basis `set` (MODEL.md section 6): the strain gain
+/// `g_i = (h/2) Psi_i'(x_s)` of each modal coordinate, `x_s = sensors.strain_gauge`, `h` the
+/// thickness in the bending plane ([`crate::scenario::Geometry::bending_thickness`]). The mode
+/// basis has one mode per modal coordinate of every model (the rigid mode, `Psi' = 0`, first
+/// for a pinned hub; the rotating model's `q = [eta, delta..]` reads the same shapes).
+pub fn sensors(scn: &Scenario, set: &ModeSet) -> Sensors {
+    let half = 0.5 * scn.beam.geometry.bending_thickness();
+    let x = scn.sensors.strain_gauge;
+    Sensors {
+        strain_gain: set
+            .modes
+            .iter()
+            .map(|m| half * m.shape.eval(x).dpsi)
+            .collect(),
+    }
 }
 
 /// The model a scenario simulates, on the mode basis `set` ([`mode_set`]):
@@ -234,12 +356,15 @@ pub fn step_options(scn: &Scenario, method: Method) -> StepOptions {
     }
 }
 
-/// The joint element of a scenario (`[joint]`).
+/// The joint element of a scenario (`[joint]`), with a motor's back-EMF as a viscous damper
+/// in parallel, `eta K_g^2 k_t k_m / R_m` (MODEL.md section 6; validation refuses a motor on a
+/// fractional damper, so the two dampers add with `alpha = 1`, or the joint had none).
 pub fn joint(scn: &Scenario) -> FractionalJoint {
+    let emf = scn.motor.map_or(0.0, |m| m.back_emf_damping());
     FractionalJoint {
         stiffness: scn.joint.stiffness,
-        damping: scn.joint.damping,
-        order: scn.joint.order,
+        damping: scn.joint.damping + emf,
+        order: if emf > 0.0 { 1.0 } else { scn.joint.order },
     }
 }
 
@@ -289,8 +414,8 @@ pub fn rotating_parameters(scn: &Scenario) -> RotatingParameters {
         kelvin_voigt: scn.beam.kelvin_voigt,
         air_damping: scn.beam.air_damping,
         joint_stiffness: scn.joint.stiffness,
-        joint_damping: scn.joint.damping,
-        joint_order: scn.joint.order,
+        joint_damping: joint(scn).damping,
+        joint_order: joint(scn).order,
         geometric_stiffening: scn.simulation.geometric_stiffening,
         nonlinear: scn.simulation.dynamics == Dynamics::Nonlinear,
     }

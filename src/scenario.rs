@@ -85,6 +85,22 @@ impl Geometry {
             Geometry::Section(s) => s.second_moment(),
         }
     }
+    /// The thickness `h` in the bending plane, m, of the surface strain `(h/2) w''`
+    /// (MODEL.md section 6): a rectangle's `thickness`, a circle's or a tube's outer
+    /// `diameter`. With `area` and `second_moment` given directly the section's shape is not
+    /// known; the strain then takes the solid rectangle of that `A` and `I`,
+    /// `h = sqrt(12 I / A)` (`I = b h^3/12`, `A = b h`).
+    pub fn bending_thickness(&self) -> f64 {
+        match self {
+            Geometry::Explicit {
+                area,
+                second_moment,
+            } => (12.0 * second_moment / area).sqrt(),
+            Geometry::Section(Section::Rectangle { thickness, .. }) => *thickness,
+            Geometry::Section(Section::Circle { diameter })
+            | Geometry::Section(Section::Tube { diameter, .. }) => *diameter,
+        }
+    }
 }
 
 /// `[beam]`, resolved.
@@ -350,6 +366,89 @@ pub struct OutputSpec {
     pub every: usize,
 }
 
+/// `[sensors]` (SPEC.md "Closed loop, sensors, motor").
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sensors {
+    /// `strain_gauge`: distance from the root where `root_strain` is taken, m (default 0).
+    pub strain_gauge: f64,
+}
+
+/// `control.law`.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ControlLaw {
+    /// `pd` (`ki = 0`) or `pid`: `u = kp (r - theta) + ki ∫(r - theta) - kd theta'
+    /// - tip_gain w_def - strain_gain eps` (MODEL.md section 6).
+    Pid {
+        /// `kp`, N m/rad.
+        kp: f64,
+        /// `ki`, N m/(rad s) (0 for `pd`).
+        ki: f64,
+        /// `kd`, N m s/rad.
+        kd: f64,
+        /// `tip_gain`, N m/m.
+        tip_gain: f64,
+        /// `strain_gain`, N m.
+        strain_gain: f64,
+    },
+    /// `state-feedback`: `u = -K x + reference_gain r`, `x = [q, q']`.
+    StateFeedback {
+        /// The row `K` (from `control.gains`), one entry per state.
+        gains: Vec<f64>,
+        /// The gains file, resolved against the scenario's folder.
+        file: PathBuf,
+        /// `reference_gain`.
+        reference_gain: f64,
+    },
+}
+
+/// `[motor]`: a DC servo driving the hub through a gearbox (MODEL.md section 6, armature
+/// inductance neglected): `tau = eta K_g k_t (V - K_g k_m theta') / R_m`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Motor {
+    /// `R_m`, ohm.
+    pub resistance: f64,
+    /// `k_t`, N m/A.
+    pub torque_constant: f64,
+    /// `k_m`, V s/rad.
+    pub back_emf_constant: f64,
+    /// `K_g`.
+    pub gear_ratio: f64,
+    /// `eta = eta_g eta_m`.
+    pub efficiency: f64,
+    /// `J_m`, kg m^2 at the motor shaft.
+    pub rotor_inertia: f64,
+    /// `voltage_limit`, V (`None`: none).
+    pub voltage_limit: Option<f64>,
+}
+
+impl Motor {
+    /// The back-EMF as a viscous damper at the hub, `eta K_g^2 k_t k_m / R_m`, N m s/rad.
+    pub fn back_emf_damping(&self) -> f64 {
+        self.efficiency * self.gear_ratio.powi(2) * self.torque_constant * self.back_emf_constant
+            / self.resistance
+    }
+    /// The hub torque per volt, `eta K_g k_t / R_m`, N m/V.
+    pub fn torque_per_volt(&self) -> f64 {
+        self.efficiency * self.gear_ratio * self.torque_constant / self.resistance
+    }
+    /// The rotor's inertia at the hub, `K_g^2 J_m`, kg m^2.
+    pub fn reflected_inertia(&self) -> f64 {
+        self.gear_ratio.powi(2) * self.rotor_inertia
+    }
+}
+
+/// `[control]` (SPEC.md "Closed loop, sensors, motor"), present only with a law other than
+/// `none`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Control {
+    /// The law and its gains.
+    pub law: ControlLaw,
+    /// `sample_rate`, Hz: `None` for a continuous controller.
+    pub sample_rate: Option<f64>,
+    /// `torque_limit`, N m: `None` for none.
+    pub torque_limit: Option<f64>,
+}
+
 /// A validated scenario with every default applied.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scenario {
@@ -377,6 +476,14 @@ pub struct Scenario {
     pub simulation: Simulation,
     /// `[output]`.
     pub output: OutputSpec,
+    /// `[sensors]`.
+    pub sensors: Sensors,
+    /// `[control]` (`None`: open loop, or `law = "none"`).
+    pub control: Option<Control>,
+    /// `[reference]`: the hub-angle reference `r(t)`, rad ([`Input::None`] without it).
+    pub reference: Input,
+    /// `[motor]` (`None`: `[input]` and the controller give the hub torque directly).
+    pub motor: Option<Motor>,
 }
 
 impl Scenario {
@@ -392,7 +499,7 @@ impl Scenario {
             shear_modulus: b.shear_modulus.unwrap_or(f64::INFINITY),
             shear_coefficient: b.resolved_shear_coefficient(),
             theory: b.theory,
-            hub_inertia: self.hub.inertia,
+            hub_inertia: self.hub.inertia + self.motor.map_or(0.0, |m| m.reflected_inertia()),
             tip_mass: self.tip.mass,
             tip_inertia: self.tip.inertia,
             root: self.hub.boundary,

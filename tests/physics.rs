@@ -5,6 +5,8 @@
 
 mod common;
 
+#[path = "physics/control.rs"]
+mod control;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/modes_eb.rs"]
@@ -15,6 +17,8 @@ mod modes_timoshenko;
 mod oracle;
 #[path = "physics/rotating.rs"]
 mod rotating;
+#[path = "physics/sensors.rs"]
+mod sensors;
 #[path = "physics/steppers.rs"]
 mod steppers;
 #[path = "physics/steppers_vs_oracle.rs"]

@@ -40,7 +40,27 @@ pub fn series_table(series: &Series) -> Table {
         tip_deflection_m: series.tip_deflection[k],
         input: traj.input[k],
         joint_torque_nm: traj.joint_torque[k],
+        root_strain: series.root_strain.get(k).copied().unwrap_or(f64::NAN),
+        tip_acceleration_m_s2: series.tip_acceleration.get(k).copied().unwrap_or(f64::NAN),
     }))
+}
+
+/// `control.csv` of a closed-loop run's series (`None` for an open-loop run).
+pub fn control_table(series: &Series) -> Option<Table> {
+    use super::columns::control::{self, ControlRow};
+    let trace = series.control.as_ref()?;
+    let mut t = Table::of(control::COLUMNS);
+    t.rows.extend((0..trace.applied.len()).map(|k| {
+        ControlRow {
+            time_s: series.modal.time[k],
+            reference_rad: trace.reference[k],
+            error_rad: trace.error[k],
+            command: trace.command[k],
+            applied_torque_nm: trace.applied[k],
+        }
+        .values()
+    }));
+    Some(t)
 }
 
 /// `modal.csv`: `time_s, q0.., dq0..` of a trajectory.
@@ -133,6 +153,9 @@ impl RunResult {
         create_dir(dir)?;
         self.tip.save(&dir.join("tip.csv"))?;
         self.modal.save(&dir.join("modal.csv"))?;
+        if let Some(control) = &self.control {
+            control.save(&dir.join("control.csv"))?;
+        }
         let modes = listing(&ModeRecord::of(&self.modes), "modes");
         write_text(&dir.join("modes.csv"), &CsvExporter.render(&modes)?)?;
         let poles = PoleRecord::of(self.poles.as_deref().unwrap_or(&[]));

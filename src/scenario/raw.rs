@@ -25,6 +25,56 @@ pub struct RawScenario {
     pub initial: Option<RawInitial>,
     pub simulation: Option<RawSimulation>,
     pub output: Option<RawOutput>,
+    pub sensors: Option<RawSensors>,
+    pub control: Option<RawControl>,
+    pub reference: Option<RawReference>,
+    pub motor: Option<RawMotor>,
+}
+
+/// `[motor]`.
+#[derive(Debug, Default)]
+pub struct RawMotor {
+    pub resistance: Option<f64>,
+    pub torque_constant: Option<f64>,
+    pub back_emf_constant: Option<f64>,
+    pub gear_ratio: Option<f64>,
+    pub efficiency: Option<f64>,
+    pub rotor_inertia: Option<f64>,
+    pub voltage_limit: Option<f64>,
+}
+
+/// `[control]`.
+#[derive(Debug, Default)]
+pub struct RawControl {
+    pub law: Option<String>,
+    pub kp: Option<f64>,
+    pub ki: Option<f64>,
+    pub kd: Option<f64>,
+    pub tip_gain: Option<f64>,
+    pub strain_gain: Option<f64>,
+    pub gains: Option<String>,
+    pub reference_gain: Option<f64>,
+    pub sample_rate: Option<f64>,
+    pub torque_limit: Option<f64>,
+    pub shaper: Option<String>,
+    pub shaper_frequency: Option<f64>,
+    pub shaper_damping: Option<f64>,
+}
+
+/// `[reference]`.
+#[derive(Debug, Default)]
+pub struct RawReference {
+    pub kind: Option<String>,
+    pub amplitude: Option<f64>,
+    pub start: Option<f64>,
+    pub duration: Option<f64>,
+    pub frequency: Option<f64>,
+}
+
+/// `[sensors]`.
+#[derive(Debug, Default)]
+pub struct RawSensors {
+    pub strain_gauge: Option<f64>,
 }
 
 /// `[beam]`.
@@ -335,6 +385,10 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
         "initial",
         "simulation",
         "output",
+        "sensors",
+        "control",
+        "reference",
+        "motor",
     ];
     let Some(top) = Reader::new(ctx, "", Some(root), TOP) else {
         return RawScenario::default();
@@ -467,6 +521,77 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
             .map(|t| RawOutput {
                 directory: t.string("directory"),
                 every: t.whole("every"),
+            }),
+        sensors: top.table("sensors", &["strain_gauge"]).map(|t| RawSensors {
+            strain_gauge: t.number("strain_gauge"),
+        }),
+        control: top
+            .table(
+                "control",
+                &[
+                    "law",
+                    "kp",
+                    "ki",
+                    "kd",
+                    "tip_gain",
+                    "strain_gain",
+                    "gains",
+                    "reference_gain",
+                    "sample_rate",
+                    "torque_limit",
+                    "shaper",
+                    "shaper_frequency",
+                    "shaper_damping",
+                ],
+            )
+            .map(|t| RawControl {
+                law: t.string("law"),
+                kp: t.number("kp"),
+                ki: t.number("ki"),
+                kd: t.number("kd"),
+                tip_gain: t.number("tip_gain"),
+                strain_gain: t.number("strain_gain"),
+                gains: t.string("gains"),
+                reference_gain: t.number("reference_gain"),
+                sample_rate: t.number("sample_rate"),
+                torque_limit: t.number("torque_limit"),
+                shaper: t.string("shaper"),
+                shaper_frequency: t.number("shaper_frequency"),
+                shaper_damping: t.number("shaper_damping"),
+            }),
+        reference: top
+            .table(
+                "reference",
+                &["kind", "amplitude", "start", "duration", "frequency"],
+            )
+            .map(|t| RawReference {
+                kind: t.string("kind"),
+                amplitude: t.number("amplitude"),
+                start: t.number("start"),
+                duration: t.number("duration"),
+                frequency: t.number("frequency"),
+            }),
+        motor: top
+            .table(
+                "motor",
+                &[
+                    "resistance",
+                    "torque_constant",
+                    "back_emf_constant",
+                    "gear_ratio",
+                    "efficiency",
+                    "rotor_inertia",
+                    "voltage_limit",
+                ],
+            )
+            .map(|t| RawMotor {
+                resistance: t.number("resistance"),
+                torque_constant: t.number("torque_constant"),
+                back_emf_constant: t.number("back_emf_constant"),
+                gear_ratio: t.number("gear_ratio"),
+                efficiency: t.number("efficiency"),
+                rotor_inertia: t.number("rotor_inertia"),
+                voltage_limit: t.number("voltage_limit"),
             }),
     }
 }

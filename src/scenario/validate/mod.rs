@@ -8,12 +8,16 @@
 //! are checked before `?`), sorted by line, and returned at once.
 
 mod beam;
+mod control;
 mod hub;
 mod initial;
 mod input;
 mod joint;
 mod modes;
+mod motor;
 mod output;
+mod reference;
+mod sensors;
 mod simulation;
 mod tip;
 mod top;
@@ -299,6 +303,36 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
     );
     let name = name?;
     let output = output::output(ctx, raw.output, &name);
+    let length = beam.as_ref().ok().map(|b| b.length);
+    let sensors = sensors::sensors(ctx, raw.sensors, length);
+    let step = simulation.as_ref().ok().map(|s| s.step);
+    let linear_ode = match (&joint, boundary, &simulation) {
+        (Ok(j), Some(b), Ok(s)) => Some(if j.order != 1.0 && j.damping != 0.0 {
+            Err("the joint has a fractional damper (joint.order < 1)")
+        } else if b == RootBoundary::Clamped {
+            Err("a clamped hub's angle is prescribed")
+        } else if s.dynamics == super::Dynamics::Nonlinear {
+            Err("simulation.dynamics = \"nonlinear\"")
+        } else {
+            Ok(())
+        }),
+        _ => None,
+    };
+    let control = control::control(
+        ctx,
+        raw.control,
+        coordinates,
+        step,
+        ctx.source.path.as_deref(),
+        linear_ode,
+    );
+    let reference = reference::reference(ctx, raw.reference);
+    let motor = motor::motor(
+        ctx,
+        raw.motor,
+        linear_ode,
+        order.zip(joint.as_ref().ok().map(|j| j.damping)),
+    );
     Ok(Scenario {
         version: 1,
         model,
@@ -312,6 +346,10 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         initial: initial?,
         simulation: simulation?,
         output: output?,
+        sensors: sensors?,
+        control: control?,
+        reference: reference?,
+        motor: motor?,
     })
 }
 
