@@ -29,8 +29,9 @@
 //! `D^alpha theta`, i.e. the joint torque: see `integrate::eb_fractional`.)
 
 pub mod history;
+pub mod soe;
 
-pub use history::{History, HistoryMode};
+pub use history::{history_bytes, History, HistoryMode};
 
 use rustfft::num_complex::Complex64;
 use rustfft::FftPlanner;

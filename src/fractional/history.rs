@@ -25,6 +25,8 @@ use rustfft::num_complex::Complex64;
 use rustfft::{Fft, FftPlanner};
 use std::sync::Arc;
 
+use super::soe::{self, Soe};
+
 /// How history sums are computed (`simulation.history`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum HistoryMode {
@@ -33,6 +35,9 @@ pub enum HistoryMode {
     Fast,
     /// O(N^2) direct summation, the oracle.
     Direct,
+    /// Sum of exponentials ([`super::soe`]): O(N log N) work, O(log N) memory, for
+    /// Grunwald-Letnikov weights of order `0 < alpha < 1` (other weights fall back to `Fast`).
+    Soe,
 }
 
 impl HistoryMode {
@@ -41,6 +46,7 @@ impl HistoryMode {
         match name {
             "fast" => Some(HistoryMode::Fast),
             "direct" => Some(HistoryMode::Direct),
+            "soe" => Some(HistoryMode::Soe),
             _ => None,
         }
     }
@@ -50,6 +56,7 @@ impl HistoryMode {
         match self {
             HistoryMode::Fast => "fast",
             HistoryMode::Direct => "direct",
+            HistoryMode::Soe => "soe",
         }
     }
 }
@@ -60,12 +67,22 @@ const DIRECT_LAGS: usize = 64;
 /// One FFT level: lags `[len, 2 len)`.
 struct Level {
     len: usize,
-    /// FFT (size `2 len`) of `w_{len..2 len}` zero-padded, divided by `2 len`.
+    /// Complex path (pairs of components, `dim >= 2`).
+    pair: Option<PairPath>,
+    /// Real path (the last component when `dim` is odd).
+    real: Option<RealPath>,
+}
+
+/// FFT (size `2 len`) of `w_{len..2 len}` zero-padded, divided by `2 len`, and its plans.
+struct PairPath {
     weights_hat: Vec<Complex64>,
     forward: Arc<dyn Fft<f64>>,
     inverse: Arc<dyn Fft<f64>>,
-    /// Real path (one real component): the `2 len`-point real DFT of the weights, bins
-    /// `0..=len`, divided by `len`; half-size plans; twiddles `e^{-2 pi i k / (2 len)}`.
+}
+
+/// The `2 len`-point real DFT of the weights, bins `0..=len`, divided by `len`; half-size
+/// plans; twiddles `e^{-2 pi i k / (2 len)}`.
+struct RealPath {
     weights_half: Vec<Complex64>,
     half_forward: Arc<dyn Fft<f64>>,
     half_inverse: Arc<dyn Fft<f64>>,
@@ -86,6 +103,8 @@ pub struct History {
     levels: Vec<Level>,
     buf: Vec<Complex64>,
     scratch: Vec<Complex64>,
+    /// Soe mode: the far field (lags `>= soe::NEAR`); `x` is then a ring buffer of `NEAR` rows.
+    soe: Option<Soe>,
 }
 
 impl std::fmt::Debug for History {
@@ -107,14 +126,25 @@ impl History {
         while weights.len() > 1 && weights.last() == Some(&0.0) {
             weights.pop();
         }
+        if mode == HistoryMode::Soe {
+            if let Some(alpha) = gl_order(&weights) {
+                let steps = weights.len() - 1;
+                weights.truncate(soe::NEAR);
+                weights.shrink_to_fit();
+                return Self::with_soe(weights, alpha, steps, dim);
+            }
+        }
+        let mode = if mode == HistoryMode::Soe {
+            HistoryMode::Fast
+        } else {
+            mode
+        };
         let mut levels = Vec::new();
         if mode == HistoryMode::Fast {
             let mut planner = FftPlanner::<f64>::new();
             let mut len = DIRECT_LAGS;
             while len < weights.len() {
                 let size = 2 * len;
-                let forward = planner.plan_fft_forward(size);
-                let inverse = planner.plan_fft_inverse(size);
                 let mut hat: Vec<Complex64> = (0..size)
                     .map(|e| {
                         let w = if e < len {
@@ -125,26 +155,30 @@ impl History {
                         Complex64::new(w / size as f64, 0.0)
                     })
                     .collect();
+                let forward = planner.plan_fft_forward(size);
                 forward.process(&mut hat);
-                let weights_half: Vec<Complex64> = hat[..=len]
-                    .iter()
-                    .map(|w| w * (size as f64 / len as f64))
-                    .collect();
-                let twiddles = (0..len)
-                    .map(|k| {
-                        Complex64::from_polar(1.0, -std::f64::consts::PI * k as f64 / len as f64)
-                    })
-                    .collect();
-                levels.push(Level {
-                    len,
-                    weights_hat: hat,
-                    forward,
-                    inverse,
-                    weights_half,
+                let real = (dim % 2 == 1).then(|| RealPath {
+                    weights_half: hat[..=len]
+                        .iter()
+                        .map(|w| w * (size as f64 / len as f64))
+                        .collect(),
                     half_forward: planner.plan_fft_forward(len),
                     half_inverse: planner.plan_fft_inverse(len),
-                    twiddles,
+                    twiddles: (0..len)
+                        .map(|k| {
+                            Complex64::from_polar(
+                                1.0,
+                                -std::f64::consts::PI * k as f64 / len as f64,
+                            )
+                        })
+                        .collect(),
                 });
+                let pair = (dim >= 2).then(|| PairPath {
+                    weights_hat: hat,
+                    inverse: planner.plan_fft_inverse(size),
+                    forward,
+                });
+                levels.push(Level { len, pair, real });
                 len *= 2;
             }
         }
@@ -158,7 +192,40 @@ impl History {
             levels,
             buf: Vec::new(),
             scratch: Vec::new(),
+            soe: None,
         }
+    }
+
+    /// The history of the Grunwald-Letnikov weights `b_0..b_steps` of order `alpha`
+    /// ([`super::grunwald_letnikov_weights`]): as [`History::new`], except that in
+    /// [`HistoryMode::Soe`] (`0 < alpha < 1`) the `steps + 1` weights are never held, so the
+    /// memory stays O(log steps).
+    pub fn grunwald_letnikov(alpha: f64, steps: usize, dim: usize, mode: HistoryMode) -> Self {
+        if mode == HistoryMode::Soe && alpha > 0.0 && alpha < 1.0 && steps >= soe::NEAR {
+            let w = super::grunwald_letnikov_weights(alpha, soe::NEAR - 1);
+            return Self::with_soe(w, alpha, steps, dim);
+        }
+        Self::new(super::grunwald_letnikov_weights(alpha, steps), dim, mode)
+    }
+
+    fn with_soe(weights: Vec<f64>, alpha: f64, steps: usize, dim: usize) -> Self {
+        History {
+            weights,
+            dim,
+            mode: HistoryMode::Soe,
+            x: vec![0.0; soe::NEAR * dim],
+            count: 0,
+            acc: Vec::new(),
+            levels: Vec::new(),
+            buf: Vec::new(),
+            scratch: Vec::new(),
+            soe: Some(Soe::new(alpha, steps, dim)),
+        }
+    }
+
+    /// The far-field compression, in [`HistoryMode::Soe`].
+    pub fn soe(&self) -> Option<&Soe> {
+        self.soe.as_ref()
     }
 
     /// Number of vectors pushed so far (`n` of the next [`History::lag_sum`]).
@@ -182,9 +249,23 @@ impl History {
         let d = self.dim;
         let n = self.count;
         assert_eq!(out.len(), d, "lag_sum: output has the wrong dimension");
+        if let Some(soe) = &self.soe {
+            out.iter_mut().for_each(|o| *o = 0.0);
+            soe.add_far(out);
+            let near = n.min(soe::NEAR - 1);
+            for j in 1..=near {
+                let w = self.weights[j];
+                let m = (n - j) % soe::NEAR;
+                let row = &self.x[m * d..(m + 1) * d];
+                for (o, xv) in out.iter_mut().zip(row) {
+                    *o += w * xv;
+                }
+            }
+            return;
+        }
         let far = match self.mode {
             HistoryMode::Direct => n,
-            HistoryMode::Fast => n.min(DIRECT_LAGS - 1),
+            HistoryMode::Fast | HistoryMode::Soe => n.min(DIRECT_LAGS - 1),
         };
         let far = far.min(self.weights.len().saturating_sub(1));
         match self.mode {
@@ -214,6 +295,18 @@ impl History {
     /// `L`, adds that level's contribution to the targets `[kL, (k+1)L)`: O(L log L dim).
     pub fn push(&mut self, x: &[f64]) {
         assert_eq!(x.len(), self.dim, "push: vector has the wrong dimension");
+        if let Some(soe) = &mut self.soe {
+            let d = self.dim;
+            let m = self.count % soe::NEAR;
+            self.x[m * d..(m + 1) * d].copy_from_slice(x);
+            self.count += 1;
+            // x_{count - NEAR} leaves the near field (lags 1..NEAR-1)
+            if self.count >= soe::NEAR {
+                let old = (self.count - soe::NEAR) % soe::NEAR;
+                soe.fold(&self.x[old * d..(old + 1) * d]);
+            }
+            return;
+        }
         self.x.extend_from_slice(x);
         self.count += 1;
         if self.mode == HistoryMode::Fast {
@@ -238,8 +331,15 @@ impl History {
         if self.acc.len() < need {
             self.acc.resize(need, 0.0);
         }
+        if d == 1 {
+            self.block_real(li, n, 0);
+            return;
+        }
         self.buf.resize(size, Complex64::new(0.0, 0.0));
-        let level = &self.levels[li];
+        let level = self.levels[li]
+            .pair
+            .as_ref()
+            .expect("dim >= 2 has the complex path");
         let scratch_len = level
             .forward
             .get_inplace_scratch_len()
@@ -292,8 +392,11 @@ impl History {
     /// half the cost of the complex transform.
     fn block_real(&mut self, li: usize, n: usize, c: usize) {
         let d = self.dim;
-        let level = &self.levels[li];
-        let len = level.len;
+        let len = self.levels[li].len;
+        let level = self.levels[li]
+            .real
+            .as_ref()
+            .expect("odd dim has the real path");
         let size = 2 * len;
         self.buf.resize(size + 1, Complex64::new(0.0, 0.0));
         let scratch_len = level
@@ -349,5 +452,132 @@ impl History {
             };
             self.acc[(n + t) * d + c] += v;
         }
+    }
+}
+
+/// `Some(alpha)` if `w` (at least `soe::NEAR` long) are the Grunwald-Letnikov weights of an order
+/// `0 < alpha < 1`, i.e. `w_0 = 1`, `w_1 = -alpha` and `w_j = (1 - (1+alpha)/j) w_{j-1}` exactly
+/// (the recurrence of [`super::grunwald_letnikov_weights`]) for `j < soe::NEAR`.
+fn gl_order(w: &[f64]) -> Option<f64> {
+    if w.len() <= soe::NEAR || w[0] != 1.0 {
+        return None;
+    }
+    let alpha = -w[1];
+    if !(alpha > 0.0 && alpha < 1.0) {
+        return None;
+    }
+    (2..soe::NEAR)
+        .all(|j| w[j] == (1.0 - (1.0 + alpha) / j as f64) * w[j - 1])
+        .then_some(alpha)
+}
+
+/// Peak bytes of the history of `steps` steps of `states` values each in `mode`, as allocated by
+/// [`History::new`] / [`History::grunwald_letnikov`] and their pushes (an upper bound within a
+/// few kB; the caller adds the stepper's own weight vector when it passes one to
+/// [`History::new`]):
+/// - `Direct`: the weights `8 (N+1)` and the sources `8 N d`.
+/// - `Fast`: the weights, the sources and the accumulator (up to `8 (N + L) d`, `L` the largest
+///   level, `< N`), and per level `L = 64 2^l < N+1` the spectra: `32 L` (complex path, `d >= 2`)
+///   and `16 (L + 1)` (real path, `d` odd), plus the rustfft plans' twiddles `~16 (2L)` and
+///   `~16 L` for each.
+/// - `Soe`: `8 (2K + K d + NEAR d + NEAR)` (`K` exponentials), independent of `N` but for `log N`.
+pub fn history_bytes(steps: u64, states: u64, mode: HistoryMode) -> u64 {
+    let n = steps;
+    let d = states.max(1);
+    match mode {
+        HistoryMode::Direct => 8 * (n + 1) + 8 * n * d,
+        HistoryMode::Soe => {
+            let k = soe::exponential_count(steps as usize) as u64;
+            let near = soe::NEAR as u64;
+            8 * (2 * k + k * d + near * d + near)
+        }
+        HistoryMode::Fast => {
+            let mut bytes = 8 * (n + 1) + 8 * n * d;
+            let mut len = DIRECT_LAGS as u64;
+            let mut top = 0;
+            while len < n + 1 {
+                if d >= 2 {
+                    bytes += 32 * len + 2 * 16 * 2 * len;
+                }
+                if d % 2 == 1 {
+                    bytes += 16 * (len + 1) + 16 * len + 2 * 16 * len;
+                }
+                top = len;
+                len *= 2;
+            }
+            bytes + 8 * (n + top) * d + 16 * (2 * top + 1)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fractional::grunwald_letnikov_weights;
+
+    /// Online run with feedback (the next source depends on the lag sum, as in a stepper).
+    fn online(mut h: History, steps: usize) -> Vec<f64> {
+        let d = h.dim();
+        let mut out = vec![0.0; d];
+        let mut x = vec![0.0; d];
+        let mut sums = Vec::with_capacity(steps * d);
+        for n in 0..steps {
+            h.lag_sum(&mut out);
+            for (c, xv) in x.iter_mut().enumerate() {
+                *xv = (1e-3 * n as f64 + c as f64).sin() - 0.1 * out[c];
+            }
+            sums.extend_from_slice(&out);
+            h.push(&x);
+        }
+        sums
+    }
+
+    /// Soe against the direct oracle at 1e4 steps: `|soe - direct| <= eps_w max|x|`
+    /// (soe module docs; `max|x| <= 1.2` here), plus round-off `K eps`.
+    #[test]
+    fn soe_matches_direct() {
+        let steps = 10_000;
+        for (alpha, dim) in [(0.5, 1), (0.3, 2), (0.9, 3)] {
+            let w = grunwald_letnikov_weights(alpha, steps);
+            let direct = online(History::new(w.clone(), dim, HistoryMode::Direct), steps);
+            let soe = online(History::new(w, dim, HistoryMode::Soe), steps);
+            let lean = online(
+                History::grunwald_letnikov(alpha, steps, dim, HistoryMode::Soe),
+                steps,
+            );
+            assert_eq!(soe, lean);
+            let err = direct
+                .iter()
+                .zip(&soe)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            let bound = 1.2 * soe::WEIGHT_TOLERANCE + 1e3 * f64::EPSILON;
+            assert!(err <= bound, "alpha {alpha} dim {dim}: {err:e} > {bound:e}");
+        }
+    }
+
+    /// The FFT history after dropping the unused path gives the same sums as the direct one.
+    #[test]
+    fn fast_matches_direct() {
+        let steps = 5_000;
+        for dim in [1, 2, 3] {
+            let w = grunwald_letnikov_weights(0.5, steps);
+            let direct = online(History::new(w.clone(), dim, HistoryMode::Direct), steps);
+            let fast = online(History::new(w, dim, HistoryMode::Fast), steps);
+            let err = direct
+                .iter()
+                .zip(&fast)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-13, "dim {dim}: {err:e}");
+        }
+    }
+
+    #[test]
+    fn soe_memory_is_bounded() {
+        let small = history_bytes(1_000_000, 2, HistoryMode::Soe);
+        let big = history_bytes(100_000_000, 2, HistoryMode::Soe);
+        assert!(big < 32_000 && big - small < 2_000, "{small} {big}");
+        assert!(history_bytes(1_000_000, 2, HistoryMode::Fast) > 40_000_000);
     }
 }

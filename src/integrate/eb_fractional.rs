@@ -178,10 +178,9 @@ impl<'a> Gl<'a> {
         opts: &StepOptions,
         steps: usize,
     ) -> Self {
-        let w = grunwald_letnikov_weights(model.joint.order, steps + 1);
         Gl {
             m: Modal::new(model, initial, opts, steps),
-            hist: History::new(w, 1, opts.history),
+            hist: History::grunwald_letnikov(model.joint.order, steps + 1, 1, opts.history),
         }
     }
 
@@ -292,10 +291,10 @@ impl<'a> Trapezoidal<'a> {
     ) -> Self {
         let alpha = model.joint.order;
         let alpha1 = alpha == 1.0;
-        let w = if alpha1 {
-            vec![1.0]
+        let hist = if alpha1 {
+            History::new(vec![1.0], 2, opts.history)
         } else {
-            grunwald_letnikov_weights(alpha, steps + 1)
+            History::grunwald_letnikov(alpha, steps + 1, 2, opts.history)
         };
         let moving = model.hub_angle(&initial.dq) != 0.0;
         let start = (moving && !alpha1 && steps > 0).then(|| {
@@ -304,7 +303,7 @@ impl<'a> Trapezoidal<'a> {
         });
         Trapezoidal {
             m: Modal::new(model, initial, opts, steps),
-            hist: History::new(w, 2, opts.history),
+            hist,
             start,
         }
     }

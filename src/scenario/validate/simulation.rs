@@ -69,7 +69,11 @@ pub(super) fn simulation(
         ctx,
         "simulation.history",
         history.as_deref(),
-        &[(HistoryMode::Fast, "fast"), (HistoryMode::Direct, "direct")],
+        &[
+            (HistoryMode::Fast, "fast"),
+            (HistoryMode::Direct, "direct"),
+            (HistoryMode::Soe, "soe"),
+        ],
         HistoryMode::Fast,
     );
     let dynamics = choice(
