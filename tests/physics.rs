@@ -7,6 +7,8 @@ mod common;
 
 #[path = "physics/fractional.rs"]
 mod fractional;
+#[path = "physics/history_soe.rs"]
+mod history_soe;
 #[path = "physics/modes_eb.rs"]
 mod modes_eb;
 #[path = "physics/modes_timoshenko.rs"]

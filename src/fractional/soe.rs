@@ -36,9 +36,9 @@
 /// Lags `1..NEAR-1` are summed directly from a ring buffer.
 pub const NEAR: usize = 64;
 /// Gauss-Jacobi nodes on `[0, 1/N]`.
-pub const JACOBI_NODES: usize = 16;
+pub const JACOBI_NODES: usize = 12;
 /// Gauss-Legendre nodes per dyadic interval.
-pub const LEGENDRE_NODES: usize = 16;
+pub const LEGENDRE_NODES: usize = 12;
 /// Stated bound on the relative error of the compressed weights, `|b~_j - b_j| / |b_j|`,
 /// `NEAR <= j <= N` (measured, see the module docs: at most 9.2e-12 over every `j <= 10^6` for
 /// `alpha` in {0.1, 1/3, 0.5, 0.9, 0.99}, largest near `j = N`, against the recurrence
@@ -149,14 +149,17 @@ pub fn gauss_jacobi(q: usize, beta: f64) -> (Vec<f64>, Vec<f64>) {
 
 /// The online far-field sum `sum_{j=NEAR..n} b~_j x_{n-j}` as `sum_k C_k r_k^NEAR H_k`,
 /// `H_k(n) = sum_{m <= n-NEAR} r_k^(n-NEAR-m) x_m`, updated by `H_k <- r_k H_k + x_{n+1-NEAR}`.
+/// The update and the sum are one pass over the `H_k` (stored per component, contiguous in `k`,
+/// so that the loop vectorises); the sum is kept for the next lag sum.
 #[derive(Clone, Debug)]
 pub struct Soe {
     r: Vec<f64>,
     /// `C_k r_k^NEAR`.
     coef: Vec<f64>,
-    /// `H_k`, component `c` at `k * dim + c`.
+    /// `H_k` of component `c` at `c * K + k`.
     state: Vec<f64>,
-    dim: usize,
+    /// `sum_k C_k r_k^NEAR H_k` per component, as of the last fold.
+    far: Vec<f64>,
     weight_error: f64,
 }
 
@@ -172,9 +175,9 @@ impl Soe {
         let weight_error = sampled_error(alpha, steps, &r, &c);
         Soe {
             state: vec![0.0; r.len() * dim],
+            far: vec![0.0; dim],
             r,
             coef,
-            dim,
             weight_error,
         }
     }
@@ -195,43 +198,45 @@ impl Soe {
         self.weight_error
     }
 
-    /// Fold `x_m` (the value leaving the near field) into every `H_k`.
+    /// Fold `x_m` (the value leaving the near field) into every `H_k`, and form the far sum.
     pub fn fold(&mut self, x: &[f64]) {
-        let d = self.dim;
-        if d == 1 {
-            let x = x[0];
-            for (h, r) in self.state.iter_mut().zip(&self.r) {
-                *h = r * *h + x;
-            }
-        } else {
-            for (k, r) in self.r.iter().enumerate() {
-                let h = &mut self.state[k * d..(k + 1) * d];
-                for (hc, xc) in h.iter_mut().zip(x) {
-                    *hc = r * *hc + xc;
+        let k = self.r.len();
+        for (c, xc) in x.iter().enumerate() {
+            let h = &mut self.state[c * k..(c + 1) * k];
+            let mut s = [0.0; 4];
+            let mut hs = h.chunks_exact_mut(4);
+            let mut rs = self.r.chunks_exact(4);
+            let mut cs = self.coef.chunks_exact(4);
+            for ((h4, r4), c4) in (&mut hs).zip(&mut rs).zip(&mut cs) {
+                for i in 0..4 {
+                    h4[i] = r4[i] * h4[i] + xc;
+                    s[i] += c4[i] * h4[i];
                 }
             }
+            let mut tail = 0.0;
+            for ((hv, rv), cv) in hs
+                .into_remainder()
+                .iter_mut()
+                .zip(rs.remainder())
+                .zip(cs.remainder())
+            {
+                *hv = rv * *hv + xc;
+                tail += cv * *hv;
+            }
+            self.far[c] = (s[0] + s[1]) + (s[2] + s[3]) + tail;
         }
     }
 
     /// `out += sum_k C_k r_k^NEAR H_k`.
     pub fn add_far(&self, out: &mut [f64]) {
-        let d = self.dim;
-        if d == 1 {
-            let s: f64 = self.coef.iter().zip(&self.state).map(|(c, h)| c * h).sum();
-            out[0] += s;
-        } else {
-            for (k, c) in self.coef.iter().enumerate() {
-                let h = &self.state[k * d..(k + 1) * d];
-                for (o, hc) in out.iter_mut().zip(h) {
-                    *o += c * hc;
-                }
-            }
+        for (o, f) in out.iter_mut().zip(&self.far) {
+            *o += f;
         }
     }
 
     /// Bytes held (the exponentials and the states).
     pub fn bytes(&self) -> usize {
-        8 * (2 * self.r.len() + self.state.len())
+        8 * (2 * self.r.len() + self.state.len() + self.far.len())
     }
 }
 
@@ -275,8 +280,8 @@ mod tests {
     /// [`WEIGHT_TOLERANCE`].
     #[test]
     fn soe_weights_relative_error() {
-        let steps = 200_000;
-        for &alpha in &[0.1, 0.5, 0.99] {
+        let steps = std::env::var("SOE_STEPS").map_or(200_000, |s| s.parse().unwrap_or(200_000));
+        for &alpha in &[0.1, 1.0 / 3.0, 0.5, 0.9, 0.99] {
             let b = grunwald_letnikov_weights(alpha, steps);
             let (r, c) = exponentials(alpha, steps);
             // b~_j by powers updated multiplicatively (r_k^j), every j
@@ -294,6 +299,10 @@ mod tests {
                     wj = j;
                 }
             }
+            eprintln!(
+                "alpha {alpha}: K = {}, max rel error {worst:.2e} at j = {wj}",
+                r.len()
+            );
             assert!(
                 worst < WEIGHT_TOLERANCE,
                 "alpha {alpha}: {worst:e} at j = {wj}"
