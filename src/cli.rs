@@ -91,7 +91,8 @@ pub enum Command {
     Simulate {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Output directory (default: output.directory, else flexlink-out/<name>).
+        /// Output directory (default: output.directory, else flexlink-out/<name>), written as
+        /// one set.
         #[arg(short = 'o', long = "output", value_name = "DIR")]
         output: Option<PathBuf>,
         /// Also write tip.svg and modes.svg.
@@ -111,7 +112,7 @@ pub enum Command {
         /// Output format.
         #[arg(long, value_enum, default_value_t = ModesFormat::Table)]
         format: ModesFormat,
-        /// Write to FILE instead of stdout.
+        /// Write to FILE instead of stdout (`-`: stdout).
         #[arg(short = 'o', long = "output", value_name = "FILE")]
         output: Option<PathBuf>,
         /// Exact frequency equation or finite elements.
@@ -155,6 +156,12 @@ pub enum Command {
         /// Also plot a metric over the varied keys.
         #[arg(long)]
         plot: bool,
+        /// Refuse a sweep of more runs than N (this shard's runs).
+        #[arg(long, value_name = "N", default_value_t = 10_000)]
+        max_runs: usize,
+        /// Continue an interrupted sweep: run only the runs missing from sweep.partial.csv.
+        #[arg(long)]
+        resume: bool,
     },
     /// Frequency response of tip position over motor torque, from the transfer function.
     Frf {
@@ -169,7 +176,7 @@ pub enum Command {
         /// Number of log-spaced points.
         #[arg(long, value_name = "N")]
         points: Option<usize>,
-        /// Output file (default: stdout).
+        /// Output file (default, or `-`: stdout).
         #[arg(short = 'o', long = "output", value_name = "FILE")]
         output: Option<PathBuf>,
         /// Also write a Bode plot: FILE with the extension .svg, or frf.svg without -o.
@@ -183,7 +190,7 @@ pub enum Command {
         /// JSON object, or one CSV per matrix.
         #[arg(long, value_enum, default_value_t = MatrixFormat::Json)]
         format: MatrixFormat,
-        /// Output file (json) or directory (csv).
+        /// Output file (json; `-`: stdout) or directory (csv).
         #[arg(short = 'o', long = "output", value_name = "PATH")]
         output: Option<PathBuf>,
     },

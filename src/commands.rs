@@ -78,6 +78,16 @@ pub enum CommandError {
     /// Writing to stdout.
     #[error(transparent)]
     Io(#[from] std::io::Error),
+    /// Every run of a sweep failed (exit 1); `sweep.csv` holds their errors.
+    #[error("all {runs} runs of the sweep failed (their errors are in {}); the first: {first}", path.display())]
+    AllRunsFailed {
+        /// Number of runs.
+        runs: usize,
+        /// `sweep.csv`.
+        path: PathBuf,
+        /// The first run's error.
+        first: String,
+    },
 }
 
 impl CommandError {
@@ -112,14 +122,15 @@ pub fn run(cli: Cli) -> Result<()> {
                 },
                 &[],
             )?;
-            print!("{}", scn.to_toml());
-            Ok(())
+            emit(None, &scn.to_toml())
         }
         Command::Init { file, model } => init(file.as_deref(), model, quiet),
         Command::Completions { shell } => {
             let mut cmd = Cli::command();
-            clap_complete::generate(shell, &mut cmd, "flexlink", &mut std::io::stdout());
-            Ok(())
+            // into memory first: clap_complete panics on a failed write
+            let mut script = Vec::new();
+            clap_complete::generate(shell, &mut cmd, "flexlink", &mut script);
+            Ok(output::write_stdout(|w| w.write_all(&script))?)
         }
         Command::Modes {
             scenario,
@@ -161,17 +172,21 @@ pub fn run(cli: Cli) -> Result<()> {
             shard,
             no_series,
             plot,
-        } => sweep(
-            &scenario,
-            &vary,
-            &set,
+            max_runs,
+            resume,
+        } => sweep(SweepFlags {
+            scenario: &scenario,
+            vary: &vary,
+            set: &set,
             output,
             jobs,
-            shard.as_deref(),
+            shard: shard.as_deref(),
             no_series,
             plot,
+            max_runs,
+            resume,
             quiet,
-        ),
+        }),
         Command::Frf {
             scenario,
             from,
@@ -200,6 +215,7 @@ pub fn load(args: &ScenarioArgs, overrides: &[Override]) -> Result<Scenario> {
         None => Source::builtin(),
     };
     let loaded = scenario::load_with(&source, &args.set, overrides)?;
+    check_name(&loaded.scenario.name)?;
     if !QUIET.load(std::sync::atomic::Ordering::Relaxed) {
         for w in &loaded.warnings {
             eprintln!("warning: {w}");
@@ -218,10 +234,7 @@ fn init(file: Option<&Path>, model: ModelArg, quiet: bool) -> Result<()> {
     };
     let text = scenario::template::template(kind);
     match file {
-        None => {
-            print!("{text}");
-            Ok(())
-        }
+        None => emit(None, text),
         Some(p) => {
             if p.exists() {
                 return usage(format!(
@@ -264,14 +277,13 @@ fn solve_modes(scn: &Scenario, method: ModeMethodArg, joint_stiffness: f64) -> R
     })
 }
 
+/// Write `text` to `-o FILE` (atomically, or into a device or FIFO directly; `-` is stdout) or
+/// to stdout (a closed stdout ends the process quietly, a full one is exit 1).
 fn emit(output: Option<&Path>, text: &str) -> Result<()> {
+    let bytes = |w: &mut dyn Write| w.write_all(text.as_bytes());
     match output {
-        None => {
-            let mut out = std::io::stdout().lock();
-            out.write_all(text.as_bytes())?;
-            out.flush()?;
-        }
-        Some(p) => output::write_atomic(p, |w| w.write_all(text.as_bytes()))?,
+        None => output::write_stdout(bytes)?,
+        Some(p) => output::write_atomic(p, bytes)?,
     }
     Ok(())
 }
@@ -443,14 +455,17 @@ fn frf(
 ) -> Result<()> {
     let scn = load(args, &[])?;
     let table = frf_table(&scn, from, to, points)?;
+    let output = output.filter(|p| p != Path::new("-"));
     match output.as_deref() {
         Some(p) => table.save(p)?,
         None => emit(None, &table_string(&table))?,
     }
     if plot {
-        // the Bode plot: FILE.svg beside -o FILE, else frf.svg
+        // the Bode plot: FILE.svg beside -o FILE (a regular one), else frf.svg
         let svg = flexlink::plot::bode_svg(&table, &scn.name)?;
-        let path = output.map_or_else(|| PathBuf::from("frf.svg"), |p| p.with_extension("svg"));
+        let path = output
+            .filter(|p| !std::fs::metadata(p).is_ok_and(|m| !m.is_file()))
+            .map_or_else(|| PathBuf::from("frf.svg"), |p| p.with_extension("svg"));
         output::write_atomic(&path, |w| w.write_all(svg.as_bytes()))?;
     }
     Ok(())
@@ -520,9 +535,14 @@ fn state_space_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport>
 fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>) -> Result<()> {
     let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
     let export = state_space_export(scn, &set)?;
+    let out = out.filter(|p| *p != Path::new("-") || format == MatrixFormat::Csv);
     match (format, out) {
         (MatrixFormat::Json, None) => emit(None, &export.to_json()),
         (MatrixFormat::Json, Some(p)) => Ok(export.save_json(p)?),
+        (MatrixFormat::Csv, Some(dir)) if dir == Path::new("-") => usage(
+            "--format csv writes one file per matrix: -o - cannot be stdout, give a directory"
+                .into(),
+        ),
         (MatrixFormat::Csv, Some(dir)) => Ok(export.save_csv(dir)?),
         (MatrixFormat::Csv, None) => {
             usage("--format csv writes one file per matrix: give the directory with -o DIR".into())
@@ -532,13 +552,17 @@ fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>) -> Resul
 fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: bool) -> Result<()> {
     let scn = load(args, &[])?;
     let dir = output.unwrap_or_else(|| scn.output.directory.clone());
+    refuse_input_in_output(args.scenario.as_deref(), &dir)?;
+    // held until the set is in place: a second run into `dir` is refused meanwhile
+    let _lock = output::lock_dir(&dir)?;
+    output::set_interrupt_note(format!(
+        "{} holds its previous complete set of files",
+        dir.display()
+    ));
     let mut progress = ProgressObserver::new("simulate", quiet);
     let result = run::run(&scn, &mut progress)?;
     progress.finish();
-    result.write(&dir)?;
-    if plot {
-        result.write_plots(&dir)?;
-    }
+    result.write(&dir, plot)?;
     if !quiet {
         eprintln!(
             "{}: {} steps of {} s with method {} in {:.3} s; wrote {}",
@@ -553,22 +577,102 @@ fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: boo
     Ok(())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn sweep(
-    scenario: &Path,
-    vary: &[String],
-    set: &[String],
+/// Refuse a `name` that is not a single plain path component: it names the default output
+/// folder `flexlink-out/<name>`, and `..` or `a/b` would write elsewhere.
+fn check_name(name: &str) -> Result<()> {
+    let plain =
+        !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\', '\0']);
+    if plain {
+        Ok(())
+    } else {
+        usage(format!(
+            "name = {name:?}: must be a single plain file name (no `/`, not `.` or `..`), since it names the default output folder flexlink-out/<name>"
+        ))
+    }
+}
+
+/// Refuse an output folder whose set would replace or remove the user's input scenario
+/// (`simulate scenario.toml -o .` would write its own `scenario.toml` over it).
+fn refuse_input_in_output(input: Option<&Path>, dir: &Path) -> Result<()> {
+    let Some(input) = input else { return Ok(()) };
+    let (Ok(file), Ok(folder)) = (std::fs::canonicalize(input), std::fs::canonicalize(dir)) else {
+        return Ok(());
+    };
+    let Ok(rest) = file.strip_prefix(&folder) else {
+        return Ok(());
+    };
+    match rest.components().next() {
+        Some(c) if output::is_own_name(c.as_os_str()) => usage(format!(
+            "-o {}: the output would replace the input scenario {} (flexlink writes its own {} there); choose another output folder or move the scenario",
+            dir.display(),
+            input.display(),
+            c.as_os_str().to_string_lossy()
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// `-j N` capped at [`JOBS_PER_CORE`] times the cores: more threads than that only cost memory
+/// (each run holds its history) and start-up time; the cap is said on stderr.
+fn cap_jobs(jobs: Option<usize>, quiet: bool) -> Option<usize> {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let cap = JOBS_PER_CORE * cores;
+    match jobs {
+        Some(j) if j > cap => {
+            if !quiet {
+                eprintln!(
+                    "warning: -j {j} is more than {JOBS_PER_CORE} x the {cores} cores; using -j {cap}"
+                );
+            }
+            Some(cap)
+        }
+        j => j,
+    }
+}
+
+/// The cap of `-j` per core.
+const JOBS_PER_CORE: usize = 4;
+
+/// The number of the 0-based combinations `0..total` in `shard`.
+fn runs_in_shard(total: u128, shard: Option<flexlink::sweep::Shard>) -> u128 {
+    match shard {
+        None => total,
+        Some(s) if total >= s.index as u128 => (total - s.index as u128) / s.count as u128 + 1,
+        Some(_) => 0,
+    }
+}
+
+/// The flags of one sweep.
+pub struct SweepFlags<'a> {
+    scenario: &'a Path,
+    vary: &'a [String],
+    set: &'a [String],
     output: Option<PathBuf>,
     jobs: Option<usize>,
-    shard: Option<&str>,
+    shard: Option<&'a str>,
     no_series: bool,
     plot: bool,
+    max_runs: usize,
+    resume: bool,
     quiet: bool,
-) -> Result<()> {
-    use flexlink::sweep::{combinations, parse_vary, run_sweep, write_sweep_csv, Shard};
-    let source = Source::read(scenario)?;
-    let base = scenario::load(&source, set)?;
-    let varies = vary
+}
+
+/// `flexlink sweep` (README "Sweeps"): the run count is checked against `--max-runs` and said
+/// before starting; each finished row is appended to `sweep.partial.csv` (or
+/// `sweep-I-of-N.partial.csv`) as its run ends, after its series folder is in place; `--resume`
+/// runs only the runs missing from it; at the end `sweep.csv` is written sorted by run and the
+/// partial file removed. The sweep holds a lock file (`.flexlink-sweep[-I-of-N].lock`) in its
+/// folder, so the same sweep cannot run twice at once; shards run side by side.
+fn sweep(f: SweepFlags) -> Result<()> {
+    use flexlink::sweep::{
+        combinations, count_combinations, header_line, parse_vary, read_partial, row_line,
+        run_sweep, Shard, MAX_COMBINATIONS,
+    };
+    let source = Source::read(f.scenario)?;
+    let base = scenario::load(&source, f.set)?;
+    check_name(&base.name)?;
+    let varies = f
+        .vary
         .iter()
         .map(|v| parse_vary(v))
         .collect::<std::result::Result<Vec<_>, _>>()?;
@@ -577,18 +681,32 @@ fn sweep(
             return usage(format!("--vary {}: the key is varied twice", v.key));
         }
     }
-    if jobs == Some(0) {
+    if f.jobs == Some(0) {
         return usage("-j 0: need at least one job".into());
     }
+    let shard = f.shard.map(Shard::parse).transpose()?;
+    let total = count_combinations(&varies);
+    let runs = runs_in_shard(total, shard);
+    if runs > f.max_runs as u128 {
+        return usage(format!(
+            "the sweep has {runs} runs{}, more than --max-runs {}: narrow the --vary lists, split it with --shard I/N, or raise --max-runs",
+            shard.map_or(String::new(), |s| format!(" in shard {}/{}", s.index, s.count)),
+            f.max_runs
+        ));
+    }
+    if total > MAX_COMBINATIONS as u128 {
+        return usage(format!(
+            "the sweep has {total} combinations, more than the limit of {MAX_COMBINATIONS}"
+        ));
+    }
     let combos = combinations(&varies)?;
-    let shard = shard.map(Shard::parse).transpose()?;
     let selected: Vec<usize> = (0..combos.len())
         .filter(|k| shard.is_none_or(|s| s.contains(*k)))
         .collect();
     // A key or value that no combination accepts is a bad command line, not a failed run.
     let first_err = selected
         .iter()
-        .map(|&k| scenario::load(&source, &[set, &combos[k][..]].concat()).err())
+        .map(|&k| scenario::load(&source, &[f.set, &combos[k][..]].concat()).err())
         .try_fold(None, |first: Option<ScenarioError>, e| match e {
             None => Err(()),
             Some(e) => Ok(first.or(Some(e))),
@@ -596,61 +714,216 @@ fn sweep(
     if let Ok(Some(e)) = first_err {
         return Err(CommandError::NoValidCombination(e));
     }
-    let dir = output
+    let dir = f
+        .output
         .unwrap_or_else(|| PathBuf::from(format!("{}-sweep", base.output.directory.display())));
+    refuse_input_in_output(Some(f.scenario), &dir)?;
+    let jobs = cap_jobs(f.jobs, f.quiet);
+    let stem = match shard {
+        Some(s) => format!("sweep-{}-of-{}", s.index, s.count),
+        None => "sweep".to_owned(),
+    };
+    let (final_path, partial_path, svg_path) = (
+        dir.join(format!("{stem}.csv")),
+        dir.join(format!("{stem}.partial.csv")),
+        dir.join(format!("{stem}.svg")),
+    );
     output::create_dir(&dir)?;
+    let _lock = output::lock_file(&dir.join(format!(".flexlink-{stem}.lock")), &dir)?;
+    output::files::remove_stale(&dir);
+    let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
+    let io = |p: &Path, e: std::io::Error| OutputError::Io {
+        path: p.to_owned(),
+        reason: e.to_string(),
+    };
+
+    // the rows finished by an earlier, interrupted invocation
+    let mut done = std::collections::BTreeMap::new();
+    let mut fresh = true;
+    if f.resume {
+        match std::fs::read_to_string(&partial_path) {
+            Ok(text) => {
+                let (rows, complete) = read_partial(&text, &keys, &combos).map_err(|why| {
+                    CommandError::Usage(format!(
+                        "--resume: {} is not of this sweep ({why}); run without --resume to start it anew",
+                        partial_path.display()
+                    ))
+                })?;
+                let file = open_append(&partial_path).map_err(|e| io(&partial_path, e))?;
+                // a row cut by a kill is dropped
+                file.set_len(complete as u64)
+                    .map_err(|e| io(&partial_path, e))?;
+                done = rows;
+                fresh = false;
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && final_path.exists() => {
+                if !f.quiet {
+                    eprintln!(
+                        "nothing to resume: {} is complete (no {})",
+                        final_path.display(),
+                        partial_path.display()
+                    );
+                }
+                return Ok(());
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(e) => return Err(io(&partial_path, e).into()),
+        }
+    }
+    if fresh {
+        // a sweep's folder holds a complete sweep (sweep.csv) or one in progress (the partial
+        // file), never an old sweep.csv beside new rows
+        for p in [&final_path, &svg_path] {
+            match std::fs::remove_file(p) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(io(p, e).into()),
+                _ => {}
+            }
+        }
+        let header = header_line(&keys);
+        output::write_atomic(&partial_path, |w| w.write_all(header.as_bytes()))?;
+    }
+    let partial = open_append(&partial_path).map_err(|e| io(&partial_path, e))?;
+    let todo: Vec<usize> = selected
+        .iter()
+        .copied()
+        .filter(|k| !done.contains_key(&(k + 1)))
+        .collect();
+    if !f.quiet {
+        let threads = jobs.unwrap_or_else(rayon::current_num_threads);
+        eprintln!(
+            "sweep: {} runs{}{}, on {} threads, into {}",
+            todo.len(),
+            shard.map_or(String::new(), |s| format!(
+                " (shard {}/{} of {total} combinations)",
+                s.index, s.count
+            )),
+            if done.is_empty() {
+                String::new()
+            } else {
+                format!("; {} finished before", done.len())
+            },
+            threads.min(todo.len().max(1)),
+            dir.display()
+        );
+    }
+    output::set_interrupt_note(format!(
+        "the rows of the finished runs are in {}; continue with the same command and --resume",
+        partial_path.display()
+    ));
     let bar = indicatif::ProgressBar::with_draw_target(
-        Some(selected.len() as u64),
-        if !quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+        Some(todo.len() as u64),
+        if !f.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
             indicatif::ProgressDrawTarget::stderr()
         } else {
             indicatif::ProgressDrawTarget::hidden()
         },
     );
-    let tick = || bar.inc(1);
+    let appender = std::sync::Mutex::new((partial, None::<std::io::Error>));
+    let on_row = |row: &flexlink::sweep::SweepRow| {
+        bar.inc(1);
+        let line = row_line(row);
+        let mut a = appender.lock().unwrap_or_else(|e| e.into_inner());
+        if a.1.is_none() {
+            // one write of the whole line; no fsync (src/output/files.rs: durability)
+            if let Err(e) = a.0.write_all(line.as_bytes()) {
+                a.1 = Some(e);
+            }
+        }
+    };
     let rows = run_sweep(
         &source,
-        set,
+        f.set,
         &combos,
-        &selected,
+        &todo,
         jobs,
-        (!no_series).then_some(dir.as_path()),
-        &tick,
+        (!f.no_series).then_some(dir.as_path()),
+        &on_row,
     )?;
     bar.finish_and_clear();
-    let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
-    let name = match shard {
-        Some(s) => format!("sweep-{}-of-{}.csv", s.index, s.count),
-        None => "sweep.csv".to_owned(),
-    };
-    write_sweep_csv(&dir.join(&name), &keys, &rows)?;
-    if plot {
-        let svg = sweep_plot(&rows, &varies, &keys, &base.name)?;
-        let svg_name = name.replace(".csv", ".svg");
-        output::write_atomic(&dir.join(svg_name), |w| w.write_all(svg.as_bytes()))?;
+    let (_, append_error) = appender.into_inner().unwrap_or_else(|e| e.into_inner());
+    if let Some(e) = append_error {
+        return Err(io(&partial_path, e).into());
     }
-    let failed = rows.iter().filter(|r| r.outcome.is_err()).count();
-    if !quiet {
+    for r in &rows {
+        if let Some(row) = flexlink::sweep::parse_line(&row_line(r)) {
+            done.insert(r.run, row);
+        }
+    }
+    let mut text = header_line(&keys);
+    for row in done.values() {
+        text.push_str(&row.line);
+    }
+    output::write_atomic(&final_path, |w| w.write_all(text.as_bytes()))?;
+    std::fs::remove_file(&partial_path).map_err(|e| io(&partial_path, e))?;
+    remove_stale_runs(&dir, &selected, shard, f.no_series);
+    let finished: Vec<&flexlink::sweep::FinishedRow> = done.values().collect();
+    let failed = finished.iter().filter(|r| r.failed()).count();
+    if failed > 0 && failed == finished.len() {
+        return Err(CommandError::AllRunsFailed {
+            runs: failed,
+            path: final_path,
+            first: finished[0].fields.last().cloned().unwrap_or_default(),
+        });
+    }
+    if f.plot {
+        let svg = sweep_plot(&finished, &varies, &keys, &base.name)?;
+        output::write_atomic(&svg_path, |w| w.write_all(svg.as_bytes()))?;
+    }
+    if !f.quiet {
         eprintln!(
             "{} runs ({} failed); wrote {}",
-            rows.len(),
+            finished.len(),
             failed,
-            dir.join(&name).display()
+            final_path.display()
         );
     }
     if failed > 0 {
-        eprintln!(
+        let _ = writeln!(
+            std::io::stderr(),
             "warning: {failed} of {} runs failed; their rows hold the error",
-            rows.len()
+            finished.len()
         );
     }
     Ok(())
 }
 
+/// Open `path` for appending, never through a symlink (`O_NOFOLLOW`).
+fn open_append(path: &Path) -> std::io::Result<std::fs::File> {
+    use std::os::unix::fs::OpenOptionsExt;
+    std::fs::OpenOptions::new()
+        .append(true)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(path)
+}
+
+/// Remove the series folders `run-NNNN` of this shard that this sweep did not produce (an
+/// earlier, larger sweep's; all of them with `--no-series`); other shards' stay.
+fn remove_stale_runs(
+    dir: &Path,
+    selected: &[usize],
+    shard: Option<flexlink::sweep::Shard>,
+    no_series: bool,
+) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let name = e.file_name();
+        let Some(n) = name.to_str().and_then(output::files::run_number) else {
+            continue;
+        };
+        let Some(k) = n.checked_sub(1) else { continue };
+        let mine = shard.is_none_or(|s| s.contains(k));
+        if mine && (no_series || selected.binary_search(&k).is_err()) {
+            let _ = std::fs::remove_dir_all(e.path());
+        }
+    }
+}
+
 /// `sweep --plot`: the peak tip deflection over the varied keys, numeric key values as they
 /// are, others (method names) by their position in the `--vary` list.
 fn sweep_plot(
-    rows: &[flexlink::sweep::SweepRow],
+    rows: &[&flexlink::sweep::FinishedRow],
     varies: &[flexlink::sweep::Vary],
     keys: &[String],
     title: &str,
@@ -658,7 +931,7 @@ fn sweep_plot(
     let values: Vec<Vec<f64>> = rows
         .iter()
         .map(|r| {
-            r.values
+            r.fields[1..]
                 .iter()
                 .zip(varies)
                 .map(|(v, var)| {
@@ -671,10 +944,17 @@ fn sweep_plot(
         .collect();
     // the plotted metric, by its column of sweep.csv
     let plotted = &flexlink::output::columns::metric::PEAK_TIP_DEFLECTION;
+    let column = flexlink::output::columns::sweep_header(keys)
+        .iter()
+        .position(|h| *h == plotted.name);
     let metric: Vec<f64> = rows
         .iter()
-        .map(|r| r.outcome.as_ref().ok().and_then(|o| o.value(plotted)))
-        .map(|v| v.unwrap_or(f64::NAN))
+        .map(|r| {
+            column
+                .and_then(|j| r.fields.get(j))
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(f64::NAN)
+        })
         .collect();
     Ok(flexlink::plot::sweep_svg(
         keys,

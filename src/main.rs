@@ -5,6 +5,7 @@
 mod cli;
 mod commands;
 
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::Parser;
@@ -21,17 +22,20 @@ fn main() -> ExitCode {
             };
         }
     };
-    // SIGINT / SIGTERM: remove what is half-written, say so, exit 1 (SPEC.md: failure while
-    // running). Files already renamed into place are complete.
-    let _ = ctrlc::set_handler(|| {
-        flexlink::output::remove_pending();
-        eprintln!("error: interrupted (SIGINT/SIGTERM); no partial file was left behind");
-        std::process::exit(1);
-    });
+    // SIGINT / SIGTERM: remove the temporaries being written, say so, exit 1 (SPEC.md:
+    // failure while running); every output holds its old or its new complete content.
+    let _ = ctrlc::set_handler(|| flexlink::output::interrupt_and_exit());
+    // `ulimit -f`: without this SIGXFSZ kills the process with no message; ignored, the write
+    // fails with EFBIG and the run ends as for a full disk (exit 1, the message, no temporary).
+    // SAFETY: setting a signal's disposition to SIG_IGN, before any other thread starts.
+    unsafe {
+        libc::signal(libc::SIGXFSZ, libc::SIG_IGN);
+    }
     match commands::run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", message(&e));
+            // a closed stderr is no reason to panic
+            let _ = writeln!(std::io::stderr(), "error: {}", message(&e));
             ExitCode::from(exit_code(&e))
         }
     }

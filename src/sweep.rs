@@ -8,7 +8,7 @@
 use std::path::Path;
 
 use crate::metrics::Metrics;
-use crate::output::{columns, fmt_num, write_atomic, Column, OutputError};
+use crate::output::{columns, fmt_num, Column, OutputError};
 use crate::run::RunError;
 use crate::scenario::{ScenarioError, Source};
 
@@ -143,7 +143,8 @@ pub fn parse_vary(arg: &str) -> Result<Vary, SweepArgError> {
             return Err(bad("stop is below start".into()));
         }
         let n = (b - a) / h + 1;
-        if n as usize > MAX_COMBINATIONS {
+        // compared as i128: a count past usize::MAX must not wrap below the limit
+        if n > MAX_COMBINATIONS as i128 {
             return Err(bad(format!(
                 "{n} values is more than the limit of {MAX_COMBINATIONS}"
             )));
@@ -162,6 +163,13 @@ pub fn parse_vary(arg: &str) -> Result<Vary, SweepArgError> {
         key: key.to_owned(),
         values,
     })
+}
+
+/// The number of combinations of `varies` (the product of the list lengths), saturating.
+pub fn count_combinations(varies: &[Vary]) -> u128 {
+    varies
+        .iter()
+        .fold(1u128, |acc, v| acc.saturating_mul(v.values.len() as u128))
 }
 
 /// The Cartesian product of the varied values, the first `--vary` slowest; each combination as
@@ -393,8 +401,10 @@ pub struct SweepRow {
 
 /// Run the combinations `selected` (0-based indices into `combos`) of a sweep on `source` with
 /// the user's `base_sets`, in parallel on `jobs` threads (all cores if `None`), writing each
-/// run's series into `series_dir/run-NNNN/` when given. `tick` is called after every run.
-/// A run that fails is a row with its error; the sweep goes on.
+/// run's series into `series_dir/run-NNNN/` when given (one set each,
+/// [`crate::output::write_set`]). `on_row` is called with every row as its run ends, after its
+/// series are in place (the caller appends it to `sweep.partial.csv`). A run that fails is a
+/// row with its error; the sweep goes on.
 ///
 /// # Errors
 /// [`SweepError::Threads`] if the worker threads cannot be started.
@@ -405,7 +415,7 @@ pub fn run_sweep(
     selected: &[usize],
     jobs: Option<usize>,
     series_dir: Option<&Path>,
-    tick: &(dyn Fn() + Sync),
+    on_row: &(dyn Fn(&SweepRow) + Sync),
 ) -> Result<Vec<SweepRow>, SweepError> {
     use rayon::prelude::*;
     let pool = rayon::ThreadPoolBuilder::new()
@@ -424,60 +434,144 @@ pub fn run_sweep(
         let outcome = (|| -> Result<SweepOutcome, SweepRunError> {
             let scn = crate::scenario::load(source, &sets)?;
             let result = crate::run::run(&scn, &mut crate::progress::Silent)?;
+            crate::output::files::test_slow_run();
             if let Some(dir) = series_dir {
-                result.write(&dir.join(format!("run-{:04}", k + 1)))?;
+                result.write(&dir.join(format!("run-{:04}", k + 1)), false)?;
             }
             Ok(SweepOutcome {
                 metrics: result.metrics,
                 wall_s: result.wall_s,
             })
         })();
-        tick();
-        SweepRow {
+        let row = SweepRow {
             run: k + 1,
             values,
             outcome,
-        }
+        };
+        on_row(&row);
+        row
     };
     Ok(pool.install(|| selected.par_iter().map(|&k| one(k)).collect()))
 }
 
-/// Write `sweep.csv` ([`columns::sweep_header`]): `run`, one column per varied key, the
-/// metrics, and `error` (empty for a run that succeeded; the metrics are empty for one that
-/// failed, and a metric that never happens, such as a settling time, is empty too).
+/// The header line of `sweep.csv` ([`columns::sweep_header`]), with its newline.
+pub fn header_line(keys: &[String]) -> String {
+    csv_line(columns::sweep_header(keys))
+}
+
+fn csv_line<I, T>(fields: I) -> String
+where
+    I: IntoIterator<Item = T>,
+    T: AsRef<[u8]>,
+{
+    let mut wtr = csv::Writer::from_writer(Vec::new());
+    // writing into memory cannot fail
+    let _ = wtr.write_record(fields);
+    let bytes = wtr.into_inner().unwrap_or_default();
+    String::from_utf8_lossy(&bytes).into_owned()
+}
+
+/// The line of `sweep.csv` of one row, with its newline: `run`, the varied values, the metrics
+/// and `error` (empty for a run that succeeded; the metrics are empty for one that failed, and
+/// a metric that never happens, such as a settling time, is empty too).
+pub fn row_line(r: &SweepRow) -> String {
+    let mut rec = vec![r.run.to_string()];
+    rec.extend(r.values.iter().cloned());
+    match &r.outcome {
+        Ok(outcome) => {
+            for c in &columns::SWEEP_METRICS {
+                let x = outcome.value(c).unwrap_or(f64::NAN);
+                rec.push(if x.is_finite() {
+                    fmt_num(x)
+                } else {
+                    String::new()
+                });
+            }
+            rec.push(String::new());
+        }
+        Err(e) => {
+            rec.extend(std::iter::repeat_n(
+                String::new(),
+                columns::SWEEP_METRICS.len(),
+            ));
+            rec.push(e.to_string().replace(['\n', '\r'], " "));
+        }
+    }
+    csv_line(&rec)
+}
+
+/// One finished row read back from `sweep.partial.csv`: its line as written and its fields.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FinishedRow {
+    /// Run number, 1-based.
+    pub run: usize,
+    /// The line, with its newline.
+    pub line: String,
+    /// The fields of the line.
+    pub fields: Vec<String>,
+}
+
+impl FinishedRow {
+    /// Whether the run failed (its `error` field is not empty).
+    pub fn failed(&self) -> bool {
+        self.fields.last().is_some_and(|e| !e.is_empty())
+    }
+}
+
+/// Parse one line of `sweep.csv` (or of the partial file): the fields, the run number first.
+pub fn parse_line(line: &str) -> Option<FinishedRow> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(line.as_bytes());
+    let rec = rdr.records().next()?.ok()?;
+    let fields: Vec<String> = rec.iter().map(str::to_owned).collect();
+    let run = fields.first()?.parse().ok()?;
+    Some(FinishedRow {
+        run,
+        line: format!("{}\n", line.trim_end_matches(['\n', '\r'])),
+        fields,
+    })
+}
+
+/// Read `sweep.partial.csv` for `--resume`: its complete lines (a last line cut by a kill is
+/// dropped), checked against this sweep: the same header, and each row's values those of its
+/// run in `combos`. Returns the rows by run (the last of repeated rows wins) and the length of
+/// the complete part (the file is cut there before appending).
 ///
 /// # Errors
-/// [`OutputError::Io`] if the file cannot be written.
-pub fn write_sweep_csv(path: &Path, keys: &[String], rows: &[SweepRow]) -> Result<(), OutputError> {
-    write_atomic(path, |w| {
-        let mut wtr = csv::Writer::from_writer(w);
-        wtr.write_record(columns::sweep_header(keys))?;
-        for r in rows {
-            let mut rec = vec![r.run.to_string()];
-            rec.extend(r.values.iter().cloned());
-            match &r.outcome {
-                Ok(outcome) => {
-                    for c in &columns::SWEEP_METRICS {
-                        let x = outcome.value(c).unwrap_or(f64::NAN);
-                        rec.push(if x.is_finite() {
-                            fmt_num(x)
-                        } else {
-                            String::new()
-                        });
-                    }
-                    rec.push(String::new());
-                }
-                Err(e) => {
-                    rec.extend(std::iter::repeat_n(
-                        String::new(),
-                        columns::SWEEP_METRICS.len(),
-                    ));
-                    rec.push(e.to_string().replace('\n', " "));
-                }
-            }
-            wtr.write_record(&rec)?;
+/// A message saying which line does not belong to this sweep.
+pub fn read_partial(
+    text: &str,
+    keys: &[String],
+    combos: &[Vec<String>],
+) -> Result<(std::collections::BTreeMap<usize, FinishedRow>, usize), String> {
+    let complete = text.rfind('\n').map_or(0, |i| i + 1);
+    let mut lines = text[..complete].lines();
+    let header = lines.next().unwrap_or_default();
+    if format!("{header}\n") != header_line(keys) {
+        return Err(format!(
+            "its header `{header}` is not this sweep's `{}`",
+            header_line(keys).trim_end()
+        ));
+    }
+    let mut rows = std::collections::BTreeMap::new();
+    for (i, line) in lines.enumerate() {
+        let bad = |why: &str| format!("line {}: {why}", i + 2);
+        let row = parse_line(line).ok_or_else(|| bad("not a row of sweep.csv"))?;
+        let Some(combo) = row.run.checked_sub(1).and_then(|k| combos.get(k)) else {
+            return Err(bad(&format!("run {} is not in this sweep", row.run)));
+        };
+        let values: Vec<&str> = combo
+            .iter()
+            .map(|kv| kv.split_once('=').map_or("", |(_, v)| v))
+            .collect();
+        if row.fields.len() < 1 + values.len() || row.fields[1..=values.len()] != values[..] {
+            return Err(bad(&format!(
+                "run {} has other values than this sweep's",
+                row.run
+            )));
         }
-        wtr.flush()?;
-        Ok(())
-    })
+        rows.insert(row.run, row);
+    }
+    Ok((rows, complete))
 }

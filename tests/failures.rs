@@ -5,5 +5,11 @@ mod common;
 
 #[path = "failures/bad_scenarios.rs"]
 mod bad_scenarios;
+#[path = "failures/fault_injection.rs"]
+mod fault_injection;
+#[path = "failures/files.rs"]
+mod files;
 #[path = "failures/runs.rs"]
 mod runs;
+#[path = "failures/sweeps.rs"]
+mod sweeps;

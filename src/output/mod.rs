@@ -8,19 +8,23 @@
 //!   writing of its files and plots;
 //! - [`statespace`]: the named matrices of `flexlink statespace`.
 //!
-//! Every file is written to a temporary name in its destination folder and renamed into place,
-//! so an interrupted or failed run leaves no truncated file; numbers are written in Rust's
-//! shortest round-trip form (`{:?}`), so they read back exactly.
+//! - [`files`]: how files reach the disk (temporary file or folder, then rename or swap;
+//!   locks; stale temporaries; devices and stdout): README "Guarantees".
+//!
+//! Numbers are written in Rust's shortest round-trip form (`{:?}`), so they read back exactly.
 
 pub mod columns;
+pub mod files;
 pub mod format;
 pub mod records;
 pub mod run_files;
 pub mod statespace;
 
 pub use columns::Column;
-
-use std::io::{BufWriter, Write};
+pub use files::{
+    interrupt_and_exit, is_own_name, lock_dir, lock_file, set_interrupt_note, write_atomic,
+    write_new, write_set, write_stdout,
+};
 
 use std::path::{Path, PathBuf};
 
@@ -35,6 +39,12 @@ pub enum OutputError {
         /// The OS error.
         reason: String,
     },
+    /// Another flexlink run is writing into the same folder.
+    #[error("{} is in use by another flexlink run (it holds the folder's lock); wait for it to finish or choose another output folder", path.display())]
+    Busy {
+        /// The folder.
+        path: PathBuf,
+    },
     /// Drawing a plot.
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
@@ -43,69 +53,11 @@ pub enum OutputError {
     Json(#[from] serde_json::Error),
 }
 
-fn io_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
+pub(crate) fn io_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
     OutputError::Io {
         path: path.to_owned(),
         reason: e.to_string(),
     }
-}
-
-/// Temporary files being written right now, removed by [`remove_pending`] when the process is
-/// interrupted (SIGINT, SIGTERM) so that nothing half-written is left behind.
-static PENDING: std::sync::Mutex<Vec<PathBuf>> = std::sync::Mutex::new(Vec::new());
-
-/// Remove every temporary file still being written (called from the signal handler).
-pub fn remove_pending() {
-    if let Ok(mut p) = PENDING.lock() {
-        for f in p.drain(..) {
-            let _ = std::fs::remove_file(f);
-        }
-    }
-}
-
-fn track(tmp: &Path, on: bool) {
-    if let Ok(mut p) = PENDING.lock() {
-        if on {
-            p.push(tmp.to_owned());
-        } else {
-            p.retain(|x| x != tmp);
-        }
-    }
-}
-
-/// Write `path` atomically: `fill` writes into `<path>.<pid>.tmp` in the same folder, which is
-/// flushed, synced and renamed over `path`; on any error the temporary file is removed.
-pub fn write_atomic<F>(path: &Path, fill: F) -> Result<(), OutputError>
-where
-    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
-{
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    let name = path
-        .file_name()
-        .ok_or_else(|| io_err(path, "not a file name"))?;
-    let tmp = dir.join(format!(
-        ".{}.{}.tmp",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    track(&tmp, true);
-    let result = (|| -> std::io::Result<()> {
-        let file = std::fs::File::create(&tmp)?;
-        let mut w = BufWriter::new(file);
-        fill(&mut w)?;
-        let file = w.into_inner().map_err(|e| e.into_error())?;
-        file.sync_all()?;
-        std::fs::rename(&tmp, path)
-    })();
-    track(&tmp, false);
-    if let Err(e) = result {
-        let _ = std::fs::remove_file(&tmp);
-        return Err(io_err(path, e));
-    }
-    Ok(())
 }
 
 /// Create `dir` and its parents, with a clear error.

@@ -2,7 +2,8 @@
 //! the metrics read from `tip.csv` by column name, `summary.json`, and the writing of the whole
 //! set (`tip.csv, modal.csv, modes.csv, poles.csv, scenario.toml, summary.json`) and of the plots.
 //!
-//! Nothing is written until the whole run has succeeded; each file is then written atomically.
+//! Nothing is written until the whole run has succeeded; the set is then written as one
+//! ([`super::files::write_set`]).
 
 use std::path::Path;
 
@@ -11,7 +12,7 @@ use super::columns::{self, metric};
 use super::format::csv::CsvExporter;
 use super::format::Exporter;
 use super::records::{self, listing, ModeRecord, PoleRecord};
-use super::{create_dir, write_atomic, OutputError, Table};
+use super::{format, write_new, write_set, OutputError, Table};
 use crate::arm::Series;
 use crate::integrate::Trajectory;
 use crate::metrics::{self, Metrics};
@@ -81,11 +82,6 @@ pub fn run_metrics(scn: &Scenario, tip: &Table, poles: Option<&[Pole]>) -> Metri
     }
 }
 
-/// Write `text` atomically to `path`.
-fn write_text(path: &Path, text: &str) -> Result<(), OutputError> {
-    write_atomic(path, |w| w.write_all(text.as_bytes()))
-}
-
 impl RunResult {
     /// `summary.json`.
     pub fn summary(&self) -> serde_json::Value {
@@ -110,36 +106,44 @@ impl RunResult {
         })
     }
 
-    /// Write `tip.svg` (tip position, tip deflection and hub angle over time) and `modes.svg`
-    /// (the mode shapes) into `dir`.
+    /// Write every output file into `dir` (created if needed) as one set (README
+    /// "Guarantees"): the set is written into a fresh temporary folder beside `dir` and swapped
+    /// in, so `dir` holds the complete old set or the complete new one; own names the run did
+    /// not produce (an old `tip.svg`) are removed, files of other names stay. With `plots`,
+    /// also `tip.svg` (tip position, tip deflection and hub angle over time) and `modes.svg`
+    /// (the mode shapes).
     ///
     /// # Errors
-    /// [`OutputError::Plot`] if a plot cannot be drawn, [`OutputError::Io`] if it cannot be
-    /// written.
-    pub fn write_plots(&self, dir: &Path) -> Result<(), OutputError> {
-        let title = &self.scenario.name;
-        let tip = crate::plot::tip_svg(&self.tip, title)?;
-        let shapes = records::shape_table(&self.modes, 201);
-        let modes = crate::plot::modes_svg(&shapes, title)?;
-        write_text(&dir.join("tip.svg"), &tip)?;
-        write_text(&dir.join("modes.svg"), &modes)
-    }
-
-    /// Write every output file into `dir` (created if needed).
-    ///
-    /// # Errors
-    /// [`OutputError`] for the first file that cannot be written.
-    pub fn write(&self, dir: &Path) -> Result<(), OutputError> {
-        create_dir(dir)?;
-        self.tip.save(&dir.join("tip.csv"))?;
-        self.modal.save(&dir.join("modal.csv"))?;
-        let modes = listing(&ModeRecord::of(&self.modes), "modes");
-        write_text(&dir.join("modes.csv"), &CsvExporter.render(&modes)?)?;
+    /// [`OutputError`] for the first file that cannot be drawn or written; `dir` is then as
+    /// before.
+    pub fn write(&self, dir: &Path, plots: bool) -> Result<(), OutputError> {
+        // draw before writing anything
+        let svgs = if plots {
+            let title = &self.scenario.name;
+            let tip = crate::plot::tip_svg(&self.tip, title)?;
+            let shapes = records::shape_table(&self.modes, 201);
+            Some((tip, crate::plot::modes_svg(&shapes, title)?))
+        } else {
+            None
+        };
+        let modes = CsvExporter.render(&listing(&ModeRecord::of(&self.modes), "modes"))?;
         let poles = PoleRecord::of(self.poles.as_deref().unwrap_or(&[]));
-        let poles = listing(&poles, "poles");
-        write_text(&dir.join("poles.csv"), &CsvExporter.render(&poles)?)?;
-        write_text(&dir.join("scenario.toml"), &self.scenario.to_toml())?;
+        let poles = CsvExporter.render(&listing(&poles, "poles"))?;
         let summary = serde_json::to_string_pretty(&self.summary())? + "\n";
-        write_text(&dir.join("summary.json"), &summary)
+        let scenario = self.scenario.to_toml();
+        write_set(dir, |d| {
+            let text = |name: &str, t: &str| write_new(d, name, |w| w.write_all(t.as_bytes()));
+            write_new(d, "tip.csv", |w| format::csv::write_table(w, &self.tip))?;
+            write_new(d, "modal.csv", |w| format::csv::write_table(w, &self.modal))?;
+            text("modes.csv", &modes)?;
+            text("poles.csv", &poles)?;
+            text("scenario.toml", &scenario)?;
+            text("summary.json", &summary)?;
+            if let Some((tip, modes)) = &svgs {
+                text("tip.svg", tip)?;
+                text("modes.svg", modes)?;
+            }
+            Ok(())
+        })
     }
 }

@@ -2,6 +2,7 @@
 //! `tests/failures.rs`), each defined once:
 //!
 //! * [`bin`]: running the `flexlink` binary, the shipped scenarios;
+//! * [`files`]: folder snapshots, temporaries, signals, device nodes (file-safety tests);
 //! * [`data`]: CSV readers, the matrices of a `statespace` export;
 //! * [`arms`]: eb-fractional arms written out as modal data, the joint constructor;
 //! * [`links`]: the unit link of the mode-solver tests;
@@ -15,6 +16,7 @@
 pub mod arms;
 pub mod bin;
 pub mod data;
+pub mod files;
 pub mod links;
 pub mod oracle;
 pub mod orders;
