@@ -519,10 +519,27 @@ fn install(staging: &Path, dir: &Path) -> io::Result<()> {
 }
 
 /// An advisory lock held for the life of the value (the kernel drops it when the process
-/// dies, however it dies).
+/// dies, however it dies). Dropped, it removes what it created: the lock file, or the output
+/// folder if it made it and the folder is still empty (a run that failed leaves nothing).
 #[derive(Debug)]
 pub struct Lock {
-    _file: File,
+    file: Option<File>,
+    /// The lock file to remove, or the folder to remove if empty.
+    remove: Option<(PathBuf, bool)>,
+}
+
+impl Drop for Lock {
+    fn drop(&mut self) {
+        // removed while still locked, so that a waiter sees the unlinked inode and retries
+        if let Some((path, is_dir)) = self.remove.take() {
+            if is_dir {
+                let _ = fs::remove_dir(path);
+            } else {
+                let _ = fs::remove_file(path);
+            }
+        }
+        drop(self.file.take());
+    }
 }
 
 fn flock(file: &File) -> io::Result<bool> {
@@ -540,11 +557,20 @@ fn flock(file: &File) -> io::Result<bool> {
     }
 }
 
+/// Whether the open `file` is still what `path` names (not unlinked or swapped meanwhile).
+fn still_at(file: &File, path: &Path) -> bool {
+    match (file.metadata(), fs::metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
 /// Lock the output folder `dir` of a run (created if needed) against a second flexlink run.
 ///
 /// # Errors
 /// [`OutputError::Busy`] if another run holds it, [`OutputError::Io`] if it cannot be created.
 pub fn lock_dir(dir: &Path) -> Result<Lock, OutputError> {
+    let created = !dir.exists();
     fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     for _ in 0..10 {
         let file = File::open(dir).map_err(|e| io_err(dir, e))?;
@@ -554,12 +580,11 @@ pub fn lock_dir(dir: &Path) -> Result<Lock, OutputError> {
             });
         }
         // a set swapped in meanwhile is a new folder: lock that one
-        let same = match (file.metadata(), fs::metadata(dir)) {
-            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
-            _ => false,
-        };
-        if same {
-            return Ok(Lock { _file: file });
+        if still_at(&file, dir) {
+            return Ok(Lock {
+                file: Some(file),
+                remove: created.then(|| (dir.to_owned(), true)),
+            });
         }
     }
     Err(OutputError::Busy {
@@ -567,25 +592,36 @@ pub fn lock_dir(dir: &Path) -> Result<Lock, OutputError> {
     })
 }
 
-/// Lock the file `path` (created if needed; a hidden lock file, never removed, since removing
-/// a lock file races with its next user).
+/// Lock with the lock file `path` (created if needed, removed when the lock is dropped; a
+/// process killed holding it leaves it, harmless, and the next one reuses it). `what` is the
+/// folder the message names.
 ///
 /// # Errors
 /// As [`lock_dir`].
 pub fn lock_file(path: &Path, what: &Path) -> Result<Lock, OutputError> {
-    let file = OpenOptions::new()
-        .create(true)
-        .truncate(false)
-        .write(true)
-        .open(path)
-        .map_err(|e| io_err(path, e))?;
-    if flock(&file).map_err(|e| io_err(path, e))? {
-        Ok(Lock { _file: file })
-    } else {
-        Err(OutputError::Busy {
-            path: what.to_owned(),
-        })
+    for _ in 0..10 {
+        let file = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(path)
+            .map_err(|e| io_err(path, e))?;
+        if !flock(&file).map_err(|e| io_err(path, e))? {
+            return Err(OutputError::Busy {
+                path: what.to_owned(),
+            });
+        }
+        // the previous holder removed it as we opened it: lock the new one
+        if still_at(&file, path) {
+            return Ok(Lock {
+                file: Some(file),
+                remove: Some((path.to_owned(), false)),
+            });
+        }
     }
+    Err(OutputError::Busy {
+        path: what.to_owned(),
+    })
 }
 
 #[cfg(test)]
