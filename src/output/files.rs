@@ -170,6 +170,15 @@ fn process_alive(pid: u32) -> bool {
 /// Remove the temporaries in `dir` (`.<name>.flexlink-<pid>-<random>`) whose process is gone:
 /// what a run killed by SIGKILL or a power loss left.
 pub fn remove_stale(dir: &Path) {
+    // once per folder and process: a sweep writes thousands of run folders into one
+    static CLEANED: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+    {
+        let mut cleaned = CLEANED.lock().unwrap_or_else(|e| e.into_inner());
+        if cleaned.iter().any(|d| d == dir) {
+            return;
+        }
+        cleaned.push(dir.to_owned());
+    }
     let Ok(entries) = fs::read_dir(dir) else {
         return;
     };
