@@ -144,7 +144,7 @@ pub enum Command {
         /// Output directory.
         #[arg(short = 'o', long = "output", value_name = "DIR")]
         output: Option<PathBuf>,
-        /// Parallel jobs (default: all cores).
+        /// Parallel jobs (default: all cores; at most 4 x the cores).
         #[arg(short = 'j', long = "jobs", value_name = "N")]
         jobs: Option<usize>,
         /// Run only every N-th combination starting at I (1-based).

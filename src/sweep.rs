@@ -436,7 +436,15 @@ pub fn run_sweep(
             let result = crate::run::run(&scn, &mut crate::progress::Silent)?;
             crate::output::files::test_slow_run();
             if let Some(dir) = series_dir {
-                result.write(&dir.join(format!("run-{:04}", k + 1)), false)?;
+                let run_dir = dir.join(format!("run-{:04}", k + 1));
+                // a symlink planted at a run folder's name is replaced, never followed
+                if std::fs::symlink_metadata(&run_dir).is_ok_and(|m| m.file_type().is_symlink()) {
+                    std::fs::remove_file(&run_dir).map_err(|e| OutputError::Io {
+                        path: run_dir.clone(),
+                        reason: e.to_string(),
+                    })?;
+                }
+                result.write(&run_dir, false)?;
             }
             Ok(SweepOutcome {
                 metrics: result.metrics,

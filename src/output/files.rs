@@ -34,7 +34,7 @@ use std::ffi::{CString, OsStr, OsString};
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::os::unix::ffi::OsStrExt;
-use std::os::unix::fs::MetadataExt;
+use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -609,10 +609,15 @@ pub fn lock_dir(dir: &Path) -> Result<Lock, OutputError> {
 /// As [`lock_dir`].
 pub fn lock_file(path: &Path, what: &Path) -> Result<Lock, OutputError> {
     for _ in 0..10 {
+        // a symlink planted at its name is removed, never followed
+        if fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink()) {
+            fs::remove_file(path).map_err(|e| io_err(path, e))?;
+        }
         let file = OpenOptions::new()
             .create(true)
             .truncate(false)
             .write(true)
+            .custom_flags(libc::O_NOFOLLOW)
             .open(path)
             .map_err(|e| io_err(path, e))?;
         if !flock(&file).map_err(|e| io_err(path, e))? {

@@ -287,6 +287,67 @@ fn symlinks_at_every_name_are_never_followed() {
     assert!(std::fs::read_to_string(&link).unwrap().starts_with("mode,"));
 }
 
+/// A symlink planted at every name a sweep writes (`sweep.csv`, `sweep.partial.csv`,
+/// `sweep.svg`, the lock file, a `run-NNNN` folder) pointing outside: nothing outside is
+/// written, the sweep ends with its own files and folders.
+#[test]
+fn symlinks_at_every_name_of_a_sweep_are_never_followed() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("sw");
+    std::fs::create_dir(&d).unwrap();
+    let victims = tempfile::tempdir().unwrap();
+    for name in [
+        "sweep.csv",
+        "sweep.partial.csv",
+        "sweep.svg",
+        ".flexlink-sweep.lock",
+    ] {
+        let victim = victims.path().join(name);
+        std::fs::write(&victim, "precious").unwrap();
+        std::os::unix::fs::symlink(&victim, d.join(name)).unwrap();
+    }
+    let victim_dir = victims.path().join("run-0001");
+    std::fs::create_dir(&victim_dir).unwrap();
+    std::fs::write(victim_dir.join("tip.csv"), "precious").unwrap();
+    std::os::unix::fs::symlink(&victim_dir, d.join("run-0001")).unwrap();
+    let before = snapshot(victims.path());
+    let seed = crate::common::bin::seed();
+    let (code, err) = finish(
+        spawn(
+            &[
+                "sweep",
+                "--quiet",
+                seed.to_str().unwrap(),
+                "--vary",
+                "joint.stiffness=1,2",
+                "--plot",
+                "--set",
+                "simulation.duration=0.01",
+                "--set",
+                "simulation.step=1e-3",
+                "-o",
+                d.to_str().unwrap(),
+            ],
+            &[],
+            None,
+        ),
+        Duration::from_secs(60),
+    );
+    assert_eq!(code, Some(0), "{err}");
+    assert_eq!(
+        snapshot(victims.path()),
+        before,
+        "written through a symlink"
+    );
+    assert!(std::fs::read_to_string(d.join("sweep.csv"))
+        .unwrap()
+        .starts_with("run,"));
+    assert!(std::fs::symlink_metadata(d.join("run-0001"))
+        .unwrap()
+        .is_dir());
+    assert!(!d.join("sweep.partial.csv").exists());
+}
+
 /// `-o` onto a FIFO streams into it (a reader gets the CSV) and the FIFO stays a FIFO; a
 /// symlink to it is written through (it leads to a stream, not a file).
 #[test]
