@@ -249,9 +249,26 @@ fn fem_elements(count: usize) -> usize {
     (8 * (count + 2)).max(64)
 }
 
+/// Largest `--count` of `--method fem`: the finite-element model takes at most 1000 elements
+/// (`flexlink::fem`), and [`fem_elements`] gives `8 (count + 2)`, so 123 modes.
+pub const FEM_MAX_COUNT: usize = 1000 / 8 - 2;
+
+/// Most frequencies of `flexlink frf --points`: 1e6 (a 24 MB table of three columns).
+pub const MAX_FRF_POINTS: usize = 1_000_000;
+
+/// Frequency range of `flexlink frf`, Hz: from a period of about 30 years to 1 THz. Outside it
+/// `s^2` and `s^alpha` of the transfer functions under- or overflow for real arms (the NaN rows
+/// of `--from 1e-80`), and no arm has a dynamics there.
+pub const FRF_RANGE_HZ: (f64, f64) = (1e-9, 1e12);
+
 fn solve_modes(scn: &Scenario, method: ModeMethodArg, joint_stiffness: f64) -> Result<ModeSet> {
     let link = scn.link();
     let count = scn.modes.count;
+    if method == ModeMethodArg::Fem && count > FEM_MAX_COUNT {
+        return usage(format!(
+            "--method fem: modes.count = {count} is more than the {FEM_MAX_COUNT} modes the finite-element model resolves (8 elements per mode, at most 1000 elements); use --method exact or at most {FEM_MAX_COUNT} modes"
+        ));
+    }
     let set = match method {
         ModeMethodArg::Exact => modes::solve_exact(&link, count, joint_stiffness),
         ModeMethodArg::Fem => {
@@ -359,6 +376,15 @@ fn modes_spin(scn: &Scenario, spin: f64, format: ModesFormat, out: Option<&Path>
         })?;
     let stiffening = scn.simulation.geometric_stiffening;
     let w2 = flexlink::model::rotating::spinning_eigenvalues(&set, spin, stiffening)?;
+    if let Some(v) = w2.iter().find(|v| !v.is_finite()) {
+        return Err(RunError::from(flexlink::sanity::SanityError::NonFinite {
+            what: format!("modes --spin {spin:e}"),
+            column: "omega_squared_rad2_s2".into(),
+            row: 1,
+            value: *v,
+        })
+        .into());
+    }
     let mut listing = listing(&SpinRecord::of(&link, &w2), "modes")
         .fact("scenario", scn.name.clone())
         .fact("spin_rad_s", spin)
@@ -467,11 +493,22 @@ fn frf_table(
             if !(v.is_finite() && v > 0.0) {
                 return usage(format!("{flag} {v}: must be a positive frequency in Hz"));
             }
+            if !(FRF_RANGE_HZ.0..=FRF_RANGE_HZ.1).contains(&v) {
+                return usage(format!(
+                    "{flag} {v:e}: must be between {:e} and {:e} Hz",
+                    FRF_RANGE_HZ.0, FRF_RANGE_HZ.1
+                ));
+            }
         }
     }
     let points = points.unwrap_or(500);
     if points < 2 {
         return usage(format!("--points {points}: need at least 2"));
+    }
+    if points > MAX_FRF_POINTS {
+        return usage(format!(
+            "--points {points}: at most {MAX_FRF_POINTS} frequencies"
+        ));
     }
     let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
     let top = set
@@ -493,11 +530,19 @@ fn frf_table(
 /// eb-fractional from the modal closed loop of MODEL.md section 2.
 fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Table> {
     let jw = |f: f64| num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
-    let arm = build::linear_arm(scn, set).map_err(RunError::from)?;
+    // a clamped hub (hub angle prescribed) or a nonlinear arm has no motor-torque FRF: a bad
+    // request, not a failed run
+    let arm = build::linear_arm(scn, set).map_err(|e| {
+        CommandError::Usage(format!(
+            "frf: {e}; the frequency response is of the motor torque of a pinned hub"
+        ))
+    })?;
     let Some(frf) = arm.frf() else {
         return usage("frf: the arm is not linear time-invariant".into());
     };
-    Ok(records::frf_table(freqs, |f| frf.eval(jw(f))[1]))
+    let table = records::frf_table(freqs, |f| frf.eval(jw(f))[1]);
+    flexlink::sanity::finite_table(&table, "frf.csv").map_err(RunError::from)?;
+    Ok(table)
 }
 
 /// The matrices of `flexlink statespace`, through the model interface

@@ -29,5 +29,6 @@ pub mod poles;
 pub mod progress;
 pub mod quadrature;
 pub mod run;
+pub mod sanity;
 pub mod scenario;
 pub mod sweep;

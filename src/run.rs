@@ -4,14 +4,78 @@
 
 use std::time::Instant;
 
+use crate::arm::{Arm, Series};
 use crate::build::{self, BuildError};
+use crate::integrate::Trajectory;
 use crate::integrate::{self, Observer};
 use crate::metrics::Metrics;
 use crate::model::Pole;
 use crate::modes::{self, ModeSet};
 use crate::output::run_files::{modal_table, run_metrics, series_table};
 use crate::output::{self, Table};
+use crate::sanity;
 use crate::scenario::Scenario;
+
+/// Longest time `simulate` waits for the closed-loop poles after a run: 10 s, 20 times the
+/// 0.5 s the pole finder takes for the 40-mode arm at a non-commensurate order. Past it the run
+/// is reported without poles (`summary.json`'s `poles_computed: false`).
+pub const POLE_BUDGET: std::time::Duration = std::time::Duration::from_secs(10);
+
+/// Largest trajectory stepped with every step kept for the energy balance, bytes (512 MiB);
+/// a larger run keeps only every `output.every`-th step and its balance is not checked (the
+/// samples would alias the high modes).
+pub const CHECK_BYTES: f64 = 512.0 * 1024.0 * 1024.0;
+
+/// The samples `0, every, 2 every, ...` and the last of a series stepped with every step
+/// kept: exactly the samples the stepper keeps with `output.every = every`
+/// ([`crate::integrate`]'s recorder: `n mod every = 0` or the last step).
+fn keep_every(s: Series, every: usize) -> Series {
+    let n = s.modal.time.len();
+    let keep = |k: usize| k.is_multiple_of(every) || k + 1 == n;
+    fn pick<T: Clone>(v: &[T], keep: &dyn Fn(usize) -> bool) -> Vec<T> {
+        v.iter()
+            .enumerate()
+            .filter(|(k, _)| keep(*k))
+            .map(|(_, x)| x.clone())
+            .collect()
+    }
+    let m = &s.modal;
+    Series {
+        modal: Trajectory {
+            time: pick(&m.time, &keep),
+            q: pick(&m.q, &keep),
+            dq: pick(&m.dq, &keep),
+            input: pick(&m.input, &keep),
+            joint_torque: pick(&m.joint_torque, &keep),
+            steps: m.steps,
+        },
+        hub_angle: pick(&s.hub_angle, &keep),
+        hub_rate: pick(&s.hub_rate, &keep),
+        tip_position: pick(&s.tip_position, &keep),
+        tip_deflection: pick(&s.tip_deflection, &keep),
+    }
+}
+
+/// The poles of `arm` ([`Arm::poles`]) if they are found within `budget`, else `None`. They
+/// are computed on a thread of their own; one that overruns is left to finish on its own
+/// (the pole finder has no cancellation point) and its answer is dropped.
+pub fn poles_within(arm: &Arm, budget: std::time::Duration) -> Option<Vec<Pole>> {
+    if !arm.is_lti() {
+        return None;
+    }
+    let arm = arm.clone();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let spawned = std::thread::Builder::new()
+        .name("poles".into())
+        .spawn(move || {
+            // the receiver may have given up: nothing to do then
+            let _ = tx.send(arm.poles());
+        });
+    match spawned {
+        Ok(_) => rx.recv_timeout(budget).ok().flatten(),
+        Err(_) => None,
+    }
+}
 
 // Their old homes, kept for the callers of the output layer (the model half moved to the
 // builder and the model interface).
@@ -33,6 +97,9 @@ pub enum RunError {
     /// Writing outputs.
     #[error(transparent)]
     Output(#[from] output::OutputError),
+    /// The finished run fails a physical sanity check ([`crate::sanity`]).
+    #[error(transparent)]
+    Sanity(#[from] crate::sanity::SanityError),
     /// The scenario asks for something this model cannot do yet.
     #[error("{0}")]
     Unsupported(String),
@@ -65,14 +132,74 @@ pub struct RunResult {
 /// ([`build::simulation`]); the model interface ([`crate::arm::Arm`]) steps it and gives its
 /// poles (`None` where the arm is not LTI: `modes --spin` gives the constant-rate modes of the
 /// rotating model).
+///
+/// Before anything is returned the run is checked ([`crate::sanity`]): every value of the
+/// tables and metrics finite, and the energy balance of the model within its tolerance; the
+/// poles get at most [`POLE_BUDGET`] ([`poles_within`]).
 pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, RunError> {
     let started = Instant::now();
-    let sim = build::simulation(scn)?;
+    let mut sim = build::simulation(scn)?;
+    // the energy balance needs every step (kept samples alias the high modes): step with
+    // every = 1 when the whole trajectory fits in CHECK_BYTES, check, then keep every k-th
+    let every = sim.options.every;
+    let values = (sim.options.steps() as f64 + 1.0) * (2 * sim.arm.coordinates() + 6) as f64;
+    let full = every > 1 && values * 8.0 <= CHECK_BYTES;
+    if full {
+        sim.options.every = 1;
+    }
     let series = sim.run(observer)?;
-    let poles = sim.arm.poles();
+    sim.options.every = every;
+    if let Arm::EbFractional(m) = &sim.arm {
+        if full || every == 1 {
+            let first_order = matches!(
+                sim.options.method,
+                integrate::Method::Gl | integrate::Method::GlStateSpace
+            );
+            let b = sanity::check_eb(
+                m,
+                &series.modal,
+                m.derivative,
+                scn.simulation.step,
+                first_order,
+            )?;
+            if std::env::var_os("FLEXLINK_SANITY_DEBUG").is_some() {
+                let worst = (0..b.time.len())
+                    .map(|k| b.residual[k].abs() / b.tolerance[k])
+                    .fold(0.0, f64::max);
+                let wd = b.damper_work.iter().copied().fold(f64::INFINITY, f64::min);
+                eprintln!(
+                    "sanity: max |r|/tol = {worst:.3e}, min W_d = {wd:.3e}, scale {:.3e}",
+                    b.scale
+                );
+            }
+        }
+    }
+    let series = if full {
+        keep_every(series, every)
+    } else {
+        series
+    };
     let tip = series_table(&series);
     let modal = modal_table(&series.modal);
+    sanity::finite_table(&tip, "tip.csv")?;
+    sanity::finite_table(&modal, "modal.csv")?;
+    let poles = poles_within(&sim.arm, POLE_BUDGET);
     let metrics = run_metrics(scn, &tip, poles.as_deref());
+    let finite_metrics = [
+        ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),
+        ("rms_tip_deflection_m", metrics.rms_tip_deflection_m),
+        ("final_hub_angle_rad", metrics.final_hub_angle_rad),
+        ("dominant_frequency_hz", metrics.dominant_frequency_hz),
+    ];
+    if let Some((name, v)) = finite_metrics.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(sanity::SanityError::NonFinite {
+            what: "summary.json".into(),
+            column: (*name).into(),
+            row: 1,
+            value: *v,
+        }
+        .into());
+    }
     Ok(RunResult {
         scenario: scn.clone(),
         modes: sim.modes,

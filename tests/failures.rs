@@ -7,3 +7,5 @@ mod common;
 mod bad_scenarios;
 #[path = "failures/runs.rs"]
 mod runs;
+#[path = "failures/safety.rs"]
+mod safety;

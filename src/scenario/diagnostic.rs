@@ -155,9 +155,24 @@ pub enum TableError {
     /// The CSV reader failed (cannot open, bad quoting, ragged rows).
     #[error("cannot read: {0}")]
     Csv(#[from] csv::Error),
-    /// The header is not `time_s,value`.
-    #[error("the header must be `time_s,value`, found `{0}`")]
-    Header(String),
+    /// The file cannot be opened or read (the OS error, never its contents).
+    #[error("cannot read: {0}")]
+    Open(std::io::Error),
+    /// Not a regular file (a FIFO, a device, a folder): refused before reading.
+    #[error("is not a regular file (a FIFO, device or folder is never read)")]
+    NotRegular,
+    /// Larger than the cap.
+    #[error(
+        "is {bytes} bytes, more than the limit of {} bytes (64 MiB)",
+        crate::scenario::validate::MAX_TABLE_BYTES
+    )]
+    TooLarge {
+        /// Its size, bytes.
+        bytes: u64,
+    },
+    /// The header is not `time_s,value`; a short escaped excerpt only when it looks like CSV.
+    #[error("the header must be `time_s,value`{}", .0.as_ref().map_or_else(|| ", and the first line is not a CSV row (not shown)".to_owned(), |e| format!(", found `{e}`")))]
+    Header(Option<String>),
     /// A cell is not a number.
     #[error("line {row}: `{text}` is not a number")]
     NotANumber {

@@ -121,7 +121,20 @@ pub fn apply(mut doc: DocumentMut, edits: &[Edit]) -> Result<Edited, ScenarioErr
         let key = edit.key.as_str();
         let parts: Vec<&str> = key.split('.').collect();
         let value = edit.value.as_str();
-        let parsed = Value::from_str(value).unwrap_or_else(|_| Value::from(value));
+        let parsed = match Value::from_str(value) {
+            Ok(v) => v,
+            // a number TOML refuses because it overflows a 64-bit float (`1e400`): say so,
+            // rather than take it as a string and report a type error
+            Err(_)
+                if value.trim().parse::<f64>().is_ok_and(f64::is_infinite)
+                    && !value.to_ascii_lowercase().contains("inf") =>
+            {
+                return Err(bad(&format!(
+                    "{value} is out of range: numbers are 64-bit floats, at most about 1.8e308 in magnitude"
+                )));
+            }
+            Err(_) => Value::from(value),
+        };
         let mut table: &mut Table = doc.as_table_mut();
         for (depth, part) in parts[..parts.len() - 1].iter().enumerate() {
             let entry = table.entry(part).or_insert_with(|| {

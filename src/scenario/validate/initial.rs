@@ -5,7 +5,11 @@ use crate::beam::RootBoundary;
 use crate::scenario::raw::RawInitial;
 use crate::scenario::Initial;
 
-/// `[initial]`: `hub_angle` finite (not with a clamped hub); `modal_amplitudes` and
+/// Largest `|initial.hub_angle|`, rad (about 160 000 turns): the tip deflection is then still
+/// resolved to `2.2e-10 L` m.
+pub const MAX_HUB_ANGLE: f64 = 1e6;
+
+/// `[initial]`: `hub_angle` finite and at most [`MAX_HUB_ANGLE`] (not with a clamped hub); `modal_amplitudes` and
 /// `modal_velocities` empty or one finite value per coordinate (rigid mode first for a pinned
 /// hub). `boundary_count` is the hub's boundary and `modes.count`, `None` when `[hub]` or
 /// `[modes]` is in error (the checks that need them are skipped).
@@ -23,7 +27,17 @@ pub(super) fn initial(
     };
     let hub_angle = match i.hub_angle {
         None => Ok(0.0),
-        Some(a) => finite(ctx, "initial.hub_angle", a),
+        Some(a) => finite(ctx, "initial.hub_angle", a).and_then(|a| {
+            // the tip deflection w(L) - L theta is a difference of terms of size L |theta|,
+            // resolved only to L |theta| eps: |theta| <= 1e6 rad keeps it to 2.2e-10 L m
+            if a.abs() > MAX_HUB_ANGLE {
+                Err(ctx.err("initial.hub_angle", format!(
+                    "{a:e} rad is beyond {MAX_HUB_ANGLE:e} rad: the tip deflection would be lost to round-off (it is resolved to |hub_angle| x length x 2.2e-16); give the angle modulo 2 pi"
+                )))
+            } else {
+                Ok(a)
+            }
+        }),
     };
     if let (Ok(a), Some((RootBoundary::Clamped, _))) = (hub_angle, boundary_count) {
         if a != 0.0 {

@@ -174,17 +174,94 @@ pub(super) fn input(
     })
 }
 
-/// Read an input table: header `time_s,value`, then rows of finite numbers with strictly
-/// increasing times.
+/// Largest input table read, bytes (64 MiB, about 2.5 million rows of `time_s,value`): a
+/// larger file is refused before it is read, so `input.file` cannot exhaust memory.
+pub const MAX_TABLE_BYTES: u64 = 64 * 1024 * 1024;
+
+/// Longest excerpt of a table line an error message shows, characters.
+const EXCERPT_CHARS: usize = 40;
+
+/// Whether a line looks like a CSV row of the table (`time_s,value`): printable ASCII with
+/// exactly one comma. Only such a line is ever quoted in an error message, and only as a short
+/// escaped excerpt ([`excerpt`]): a file that is not a table (`/etc/passwd`, a binary) is never
+/// echoed.
+fn looks_like_csv(line: &str) -> bool {
+    line.bytes()
+        .all(|b| (0x20..0x7f).contains(&b) || b == b'\t')
+        && line.bytes().filter(|&b| b == b',').count() == 1
+}
+
+/// At most [`EXCERPT_CHARS`] characters of `text`, escaped (`escape_default`), with `...` when
+/// cut; `None` unless the text [`looks_like_csv`] (or is a single cell of such a row: `cell`).
+fn excerpt(text: &str, cell: bool) -> Option<String> {
+    let ok = if cell {
+        looks_like_csv(&format!("{text},"))
+    } else {
+        looks_like_csv(text)
+    };
+    ok.then(|| {
+        let cut: String = text.chars().take(EXCERPT_CHARS).collect();
+        let more = if text.chars().count() > EXCERPT_CHARS {
+            "..."
+        } else {
+            ""
+        };
+        format!("{}{more}", cut.escape_default())
+    })
+}
+
+/// Open `path` for reading only if it is a regular file of at most [`MAX_TABLE_BYTES`]: a FIFO,
+/// a device, a socket or a folder is refused before it is opened (a FIFO would block, a device
+/// such as `/dev/zero` never ends); the file is opened non-blocking (Linux) and checked again
+/// after opening, so a path swapped for a FIFO in between does not block either. The contents
+/// are read with the size cap, so a file that grows while read is cut and refused.
+fn read_capped(path: &Path) -> Result<Vec<u8>, TableError> {
+    use std::io::Read;
+    let meta = std::fs::metadata(path).map_err(TableError::Open)?;
+    let regular = |m: &std::fs::Metadata| -> Result<(), TableError> {
+        if !m.is_file() {
+            return Err(TableError::NotRegular);
+        }
+        if m.len() > MAX_TABLE_BYTES {
+            return Err(TableError::TooLarge { bytes: m.len() });
+        }
+        Ok(())
+    };
+    regular(&meta)?;
+    let mut opts = std::fs::OpenOptions::new();
+    opts.read(true);
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::OpenOptionsExt;
+        // O_NONBLOCK on Linux: opening a FIFO returns at once instead of waiting for a writer.
+        opts.custom_flags(0o4000);
+    }
+    let file = opts.open(path).map_err(TableError::Open)?;
+    regular(&file.metadata().map_err(TableError::Open)?)?;
+    let mut bytes = Vec::new();
+    file.take(MAX_TABLE_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(TableError::Open)?;
+    if bytes.len() as u64 > MAX_TABLE_BYTES {
+        return Err(TableError::TooLarge {
+            bytes: bytes.len() as u64,
+        });
+    }
+    Ok(bytes)
+}
+
+/// Read an input table: a regular file of at most [`MAX_TABLE_BYTES`] ([`read_capped`]), header
+/// `time_s,value`, then rows of finite numbers with strictly increasing times. Error messages
+/// quote the file only through [`excerpt`].
 pub fn read_table(path: &Path) -> Result<(Vec<f64>, Vec<f64>), TableError> {
+    let bytes = read_capped(path)?;
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
-        .from_path(path)?;
-    let headers = rdr.headers()?.clone();
+        .from_reader(bytes.as_slice());
+    let headers = rdr.headers().map_err(|_| TableError::Header(None))?.clone();
     if headers.len() != 2 || &headers[0] != "time_s" || &headers[1] != "value" {
-        return Err(TableError::Header(
-            headers.iter().collect::<Vec<_>>().join(","),
-        ));
+        let line = headers.iter().collect::<Vec<_>>().join(",");
+        return Err(TableError::Header(excerpt(&line, false)));
     }
     let (mut times, mut values) = (Vec::new(), Vec::new());
     for (i, rec) in rdr.records().enumerate() {
@@ -193,7 +270,7 @@ pub fn read_table(path: &Path) -> Result<(Vec<f64>, Vec<f64>), TableError> {
         let num = |j: usize| -> Result<f64, TableError> {
             let v: f64 = rec[j].parse().map_err(|_| TableError::NotANumber {
                 row,
-                text: rec[j].to_owned(),
+                text: excerpt(&rec[j], true).unwrap_or_else(|| "(not printable)".to_owned()),
             })?;
             if v.is_finite() {
                 Ok(v)

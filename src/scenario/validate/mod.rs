@@ -22,7 +22,7 @@ use std::cell::RefCell;
 
 use toml_edit::ImDocument;
 
-pub use input::read_table;
+pub use input::{read_table, MAX_TABLE_BYTES};
 
 use super::diagnostic::{nearest, Diagnostic, Diagnostics, Excerpt, Location, Problem};
 use super::set::Edited;

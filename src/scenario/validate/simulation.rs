@@ -9,7 +9,8 @@ use crate::scenario::{
 };
 
 /// `[simulation]`: `duration` and `step` positive (defaults 5 s, 1e-4 s), step at most the
-/// duration; a method of the model; at most [`MAX_STEPS`] steps and [`MAX_STEP_STATES`]
+/// duration and `duration / step` a whole number (within `1e-9` relative: a run takes
+/// `round(duration / step)` steps and so ends exactly at the duration); a method of the model; at most [`MAX_STEPS`] steps and [`MAX_STEP_STATES`]
 /// state values of history, estimated from the joint order and the number of coordinates
 /// (`order_coordinates`, skipped when `[joint]`, `[hub]` or `[modes]` is in error).
 pub(super) fn simulation(
@@ -87,6 +88,16 @@ pub(super) fn simulation(
         return Err(ctx.err(
             "simulation.step",
             format!("{step} s is larger than simulation.duration = {duration} s"),
+        ));
+    }
+    let ratio = duration / step;
+    if (ratio - ratio.round()).abs() > 1e-9 * ratio.max(1.0) {
+        return Err(ctx.err(
+            "simulation.duration",
+            format!(
+                "{duration} s is not a whole number of simulation.step = {step} s ({ratio:.6} steps): a run ends exactly at the duration, so make the duration a multiple of the step (e.g. {} s)",
+                ratio.round().max(1.0) * step
+            ),
         ));
     }
     if let Some((order, coordinates)) = order_coordinates {

@@ -1,0 +1,276 @@
+//! Physical sanity checks of a finished run ([`crate::run::run`] calls [`check`] before any
+//! file is written): every number of the output tables is finite, and the energy balance of
+//! the model holds.
+//!
+//! **Energy balance (eb-fractional, MODEL.md section 2).** Multiplying the modal equations
+//! `J (q_i'' + 2 xi_i omega_i q_i' + omega_i^2 q_i) = b_i T_j` by `q_i'` and summing over `i`
+//! (with `theta' = sum_i b_i q_i'`) gives `dE/dt = tau theta' - P_d - P_m`, where
+//!
+//! ```text
+//! E   = J/2 sum_i (q_i'^2 + omega_i^2 q_i^2) + c theta^2 / 2     (kinetic + strain + joint spring)
+//! P_d = d D^alpha theta * theta' = (tau - c theta - T_j) theta'  (the joint damper)
+//! P_m = J sum_i 2 xi_i omega_i q_i'^2                            (modal damping, >= 0)
+//! ```
+//!
+//! so `r(t) = E(t) - E(0) + W_d(t) + W_m(t) - W_in(t) = 0` with `W = int_0^t P dt` and
+//! `W_in = int tau theta' dt` the motor's work. The damper is passive: for the Caputo
+//! derivative `D^alpha theta = I^(1-alpha) theta'` and the fractional integral is a positive
+//! operator (its kernel `t^-alpha / Gamma(1-alpha)` has the Laplace transform `s^(alpha-1)`,
+//! of positive real part on the imaginary axis), so `W_d(t) = d int_0^t theta' I^(1-alpha)
+//! theta' >= 0` for every `t` (for Riemann-Liouville only when `theta(0) = 0`, else the
+//! initial term `theta(0) t^-alpha / Gamma(1-alpha)` is not sign-definite and only the balance
+//! is checked).
+//!
+//! **Quadrature and tolerance.** The integrals are cumulative trapezoid sums over every step
+//! (`H = h`: [`crate::run::run`] steps with every step kept for the check, as kept samples
+//! `every * h` apart would alias the high modes). For the exact trajectory `r` would then be the trapezoid
+//! error, second order in `H` where the powers are smooth and first order across a jump of the
+//! input; the same residual with every second sample, `r_2H`, gives the Richardson estimate
+//! `|r_H - r_2H| / 3` of that error (second order; `|r_H - r_2H|` for first order). The
+//! tolerance at each sample is `3 |r_H - r_2H|` (three times the larger estimate, the
+//! margin for the stepper's own error, which is of the same order or smaller at the steps the
+//! validation allows) plus the round-off of the sums, `16 eps (N + n) S` with `S` the largest
+//! energy or work of the run. A run whose `|r|` or `-W_d` exceeds it has numbers that do not
+//! obey the physics (a diverging or inaccurate step) and fails with the time and what to
+//! change. Measured (issue 15): the seed arm passes at `max |r| / tol = 0.125`, 400 modes at
+//! 0.23; with `joint.damping` at `h = 1e-4` the balance holds up to `1e4` and fails from
+//! `3e4` (the stiff joint mode `|s| = (d / J)^(1 / (2 - alpha))` then has `|s| h > 0.3`), and
+//! passes again at `h = 1e-5` up to `1e5`. Models other than eb-fractional are checked for finiteness only (their balance needs
+//! the assembled mass and stiffness matrices, not yet exposed by the model interface).
+
+use crate::integrate::Trajectory;
+use crate::joint::Derivative;
+use crate::model::eb_fractional::EbFractionalModel;
+use crate::output::Table;
+
+/// Why a run's numbers cannot be trusted.
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SanityError {
+    /// An output holds NaN or an infinity.
+    #[error("{what}: column {column} is {value} at row {row}, not a result: an input is out of range or the run diverged; check the scenario's magnitudes (and for a run, try a smaller simulation.step)")]
+    NonFinite {
+        /// The table.
+        what: String,
+        /// Its column.
+        column: String,
+        /// The 1-based data row.
+        row: usize,
+        /// The value.
+        value: f64,
+    },
+    /// The energy balance fails.
+    #[error("energy balance fails at t = {time:.6} s: energy stored + dissipated - work of the motor = {residual:.3e} J, beyond the tolerance {tolerance:.3e} J (largest energy of the run {scale:.3e} J){hint}")]
+    Balance {
+        /// Time of the worst sample, s.
+        time: f64,
+        /// `r(t)`, J.
+        residual: f64,
+        /// Its tolerance, J.
+        tolerance: f64,
+        /// `S`, J.
+        scale: f64,
+        /// What to change.
+        hint: String,
+    },
+    /// The joint damper produced energy.
+    #[error("the joint damper produced energy: its work is {work:.3e} J at t = {time:.6} s (must be >= 0 within {tolerance:.3e} J); the numbers are not physical{hint}")]
+    Active {
+        /// Time, s.
+        time: f64,
+        /// `W_d(t)`, J.
+        work: f64,
+        /// Tolerance, J.
+        tolerance: f64,
+        /// What to change.
+        hint: String,
+    },
+}
+
+/// Every value of `table` is finite.
+///
+/// # Errors
+/// [`SanityError::NonFinite`] at the first non-finite value.
+pub fn finite_table(table: &Table, what: &str) -> Result<(), SanityError> {
+    for (r, row) in table.rows.iter().enumerate() {
+        if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+            return Err(SanityError::NonFinite {
+                what: what.to_owned(),
+                column: table.header.get(c).cloned().unwrap_or_default(),
+                row: r + 1,
+                value: *v,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The energy balance of one run: the residual `r` and damper work `W_d` at each kept sample,
+/// and their tolerance (module docs).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Balance {
+    /// Sample times, s.
+    pub time: Vec<f64>,
+    /// `r(t_k)`, J.
+    pub residual: Vec<f64>,
+    /// `W_d(t_k)`, J.
+    pub damper_work: Vec<f64>,
+    /// Tolerance at each sample, J.
+    pub tolerance: Vec<f64>,
+    /// `S`, J.
+    pub scale: f64,
+}
+
+/// Powers and energy at each sample of `traj` (stride `stride`): `(E, P_in, P_d, P_m)`.
+fn powers(m: &EbFractionalModel, traj: &Trajectory, k: usize) -> [f64; 4] {
+    let (q, dq) = (&traj.q[k], &traj.dq[k]);
+    let c = m.joint.stiffness;
+    let j = m.modal_mass;
+    let theta = m.hub_angle(q);
+    let rate = m.hub_angle(dq);
+    let mut e = 0.5 * c * theta * theta;
+    let mut pm = 0.0;
+    for i in 0..m.mode_count() {
+        let w = m.omega[i];
+        e += 0.5 * j * (dq[i] * dq[i] + w * w * q[i] * q[i]);
+        pm += j * 2.0 * m.damping_ratio[i] * w * dq[i] * dq[i];
+    }
+    let tau = traj.input[k];
+    let pd = (tau - c * theta - traj.joint_torque[k]) * rate;
+    [e, tau * rate, pd, pm]
+}
+
+/// `r` and `W_d` at the samples `0, stride, 2 stride, ...` by the cumulative trapezoid rule.
+fn residual(m: &EbFractionalModel, traj: &Trajectory, stride: usize) -> (Vec<f64>, Vec<f64>, f64) {
+    let idx: Vec<usize> = (0..traj.time.len()).step_by(stride).collect();
+    let p: Vec<[f64; 4]> = idx.iter().map(|&k| powers(m, traj, k)).collect();
+    let (mut w_in, mut w_d, mut w_m) = (0.0, 0.0, 0.0);
+    let mut r = vec![0.0; idx.len()];
+    let mut wd = vec![0.0; idx.len()];
+    let mut scale = p.first().map_or(0.0, |p| p[0].abs());
+    for n in 1..idx.len() {
+        let dt = traj.time[idx[n]] - traj.time[idx[n - 1]];
+        w_in += 0.5 * dt * (p[n][1] + p[n - 1][1]);
+        w_d += 0.5 * dt * (p[n][2] + p[n - 1][2]);
+        w_m += 0.5 * dt * (p[n][3] + p[n - 1][3]);
+        r[n] = p[n][0] - p[0][0] + w_d + w_m - w_in;
+        wd[n] = w_d;
+        scale = scale
+            .max(p[n][0].abs())
+            .max(w_in.abs())
+            .max(w_d.abs())
+            .max(w_m.abs());
+    }
+    (r, wd, scale)
+}
+
+/// The energy a first-order (backward Euler) step removes, cumulated: backward Euler on
+/// `q' = v, J v' = -J omega^2 q + F` satisfies exactly
+/// `E_(n+1) - E_n = h v_(n+1) F_(n+1) - J/2 sum_i ((v_(n+1) - v_n)^2 + omega_i^2 (q_(n+1) - q_n)^2)`,
+/// so its energy falls short of the exact balance by the last sum (first order in `h`), which
+/// is computed here from consecutive samples (every step kept).
+fn backward_euler_dissipation(m: &EbFractionalModel, traj: &Trajectory) -> Vec<f64> {
+    let mut acc = 0.0;
+    let mut out = vec![0.0; traj.time.len()];
+    for k in 1..traj.time.len() {
+        for i in 0..m.mode_count() {
+            let dv = traj.dq[k][i] - traj.dq[k - 1][i];
+            let dx = traj.q[k][i] - traj.q[k - 1][i];
+            acc += 0.5 * m.modal_mass * (dv * dv + m.omega[i] * m.omega[i] * dx * dx);
+        }
+        out[k] = acc;
+    }
+    out
+}
+
+/// The energy balance of an eb-fractional run (module docs); `first_order` for the backward
+/// Euler steppers (`gl`, `gl-state-space`), whose own energy loss
+/// ([`backward_euler_dissipation`], twice it) joins the tolerance.
+pub fn eb_balance(m: &EbFractionalModel, traj: &Trajectory, first_order: bool) -> Balance {
+    let (r, wd, scale) = residual(m, traj, 1);
+    let numerical = if first_order {
+        backward_euler_dissipation(m, traj)
+    } else {
+        vec![0.0; traj.time.len()]
+    };
+    let (r2, _, _) = residual(m, traj, 2);
+    let n = traj.time.len();
+    let roundoff = 16.0 * f64::EPSILON * (n + m.mode_count()) as f64 * scale;
+    // r_2H at the even samples; at an odd sample the larger difference of its neighbours.
+    let diff: Vec<f64> = (0..n)
+        .map(|k| {
+            let at = |j: usize| (r[2 * j] - r2[j]).abs();
+            if k % 2 == 0 {
+                at(k / 2)
+            } else if 2 * (k / 2 + 1) < n {
+                at(k / 2).max(at(k / 2 + 1))
+            } else {
+                at(k / 2)
+            }
+        })
+        .collect();
+    // the tolerance at t_k covers the largest estimate so far (errors accumulate in time)
+    let mut worst = 0.0_f64;
+    let tolerance = diff
+        .iter()
+        .zip(&numerical)
+        .map(|(d, num)| {
+            worst = worst.max(*d);
+            3.0 * worst + 2.0 * num + roundoff
+        })
+        .collect();
+    Balance {
+        time: traj.time.clone(),
+        residual: r,
+        damper_work: wd,
+        tolerance,
+        scale,
+    }
+}
+
+/// Check the energy balance of an eb-fractional run; `passive` whether the damper must be
+/// passive (Caputo, or `theta(0) = 0`); `step` the time step, for the hint; `first_order` as
+/// in [`eb_balance`]. `traj` must hold every step.
+///
+/// # Errors
+/// [`SanityError::Balance`] or [`SanityError::Active`] at the worst sample.
+pub fn check_eb(
+    m: &EbFractionalModel,
+    traj: &Trajectory,
+    derivative: Derivative,
+    step: f64,
+    first_order: bool,
+) -> Result<Balance, SanityError> {
+    let b = eb_balance(m, traj, first_order);
+    let theta0 = traj.q.first().map_or(0.0, |q| m.hub_angle(q));
+    let passive = derivative == Derivative::Caputo || theta0 == 0.0;
+    let hint = format!(
+        "; the joint (c = {}, d = {}) may be too stiff for simulation.step = {step} s: use a smaller joint.damping, a clamped hub (model timoshenko-kv with hub.boundary = \"clamped\") for a locked joint, or a smaller step",
+        m.joint.stiffness, m.joint.damping
+    );
+    let worst = (0..b.time.len())
+        .filter(|&k| b.residual[k].abs() > b.tolerance[k])
+        .max_by(|&a, &c| {
+            (b.residual[a].abs() / b.tolerance[a])
+                .total_cmp(&(b.residual[c].abs() / b.tolerance[c]))
+        });
+    if let Some(k) = worst {
+        return Err(SanityError::Balance {
+            time: b.time[k],
+            residual: b.residual[k],
+            tolerance: b.tolerance[k],
+            scale: b.scale,
+            hint,
+        });
+    }
+    if passive {
+        if let Some(k) = (0..b.time.len()).find(|&k| -b.damper_work[k] > b.tolerance[k]) {
+            return Err(SanityError::Active {
+                time: b.time[k],
+                work: b.damper_work[k],
+                tolerance: b.tolerance[k],
+                hint,
+            });
+        }
+    }
+    Ok(b)
+}

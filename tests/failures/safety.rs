@@ -1,0 +1,261 @@
+//! Issue 15, the safety items: diverging runs refused by the energy balance (3), bounded pole
+//! time (4), `input.file` limits (6), non-finite outputs (9), and the smaller argument checks
+//! (10). Each reproduces the defect through the binary; every file lives in a temp folder.
+
+use crate::common::bin::{flexlink, run};
+use std::path::Path;
+use std::time::Duration;
+
+/// A table scenario reading `file` (written beside it in `dir`).
+fn table_scenario(dir: &Path, file: &str) -> String {
+    let p = dir.join("s.toml");
+    let text = std::fs::read_to_string(crate::common::bin::seed())
+        .unwrap()
+        .replace(
+            "kind = \"step\"",
+            &format!("kind = \"table\"\nfile = \"{file}\""),
+        )
+        .replace("amplitude = 0.1\n", "")
+        .replace("start = 0.0\n", "");
+    std::fs::write(&p, text).unwrap();
+    p.to_str().unwrap().to_owned()
+}
+
+fn check_fails(scn: &str) -> (Option<i32>, String) {
+    let out = flexlink()
+        .args(["check", scn])
+        .timeout(Duration::from_secs(30))
+        .output()
+        .unwrap();
+    (
+        out.status.code(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn huge_joint_damper_is_refused_by_the_energy_balance_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("out");
+    let d = dir.to_str().unwrap();
+    for damping in ["1e15", "1e14"] {
+        let (code, _, err) = run(&[
+            "simulate",
+            "--quiet",
+            "-o",
+            d,
+            "--set",
+            &format!("joint.damping={damping}"),
+            "--set",
+            "simulation.duration=1",
+        ]);
+        assert_eq!(code, Some(1), "{damping}: {err}");
+        assert!(
+            err.contains("energy balance") || err.contains("damper produced"),
+            "{err}"
+        );
+        assert!(err.contains("joint.damping"), "says what to change: {err}");
+        assert!(!dir.join("tip.csv").exists());
+    }
+}
+
+#[test]
+fn seed_arm_passes_the_energy_balance() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("o");
+    let (code, _, err) = run(&["simulate", "--quiet", "-o", d.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{err}");
+}
+
+#[test]
+fn input_file_fifo_is_refused_without_blocking() {
+    let tmp = tempfile::tempdir().unwrap();
+    let fifo = tmp.path().join("fifo.csv");
+    let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("mkfifo unavailable: skipped");
+        return;
+    }
+    let (code, err) = check_fails(&table_scenario(tmp.path(), "fifo.csv"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("not a regular file") && err.contains("input.file"),
+        "{err}"
+    );
+}
+
+#[test]
+fn input_file_device_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dev = tmp.path().join("zero.csv");
+    // a /dev/zero-like node made in the temp folder (needs root; skipped otherwise)
+    let made = std::process::Command::new("mknod")
+        .arg(&dev)
+        .args(["c", "1", "5"])
+        .status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("mknod not permitted: skipped");
+        return;
+    }
+    let (code, err) = check_fails(&table_scenario(tmp.path(), "zero.csv"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("not a regular file"), "{err}");
+}
+
+#[test]
+fn input_file_larger_than_64_mib_is_refused_before_reading() {
+    let tmp = tempfile::tempdir().unwrap();
+    let f = std::fs::File::create(tmp.path().join("big.csv")).unwrap();
+    f.set_len(64 * 1024 * 1024 + 1).unwrap(); // sparse
+    let (code, err) = check_fails(&table_scenario(tmp.path(), "big.csv"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("more than the limit of 67108864 bytes"),
+        "{err}"
+    );
+}
+
+#[test]
+fn input_file_contents_are_not_echoed_unless_a_short_csv_excerpt() {
+    let tmp = tempfile::tempdir().unwrap();
+    std::fs::write(
+        tmp.path().join("secret.csv"),
+        "root:$6$verysecrethash:19000:0:99999:7:::\nx\n",
+    )
+    .unwrap();
+    let (code, err) = check_fails(&table_scenario(tmp.path(), "secret.csv"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        !err.contains("verysecret") && !err.contains("root:"),
+        "{err}"
+    );
+    std::fs::write(tmp.path().join("bad.csv"), "time,val\n0,1\n").unwrap();
+    let (code, err) = check_fails(&table_scenario(tmp.path(), "bad.csv"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("found `time,val`"), "{err}");
+    let long = format!("time_s,value\n0,{}\n", "x".repeat(200));
+    std::fs::write(tmp.path().join("long.csv"), long).unwrap();
+    let (code, err) = check_fails(&table_scenario(tmp.path(), "long.csv"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("...") && !err.contains(&"x".repeat(41)),
+        "{err}"
+    );
+}
+
+#[test]
+fn duration_not_a_multiple_of_the_step_is_refused() {
+    let (code, _, err) = run(&[
+        "check",
+        "--set",
+        "simulation.duration=1",
+        "--set",
+        "simulation.step=0.6",
+        crate::common::bin::seed().to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("simulation.duration") && err.contains("simulation.step"),
+        "{err}"
+    );
+}
+
+#[test]
+fn frf_refuses_absurd_points_and_frequencies_and_clamped_hubs() {
+    for args in [
+        vec!["frf", "--points", "100000000"],
+        vec!["frf", "--from", "1e-80"],
+    ] {
+        let (code, out, err) = run(&args);
+        assert_eq!(code, Some(2), "{args:?}: {err}");
+        assert!(!out.contains("NaN"), "{out}");
+    }
+    let kv = crate::common::bin::scenario("timoshenko-kv-arm.toml");
+    let (code, _, err) = run(&["frf", kv.to_str().unwrap(), "--set", "hub.boundary=clamped"]);
+    assert_eq!(code, Some(2), "{err}");
+}
+
+#[test]
+fn modes_spin_overflow_is_not_a_result() {
+    let (code, out, err) = run(&["modes", "--spin", "1e300"]);
+    assert_ne!(code, Some(0), "{out}");
+    assert!(!out.contains("NaN"), "{out}");
+    assert!(!err.is_empty());
+}
+
+#[test]
+fn non_finite_run_is_exit_1_and_writes_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("o");
+    let kv = crate::common::bin::scenario("timoshenko-kv-arm.toml");
+    let (code, _, err) = run(&[
+        "simulate",
+        "--quiet",
+        kv.to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "--set",
+        "initial.hub_angle=1.7e308",
+        "--set",
+        "simulation.duration=0.01",
+    ]);
+    assert!(code == Some(1) || code == Some(2), "{err}");
+    assert!(!dir.join("tip.csv").exists());
+}
+
+#[test]
+fn fem_counts_beyond_its_resolution_are_a_bad_request() {
+    let (code, _, err) = run(&["modes", "--method", "fem", "--count", "400"]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("--method fem") && err.contains("123"), "{err}");
+    let (code, _, err) = run(&[
+        "modes", "--method", "fem", "--count", "123", "--format", "csv",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+}
+
+#[test]
+fn simulate_never_waits_on_poles_beyond_the_budget() {
+    // 58 s of CPU without finishing before the pole budget (issue 15 item 4)
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("o");
+    let out = flexlink()
+        .args([
+            "simulate",
+            "--quiet",
+            "-o",
+            dir.to_str().unwrap(),
+            "--set",
+            "modes.count=45",
+            "--set",
+            "joint.order=0.123456",
+            "--set",
+            "simulation.duration=0.01",
+        ])
+        .timeout(Duration::from_secs(60))
+        .output()
+        .unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(summary.contains("\"poles_computed\""), "{summary}");
+}
+
+#[test]
+fn out_of_range_number_in_set_says_out_of_range() {
+    let (code, _, err) = run(&[
+        "check",
+        "--set",
+        "joint.stiffness=1e400",
+        crate::common::bin::seed().to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("out of range") && err.contains("joint.stiffness"),
+        "{err}"
+    );
+}
