@@ -171,13 +171,13 @@ fn residual(m: &EbFractionalModel, traj: &Trajectory, stride: usize) -> (Vec<f64
 fn backward_euler_dissipation(m: &EbFractionalModel, traj: &Trajectory) -> Vec<f64> {
     let mut acc = 0.0;
     let mut out = vec![0.0; traj.time.len()];
-    for k in 1..traj.time.len() {
+    for (k, slot) in out.iter_mut().enumerate().skip(1) {
         for i in 0..m.mode_count() {
             let dv = traj.dq[k][i] - traj.dq[k - 1][i];
             let dx = traj.q[k][i] - traj.q[k - 1][i];
             acc += 0.5 * m.modal_mass * (dv * dv + m.omega[i] * m.omega[i] * dx * dx);
         }
-        out[k] = acc;
+        *slot = acc;
     }
     out
 }
@@ -243,9 +243,12 @@ pub fn check_eb(
     let b = eb_balance(m, traj, first_order);
     let theta0 = traj.q.first().map_or(0.0, |q| m.hub_angle(q));
     let passive = derivative == Derivative::Caputo || theta0 == 0.0;
+    // the stiff joint mode of a large damper: J s^2 + d s^alpha = 0, |s| = (d/J)^(1/(2-alpha))
+    let joint_mode = (m.joint.damping / m.modal_mass).powf(1.0 / (2.0 - m.joint.order));
     let hint = format!(
-        "; the joint (c = {}, d = {}) may be too stiff for simulation.step = {step} s: use a smaller joint.damping, a clamped hub (model timoshenko-kv with hub.boundary = \"clamped\") for a locked joint, or a smaller step",
-        m.joint.stiffness, m.joint.damping
+        "; the joint damper's mode |s| = (d/J)^(1/(2-alpha)) = {joint_mode:.3e} rad/s has |s| h = {:.3}, and above about 0.3 the trapezoidal convolution quadrature (not L-stable) no longer damps it: use a smaller simulation.step, simulation.method = \"gl\" (backward Euler, L-stable, first order) or a smaller joint.damping (here d = {}); with more modes, a smaller step resolves the highest one",
+        joint_mode * step,
+        m.joint.damping
     );
     let worst = (0..b.time.len())
         .filter(|&k| b.residual[k].abs() > b.tolerance[k])
