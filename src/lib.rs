@@ -80,5 +80,6 @@ pub mod poles;
 pub mod progress;
 pub mod quadrature;
 pub mod run;
+pub mod sanity;
 pub mod scenario;
 pub mod sweep;

@@ -11,5 +11,7 @@ mod fault_injection;
 mod files;
 #[path = "failures/runs.rs"]
 mod runs;
+#[path = "failures/safety.rs"]
+mod safety;
 #[path = "failures/sweeps.rs"]
 mod sweeps;
