@@ -33,6 +33,7 @@ use crate::model::eb_fractional::EbFractionalModel;
 use crate::model::pole::Pole;
 use crate::model::rotating::RotatingModel;
 use crate::model::timoshenko_kv::{LinearStateSpace, TimoshenkoKvModel};
+use crate::poles::PoleError;
 
 /// Largest commensurate state for which poles are computed: `2 m (n + 1)` states.
 pub const MAX_POLE_STATES: usize = 1600;
@@ -292,15 +293,30 @@ impl Arm {
     }
 
     /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the
-    /// arm is not LTI or they cannot be computed reliably. eb-fractional: [`eb_poles`];
-    /// timoshenko-kv: [`TimoshenkoKvModel::poles`] with [`merge_origin`].
+    /// arm is not LTI or they cannot be verified ([`Self::try_poles`] says why).
     pub fn poles(&self) -> Option<Vec<Pole>> {
+        self.try_poles().ok()
+    }
+
+    /// Closed-loop poles (upper half plane and real axis; the origin once). eb-fractional:
+    /// [`eb_try_poles`]; timoshenko-kv: [`TimoshenkoKvModel::poles`] with [`merge_origin`].
+    ///
+    /// # Errors
+    /// [`PoleError::NotLti`] for the rotating model; otherwise the pole and the check it failed.
+    pub fn try_poles(&self) -> Result<Vec<Pole>, PoleError> {
         match self {
-            Arm::EbFractional(m) => eb_poles(m),
+            Arm::EbFractional(m) => eb_try_poles(m),
             Arm::TimoshenkoKv(m) => m
                 .poles(MAX_POLE_DENOMINATOR, MAX_POLE_STATES)
-                .map(merge_origin),
-            Arm::Rotating(_) => None,
+                .map(merge_origin)
+                .ok_or_else(|| {
+                    PoleError::RootFinding(format!(
+                        "the eigenvalues of the commensurate A_r of joint.order = {} did not \
+                         converge or exceed {MAX_POLE_STATES} states",
+                        m.joint.order
+                    ))
+                }),
+            Arm::Rotating(_) => Err(PoleError::NotLti),
         }
     }
 
@@ -312,13 +328,23 @@ impl Arm {
             return None;
         }
         let joint = self.joint();
-        Some(
-            match crate::fractional::commensurate_order(joint.order, MAX_POLE_DENOMINATOR) {
+        Some(match self {
+            Arm::EbFractional(_) if joint.damping == 0.0 && joint.stiffness == 0.0 => {
+                "no joint element: the modes' own poles".to_owned()
+            }
+            Arm::EbFractional(_) if joint.order == 1.0 || joint.damping == 0.0 => {
+                "zeros of 1 + K G, alpha = 1: eigenvalues of the ODE refined by Newton".to_owned()
+            }
+            Arm::EbFractional(_) => {
+                "zeros of 1 + K G: homotopy from the free joint, Newton, argument-principle count"
+                    .to_owned()
+            }
+            _ => match crate::fractional::commensurate_order(joint.order, MAX_POLE_DENOMINATOR) {
                 _ if joint.damping == 0.0 => "no damper: eigenvalues of the ODE".to_owned(),
                 Some((k, m)) => format!("eigenvalues of A_r, alpha = {k}/{m}"),
                 None => "continuation in alpha".to_owned(),
             },
-        )
+        })
     }
 
     /// The frequency response from the motor torque, `None` where the arm is not LTI.
@@ -354,85 +380,54 @@ impl Arm {
     }
 }
 
-/// Closed-loop poles of an eb-fractional model: for a commensurate order (`alpha = k/m`,
-/// `m <= 100`, state not larger than [`MAX_POLE_STATES`]) the eigenvalues of `A_r` mapped by
-/// `s = mu^m` (MODEL.md section 2); otherwise the principal-sheet zeros of
-/// `1 + (c + d s^alpha) G(s)` found by [`crate::poles::poles`] (continuation in `alpha` from a
-/// nearby commensurate order, with the argument principle checking the count). `None` where
-/// neither applies (e.g. a free joint `c = 0` with a rigid mode for the continuation).
+/// Closed-loop poles of an eb-fractional model, `None` where they cannot be verified
+/// ([`eb_try_poles`] says why).
 pub fn eb_poles(model: &EbFractionalModel) -> Option<Vec<Pole>> {
-    if model.joint.damping == 0.0 && model.joint.order != 1.0 {
-        // without the damper the order does not matter: the arm is an ODE (alpha = 1)
-        let mut ode = model.clone();
-        ode.joint.order = 1.0;
-        return eb_poles(&ode);
-    }
-    let commensurate = model
-        .commensurate_order(MAX_POLE_DENOMINATOR)
-        .filter(|(_, m)| 2 * *m as usize * model.mode_count() <= MAX_POLE_STATES)
-        .and_then(|_| model.commensurate_state_space(MAX_POLE_DENOMINATOR));
-    let poles = match commensurate {
-        Some(ss) => ss.poles()?,
-        None => crate::poles::poles(model)
-            .ok()
-            .map(|v| v.into_iter().map(|s| Pole { s }).collect())?,
-    };
-    if model.joint.stiffness == 0.0 && model.joint.damping == 0.0 {
-        // no joint element: the poles are the modes' own, exact eigenvalues (and the
-        // characteristic function is identically 1)
-        return Some(poles);
-    }
-    let found = poles.len();
-    let refined = refine_poles(model, poles);
-    // a pole that is not a zero of the characteristic function means the eigenvalues of a
-    // badly scaled A_r are not to be trusted: report none rather than a partial list
-    (refined.len() == found).then_some(refined)
+    eb_try_poles(model).ok()
 }
 
-/// Polish each pole by Newton's method on the characteristic function
-/// `phi(s) = 1 + (c + d s^alpha) G_theta(s)` (derivative by a central difference), and drop
-/// what is not a zero of it: `|phi| > 1e-6` of its rounding scale
-/// ([`crate::poles::characteristic`]). This removes the spurious eigenvalues that a badly
-/// scaled `A_r` (extreme joint constants, e.g. `d = 1e12`) can produce. The pole at the origin
-/// of a free rigid mode is kept as it is (and dropped if the joint has a spring).
-fn refine_poles(model: &EbFractionalModel, poles: Vec<Pole>) -> Vec<Pole> {
-    use crate::poles::characteristic;
-    poles
-        .into_iter()
-        .filter_map(|p| {
-            if p.s.norm() == 0.0 {
-                // only a free rigid mode (no joint spring) has a pole at the origin
-                return (model.joint.stiffness == 0.0).then_some(p);
-            }
-            let mut s = p.s;
-            for _ in 0..8 {
-                let (f, _) = characteristic(model, s);
-                let h = 1e-7 * s.norm();
-                let df =
-                    (characteristic(model, s + h).0 - characteristic(model, s - h).0) / (2.0 * h);
-                if df.norm().is_nan() || df.norm() == 0.0 {
-                    break;
-                }
-                let step = f / df;
-                if !(step.re.is_finite() && step.im.is_finite()) {
-                    break;
-                }
-                s -= step;
-                if step.norm() <= 1e-15 * s.norm() {
-                    break;
-                }
-            }
-            let (f, scale) = characteristic(model, s);
-            let on_sheet = s.arg().abs() < std::f64::consts::PI;
-            (f.norm() <= 1e-6 * scale && on_sheet && s.im >= -1e-9 * s.norm()).then_some(Pole {
-                s: if s.im.abs() <= 1e-12 * s.norm() {
-                    Complex64::new(s.re, 0.0)
-                } else {
-                    s
-                },
+/// Closed-loop poles of an eb-fractional model (upper half plane and real axis, sorted by
+/// imaginary then real part; the origin once): the principal-sheet zeros of
+/// `phi(s) = 1 + (c + d s^alpha) G(s)` found by [`crate::poles::poles`] for any order in
+/// `(0, 1]` (homotopy from the free-joint poles, Newton's method with the analytic derivative,
+/// the count proved by the argument principle; MODEL.md sections 2 and 4), independent of how
+/// `alpha` is written as a fraction. Without the damper (`d = 0`) the order does not matter and
+/// the arm is the ODE of `alpha = 1`; without any joint element (`c = d = 0`) the poles are the
+/// modes' own, `s_i = -xi_i omega_i + i omega_i sqrt(1 - xi_i^2)`. A free joint spring (`c = 0`)
+/// leaves the rigid rotation free: a pole at `s = 0`.
+///
+/// # Errors
+/// The [`PoleError`] naming the pole and the check it failed.
+pub fn eb_try_poles(model: &EbFractionalModel) -> Result<Vec<Pole>, PoleError> {
+    if model.joint.damping == 0.0 && model.joint.order != 1.0 {
+        let mut ode = model.clone();
+        ode.joint.order = 1.0;
+        return eb_try_poles(&ode);
+    }
+    let (c, d) = (model.joint.stiffness, model.joint.damping);
+    let mut out: Vec<Pole> = if c == 0.0 && d == 0.0 {
+        model
+            .omega
+            .iter()
+            .zip(&model.damping_ratio)
+            .filter(|(w, _)| **w > 0.0)
+            .map(|(w, xi)| Pole {
+                s: Complex64::new(-xi * w, w * (1.0 - xi * xi).sqrt()),
             })
-        })
-        .collect()
+            .collect()
+    } else {
+        crate::poles::poles(model)?
+            .into_iter()
+            .map(|s| Pole { s })
+            .collect()
+    };
+    if c == 0.0 && model.omega.contains(&0.0) {
+        out.push(Pole {
+            s: Complex64::new(0.0, 0.0),
+        });
+    }
+    out.sort_by(|a, b| a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re)));
+    Ok(out)
 }
 
 /// Report the poles at the origin once: a free rigid mode is a double pole at `s = 0`, which

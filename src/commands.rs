@@ -54,7 +54,7 @@ pub enum CommandError {
     #[error(transparent)]
     Spin(#[from] RotatingError),
     /// The closed-loop poles could not be computed reliably.
-    #[error("the closed-loop poles of joint.order = {order} could not be computed reliably: they come from A_r for commensurate orders alpha = k/m (m <= 100), otherwise by continuation in alpha, which needs joint.stiffness > 0; every pole is checked against the characteristic function, and extreme joint constants (here c = {stiffness}, d = {damping}) make A_r too badly scaled")]
+    #[error("the closed-loop poles of joint.order = {order} (c = {stiffness}, d = {damping}) could not be verified: {reason}")]
     NoPoles {
         /// `joint.order`.
         order: f64,
@@ -62,6 +62,8 @@ pub enum CommandError {
         stiffness: f64,
         /// `joint.damping`.
         damping: f64,
+        /// The pole and the check it failed ([`flexlink::poles::PoleError`]).
+        reason: String,
     },
     /// A run.
     #[error(transparent)]
@@ -376,8 +378,8 @@ fn modes_spin(scn: &Scenario, spin: f64, format: ModesFormat, out: Option<&Path>
 
 /// The closed-loop poles of a scenario's arm with its joint, and how they were found.
 struct ClosedLoopPoles {
-    /// The poles, `None` where they could not be computed reliably.
-    poles: Option<Vec<Pole>>,
+    /// The poles, or why they could not be verified.
+    poles: std::result::Result<Vec<Pole>, flexlink::poles::PoleError>,
     /// How they were computed, in words.
     how: String,
 }
@@ -393,7 +395,7 @@ fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
         arm => arm.map_err(RunError::from)?,
     };
     Ok(ClosedLoopPoles {
-        poles: arm.poles(),
+        poles: arm.try_poles(),
         how: arm.pole_method().unwrap_or_default(),
     })
 }
@@ -402,12 +404,16 @@ fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
 fn modes_poles(scn: &Scenario, format: ModesFormat, out: Option<&Path>) -> Result<()> {
     let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
     let ClosedLoopPoles { poles, how } = closed_loop_poles(scn, &set)?;
-    let Some(poles) = poles else {
-        return Err(CommandError::NoPoles {
-            order: scn.joint.order,
-            stiffness: scn.joint.stiffness,
-            damping: scn.joint.damping,
-        });
+    let poles = match poles {
+        Ok(p) => p,
+        Err(e) => {
+            return Err(CommandError::NoPoles {
+                order: scn.joint.order,
+                stiffness: scn.joint.stiffness,
+                damping: scn.joint.damping,
+                reason: e.to_string(),
+            })
+        }
     };
     // Stable iff no pole on the principal sheet has Re s >= 0 (for commensurate orders this is
     // Matignon's |arg mu| > pi/(2m) on the eigenvalues of A_r).

@@ -13,6 +13,8 @@ mod modes_eb;
 mod modes_timoshenko;
 #[path = "physics/oracle.rs"]
 mod oracle;
+#[path = "physics/poles.rs"]
+mod poles;
 #[path = "physics/rotating.rs"]
 mod rotating;
 #[path = "physics/steppers.rs"]

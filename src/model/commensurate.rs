@@ -130,7 +130,8 @@ impl CommensurateStateSpace {
     }
 
     /// The physical poles `s = mu^m` for the eigenvalues on the principal sheet,
-    /// `|arg mu| < pi/m`, sorted by damped frequency, upper half plane and real axis only.
+    /// `|arg mu| < pi/m` (every eigenvalue for `m = 1`, where `s^alpha = s` has no cut and a
+    /// negative real eigenvalue is an overdamped pole), sorted by damped frequency, upper half plane and real axis only.
     /// Poles at the origin (a free rigid mode: no joint spring) come out of the eigenvalue
     /// solver as a scattered cluster of tiny `mu` (a Jordan block); they are reported once, as
     /// `s = 0`.
@@ -149,7 +150,9 @@ impl CommensurateStateSpace {
             let s = mu.powf(m);
             if s.norm() <= 1e-8 * scale {
                 origin = true;
-            } else if mu.arg().abs() < lim - 1e-12 && s.im >= -1e-9 * s.norm().max(1.0) {
+            } else if (m == 1.0 || mu.arg().abs() < lim - 1e-12)
+                && s.im >= -1e-9 * s.norm().max(1.0)
+            {
                 out.push(Pole { s });
             }
         }

@@ -23,7 +23,7 @@ mod poly;
 mod roots;
 
 pub use plant::{Eval, Plant};
-pub use roots::{all_poles, Root};
+pub use roots::{all_poles, count_zeros, Root};
 
 use num_complex::Complex64;
 
@@ -32,6 +32,9 @@ use crate::model::eb_fractional::EbFractionalModel;
 /// Why the poles cannot be found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PoleError {
+    /// The arm is not linear time-invariant (a rotating frame): it has no poles.
+    #[error("the arm is not linear time-invariant: it has no closed-loop poles")]
+    NotLti,
     /// The modal data are inconsistent or out of range.
     #[error("invalid model: {0}")]
     InvalidModel(String),
@@ -46,6 +49,25 @@ pub enum PoleError {
     NewtonFailed {
         /// The seed.
         seed: Complex64,
+    },
+    /// A zero of the characteristic function was found but fails a check.
+    #[error("the pole s = {pole} is not verified: {check}")]
+    Unverified {
+        /// The pole.
+        pole: Complex64,
+        /// The check it failed, with its numbers.
+        check: String,
+    },
+    /// The path of a pole along the homotopy `phi_t = 1 + t K G` could not be followed.
+    #[error(
+        "the pole that starts at the free-joint pole s = {seed} could not be followed past \
+         gain t = {gain} of the joint (homotopy 1 + t K G, t from 0 to 1)"
+    )]
+    TrackingFailed {
+        /// The start of the path (`t = 0`, or the small gain of a rigid pair).
+        seed: Complex64,
+        /// The gain where the step size fell below its floor.
+        gain: f64,
     },
     /// The root finder lost or duplicated a pole.
     #[error("pole finding failed: {0}")]

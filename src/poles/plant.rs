@@ -52,6 +52,9 @@ pub struct Eval {
     pub num: [Complex64; 3],
     /// Sum of the magnitudes of the terms of `psi`: the scale of its rounding error.
     pub scale: f64,
+    /// `d psi / dt` for the homotopy `K -> t K` ([`Plant::eval_gain`]): `K G` (form `phi`) or
+    /// `K (beta_j + D_j G_(j))` (form `psi_j`), `K` unscaled.
+    pub dpsi_dt: Complex64,
 }
 
 impl Plant {
@@ -153,8 +156,23 @@ impl Plant {
 
     /// Evaluate at `s` with `sa = s^alpha` on the wanted sheet and `dsa = d s^alpha / ds`.
     pub fn eval(&self, s: Complex64, sa: Complex64, dsa: Complex64, j: Option<usize>) -> Eval {
-        let k = self.c + self.d * sa;
-        let dk = self.d * dsa;
+        self.eval_gain(s, sa, dsa, j, 1.0)
+    }
+
+    /// [`Self::eval`] for the joint impedance scaled by `t`, `K_t = t (c + d s^alpha)`: the
+    /// homotopy `phi_t = 1 + t K G` from the free joint (`t = 0`, zeros the open-loop poles) to
+    /// the closed loop (`t = 1`) along which [`super::all_poles`] tracks the poles.
+    pub fn eval_gain(
+        &self,
+        s: Complex64,
+        sa: Complex64,
+        dsa: Complex64,
+        j: Option<usize>,
+        t: f64,
+    ) -> Eval {
+        let k1 = self.c + self.d * sa;
+        let k = t * k1;
+        let dk = t * self.d * dsa;
         let zero = Complex64::default();
         let (mut g, mut gt, mut dg, mut dgt) = (zero, zero, zero, zero);
         // rounding scale of G: each D_i carries an error ~u (sum of its terms' magnitudes),
@@ -180,6 +198,7 @@ impl Plant {
                 dpsi_ds: dk * g + k * dg,
                 num: [g, gt, Complex64::new(1.0, 0.0)],
                 scale: 1.0 + (k * g).norm() + k.norm() * spread,
+                dpsi_dt: k1 * g,
             },
             Some(j) => {
                 let dj = self.den(j, s);
@@ -194,6 +213,7 @@ impl Plant {
                     scale: self.den_terms(j, s) * (1.0 + k.norm() * g.norm())
                         + (k * n).norm()
                         + k.norm() * dj.norm() * spread,
+                    dpsi_dt: k1 * n,
                 }
             }
         }
@@ -202,12 +222,17 @@ impl Plant {
     /// Evaluate at `s = e^z` with `s^alpha = e^{alpha z}` (the sheet is chosen by `Im z`). The
     /// rounding scale grows by `1 + |z|` (relative error of `e^z`).
     pub fn eval_z(&self, z: Complex64, j: Option<usize>) -> (Complex64, Eval) {
+        self.eval_z_gain(z, j, 1.0)
+    }
+
+    /// [`Self::eval_z`] with the joint impedance scaled by `t` ([`Self::eval_gain`]).
+    pub fn eval_z_gain(&self, z: Complex64, j: Option<usize>, t: f64) -> (Complex64, Eval) {
         let s = z.exp();
         let mut e = if self.alpha == 1.0 {
-            self.eval(s, s, Complex64::new(1.0, 0.0), j)
+            self.eval_gain(s, s, Complex64::new(1.0, 0.0), j, t)
         } else {
             let sa = (self.alpha * z).exp();
-            self.eval(s, sa, self.alpha * sa / s, j)
+            self.eval_gain(s, sa, self.alpha * sa / s, j, t)
         };
         e.scale *= 1.0 + z.norm();
         (s, e)

@@ -12,10 +12,13 @@
 //! without cancellation.
 
 use nalgebra::DMatrix;
+#[cfg(test)]
 use num_complex::Complex64;
 
+#[cfg(test)]
 use super::plant::Plant;
 
+#[cfg(test)]
 /// Product of two polynomials (coefficients from the constant term up).
 fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; a.len() + b.len() - 1];
@@ -27,6 +30,7 @@ fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
     out
 }
 
+#[cfg(test)]
 /// Coefficients of `F(mu)` for `alpha = k/m`, constant term first, leading coefficient 1.
 pub(crate) fn characteristic_polynomial(plant: &Plant, k: usize, m: usize) -> Vec<f64> {
     let n = plant.modes();
@@ -56,6 +60,7 @@ pub(crate) fn characteristic_polynomial(plant: &Plant, k: usize, m: usize) -> Ve
     f
 }
 
+#[cfg(test)]
 /// All roots of a polynomial with real coefficients (constant term first, nonzero leading and
 /// constant coefficients), as the eigenvalues of its companion matrix after scaling `mu` by the
 /// geometric mean of the root moduli and Parlett-Reinsch balancing.
@@ -90,7 +95,7 @@ pub(crate) fn roots(coeffs: &[f64]) -> Vec<Complex64> {
 /// Parlett-Reinsch balancing by powers of two (Numerical Recipes `balanc`, LAPACK `gebal`):
 /// a diagonal similarity, so the eigenvalues are unchanged, that equalises the norms of each
 /// row and column and so reduces the rounding error of the eigenvalues.
-fn balance(a: &mut DMatrix<f64>) {
+pub(crate) fn balance(a: &mut DMatrix<f64>) {
     let n = a.nrows();
     let radix = 2.0_f64;
     for _sweep in 0..200 {

@@ -8,7 +8,7 @@
 //! give `z = m Log mu`. Each seed is refined by Newton's method on `psi` in `z`,
 //! `z <- z - psi / (s dpsi/ds)`, with the analytic derivative (see [`super::plant`]).
 //!
-//! * `alpha = 1`: the companion roots of the degree-`2N` polynomial in `s` (all of them are
+//! * `alpha = 1`: the eigenvalues of the ODE (all of them are
 //!   poles), Newton in `s`.
 //! * `alpha = k/m`, `m <= MAX_COMPANION_DENOMINATOR`: the companion roots in `mu`; those with
 //!   `|arg mu| < pi/m` (plus a margin, then filtered again after refinement) are the poles.
@@ -24,14 +24,12 @@
 use num_complex::Complex64;
 
 use super::plant::{Eval, Plant};
-use super::poly::{characteristic_polynomial, roots};
+use super::poly::balance;
 use super::PoleError;
 
-/// Largest denominator `m` of `alpha = k/m` solved with the companion matrix directly (its
-/// size is `2 m N`).
-pub(crate) const MAX_COMPANION_DENOMINATOR: u32 = 20;
-
-/// Relative residual `|psi| / scale` accepted for a refined pole.
+/// Relative residual `|psi| / scale` accepted for a refined pole (`scale` the sum of the
+/// magnitudes of the terms of `psi`, [`Eval::scale`]: an exact zero has `~1e-16`; 1e-11 leaves
+/// room for the condition of `e^z`, `(1 + |z|)`, and the sums over 400 modes).
 const RESIDUAL_TOL: f64 = 1e-11;
 
 /// A refined pole.
@@ -41,15 +39,6 @@ pub struct Root {
     pub s: Complex64,
     /// `z = ln s` on the principal sheet (`alpha < 1`), or `Log s` (`alpha = 1`).
     pub z: Complex64,
-}
-
-/// `alpha = k/m` with `m <= max_den`, lowest terms (same rule as
-/// `EbFractionalModel::commensurate_order`).
-pub(crate) fn commensurate(alpha: f64, max_den: u32) -> Option<(u32, u32)> {
-    (1..=max_den).find_map(|m| {
-        let k = (alpha * m as f64).round();
-        ((alpha * m as f64 - k).abs() < 1e-12 && k >= 1.0).then_some((k as u32, m))
-    })
 }
 
 /// Newton's method in `s` (`alpha = 1`, where `s^alpha = s` has no cut).
@@ -97,11 +86,20 @@ fn newton_z(plant: &Plant, z0: Complex64) -> Result<Complex64, PoleError> {
     Err(PoleError::NewtonFailed { seed: z0.exp() })
 }
 
+/// Verify a refined zero: `|psi(s)| <= RESIDUAL_TOL` times its rounding scale, else
+/// [`PoleError::Unverified`] naming the pole, its residual and the seed it came from.
 fn check(_plant: &Plant, s: Complex64, e: Eval, seed: Complex64) -> Result<Complex64, PoleError> {
-    if e.psi.norm() <= RESIDUAL_TOL * e.scale {
+    let residual = e.psi.norm() / e.scale;
+    if residual <= RESIDUAL_TOL {
         Ok(s)
     } else {
-        Err(PoleError::NewtonFailed { seed })
+        Err(PoleError::Unverified {
+            pole: s,
+            check: format!(
+                "its relative residual |phi| / scale = {residual:.3e} exceeds {RESIDUAL_TOL:e} \
+                 after Newton's method from s = {seed}"
+            ),
+        })
     }
 }
 
@@ -120,43 +118,66 @@ fn dedupe_check(mut zs: Vec<Complex64>) -> Result<Vec<Complex64>, PoleError> {
     Ok(zs)
 }
 
+/// The eigenvalues of the ODE of `alpha = 1`, `x = [q, q']`,
+/// `A = [[0, I], [-W2 - c u u^T, -diag(2 xi omega) - d u u^T]]` with `u_i = sqrt(beta_i)` (the
+/// sign of `b_i` is a similarity `q_i -> -q_i`), balanced (Parlett-Reinsch) and by a real Schur
+/// decomposition capped at `1000 n` iterations (nalgebra's uncapped eigenvalue routine, like
+/// the companion matrix of the degree-`2N` polynomial, can loop for 45 modes and more).
+fn ode_eigenvalues(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
+    let n = plant.modes();
+    let u: Vec<f64> = plant.beta.iter().map(|b| b.sqrt()).collect();
+    let mut a = nalgebra::DMatrix::<f64>::zeros(2 * n, 2 * n);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        a[(n + i, i)] -= plant.omega2[i];
+        a[(n + i, n + i)] -= plant.two_xi_omega[i];
+        for j in 0..n {
+            a[(n + i, j)] -= plant.c * u[i] * u[j];
+            a[(n + i, n + j)] -= plant.d * u[i] * u[j];
+        }
+    }
+    balance(&mut a);
+    let schur =
+        nalgebra::linalg::Schur::try_new(a, f64::EPSILON, 1000 * 2 * n).ok_or_else(|| {
+            PoleError::RootFinding(format!(
+                "the eigenvalues of the {}-state ODE (alpha = 1) did not converge",
+                2 * n
+            ))
+        })?;
+    Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
+
 /// All poles (both half planes) of the closed loop on the principal sheet.
 pub fn all_poles(plant: &Plant) -> Result<Vec<Root>, PoleError> {
     let alpha = plant.alpha;
     if alpha == 1.0 {
-        let f = characteristic_polynomial(plant, 1, 1);
-        if f[0] == 0.0 {
-            return Err(PoleError::PoleAtOrigin);
-        }
+        // without a joint spring the rigid rotation is free: the eigenvalue at s = 0 (below
+        // the solver's resolution, 1e-8 of the largest) is not a zero of phi; the callers
+        // report it
+        let free = plant.c == 0.0 && plant.omega2.contains(&0.0);
+        let eig = ode_eigenvalues(plant)?;
+        let top = eig.iter().fold(0.0_f64, |a, s| a.max(s.norm()));
         let mut out = Vec::new();
-        for s0 in roots(&f) {
-            // a real seed stays on the real axis (real polynomial, real Newton step)
+        for s0 in eig
+            .into_iter()
+            .filter(|s| !(free && s.norm() <= 1e-8 * top))
+        {
+            // a real seed stays on the real axis (real matrix, real Newton step)
             out.push(newton_s(plant, s0)?);
         }
         let zs = dedupe_check(out.iter().map(|s| s.ln()).collect())?;
         return Ok(zs.into_iter().map(|z| Root { s: z.exp(), z }).collect());
     }
-    let zs = if let Some((k, m)) = commensurate(alpha, MAX_COMPANION_DENOMINATOR) {
-        let f = characteristic_polynomial(plant, k as usize, m as usize);
-        if f[0] == 0.0 {
-            return Err(PoleError::PoleAtOrigin);
-        }
-        let mf = m as f64;
-        let mut zs = Vec::new();
-        for mu in roots(&f) {
-            let z0 = mf * mu.ln();
-            if z0.im.abs() < std::f64::consts::PI * 1.25 {
-                let z = newton_z(plant, z0)?;
-                if z.im.abs() < std::f64::consts::PI {
-                    zs.push(z);
-                }
-            }
-        }
-        dedupe_check(zs)?
-    } else {
-        continuation(plant)?
-    };
+    // the upper half by the homotopy (a second pass with a four times finer step if the
+    // count disagrees), the lower half by symmetry: F(conj s) = conj F(s)
     let counted = count_zeros(plant)?;
+    let mut upper = homotopy(plant, 0.3)?;
+    if 2 * upper.len() != counted {
+        upper = homotopy(plant, 0.075)?;
+    }
+    let mut zs: Vec<Complex64> = upper.iter().map(|z| z.conj()).collect();
+    zs.extend(upper);
+    let zs = dedupe_check(zs)?;
     if counted != zs.len() {
         return Err(PoleError::PoleCount {
             counted,
@@ -172,95 +193,233 @@ pub fn all_poles(plant: &Plant) -> Result<Vec<Root>, PoleError> {
         .collect())
 }
 
-/// Continuation in `alpha` from the nearest `k0/m0` with `m0 <= 12`: seeds are all roots with
-/// `|Im z| < 3 pi` there (the companion roots and their copies shifted by the period
-/// `2 pi m0 i` of `F(e^z)` at `alpha0 = k0/m0`).
-fn continuation(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
+/// Newton's method in `z` on `phi_t` (gain `t`, [`Plant::eval_z_gain`]), at most `max_iter`
+/// steps, converged when the step is below `tol` (a relative change of `s`). Returns the root
+/// and the number of steps.
+fn newton_gain(
+    plant: &Plant,
+    t: f64,
+    z0: Complex64,
+    max_iter: usize,
+    tol: f64,
+) -> Option<(Complex64, usize)> {
+    let mut z = z0;
+    for it in 0..max_iter {
+        let s = z.exp();
+        let (s, e) = plant.eval_z_gain(z, plant.nearest_mode(s), t);
+        let step = e.psi / (s * e.dpsi_ds);
+        if !(step.re.is_finite() && step.im.is_finite()) {
+            return None;
+        }
+        z -= step;
+        if step.norm() <= tol {
+            return Some((z, it + 1));
+        }
+    }
+    None
+}
+
+/// `ln omega_i` of the flexible modes (`omega_i > 0`): the free-joint frequencies the paths
+/// start from, used to bound the step of each path against the spacing of its neighbours.
+fn log_frequencies(plant: &Plant) -> Vec<f64> {
+    plant
+        .omega2
+        .iter()
+        .filter(|&&w2| w2 > 0.0)
+        .map(|w2| 0.5 * w2.ln())
+        .collect()
+}
+
+/// Largest move of a path in `z` per step at `z`: a tenth (`fraction`) of the distance of
+/// `Re z` to the nearest free-joint log-frequency other than the path's own start (so that the
+/// corrector cannot jump to a neighbouring path), at most `0.1` (a 10 % change of `s`).
+fn step_cap(logw: &[f64], own: Option<usize>, z: Complex64, fraction: f64) -> f64 {
+    let gap = logw
+        .iter()
+        .enumerate()
+        .filter(|&(i, _)| Some(i) != own)
+        .map(|(_, &l)| (z.re - l).abs())
+        .fold(f64::INFINITY, f64::min);
+    (fraction * gap).clamp(1e-6, 0.1)
+}
+
+/// Track one zero of `phi_t` from `(t0, z0)` to `t = 1` by predictor (the exact tangent
+/// `dz/dt = -(dpsi/dt) / (s dpsi/ds)`) and Newton corrector, the step in `t` adapted so that
+/// the predicted move stays under [`step_cap`] and the corrector converges in at most 6 steps
+/// and moves the point by at most a quarter of the predicted move. `Err(t)`: the step fell
+/// below `1e-12` at `t`.
+fn track(
+    plant: &Plant,
+    logw: &[f64],
+    own: Option<usize>,
+    t0: f64,
+    z0: Complex64,
+    fraction: f64,
+) -> Result<Complex64, f64> {
+    let (mut t, mut z) = (t0, z0);
+    let mut h = (1.0 - t).min(0.05);
+    let mut steps = 0usize;
+    while t < 1.0 {
+        steps += 1;
+        if steps > 100_000 || h < 1e-12 {
+            return Err(t);
+        }
+        let s = z.exp();
+        let (s, e) = plant.eval_z_gain(z, plant.nearest_mode(s), t);
+        let dzdt = -e.dpsi_dt / (s * e.dpsi_ds);
+        if !(dzdt.re.is_finite() && dzdt.im.is_finite()) {
+            return Err(t);
+        }
+        let cap = step_cap(logw, own, z, fraction);
+        let mut hh = h.min(1.0 - t);
+        if hh * dzdt.norm() > cap {
+            hh = cap / dzdt.norm();
+        }
+        let next = if hh >= 1.0 - t { 1.0 } else { t + hh };
+        let pred = z + (next - t) * dzdt;
+        let moved = ((next - t) * dzdt.norm()).max(1e-9);
+        match newton_gain(plant, next, pred, 6, 1e-12 * z.norm().max(1.0)) {
+            Some((zn, its)) if (zn - pred).norm() <= 0.25 * moved.max(1e-6) => {
+                t = next;
+                z = zn;
+                h = if its <= 3 { 2.0 * hh } else { hh };
+            }
+            _ => h = 0.5 * hh,
+        }
+    }
+    Ok(z)
+}
+
+/// The starting points of the paths (upper half of the `z` strip and the next sheet,
+/// `0 <= Im z < 2 pi`): each free-joint pole `s_i` of a flexible mode at `t = 0` (`z = Log s_i`,
+/// and `2 pi i + conj(Log s_i)` on the next sheet, which may enter the principal sheet through
+/// the cut), and for a rigid mode (`D_0 = s^2`, a double zero at `s = 0` where `z = -inf`) the
+/// zeros at a small gain `t0` of `s^2 + t0 beta_0 (c + d s^alpha)`, seeded from the two
+/// balances `s^2 = -t0 beta_0 c` and `s^{2 - alpha} = -t0 beta_0 d`. Each start is
+/// `(own mode among the flexible ones, t0, z0)`.
+fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
     use std::f64::consts::PI;
+    let mut out = Vec::new();
+    let mut flex = 0usize;
+    for i in 0..plant.modes() {
+        let w2 = plant.omega2[i];
+        if w2 > 0.0 {
+            let b = plant.two_xi_omega[i];
+            let disc = w2 - 0.25 * b * b;
+            let s = Complex64::new(-0.5 * b, disc.max(0.0).sqrt());
+            let z = s.ln();
+            out.push((Some(flex), 0.0, z));
+            out.push((Some(flex), 0.0, Complex64::new(z.re, 2.0 * PI - z.im)));
+            flex += 1;
+        }
+    }
     let alpha = plant.alpha;
-    let (mut k0, mut m0) = (1u32, 1u32);
-    for m in 1..=12u32 {
-        let k = ((alpha * m as f64).round() as u32).clamp(1, m);
-        if (k as f64 / m as f64 - alpha).abs() < (k0 as f64 / m0 as f64 - alpha).abs() {
-            (k0, m0) = (k, m);
+    for i in (0..plant.modes()).filter(|&i| plant.omega2[i] == 0.0) {
+        let beta = plant.beta[i];
+        if beta <= 0.0 {
+            continue;
         }
-    }
-    let alpha0 = k0 as f64 / m0 as f64;
-    let mut start = plant.clone();
-    start.alpha = alpha0;
-    let f = characteristic_polynomial(&start, k0 as usize, m0 as usize);
-    if f[0] == 0.0 {
-        return Err(PoleError::PoleAtOrigin);
-    }
-    let period = 2.0 * PI * m0 as f64;
-    let mut zs = Vec::new();
-    for mu in roots(&f) {
-        let z0 = m0 as f64 * mu.ln();
-        for l in -2..=2 {
-            let z = z0 + Complex64::new(0.0, period * l as f64);
-            if z.im.abs() < 3.0 * PI {
-                zs.push(z);
-            }
+        // final size of the rigid pair, from |s|^2 ~ beta (c + d |s|^alpha)
+        let r1 = (beta * plant.c.abs())
+            .sqrt()
+            .max((beta * plant.d.abs()).powf(1.0 / (2.0 - alpha)));
+        let lowest = logw.iter().fold(f64::INFINITY, |a, &l| a.min(l)).exp();
+        let r0 = 1e-3 * r1.min(lowest);
+        if !(r0 > 0.0 && r0.is_finite()) {
+            continue;
         }
-    }
-    // Seeds off the principal strip that Newton cannot refine are dropped: if one of them was
-    // needed, the argument-principle count below catches it.
-    let mut refined = Vec::new();
-    for z in zs {
-        match newton_z(&start, z) {
-            Ok(r) => refined.push(r),
-            Err(e) if z.im.abs() < 1.25 * PI => return Err(e),
-            Err(_) => {}
+        let k0 = plant.c.abs() + plant.d.abs() * r0.powf(alpha);
+        let t0 = (r0 * r0 / (beta * k0)).min(1e-2);
+        let mut seeds = Vec::new();
+        if plant.c > 0.0 {
+            let r = (t0 * beta * plant.c).sqrt().ln();
+            seeds.push(Complex64::new(r, 0.5 * PI));
+            seeds.push(Complex64::new(r, 1.5 * PI));
         }
-    }
-    let mut zs = dedupe_check(refined)?;
-    // march alpha0 -> alpha, halving the step when Newton fails or roots merge
-    let mut a = alpha0;
-    let mut h = (alpha - alpha0).signum() * 0.002_f64.min((alpha - alpha0).abs());
-    let mut stage = plant.clone();
-    while (alpha - a).abs() > 0.0 {
-        let next = if (alpha - a).abs() <= h.abs() {
-            alpha
-        } else {
-            a + h
-        };
-        stage.alpha = next;
-        let trial: Result<Vec<_>, _> = zs
-            .iter()
-            .filter_map(|&z| match newton_z(&stage, z) {
-                Err(_) if z.im.abs() > 1.5 * PI => None,
-                r => Some(r),
-            })
-            .collect();
-        match trial.and_then(dedupe_check) {
-            Ok(v) => {
-                zs = v;
-                a = next;
-                h *= 1.5;
-            }
-            Err(e) => {
-                h *= 0.5;
-                if h.abs() < 1e-9 {
-                    return Err(e);
+        if plant.d > 0.0 {
+            let r = (t0 * beta * plant.d).ln() / (2.0 - alpha);
+            for l in 0..4 {
+                let im = PI * (2 * l + 1) as f64 / (2.0 - alpha);
+                if im < 2.0 * PI {
+                    seeds.push(Complex64::new(r, im));
                 }
             }
         }
-        // drop roots that went far from the principal strip
-        zs.retain(|z| z.im.abs() < 3.0 * PI);
+        let mut found: Vec<Complex64> = Vec::new();
+        for z0 in seeds {
+            if let Some((z, _)) = newton_gain(plant, t0, z0, 60, 1e-13 * z0.norm().max(1.0)) {
+                if (0.0..2.0 * PI).contains(&z.im)
+                    && found
+                        .iter()
+                        .all(|f| (f - z).norm() > 1e-6 * z.norm().max(1.0))
+                {
+                    found.push(z);
+                }
+            }
+        }
+        out.extend(found.into_iter().map(|z| (None, t0, z)));
     }
-    zs.retain(|z| z.im.abs() < PI);
-    Ok(zs)
+    out
+}
+
+/// The zeros of `F(e^z)` with `0 < Im z < pi` (the upper half of the principal sheet) for
+/// `alpha < 1`, by tracking every start of [`starts`] along the homotopy `phi_t = 1 + t K G`,
+/// `t: 0 -> 1`, polishing at `t = 1` ([`newton_z`]), and keeping the distinct ones inside the
+/// strip. `fraction` is the step bound of [`step_cap`].
+fn homotopy(plant: &Plant, fraction: f64) -> Result<Vec<Complex64>, PoleError> {
+    use std::f64::consts::PI;
+    let logw = log_frequencies(plant);
+    let mut zs = Vec::new();
+    for (own, t0, z0) in starts(plant, &logw) {
+        match track(plant, &logw, own, t0, z0, fraction) {
+            Ok(z) => {
+                if z.im > 0.0 && z.im < PI {
+                    zs.push(newton_z(plant, z)?);
+                } else if z.im.abs() < PI + 1e-6 {
+                    // a zero within rounding of the cut cannot be placed on a sheet
+                    return Err(PoleError::Unverified {
+                        pole: z.exp(),
+                        check: "it lies on the branch cut (negative real axis) to rounding".into(),
+                    });
+                }
+            }
+            // a path that starts inside the principal strip must arrive; one from the next
+            // sheet that cannot be followed is counted by the argument principle if it mattered
+            Err(t) if z0.im < PI => {
+                return Err(PoleError::TrackingFailed {
+                    seed: z0.exp(),
+                    gain: t,
+                })
+            }
+            Err(_) => {}
+        }
+    }
+    let zs: Vec<Complex64> = zs.into_iter().filter(|z| z.im > 0.0 && z.im < PI).collect();
+    dedupe_check(zs)
 }
 
 /// Number of zeros of `F(e^z)` in the rectangle `ln eps < Re z < ln R`, `|Im z| < pi` (the
-/// keyhole domain of the cut `s` plane), by the argument principle: the change of
-/// `arg F = arg phi + sum_i arg D_i` around the boundary, each factor tracked separately with
-/// steps bisected until its argument changes by less than `pi/4`.
-pub(crate) fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
+/// keyhole domain of the cut `s` plane: the circle `|s| = R`, both banks of the cut, and the
+/// circle `|s| = eps` around the branch point), by the argument principle: the change of
+/// `arg F = arg phi + sum_i arg D_i` (times `arg s^{-alpha}` for a free joint spring, `c = 0`,
+/// where `F = s^alpha (s^{2 - alpha} P~ + d Q)` vanishes at the branch point) around the
+/// boundary.
+///
+/// Each factor is tracked separately on pieces bisected until its argument changes by less
+/// than `pi/4` over the piece *and* over both halves of it: a factor that winds once more
+/// between two samples would have to turn by `2 pi` while showing less than `pi/4` at three
+/// equally spaced points. The count is accepted only if the total is within `0.05` of an
+/// integer (the rounding of the summed arguments is ~`1e-12` per piece); otherwise the
+/// contour passes a zero too closely and the count is refused, never rounded.
+///
+/// `R` ([`Plant::outer_radius`]) is beyond which `|K G| < 1/2`, so no zero lies outside;
+/// `eps` is small enough that `F` stays within `|F(0)|/2` of its value at the origin: with a
+/// spring `F(0) = c Q(0)` and the deviations `d eps^alpha Q` and `eps^2 P~` are bounded by
+/// `eps^alpha <= 0.01 c / d` and `eps^2 <= 0.01 c / sum beta`; without one the rigid pair sits at
+/// `|s| ~ (d beta_0)^{1/(2 - alpha)}` and `eps` is a hundredth of that.
+pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
     use std::f64::consts::PI;
     let big = plant.outer_radius();
-    // |F(s) - F(0)| <= |F(0)|/2 for |s| <= eps: F(0) = c Q(0) with a rigid mode; the deviations are
-    // d eps^alpha Q and eps^2 P~ (P~ = P/s^2), bounded by taking eps small against c/d and c.
     let mut eps: f64 = 1e-6;
     if plant.d != 0.0 && plant.c != 0.0 {
         eps = eps.min((0.01 * (plant.c / plant.d).abs()).powf(1.0 / plant.alpha));
@@ -268,6 +427,14 @@ pub(crate) fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
     let beta_sum: f64 = plant.beta.iter().sum();
     if plant.c != 0.0 && beta_sum > 0.0 {
         eps = eps.min((0.01 * plant.c.abs() / beta_sum).sqrt());
+    }
+    let rigid: f64 = (0..plant.modes())
+        .filter(|&i| plant.omega2[i] == 0.0)
+        .map(|i| plant.beta[i])
+        .sum();
+    let free_spring = plant.c == 0.0 && rigid > 0.0;
+    if free_spring && plant.d != 0.0 {
+        eps = eps.min(0.01 * (plant.d.abs() * rigid).powf(1.0 / (2.0 - plant.alpha)));
     }
     let eps = eps.max(1e-300);
     let (x0, x1) = (eps.ln(), big.ln());
@@ -277,59 +444,74 @@ pub(crate) fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
         Complex64::new(x1, PI),
         Complex64::new(x0, PI),
     ];
+    let alpha = plant.alpha;
     let factors = |z: Complex64| -> Vec<Complex64> {
         let (s, e) = plant.eval_z(z, None);
         let mut v: Vec<Complex64> = (0..plant.modes()).map(|i| plant.den(i, s)).collect();
         v.push(e.psi);
+        if free_spring {
+            v.push((-alpha * z).exp());
+        }
         v
     };
     let mut total = 0.0;
     for side in 0..4 {
         let (a, b) = (corners[side], corners[(side + 1) % 4]);
         let pieces = 512;
+        let mut za = a;
+        let mut fa = factors(za);
         for p in 0..pieces {
-            let za = a + (b - a) * (p as f64 / pieces as f64);
             let zb = a + (b - a) * ((p + 1) as f64 / pieces as f64);
-            total += winding_piece(&factors, za, zb, 0)?;
+            let fb = factors(zb);
+            total += winding_piece(&factors, za, zb, &fa, &fb, 0)?;
+            (za, fa) = (zb, fb);
         }
     }
     let n = total / (2.0 * PI);
     let rounded = n.round();
     if (n - rounded).abs() > 0.05 || rounded < 0.0 {
         return Err(PoleError::RootFinding(format!(
-            "argument principle gave a non-integer count {n}"
+            "the argument principle gave a non-integer count {n} (the contour passes a zero \
+             too closely)"
         )));
     }
     Ok(rounded as usize)
 }
 
+/// The change of `arg` of each factor from `za` to `zb` (values `fa`, `fb`), summed; bisected
+/// until every factor turns by less than `pi/4` over the piece and over both its halves.
 fn winding_piece(
     factors: &dyn Fn(Complex64) -> Vec<Complex64>,
     za: Complex64,
     zb: Complex64,
+    fa: &[Complex64],
+    fb: &[Complex64],
     depth: u32,
 ) -> Result<f64, PoleError> {
-    let (fa, fb) = (factors(za), factors(zb));
+    let mid = 0.5 * (za + zb);
+    let fm = factors(mid);
+    let small = |d: f64| d.is_finite() && d.abs() < std::f64::consts::FRAC_PI_4;
     let mut sum = 0.0;
     let mut fine = true;
-    for (x, y) in fa.iter().zip(&fb) {
-        let d = (y / x).arg();
-        if !d.is_finite() || d.abs() > std::f64::consts::FRAC_PI_4 {
+    for ((x, y), w) in fa.iter().zip(fb).zip(&fm) {
+        let (d1, d2, d) = ((w / x).arg(), (y / w).arg(), (y / x).arg());
+        if !(small(d1) && small(d2) && small(d)) {
             fine = false;
             break;
         }
-        sum += d;
+        sum += d1 + d2;
     }
     if fine {
         return Ok(sum);
     }
-    if depth > 40 {
-        return Err(PoleError::RootFinding(
-            "argument principle: a zero lies on the contour".into(),
-        ));
+    if depth > 48 {
+        return Err(PoleError::RootFinding(format!(
+            "argument principle: a zero lies on the contour near s = {}",
+            mid.exp()
+        )));
     }
-    let mid = 0.5 * (za + zb);
-    Ok(winding_piece(factors, za, mid, depth + 1)? + winding_piece(factors, mid, zb, depth + 1)?)
+    Ok(winding_piece(factors, za, mid, fa, &fm, depth + 1)?
+        + winding_piece(factors, mid, zb, &fm, fb, depth + 1)?)
 }
 
 #[cfg(test)]

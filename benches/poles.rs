@@ -1,0 +1,95 @@
+//! Closed-loop poles for any joint order (issue 18): the time of `modes --poles` (mode solve
+//! and pole finder, through the library as the command calls it) with 5, 45 and 100 modes at
+//! orders that are and are not small-denominator fractions, the pole finder alone, and the
+//! cost of `simulate` (which computes the poles for `poles.csv`) at 100 random orders in
+//! `(0, 1)` against the run at `alpha = 1/2` (printed as the largest ratio; issue 18: at most
+//! 1.5). Run: `cargo bench --bench poles`.
+
+use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
+use flexlink::integrate::NoObserver;
+use flexlink::scenario::{self, Scenario, Source};
+use flexlink::{build, run};
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+fn scenario_with(sets: &[String]) -> Scenario {
+    let src = Source::read(Path::new("scenarios/seed-eb-fractional.toml")).unwrap();
+    scenario::load(&src, sets).unwrap()
+}
+
+/// What `modes --poles` computes: the mode set, the linear arm, its poles.
+fn modes_poles(scn: &Scenario) -> usize {
+    let set = build::mode_set(scn).unwrap();
+    let arm = build::linear_arm(scn, &set).unwrap();
+    arm.try_poles().unwrap().len()
+}
+
+fn bench(c: &mut Criterion) {
+    let mut g = c.benchmark_group("modes --poles");
+    g.warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for count in [5usize, 45, 100] {
+        for order in ["0.5", "0.7904", "0.123456"] {
+            let scn = scenario_with(&[
+                format!("modes.count={count}"),
+                format!("joint.order={order}"),
+                "joint.stiffness=7".into(),
+            ]);
+            g.bench_with_input(
+                BenchmarkId::new(format!("{count} modes"), order),
+                &scn,
+                |b, scn| b.iter(|| modes_poles(black_box(scn))),
+            );
+            let set = build::mode_set(&scn).unwrap();
+            let arm = build::linear_arm(&scn, &set).unwrap();
+            g.bench_with_input(
+                BenchmarkId::new(format!("poles only, {count} modes"), order),
+                &arm,
+                |b, arm| b.iter(|| arm.try_poles().unwrap().len()),
+            );
+        }
+    }
+    g.finish();
+    simulate_ratio();
+}
+
+/// `simulate` (0.2 s of the seed arm at step 1e-4, poles included) at 100 random orders in
+/// `(0, 1)`: the best of 3 wall times of each against the best of 5 at `alpha = 1/2`.
+fn simulate_ratio() {
+    let time = |order: f64, reps: usize| -> f64 {
+        let scn = scenario_with(&[
+            format!("joint.order={order}"),
+            "simulation.duration=0.2".into(),
+        ]);
+        (0..reps)
+            .map(|_| {
+                let t = Instant::now();
+                let r = run::run(&scn, &mut NoObserver).unwrap();
+                assert!(r.poles.is_some(), "alpha {order}: poles not computed");
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+    };
+    let base = time(0.5, 5);
+    // a fixed linear congruential sequence, so the orders are the same on every run
+    let mut x: u64 = 0x2545_f491_4f6c_dd1d;
+    let mut worst = (0.0, 0.0);
+    for _ in 0..100 {
+        x = x.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+        let order = ((x >> 11) as f64 / (1u64 << 53) as f64).clamp(1e-3, 0.999);
+        let r = time(order, 3) / base;
+        if r > worst.0 {
+            worst = (r, order);
+        }
+    }
+    println!(
+        "simulate at 100 random orders: alpha = 1/2 takes {:.1} ms; the slowest order, {:.6}, \
+         takes {:.2} x that",
+        base * 1e3,
+        worst.1,
+        worst.0
+    );
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

@@ -1,0 +1,191 @@
+//! The closed-loop poles of model `eb-fractional` for any joint order (issue 18; MODEL.md
+//! sections 2 and 4), checked against answers computed other ways: the residual of the
+//! characteristic function `phi(s) = 1 + (c + d s^alpha) G(s)` at every pole, the
+//! argument-principle count of its zeros on the principal sheet, continuity in `alpha`, and the
+//! eigenvalues of the exported commensurate `A_r` at every `alpha = k/m`, `m <= 10`.
+//!
+//! The default tests take the issue's hard orders; the 200-value grid with 5 and 45 modes is
+//! `#[ignore]`d (run it in release: `cargo test --release --test physics poles -- --ignored`).
+
+use flexlink::arm::Arm;
+use flexlink::build;
+use flexlink::model::eb_fractional::EbFractionalModel;
+use flexlink::poles::{self, Plant};
+use flexlink::scenario::{self, Source};
+use num_complex::Complex64;
+
+use crate::common::bin::seed;
+
+const PI: f64 = std::f64::consts::PI;
+
+/// The relative residual `|phi| / scale` every pole must reach (issue 18: 1e-10; the finder's
+/// own acceptance is 1e-11, [`poles::characteristic`] gives the rounding scale).
+const RESIDUAL: f64 = 1e-10;
+
+/// The seed scenario's eb-fractional model with `count` flexible modes, joint order `alpha`
+/// and the issue's joint constants where given.
+fn seed_model(count: usize, alpha: f64, extra: &[&str]) -> EbFractionalModel {
+    let mut sets = vec![
+        format!("modes.count={count}"),
+        format!("joint.order={alpha}"),
+    ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let scn = scenario::load(&Source::read(&seed()).unwrap(), &sets).unwrap();
+    let set = build::mode_set(&scn).unwrap();
+    match build::linear_arm(&scn, &set).unwrap() {
+        Arm::EbFractional(m) => m,
+        other => panic!("not eb-fractional: {other:?}"),
+    }
+}
+
+/// The poles of `model` with every check of the issue: found, each a zero of `phi` to
+/// [`RESIDUAL`], on the principal sheet, and as many (counting the conjugates) as the argument
+/// principle counts. Returns the upper-half-plane poles.
+fn checked_poles(model: &EbFractionalModel) -> Vec<Complex64> {
+    let alpha = model.joint.order;
+    let found = poles::poles(model).unwrap_or_else(|e| panic!("alpha {alpha}: {e}"));
+    for p in &found {
+        let (f, scale) = poles::characteristic(model, *p);
+        assert!(
+            f.norm() <= RESIDUAL * scale,
+            "alpha {alpha}: pole {p} has residual {:e}",
+            f.norm() / scale
+        );
+        assert!(
+            p.arg().abs() < PI || alpha == 1.0,
+            "alpha {alpha}: {p} off the sheet"
+        );
+    }
+    if alpha < 1.0 {
+        let counted = poles::count_zeros(&Plant::new(model).unwrap()).unwrap();
+        let real = found.iter().filter(|p| p.im == 0.0).count();
+        assert_eq!(
+            2 * found.len() - real,
+            counted,
+            "alpha {alpha}: argument principle"
+        );
+    }
+    found
+}
+
+/// Every pole of `a` has a partner in `b` within `tol |s|` and vice versa, except a pole that
+/// leaves or enters the principal sheet through the cut (`|arg s|` within `0.1` of `pi`).
+fn continuous(a: &[Complex64], b: &[Complex64], tol: f64) -> Result<(), String> {
+    for (x, y) in [(a, b), (b, a)] {
+        for p in x {
+            let near = y.iter().any(|q| (q - p).norm() <= tol * p.norm());
+            if !near && p.arg().abs() < PI - 0.1 {
+                return Err(format!("pole {p} has no partner"));
+            }
+        }
+    }
+    Ok(())
+}
+
+#[test]
+fn the_orders_of_issue_18_give_verified_poles_with_5_and_45_modes() {
+    for count in [5, 45] {
+        for alpha in [
+            0.8, 0.79, 0.7904, 0.61, 0.123456, 0.5, 0.75, 0.333, 0.9999, 1.0,
+        ] {
+            let model = seed_model(count, alpha, &["joint.stiffness=7"]);
+            let p = checked_poles(&model);
+            // the rigid pair and one per flexible mode at least (here all lightly damped)
+            assert!(p.len() > count, "alpha {alpha}, {count} modes: {}", p.len());
+        }
+    }
+}
+
+#[test]
+fn a_free_joint_spring_leaves_a_pole_at_the_origin_and_verified_others() {
+    // c = 0: the rigid rotation is free (a pole at s = 0, reported once); the others are zeros
+    // of phi as everywhere
+    let model = seed_model(5, 0.7904, &["joint.stiffness=0"]);
+    let arm = Arm::EbFractional(model.clone());
+    let all = arm.try_poles().unwrap();
+    assert_eq!(all.iter().filter(|p| p.s.norm() == 0.0).count(), 1);
+    let p = checked_poles(&model);
+    assert_eq!(p.len() + 1, all.len());
+}
+
+/// The commensurate orders `k/m`, `m <= 10`, in lowest terms.
+fn commensurate_orders() -> Vec<(u32, u32)> {
+    let gcd = |mut a: u32, mut b: u32| {
+        while b != 0 {
+            (a, b) = (b, a % b);
+        }
+        a
+    };
+    (1..=10u32)
+        .flat_map(|m| (1..=m).map(move |k| (k, m)))
+        .filter(|&(k, m)| gcd(k, m) == 1)
+        .collect()
+}
+
+#[test]
+fn at_every_commensurate_order_the_poles_are_the_eigenvalues_of_the_exported_a_r() {
+    // The eigenvalues of A_r (size 2 m N) have a rounding error ~ u ||A_r|| cond: they are
+    // compared after one Newton step on phi (the quadratic convergence makes the polished
+    // eigenvalue exact to rounding if it was within the basin), to 1e-10 relative; the raw
+    // eigenvalue must be within 1e-6 (the eigenvalue condition of the balanced companion).
+    for (k, m) in commensurate_orders() {
+        let alpha = k as f64 / m as f64;
+        let model = seed_model(5, alpha, &[]);
+        let mine = checked_poles(&model);
+        let ss = model.commensurate_state_space(10).unwrap();
+        let theirs: Vec<Complex64> = ss.poles().unwrap().iter().map(|p| p.s).collect();
+        assert_eq!(mine.len(), theirs.len(), "{k}/{m}: {mine:?} vs {theirs:?}");
+        for p in &mine {
+            let q = theirs
+                .iter()
+                .min_by(|a, b| (*a - p).norm().total_cmp(&(*b - p).norm()))
+                .unwrap();
+            assert!(
+                (q - p).norm() <= 1e-6 * p.norm(),
+                "{k}/{m}: pole {p} vs eigenvalue {q}"
+            );
+            let polished = q - newton_step(&model, *q);
+            assert!(
+                (polished - p).norm() <= 1e-10 * p.norm(),
+                "{k}/{m}: pole {p} vs polished eigenvalue {polished}"
+            );
+        }
+        // Matignon's test on A_r against the sign of the real parts of the verified poles
+        let stable = mine.iter().all(|p| p.re < 0.0);
+        assert_eq!(ss.is_stable(), Some(stable), "{k}/{m}");
+    }
+}
+
+/// `phi / phi'` at `s`, the derivative analytic ([`Plant::eval`], principal branch).
+fn newton_step(model: &EbFractionalModel, s: Complex64) -> Complex64 {
+    let plant = Plant::new(model).unwrap();
+    let a = model.joint.order;
+    let sa = s.powf(a);
+    let e = plant.eval(s, sa, a * sa / s, plant.nearest_mode(s));
+    e.psi / e.dpsi_ds
+}
+
+#[test]
+#[ignore = "heavy: 2 x 200 orders; run in release"]
+fn poles_on_a_200_order_grid_are_verified_counted_and_continuous() {
+    let mut grid: Vec<f64> = (1..=200).map(|i| i as f64 / 200.0).collect();
+    grid.extend([0.8, 0.79, 0.7904, 0.61, 0.123456, 0.999, 0.9999, 0.001]);
+    grid.sort_by(f64::total_cmp);
+    grid.dedup();
+    for count in [5, 45] {
+        for extra in [&["joint.stiffness=7"][..], &[][..]] {
+            let mut last: Option<(f64, Vec<Complex64>)> = None;
+            for &alpha in &grid {
+                let model = seed_model(count, alpha, extra);
+                let p = checked_poles(&model);
+                if let Some((a0, q)) = &last {
+                    // neighbouring orders 0.005 apart: a pole moves by |ds/dalpha| 0.005,
+                    // ~|s ln s| 0.005 <= 0.1 |s| for |s| < 1e8
+                    continuous(q, &p, 0.1)
+                        .unwrap_or_else(|e| panic!("{count} modes, {a0} -> {alpha}: {e}"));
+                }
+                last = Some((alpha, p));
+            }
+        }
+    }
+}
