@@ -1,5 +1,6 @@
-//! The characteristic polynomial in `mu = s^{1/m}` and its roots from a balanced companion
-//! matrix (MODEL.md section 4: "for alpha = k/m all of them come from the eigenvalues of the
+//! Parlett-Reinsch balancing (used for the ODE eigenvalues of `alpha = 1`) and, for the tests,
+//! polynomial roots from a balanced companion matrix; the characteristic polynomial in
+//! `mu = s^{1/m}` is no longer the pole finder (MODEL.md section 4: "for alpha = k/m all of them come from the eigenvalues of the
 //! companion linearisation in mu").
 //!
 //! Clearing the denominators of `phi = 1 + (c + d s^alpha) G(s)`:
@@ -16,9 +17,6 @@ use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 #[cfg(test)]
-use super::plant::Plant;
-
-#[cfg(test)]
 /// Product of two polynomials (coefficients from the constant term up).
 fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; a.len() + b.len() - 1];
@@ -28,36 +26,6 @@ fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
         }
     }
     out
-}
-
-#[cfg(test)]
-/// Coefficients of `F(mu)` for `alpha = k/m`, constant term first, leading coefficient 1.
-pub(crate) fn characteristic_polynomial(plant: &Plant, k: usize, m: usize) -> Vec<f64> {
-    let n = plant.modes();
-    let den = |i: usize| vec![plant.omega2[i], plant.two_xi_omega[i], 1.0];
-    let mut p = vec![1.0];
-    for i in 0..n {
-        p = mul(&p, &den(i));
-    }
-    let mut q = vec![0.0; 2 * n - 1];
-    for i in 0..n {
-        let mut t = vec![plant.beta[i]];
-        for j in (0..n).filter(|&j| j != i) {
-            t = mul(&t, &den(j));
-        }
-        for (qq, tt) in q.iter_mut().zip(&t) {
-            *qq += tt;
-        }
-    }
-    let mut f = vec![0.0; 2 * m * n + 1];
-    for (e, pe) in p.iter().enumerate() {
-        f[m * e] += pe;
-    }
-    for (e, qe) in q.iter().enumerate() {
-        f[m * e] += plant.c * qe;
-        f[m * e + k] += plant.d * qe;
-    }
-    f
 }
 
 #[cfg(test)]
