@@ -1,5 +1,6 @@
-//! The characteristic polynomial in `mu = s^{1/m}` and its roots from a balanced companion
-//! matrix (MODEL.md section 4: "for alpha = k/m all of them come from the eigenvalues of the
+//! Parlett-Reinsch balancing (used for the ODE eigenvalues of `alpha = 1`) and, for the tests,
+//! polynomial roots from a balanced companion matrix; the characteristic polynomial in
+//! `mu = s^{1/m}` is no longer the pole finder (MODEL.md section 4: "for alpha = k/m all of them come from the eigenvalues of the
 //! companion linearisation in mu").
 //!
 //! Clearing the denominators of `phi = 1 + (c + d s^alpha) G(s)`:
@@ -12,10 +13,10 @@
 //! without cancellation.
 
 use nalgebra::DMatrix;
+#[cfg(test)]
 use num_complex::Complex64;
 
-use super::plant::Plant;
-
+#[cfg(test)]
 /// Product of two polynomials (coefficients from the constant term up).
 fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
     let mut out = vec![0.0; a.len() + b.len() - 1];
@@ -27,35 +28,7 @@ fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
     out
 }
 
-/// Coefficients of `F(mu)` for `alpha = k/m`, constant term first, leading coefficient 1.
-pub(crate) fn characteristic_polynomial(plant: &Plant, k: usize, m: usize) -> Vec<f64> {
-    let n = plant.modes();
-    let den = |i: usize| vec![plant.omega2[i], plant.two_xi_omega[i], 1.0];
-    let mut p = vec![1.0];
-    for i in 0..n {
-        p = mul(&p, &den(i));
-    }
-    let mut q = vec![0.0; 2 * n - 1];
-    for i in 0..n {
-        let mut t = vec![plant.beta[i]];
-        for j in (0..n).filter(|&j| j != i) {
-            t = mul(&t, &den(j));
-        }
-        for (qq, tt) in q.iter_mut().zip(&t) {
-            *qq += tt;
-        }
-    }
-    let mut f = vec![0.0; 2 * m * n + 1];
-    for (e, pe) in p.iter().enumerate() {
-        f[m * e] += pe;
-    }
-    for (e, qe) in q.iter().enumerate() {
-        f[m * e] += plant.c * qe;
-        f[m * e + k] += plant.d * qe;
-    }
-    f
-}
-
+#[cfg(test)]
 /// All roots of a polynomial with real coefficients (constant term first, nonzero leading and
 /// constant coefficients), as the eigenvalues of its companion matrix after scaling `mu` by the
 /// geometric mean of the root moduli and Parlett-Reinsch balancing.
@@ -90,7 +63,7 @@ pub(crate) fn roots(coeffs: &[f64]) -> Vec<Complex64> {
 /// Parlett-Reinsch balancing by powers of two (Numerical Recipes `balanc`, LAPACK `gebal`):
 /// a diagonal similarity, so the eigenvalues are unchanged, that equalises the norms of each
 /// row and column and so reduces the rounding error of the eigenvalues.
-fn balance(a: &mut DMatrix<f64>) {
+pub(crate) fn balance(a: &mut DMatrix<f64>) {
     let n = a.nrows();
     let radix = 2.0_f64;
     for _sweep in 0..200 {
