@@ -54,6 +54,36 @@ impl NamedMatrix {
     }
 }
 
+/// `matrices` as a JSON object `{name: rows}` in the order of the list (SPEC.md), read back
+/// in the order written.
+mod keyed {
+    use super::NamedMatrix;
+    use serde::de::{MapAccess, Visitor};
+    use serde::{Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(m: &[NamedMatrix], s: S) -> Result<S::Ok, S::Error> {
+        s.collect_map(m.iter().map(|m| (&m.name, &m.rows)))
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<NamedMatrix>, D::Error> {
+        struct Keyed;
+        impl<'de> Visitor<'de> for Keyed {
+            type Value = Vec<NamedMatrix>;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("an object of matrices keyed by name")
+            }
+            fn visit_map<A: MapAccess<'de>>(self, mut map: A) -> Result<Self::Value, A::Error> {
+                let mut out = Vec::new();
+                while let Some((name, rows)) = map.next_entry::<String, Vec<Vec<f64>>>()? {
+                    out.push(NamedMatrix { name, rows });
+                }
+                Ok(out)
+            }
+        }
+        d.deserialize_map(Keyed)
+    }
+}
+
 /// An exported linear model.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StateSpaceExport {
@@ -67,7 +97,9 @@ pub struct StateSpaceExport {
     pub order: f64,
     /// Base order `1/m` of the commensurate state (1 for an ODE).
     pub base_order: f64,
-    /// Matrices in the order of `form`.
+    /// Matrices in the order of `form`; in JSON an object keyed by name, each a row-major
+    /// nested array (SPEC.md: `j["matrices"]["A"]`), keys in this order.
+    #[serde(with = "keyed")]
     pub matrices: Vec<NamedMatrix>,
     /// State names.
     pub states: Vec<String>,

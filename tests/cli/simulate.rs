@@ -448,11 +448,10 @@ fn timoshenko_arm_runs_exports_and_responds() {
     let (code, json, err) = run(&["statespace", s]);
     assert_eq!(code, Some(0), "{err}");
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
-    assert!(v["matrices"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .any(|m| m["name"] == "A"));
+    assert!(
+        v["matrices"]["A"].is_array(),
+        "SPEC.md: j[\"matrices\"][\"A\"]"
+    );
     let (code, frf, err) = run(&["frf", s, "--points", "20"]);
     assert_eq!(code, Some(0), "{err}");
     assert_eq!(frf.lines().count(), 21);
