@@ -9,8 +9,9 @@
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flexlink::beam::{Link, RootBoundary, Theory};
 use flexlink::fractional::HistoryMode;
-use flexlink::integrate::timoshenko_kv::{simulate, ExactPropagator, LinearMethod, LinearOptions};
+use flexlink::integrate::timoshenko_kv::{simulate, ExactPropagator};
 use flexlink::integrate::{InitialState, NoObserver};
+use flexlink::integrate::{Method, StepOptions};
 use flexlink::model::eb_fractional::{Derivative, FractionalJoint};
 use flexlink::model::input::Input;
 use flexlink::model::timoshenko_kv::TimoshenkoKvModel;
@@ -50,10 +51,10 @@ fn bench(c: &mut Criterion) {
         duration: 0.4,
     };
     let h = 1e-5;
-    let opts = LinearOptions {
+    let opts = StepOptions {
         step: h,
         duration: STEPS as f64 * h,
-        method: LinearMethod::Exact,
+        method: Method::Exact,
         history: HistoryMode::Fast,
         every: STEPS,
     };

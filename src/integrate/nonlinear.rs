@@ -30,9 +30,8 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use super::{InitialState, Method, Observer, SimulationError, StepOptions, Trajectory};
+use super::{InitialState, Observer, SimulationError, StepOptions, Trajectory};
 use crate::beam::RootBoundary;
-use crate::fractional::HistoryMode;
 use crate::input::Input;
 use crate::model::rotating::RotatingModel;
 
@@ -44,31 +43,6 @@ pub const MAX_NEWTON: usize = 30;
 
 /// Relative Newton tolerance (module docs).
 const NEWTON_TOL: f64 = 1e-12;
-
-/// The old options of the rotating steppers (step, duration, decimation), kept for the
-/// callers outside the stepper layer: the steppers take anything that converts into the one
-/// [`StepOptions`] (method [`Method::ImplicitMidpoint`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct NonlinearOptions {
-    /// Step `h`, s (`simulation.step`).
-    pub step: f64,
-    /// Duration, s; `N = round(duration / step)` steps.
-    pub duration: f64,
-    /// Keep every `every`-th step (`t = 0` and the last step always).
-    pub every: usize,
-}
-
-impl From<&NonlinearOptions> for StepOptions {
-    fn from(o: &NonlinearOptions) -> Self {
-        StepOptions {
-            step: o.step,
-            duration: o.duration,
-            method: Method::ImplicitMidpoint,
-            history: HistoryMode::Fast,
-            every: o.every,
-        }
-    }
-}
 
 impl From<&StepOptions> for StepOptions {
     fn from(o: &StepOptions) -> Self {

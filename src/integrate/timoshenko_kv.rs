@@ -26,14 +26,6 @@ use crate::model::timoshenko_kv::{scaled, LinearStateSpace, TimoshenkoKvModel};
 /// Steps between two calls of [`Observer::observe_step`] (and finiteness checks of `exact`).
 const OBSERVE_EVERY: usize = 1024;
 
-/// The steppers of this model are [`Method::Exact`] and [`Method::Trapezoidal`] of the one
-/// method enum (the old name, kept for the callers outside the stepper layer).
-pub type LinearMethod = Method;
-
-/// The options of a run: the one [`StepOptions`] (the old name, kept for the callers outside
-/// the stepper layer).
-pub type LinearOptions = StepOptions;
-
 fn validate(
     model: &TimoshenkoKvModel,
     initial: &InitialState,

@@ -6,11 +6,12 @@
 use crate::common::links::unit_link;
 use flexlink::beam::{Link, RootBoundary, Theory};
 use flexlink::build::simulate_scenario;
+use flexlink::fractional::HistoryMode;
 use flexlink::integrate::nonlinear::{
-    simulate_clamped, simulate_pinned_nonlinear, NonlinearOptions, RotatingInitial,
-    RotatingTrajectory,
+    simulate_clamped, simulate_pinned_nonlinear, RotatingInitial, RotatingTrajectory,
 };
 use flexlink::integrate::NoObserver;
+use flexlink::integrate::{Method, StepOptions};
 use flexlink::model::input::Input;
 use flexlink::model::rotating::{spinning_frequencies, RotatingModel, RotatingParameters};
 use flexlink::modes::integrals::ModalIntegrals;
@@ -153,7 +154,9 @@ fn small_motion_limit_is_the_linear_model() {
                     start: 0.0,
                 },
                 &RotatingInitial::at_rest(3),
-                &NonlinearOptions {
+                StepOptions {
+                    method: Method::ImplicitMidpoint,
+                    history: HistoryMode::Fast,
                     step: h,
                     duration,
                     every,
@@ -220,7 +223,9 @@ fn free_joint_conserves_energy_and_angular_momentum() {
                 &model,
                 &Input::None,
                 &init,
-                &NonlinearOptions {
+                StepOptions {
+                    method: Method::ImplicitMidpoint,
+                    history: HistoryMode::Fast,
                     step: h,
                     duration: steps as f64 * h,
                     every: steps / 200,
@@ -333,7 +338,9 @@ fn spin_up(
             start: 0.0,
         },
         &RotatingInitial::at_rest(modes),
-        &NonlinearOptions {
+        StepOptions {
+            method: Method::ImplicitMidpoint,
+            history: HistoryMode::Fast,
             step,
             duration,
             every: 1,
@@ -503,7 +510,9 @@ fn constant_rate_oscillation_matches_the_spinning_frequency() {
         &model,
         &hub,
         &init,
-        &NonlinearOptions {
+        StepOptions {
+            method: Method::ImplicitMidpoint,
+            history: HistoryMode::Fast,
             step: h,
             duration: 21.0 * period,
             every: 1,
@@ -556,7 +565,9 @@ fn hub_angle_step_is_the_impulse_response() {
             start: t0,
         },
         &RotatingInitial::at_rest(3),
-        &NonlinearOptions {
+        StepOptions {
+            method: Method::ImplicitMidpoint,
+            history: HistoryMode::Fast,
             step: h,
             duration: t0 + span,
             every: 1,
@@ -640,7 +651,9 @@ fn pinned_energy_balance_under_torque() {
             &model,
             &torque,
             &RotatingInitial::at_rest(3),
-            &NonlinearOptions {
+            StepOptions {
+                method: Method::ImplicitMidpoint,
+                history: HistoryMode::Fast,
                 step: h,
                 duration,
                 every: 1,
@@ -794,7 +807,9 @@ fn fe_spinning_first(elements: usize, mp: f64, jp: f64, gamma: f64) -> f64 {
 fn timing_ten_modes() {
     let set = solve_exact(&template_arm(Theory::Timoshenko), 10, 0.0).unwrap();
     let model = RotatingModel::new(&set, &params(2e7, 0.5, 5.0, 0.05, true)).unwrap();
-    let opts = NonlinearOptions {
+    let opts = StepOptions {
+        method: Method::ImplicitMidpoint,
+        history: HistoryMode::Fast,
         step: 1e-5,
         duration: 1.0,
         every: 100,
@@ -808,7 +823,7 @@ fn timing_ten_modes() {
             duration: 0.4,
         },
         &RotatingInitial::at_rest(10),
-        &opts,
+        opts,
         &mut NoObserver,
     )
     .unwrap();
@@ -829,7 +844,9 @@ fn timing_ten_modes() {
             start: 0.0,
         },
         &RotatingInitial::at_rest(10),
-        &NonlinearOptions {
+        StepOptions {
+            method: Method::ImplicitMidpoint,
+            history: HistoryMode::Fast,
             step: 3e-4,
             duration: 30.0,
             every: 100,

@@ -10,8 +10,9 @@ use crate::common::data::{matrix, read_csv_numbers};
 use crate::common::oracle;
 use flexlink::beam::{Link, RootBoundary, Theory};
 use flexlink::fractional::HistoryMode;
-use flexlink::integrate::timoshenko_kv::{simulate, LinearMethod, LinearOptions};
+use flexlink::integrate::timoshenko_kv::simulate;
 use flexlink::integrate::{InitialState, NoObserver, Trajectory};
+use flexlink::integrate::{Method, StepOptions};
 use flexlink::model::eb_fractional::{Derivative, EbFractionalModel, FractionalJoint};
 use flexlink::model::input::Input;
 use flexlink::model::timoshenko_kv::TimoshenkoKvModel;
@@ -56,13 +57,13 @@ fn model(
 fn run(
     m: &TimoshenkoKvModel,
     input: &Input,
-    method: LinearMethod,
+    method: Method,
     h: f64,
     t: f64,
     every: usize,
     init: &InitialState,
 ) -> Trajectory {
-    let opts = LinearOptions {
+    let opts = StepOptions {
         step: h,
         duration: t,
         method,
@@ -207,7 +208,7 @@ fn exact_propagator_equals_the_contour_oracle_at_any_step_for_each_theory() {
         // errors add at most linearly: N dim eps ~ 4096 * 10 * 2.2e-16 ~ 1e-11; the oracle's
         // LU solves add ~ cond eps ~ 1e-12. 1e-10 leaves a factor 10 for the exponential.
         for (h, every) in [(2f64.powi(-7), 1), (2f64.powi(-13), 64)] {
-            let traj = run(&m, &BANG, LinearMethod::Exact, h, 0.5, every, &init);
+            let traj = run(&m, &BANG, Method::Exact, h, 0.5, every, &init);
             let err = rel_error(&m, &traj, |t| oracle.bang_bang(0.5, 0.25, t));
             eprintln!("{theory:?} c = {c} h = {h:e}: exact propagator vs contour oracle {err:.2e}");
             assert!(err < 1e-10, "{theory:?} c = {c} h = {h}: {err:e}");
@@ -263,23 +264,15 @@ fn trapezoidal_at_order_one_converges_to_the_exact_propagator_at_order_two() {
     let m = model(Theory::Timoshenko, 2, KV, AIR, joint(2.0, 0.02, 1.0));
     let init = InitialState::at_rest(m.mode_count());
     let h = 2f64.powi(-11);
-    let exact = run(&m, &BANG, LinearMethod::Exact, h / 4.0, 0.5, 64, &init);
+    let exact = run(&m, &BANG, Method::Exact, h / 4.0, 0.5, 64, &init);
     let e1 = rel_diff(
         &m,
-        &run(&m, &BANG, LinearMethod::Trapezoidal, h, 0.5, 16, &init),
+        &run(&m, &BANG, Method::Trapezoidal, h, 0.5, 16, &init),
         &exact,
     );
     let e2 = rel_diff(
         &m,
-        &run(
-            &m,
-            &BANG,
-            LinearMethod::Trapezoidal,
-            h / 2.0,
-            0.5,
-            32,
-            &init,
-        ),
+        &run(&m, &BANG, Method::Trapezoidal, h / 2.0, 0.5, 32, &init),
         &exact,
     );
     let order = (e1 / e2).log2();
@@ -303,7 +296,7 @@ fn fractional_trapezoidal_with_diagonal_h_matches_the_eb_oracle_and_stepper() {
         .iter()
         .map(|&h| {
             let every = (2f64.powi(-7) / h) as usize;
-            let traj = run(&m, &input, LinearMethod::Trapezoidal, h, 1.0, every, &init);
+            let traj = run(&m, &input, Method::Trapezoidal, h, 1.0, every, &init);
             let exact = oracle::response(&eb, &input, &traj.time).unwrap();
             let err = rel_error(&m, &traj, |t| {
                 let k = traj.time.iter().position(|&x| x == t).unwrap();
@@ -337,23 +330,15 @@ fn fractional_trapezoidal_with_dense_h_has_order_two() {
     let m = model(Theory::Timoshenko, 2, KV, AIR, joint(2.0, 0.5, 0.5));
     let init = InitialState::at_rest(m.mode_count());
     let h = 2f64.powi(-10);
-    let fine = run(
-        &m,
-        &BANG,
-        LinearMethod::Trapezoidal,
-        h / 16.0,
-        0.5,
-        64,
-        &init,
-    );
+    let fine = run(&m, &BANG, Method::Trapezoidal, h / 16.0, 0.5, 64, &init);
     let e1 = rel_diff(
         &m,
-        &run(&m, &BANG, LinearMethod::Trapezoidal, h, 0.5, 4, &init),
+        &run(&m, &BANG, Method::Trapezoidal, h, 0.5, 4, &init),
         &fine,
     );
     let e2 = rel_diff(
         &m,
-        &run(&m, &BANG, LinearMethod::Trapezoidal, h / 2.0, 0.5, 8, &init),
+        &run(&m, &BANG, Method::Trapezoidal, h / 2.0, 0.5, 8, &init),
         &fine,
     );
     let order = (e1 / e2).log2();
@@ -377,10 +362,7 @@ fn energy_is_constant_undamped_and_never_increases_damped() {
     dq[0] = 0.5;
     dq[2] = 0.3;
     let init = InitialState { q, dq };
-    for (method, h) in [
-        (LinearMethod::Exact, 1e-3),
-        (LinearMethod::Trapezoidal, 1e-4),
-    ] {
+    for (method, h) in [(Method::Exact, 1e-3), (Method::Trapezoidal, 1e-4)] {
         let m = model(Theory::Timoshenko, n - 1, 0.0, 0.0, joint(2.0, 0.0, 1.0));
         let e = energies(&m, &run(&m, &Input::None, method, h, 0.5, 10, &init));
         let drift = e.iter().map(|x| (x - e[0]).abs()).fold(0.0, f64::max) / e[0];
@@ -408,10 +390,10 @@ fn energy_is_constant_undamped_and_never_increases_damped() {
 #[test]
 fn exact_needs_a_viscous_joint() {
     let m = model(Theory::Timoshenko, 2, KV, 0.0, joint(2.0, 0.5, 0.5));
-    let opts = LinearOptions {
+    let opts = StepOptions {
         step: 1e-3,
         duration: 0.01,
-        method: LinearMethod::Exact,
+        method: Method::Exact,
         history: HistoryMode::Fast,
         every: 1,
     };
