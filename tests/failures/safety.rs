@@ -259,3 +259,42 @@ fn out_of_range_number_in_set_says_out_of_range() {
         "{err}"
     );
 }
+
+/// Valid runs that start away from rest (an initial hub angle against the spring, an initial
+/// modal velocity, Riemann-Liouville from `theta(0) != 0`) pass the energy balance: the
+/// review found them refused with exit 1 when the tolerance had no floor.
+#[test]
+fn runs_from_an_initial_state_pass_the_energy_balance() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path().join("out");
+    let d = d.to_str().unwrap();
+    for sets in [
+        &["initial.hub_angle=0.1", "joint.order=0.1"][..],
+        &["initial.hub_angle=0.1", "joint.order=1.0"],
+        &["initial.hub_angle=0.1", "simulation.method=gl"],
+        &[
+            "initial.hub_angle=0.1",
+            "joint.order=0.9",
+            "simulation.derivative=riemann-liouville",
+        ],
+        &[
+            "initial.modal_velocities=[0.1,0,0,0]",
+            "input.kind=none",
+            "simulation.method=gl",
+        ],
+    ] {
+        let mut args = vec![
+            "simulate",
+            "--quiet",
+            "-o",
+            d,
+            "--set",
+            "simulation.duration=0.5",
+        ];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        let (code, _, err) = run(&args);
+        assert_eq!(code, Some(0), "{sets:?}: {err}");
+    }
+}
