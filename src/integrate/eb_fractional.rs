@@ -453,7 +453,7 @@ impl<'a> StateSpace<'a> {
             .ok_or_else(|| SimulationError::Unsupported {
                 method: Method::GlStateSpace.name(),
                 reason: format!(
-                    "it needs a commensurate order alpha = k/m with m <=                      {MAX_STATE_SPACE_DENOMINATOR}, and alpha = {alpha} is not; use                      simulation.method = \"gl\" (the same scheme on the modal equations) or                      \"trapezoidal\""
+                    "it needs a commensurate order alpha = k/m with m <= {MAX_STATE_SPACE_DENOMINATOR}, and alpha = {alpha} is not; use simulation.method = \"gl\" (the same scheme on the modal equations) or \"trapezoidal\""
                 ),
             })?;
         let m = ss.order_denominator as usize;

@@ -122,7 +122,7 @@ fn every_method_runs_and_agrees_roughly() {
     for f in &finals {
         assert!((f - finals[2]).abs() < 0.05 * finals[2].abs(), "{finals:?}");
     }
-    // gl-state-space needs a commensurate order
+    // gl-state-space needs a commensurate order: a bad scenario (exit 2), refused before running
     let out = dir.path().join("bad");
     let mut args = vec![
         "simulate",
@@ -135,7 +135,7 @@ fn every_method_runs_and_agrees_roughly() {
     ];
     args.extend(SHORT);
     let (code, _, err) = run(&args);
-    assert_eq!(code, Some(1), "{err}");
+    assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("gl-state-space"), "{err}");
     assert!(!out.exists());
 }

@@ -298,3 +298,19 @@ fn runs_from_an_initial_state_pass_the_energy_balance() {
         assert_eq!(code, Some(0), "{sets:?}: {err}");
     }
 }
+
+/// `gl-state-space` at an order that is not `k/m` with `m <= 10` is a bad scenario (exit 2,
+/// naming `simulation.method`), not a run failure: found by the review, exit 1 before.
+#[test]
+fn gl_state_space_at_a_non_commensurate_order_is_a_bad_scenario() {
+    let (code, _, err) = run(&[
+        "check",
+        crate::common::bin::seed().to_str().unwrap(),
+        "--set",
+        "simulation.method=gl-state-space",
+        "--set",
+        "joint.order=0.37",
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("simulation.method"), "{err}");
+}

@@ -130,6 +130,13 @@ fn limits(
     coordinates: usize,
 ) -> Checked<()> {
     let steps = (duration / step).round();
+    if method == MethodChoice::GlStateSpace
+        && commensurate_order(order, MAX_STATE_SPACE_DENOMINATOR).is_none()
+    {
+        return Err(ctx.err("simulation.method", format!(
+            "\"gl-state-space\" needs a commensurate order joint.order = k/m with m <= {MAX_STATE_SPACE_DENOMINATOR}, and {order} is not; use \"gl\" (the same scheme on the modal equations) or \"trapezoidal\""
+        )));
+    }
     let per_coordinate = if method == MethodChoice::GlStateSpace {
         commensurate_order(order, MAX_STATE_SPACE_DENOMINATOR).map_or(2, |(_, m)| 2 * m as usize)
     } else {
