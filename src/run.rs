@@ -87,11 +87,6 @@ pub fn poles_within(arm: &Arm, budget: std::time::Duration) -> Option<Vec<Pole>>
     }
 }
 
-// Their old homes, kept for the callers of the output layer (the model half moved to the
-// builder and the model interface).
-pub use crate::arm::{eb_poles, merge_origin, MAX_POLE_STATES};
-pub use crate::build::{eb_model, initial_state, timoshenko_model};
-
 /// What can go wrong in a run.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -110,9 +105,6 @@ pub enum RunError {
     /// The finished run fails a physical sanity check ([`crate::sanity`]).
     #[error(transparent)]
     Sanity(#[from] crate::sanity::SanityError),
-    /// The scenario asks for something this model cannot do yet.
-    #[error("{0}")]
-    Unsupported(String),
 }
 
 /// A finished run: everything the output files hold.

@@ -11,7 +11,7 @@
 //! `mu = s^{1/m}` for a commensurate order, continuation in `alpha` from a nearby commensurate
 //! order otherwise, each refined by Newton's method on the regular form of [`Plant`], and for
 //! `alpha < 1` counted by the argument principle. [`characteristic`] evaluates `phi` with the
-//! scale of its rounding error: the residual with which `run::eb_poles` polishes (and filters)
+//! scale of its rounding error: the residual with which `arm::eb_poles` polishes (and filters)
 //! the eigenvalues of `A_r`.
 //!
 //! The plant ([`Plant`], [`Eval`]) and the refined roots ([`all_poles`], [`Root`]) are public so
