@@ -316,7 +316,7 @@ fn rotating(scn: &Scenario) -> bool {
 }
 
 /// The stepper `simulation.method` resolves to for `arm`: `auto` is `trapezoidal` for
-/// eb-fractional, `exact` (`alpha = 1`) or `trapezoidal` for linear timoshenko-kv; the
+/// eb-fractional (`exact`, the step-free response, on request: [`crate::exact`]), `exact` (`alpha = 1`) or `trapezoidal` for linear timoshenko-kv; the
 /// rotating-frame model always takes the implicit midpoint rule.
 ///
 /// # Errors
@@ -332,7 +332,7 @@ pub fn method(scn: &Scenario, arm: &Arm) -> Result<Method, BuildError> {
             MethodChoice::Auto | MethodChoice::Trapezoidal => Ok(Method::Trapezoidal),
             MethodChoice::Gl => Ok(Method::Gl),
             MethodChoice::GlStateSpace => Ok(Method::GlStateSpace),
-            MethodChoice::Exact => refused,
+            MethodChoice::Exact => Ok(Method::Exact),
         },
         Arm::TimoshenkoKv(m) => match choice {
             MethodChoice::Auto if m.joint.is_viscous() => Ok(Method::Exact),
@@ -550,6 +550,9 @@ mod tests {
         // a method of another model (validation refuses it; built by hand) is a typed error
         let mut scn = scn;
         scn.simulation.method = MethodChoice::Exact;
-        assert!(matches!(simulation(&scn), Err(BuildError::Method { .. })));
+        assert_eq!(simulation(&scn).unwrap().options.method.name(), "exact");
+        let mut tk = scenario("timoshenko-kv-arm.toml", &[]);
+        tk.simulation.method = MethodChoice::Gl;
+        assert!(matches!(simulation(&tk), Err(BuildError::Method { .. })));
     }
 }

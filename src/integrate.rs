@@ -29,7 +29,7 @@ use crate::fractional::HistoryMode;
 /// |---|---|---|---|
 /// | [`Method::Gl`], [`Method::GlStateSpace`] | yes | no | no |
 /// | [`Method::Trapezoidal`] | yes (`auto`) | yes (`auto`, `alpha < 1`) | no |
-/// | [`Method::Exact`] | no | `alpha = 1` (`auto`) | no |
+/// | [`Method::Exact`] | yes, from rest ([`crate::exact`]) | `alpha = 1` (`auto`) | no |
 /// | [`Method::ImplicitMidpoint`] | no | no | yes (always) |
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
@@ -43,7 +43,8 @@ pub enum Method {
     /// weights; second order.
     Trapezoidal,
     /// `exact`: the exact discrete propagator of the linear timoshenko-kv state space
-    /// (`alpha = 1` only; [`timoshenko_kv::ExactPropagator`]).
+    /// (`alpha = 1` only; [`timoshenko_kv::ExactPropagator`]); for eb-fractional the step-free
+    /// response, static term + residues + branch cut, any `alpha` ([`crate::exact`]).
     Exact,
     /// `implicit-midpoint`: the implicit midpoint rule of the rotating-frame model
     /// ([`nonlinear`]); second order.

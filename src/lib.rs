@@ -11,7 +11,7 @@
 //! | physics parts | [`beam`], [`joint`], [`input`] | section properties and the four beam theories; the joint law `T_j = tau - c theta - d D^alpha theta` and its impedance `c + d s^alpha`; the input signals |
 //! | modes | [`modes`], [`fem`], [`quadrature`] | frequency equations, shapes, modal integrals; the independent finite-element cross-check |
 //! | models | [`model`], [`poles`] | the assembled modal system of each model (MODEL.md sections 2, 3); closed-loop poles as zeros of the characteristic function |
-//! | numerics | [`fractional`], [`integrate`] | Grunwald-Letnikov / trapezoidal weights, history convolution; the steppers |
+//! | numerics | [`fractional`], [`integrate`], [`exact`] | Grunwald-Letnikov / trapezoidal weights, history convolution; the steppers; eb-fractional's step-free exact response |
 //! | interface | [`arm`], [`build`] | the one model interface ([`arm::Arm`]: simulate, outputs, poles, transfer function, state space) and the only Scenario -> physics builder |
 //! | runs | [`run`], [`sweep`], [`metrics`] | one run of a scenario, parameter sweeps, metrics |
 //! | output | [`output`], [`plot`], [`progress`] | every column set defined once, one exporter per format, atomic files, SVG, progress as an observer |
@@ -66,6 +66,7 @@ pub mod arm;
 pub mod beam;
 pub mod build;
 pub mod control;
+pub mod exact;
 pub mod fem;
 pub mod fractional;
 pub mod input;

@@ -7,6 +7,8 @@ mod common;
 
 #[path = "physics/control.rs"]
 mod control;
+#[path = "physics/exact_method.rs"]
+mod exact_method;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/history_soe.rs"]

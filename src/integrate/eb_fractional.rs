@@ -56,6 +56,10 @@ pub fn simulate(
     observer: &mut dyn Observer,
 ) -> Result<Trajectory, SimulationError> {
     validate(model, initial, opts)?;
+    if opts.method == Method::Exact {
+        // step-free: static term + residues + branch cut at the output times
+        return crate::exact::simulate(model, input, initial, opts, observer);
+    }
     let steps = opts.steps();
     observer.observe_init(steps);
     let out = match opts.method {
@@ -65,8 +69,8 @@ pub fn simulate(
             StateSpace::new(model, initial, opts, steps).and_then(|s| s.run(input, observer))
         }
         m @ (Method::Exact | Method::ImplicitMidpoint) => Err(m.unsupported(
-            "it is not a method of model eb-fractional; use \"gl\", \"gl-state-space\" or \
-             \"trapezoidal\"",
+            "it is not a method of model eb-fractional; use \"gl\", \"gl-state-space\", \
+             \"trapezoidal\" or \"exact\"",
         )),
     };
     observer.observe_final();

@@ -333,7 +333,7 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         linear_ode,
         order.zip(joint.as_ref().ok().map(|j| j.damping)),
     );
-    Ok(Scenario {
+    let scenario = Scenario {
         version: 1,
         model,
         name,
@@ -350,7 +350,9 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         control: control?,
         reference: reference?,
         motor: motor?,
-    })
+    };
+    simulation::exact_fits(ctx, &scenario)?;
+    Ok(scenario)
 }
 
 #[cfg(test)]

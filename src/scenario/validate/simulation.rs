@@ -4,8 +4,8 @@ use super::{choice, not_for, positive, Checked, Ctx};
 use crate::fractional::{commensurate_order, MAX_STATE_SPACE_DENOMINATOR};
 use crate::scenario::raw::RawSimulation;
 use crate::scenario::{
-    Derivative, Dynamics, HistoryMode, MethodChoice, ModelKind, Simulation, MAX_STEPS,
-    MAX_STEP_STATES,
+    Derivative, Dynamics, HistoryMode, InputKind, MethodChoice, ModelKind, Scenario, Simulation,
+    MAX_STEPS, MAX_STEP_STATES,
 };
 
 /// `[simulation]`: `duration` and `step` positive (defaults 5 s, 1e-4 s), step at most the
@@ -45,7 +45,7 @@ pub(super) fn simulation(
         .iter()
         .copied()
         .filter(|(m, _)| match model {
-            ModelKind::EbFractional => *m != MethodChoice::Exact,
+            ModelKind::EbFractional => true,
             ModelKind::TimoshenkoKv => !matches!(m, MethodChoice::GlStateSpace | MethodChoice::Gl),
         })
         .collect();
@@ -153,6 +153,59 @@ fn limits(
             "{steps:.3e} steps x {states_per_step} states = {:.3e} values, more than the limit of {MAX_STEP_STATES:.0e} (about {:.0} GB of history); use a larger step, a shorter duration or fewer modes",
             steps * states_per_step as f64, steps * states_per_step as f64 * 8.0 / 1e9
         )));
+    }
+    Ok(())
+}
+
+/// `simulation.method = "exact"` (eb-fractional; MODEL.md section 4): the step-free response
+/// represents a run from rest under a piecewise-constant, piecewise-linear or sine motor torque
+/// with a joint spring (`c != 0`, else the free rigid rotation has no final value) and modal
+/// damping ratios below 1 (no open-loop pole on the branch cut). Anything else is refused here,
+/// naming `simulation.method`, with the method that covers it.
+pub(super) fn exact_fits(ctx: &Ctx, scn: &Scenario) -> Checked<()> {
+    if scn.model != ModelKind::EbFractional || scn.simulation.method != MethodChoice::Exact {
+        return Ok(());
+    }
+    let refuse = |why: String| {
+        Err(ctx.err(
+            "simulation.method",
+            format!(
+                "\"exact\" (the step-free response of eb-fractional) {why}; use \"trapezoidal\" \
+                 (or \"auto\"), which covers every case"
+            ),
+        ))
+    };
+    if scn.input.kind == InputKind::SpinUp {
+        return refuse(
+            "needs a piecewise-constant, piecewise-linear or sine input, not input.kind = \
+             \"spin-up\""
+                .into(),
+        );
+    }
+    let i = &scn.initial;
+    if i.hub_angle != 0.0
+        || i.modal_amplitudes
+            .iter()
+            .chain(&i.modal_velocities)
+            .any(|x| *x != 0.0)
+    {
+        return refuse("starts from rest only, and [initial] is not zero".into());
+    }
+    if scn.joint.stiffness == 0.0 {
+        return refuse(
+            "needs a joint spring: with joint.stiffness = 0 the rigid rotation is free and the \
+             response has no final value"
+                .into(),
+        );
+    }
+    if let Some(xi) = scn.damping_ratios().into_iter().find(|x| *x >= 1.0) {
+        return refuse(format!(
+            "needs modal damping ratios below 1 (modes.damping_ratio = {xi} puts an open-loop \
+             pole on the branch cut)"
+        ));
+    }
+    if scn.control.is_some() {
+        return refuse("is for open-loop runs ([control] steps its own closed loop)".into());
     }
     Ok(())
 }

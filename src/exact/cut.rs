@@ -1,0 +1,197 @@
+//! The branch-cut term of the exact method for `alpha < 1` (MODEL.md section 4; quadrature in
+//! the module docs of [`super`]).
+//!
+//! On the cut `s = r e^{-i pi}`, `D_i(-r) = r^2 - 2 xi_i omega_i r + omega_i^2 > 0` (`xi_i < 1`),
+//! so `G` is real and positive and only `K(-r) = c + d r^alpha e^{-i pi alpha}` is complex. With
+//! `y = 1 / (1/G + K)`:
+//! `Q_i(-r) = (b_i / J) (1/G) y / D_i(-r)`, `T(-r) = (1/G) y`. `1/G` and `(1/G)/D_i` are formed
+//! from `p_i = D_min / D_i <= 1`, `H = sum beta_i p_i`: `1/G = D_min / H`, `(1/G)/D_i = p_i / H`,
+//! so nothing overflows where `r^2` (the rigid mode's `D`) underflows or is huge.
+
+#![allow(clippy::needless_range_loop)]
+
+use super::Piece;
+use crate::poles::Plant;
+use crate::quadrature::gauss_legendre;
+use num_complex::Complex64;
+
+/// Panel width in `u = ln r`.
+const PANEL: f64 = 0.5;
+/// Tolerance of a panel (relative to the output scale).
+const PANEL_TOL: f64 = 1e-16;
+
+/// Nodes and weighted values of `∫_0^inf f_o(r) k(r) dr` for every output `o`.
+#[derive(Clone, Debug)]
+pub(super) struct Cut {
+    /// `r_k`, ascending.
+    nodes: Vec<f64>,
+    /// `w_k f_o(r_k)` (the `dr` weight included), `outputs` values per node.
+    wf: Vec<f64>,
+    outputs: usize,
+    /// `∫_0^{r_lo} f_o dr`.
+    low: Vec<f64>,
+    /// Estimated absolute error per output.
+    pub error: Vec<f64>,
+}
+
+/// `g_o(r) = r f_o(r) = -(1/pi) Im Y_o(r e^{-i pi})` for the outputs `[q_0 .. q_{n-1}, T_j]`.
+fn integrand(plant: &Plant, gain: &[f64], r: f64, out: &mut [f64]) {
+    let n = plant.modes();
+    let den = |i: usize| r * r - plant.two_xi_omega[i] * r + plant.omega2[i];
+    let dmin = (0..n).map(den).fold(f64::INFINITY, f64::min);
+    let h: f64 = (0..n).map(|i| plant.beta[i] * (dmin / den(i))).sum();
+    let k = plant.c
+        + plant.d * Complex64::from_polar(r.powf(plant.alpha), -std::f64::consts::PI * plant.alpha);
+    let y = 1.0 / (dmin / h + k);
+    let im = -y.im / std::f64::consts::PI;
+    for i in 0..n {
+        out[i] = gain[i] * (dmin / den(i)) / h * im;
+    }
+    out[n] = dmin / h * im;
+}
+
+impl Cut {
+    /// Nodes for output times up to `t_max`; `scale[o]` the magnitude of output `o`.
+    pub(super) fn new(plant: &Plant, gain: &[f64], scale: &[f64], t_max: f64) -> Cut {
+        let m = plant.modes() + 1;
+        let alpha = plant.alpha;
+        let mut g = vec![0.0; m];
+        let small = |g: &[f64], factor: f64, tol: f64| {
+            g.iter()
+                .zip(scale)
+                .all(|(v, s)| v.abs() * factor <= tol * s)
+        };
+        // lower end: the power-law tail g(r_lo)/alpha is exact to O(r_lo^alpha + r_lo t_max)
+        let mut r_lo = 1e-6 / t_max.max(1e-300);
+        loop {
+            integrand(plant, gain, r_lo, &mut g);
+            let rel = r_lo.powf(alpha) + r_lo * t_max;
+            if small(&g, rel / alpha, 1e-15) || r_lo < 1e-280 {
+                break;
+            }
+            r_lo *= 1e-2;
+        }
+        let low: Vec<f64> = g.iter().map(|v| v / alpha).collect();
+        let mut error: Vec<f64> = g
+            .iter()
+            .map(|v| v.abs() / alpha * (r_lo.powf(alpha) + r_lo * t_max))
+            .collect();
+        // upper end: g below 1e-17 of the scale for two decades running
+        let mut r_hi = (10.0 * plant.outer_radius()).max(1.0);
+        let mut quiet = 0;
+        while quiet < 2 && r_hi < 1e280 {
+            integrand(plant, gain, r_hi, &mut g);
+            quiet = if small(&g, 1.0, 1e-17) { quiet + 1 } else { 0 };
+            r_hi *= 10.0;
+        }
+        integrand(plant, gain, r_hi, &mut g);
+        for o in 0..m {
+            error[o] += g[o].abs();
+        }
+
+        let (x, w) = gauss_legendre(16);
+        let rule = |a: f64, b: f64, nodes: &mut Vec<f64>, vals: &mut Vec<f64>, sum: &mut [f64]| {
+            let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+            let mut g = vec![0.0; m];
+            sum.iter_mut().for_each(|v| *v = 0.0);
+            for (xk, wk) in x.iter().zip(&w) {
+                let u = mid + half * xk;
+                let r = u.exp();
+                integrand(plant, gain, r, &mut g);
+                // ∫ f dr = ∫ g du
+                nodes.push(r);
+                for o in 0..m {
+                    vals.push(half * wk * g[o]);
+                    sum[o] += half * wk * g[o];
+                }
+            }
+        };
+        let (u_lo, u_hi) = (r_lo.ln(), r_hi.ln());
+        let panels = ((u_hi - u_lo) / PANEL).ceil().max(1.0) as usize;
+        let width = (u_hi - u_lo) / panels as f64;
+        let mut stack: Vec<(f64, f64, u32)> = (0..panels)
+            .rev()
+            .map(|p| {
+                let a = u_lo + p as f64 * width;
+                (a, a + width, 0)
+            })
+            .collect();
+        let (mut nodes, mut wf) = (Vec::new(), Vec::new());
+        let (mut whole, mut left, mut right) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
+        let (mut scratch_n, mut scratch_v) = (Vec::new(), Vec::new());
+        while let Some((a, b, depth)) = stack.pop() {
+            let (mut pn, mut pv) = (Vec::with_capacity(16), Vec::with_capacity(16 * m));
+            rule(a, b, &mut pn, &mut pv, &mut whole);
+            let c = 0.5 * (a + b);
+            scratch_n.clear();
+            scratch_v.clear();
+            rule(a, c, &mut scratch_n, &mut scratch_v, &mut left);
+            rule(c, b, &mut scratch_n, &mut scratch_v, &mut right);
+            let diff: Vec<f64> = (0..m)
+                .map(|o| (whole[o] - left[o] - right[o]).abs())
+                .collect();
+            if small(&diff, 1.0, PANEL_TOL) || depth >= 10 {
+                for o in 0..m {
+                    error[o] += diff[o];
+                }
+                nodes.extend(pn);
+                wf.extend(pv);
+            } else {
+                stack.push((c, b, depth + 1));
+                stack.push((a, c, depth + 1));
+            }
+        }
+        Cut {
+            nodes,
+            wf,
+            outputs: m,
+            low,
+            error,
+        }
+    }
+
+    /// Number of nodes.
+    pub(super) fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Add the cut's share of the unit `piece`'s response at `t >= 0` to the values `v` and
+    /// time derivatives `d`: kernels `e^{-rt}` and `-r e^{-rt}` (step), `(1 - e^{-rt})/r` and
+    /// `e^{-rt}` (ramp), `-r U(-r) e^{-rt}` and `r^2 U(-r) e^{-rt}` (sine). The derivative of the
+    /// joint torque is not formed (its kernel `-r f` is not integrable at infinity).
+    pub(super) fn add(&self, piece: Piece, t: f64, v: &mut [f64], d: &mut [f64]) {
+        let m = self.outputs;
+        let torque = m - 1;
+        match piece {
+            Piece::Step { .. } => {
+                for o in 0..m {
+                    v[o] += self.low[o];
+                }
+            }
+            Piece::Ramp { .. } => {
+                for o in 0..m {
+                    v[o] += self.low[o] * t;
+                    d[o] += self.low[o];
+                }
+            }
+            Piece::Sine { .. } => {}
+        }
+        for (k, &r) in self.nodes.iter().enumerate() {
+            let e = (-r * t).exp();
+            let (kv, kd) = match piece {
+                Piece::Step { .. } => (e, -r * e),
+                Piece::Ramp { .. } => (-(-r * t).exp_m1() / r, e),
+                Piece::Sine { w, a, b, .. } => {
+                    let u = (a * w - b * r) / (r * r + w * w);
+                    (-r * u * e, r * r * u * e)
+                }
+            };
+            let wf = &self.wf[k * m..(k + 1) * m];
+            for o in 0..torque {
+                v[o] += wf[o] * kv;
+                d[o] += wf[o] * kd;
+            }
+            v[torque] += wf[torque] * kv;
+        }
+    }
+}
