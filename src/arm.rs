@@ -86,6 +86,24 @@ pub enum Output {
     /// Transverse tip acceleration in the inertial frame, `d^2 w(L)/dt^2`, m/s^2, from the
     /// model's equations of motion at the sample ([`Arm::simulate`]).
     TipAcceleration,
+    /// Inertial Cartesian tip coordinate along the hub's zero-angle axis, m ([`tip_xy`]).
+    TipX,
+    /// Inertial Cartesian tip coordinate normal to it, m ([`tip_xy`]).
+    TipY,
+}
+
+/// The inertial Cartesian tip position `(x, y)` of a link of length `L` whose tip is displaced
+/// by `w` normal to a line through the hub at angle `angle`:
+/// `x = L cos(angle) - w sin(angle)`, `y = L sin(angle) + w cos(angle)` (the tip at `(L, w)` in
+/// the turned frame; MODEL.md section 1). Linear models: `angle` the hub angle `theta`, `w` the
+/// tip deflection `w(L) - L theta` (relative to the hub tangent). Rotating model: `angle` the
+/// frame angle `eta`, `w = sum_i Phi_i(L) delta_i` the deflection in that frame; the axial
+/// foreshortening `u(L) = -1/2 ∫ w'^2` (second order in the deflection) is not included, so
+/// `x^2 + y^2 = L^2 + w^2` exactly. Unlike `tip_position_m` (`w(L)`, an arc length `L theta + w`
+/// for large angles) these stay within `sqrt(L^2 + w^2)` of the hub.
+pub fn tip_xy(length: f64, angle: f64, w: f64) -> (f64, f64) {
+    let (sin, cos) = angle.sin_cos();
+    (length * cos - w * sin, length * sin + w * cos)
 }
 
 /// The sensors of a run: the strain gauge's gain on each modal coordinate,
@@ -122,6 +140,10 @@ pub struct Series {
     pub root_strain: Vec<f64>,
     /// [`Output::TipAcceleration`].
     pub tip_acceleration: Vec<f64>,
+    /// [`Output::TipX`].
+    pub tip_x: Vec<f64>,
+    /// [`Output::TipY`].
+    pub tip_y: Vec<f64>,
     /// The controller's trace of a closed-loop run ([`Arm::simulate_controlled`]).
     pub control: Option<ControlTrace>,
 }
@@ -147,6 +169,8 @@ impl Series {
             Output::JointTorque => &self.modal.joint_torque,
             Output::RootStrain => &self.root_strain,
             Output::TipAcceleration => &self.tip_acceleration,
+            Output::TipX => &self.tip_x,
+            Output::TipY => &self.tip_y,
         }
     }
 
@@ -173,6 +197,8 @@ impl Series {
             tip_position: Vec::with_capacity(k),
             tip_deflection: Vec::with_capacity(k),
             tip_acceleration: Vec::with_capacity(k),
+            tip_x: Vec::with_capacity(k),
+            tip_y: Vec::with_capacity(k),
             ..Series::default()
         };
         for ((q, dq), tj) in traj.q.iter().zip(&traj.dq).zip(&traj.joint_torque) {
@@ -182,6 +208,9 @@ impl Series {
             s.hub_rate.push(theta(dq));
             s.tip_position.push(w);
             s.tip_deflection.push(w - length * th);
+            let (x, y) = tip_xy(length, th, w - length * th);
+            s.tip_x.push(x);
+            s.tip_y.push(y);
             s.tip_acceleration.push(tip(&accel(q, dq, *tj)));
         }
         s.modal = traj;
@@ -190,7 +219,13 @@ impl Series {
 
     /// The outputs of a rotating-model run; for a clamped hub the joint-torque output is the
     /// motor torque the prescribed motion needs.
-    fn rotating(rt: RotatingTrajectory, root: RootBoundary) -> Self {
+    fn rotating(rt: RotatingTrajectory, root: RootBoundary, length: f64) -> Self {
+        let (tip_x, tip_y) = rt
+            .frame_angle
+            .iter()
+            .zip(&rt.frame_tip_deflection)
+            .map(|(eta, w)| tip_xy(length, *eta, *w))
+            .unzip();
         let mut modal = rt.to_trajectory(root);
         if root == RootBoundary::Clamped {
             modal.joint_torque = rt.motor_torque;
@@ -203,6 +238,8 @@ impl Series {
             tip_deflection: rt.tip_deflection,
             root_strain: Vec::new(),
             tip_acceleration: rt.tip_acceleration,
+            tip_x,
+            tip_y,
             control: None,
         }
     }
@@ -328,7 +365,7 @@ impl Arm {
                         nonlinear::simulate_clamped(m, input, &init, opts, observer)?
                     }
                 };
-                Ok(Series::rotating(rt, m.root))
+                Ok(Series::rotating(rt, m.root, m.length))
             }
         }
     }

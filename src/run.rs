@@ -57,6 +57,8 @@ fn keep_every(s: Series, every: usize) -> Series {
         tip_deflection: pick(&s.tip_deflection, &keep),
         root_strain: pick(&s.root_strain, &keep),
         tip_acceleration: pick(&s.tip_acceleration, &keep),
+        tip_x: pick(&s.tip_x, &keep),
+        tip_y: pick(&s.tip_y, &keep),
         control: s.control.as_ref().map(|c| ControlTrace {
             reference: pick(&c.reference, &keep),
             error: pick(&c.error, &keep),
@@ -149,7 +151,10 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     let values = (sim.options.steps() as f64 + 1.0) * (2 * sim.arm.coordinates() + 6) as f64;
     // (open loop only: the balance of a closed loop needs the controller's work, not built yet)
     let open_loop = sim.control.is_none();
-    let full = open_loop && every > 1 && values * 8.0 <= CHECK_BYTES;
+    // (not for eb-fractional's step-free `exact`: its cost is the output times only)
+    let step_free = sim.options.method == crate::integrate::Method::Exact
+        && matches!(sim.arm, crate::arm::Arm::EbFractional(_));
+    let full = open_loop && every > 1 && values * 8.0 <= CHECK_BYTES && !step_free;
     if full {
         sim.options.every = 1;
     }

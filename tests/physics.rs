@@ -31,3 +31,5 @@ mod steppers;
 mod steppers_vs_oracle;
 #[path = "physics/timoshenko_linear.rs"]
 mod timoshenko_linear;
+#[path = "physics/tip_cartesian.rs"]
+mod tip_cartesian;

@@ -101,6 +101,11 @@ pub mod tip {
             ROOT_STRAIN = root_strain: "1",
             /// Transverse tip acceleration in the inertial frame.
             TIP_ACCELERATION = tip_acceleration_m_s2: "m/s^2",
+            /// Inertial Cartesian tip coordinate `L cos(theta) - w sin(theta)`
+            /// ([`crate::arm::tip_xy`]).
+            TIP_X = tip_x_m: "m",
+            /// Inertial Cartesian tip coordinate `L sin(theta) + w cos(theta)`.
+            TIP_Y = tip_y_m: "m",
         }
     }
 }
@@ -296,6 +301,8 @@ mod tests {
             joint_torque_nm: 6.0,
             root_strain: 7.0,
             tip_acceleration_m_s2: 8.0,
+            tip_x_m: 9.0,
+            tip_y_m: 10.0,
         };
         assert_eq!(r.values().len(), tip::COLUMNS.len());
         assert_eq!(r.values()[4], 4.0);
@@ -311,7 +318,9 @@ mod tests {
                 "input",
                 "joint_torque_nm",
                 "root_strain",
-                "tip_acceleration_m_s2"
+                "tip_acceleration_m_s2",
+                "tip_x_m",
+                "tip_y_m"
             ]
         );
     }

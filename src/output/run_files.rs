@@ -43,6 +43,8 @@ pub fn series_table(series: &Series) -> Table {
         joint_torque_nm: traj.joint_torque[k],
         root_strain: series.root_strain.get(k).copied().unwrap_or(f64::NAN),
         tip_acceleration_m_s2: series.tip_acceleration.get(k).copied().unwrap_or(f64::NAN),
+        tip_x_m: series.tip_x.get(k).copied().unwrap_or(f64::NAN),
+        tip_y_m: series.tip_y.get(k).copied().unwrap_or(f64::NAN),
     }))
 }
 

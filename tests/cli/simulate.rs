@@ -32,7 +32,9 @@ fn simulate_writes_every_file_with_the_spec_columns() {
             "input",
             "joint_torque_nm",
             "root_strain",
-            "tip_acceleration_m_s2"
+            "tip_acceleration_m_s2",
+            "tip_x_m",
+            "tip_y_m"
         ]
     );
     // 500 steps kept every 10: t = 0, 0.01, ..., 0.5
