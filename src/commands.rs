@@ -615,6 +615,9 @@ fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: boo
     progress.finish();
     result.write(&dir, plot)?;
     if !quiet {
+        for w in &result.warnings {
+            eprintln!("warning: {w}");
+        }
         eprintln!(
             "{}: {} steps of {} s with method {} in {:.3} s; wrote {}",
             scn.name,

@@ -132,6 +132,8 @@ pub struct RunResult {
     pub steps: usize,
     /// Wall time of the whole run, s.
     pub wall_s: f64,
+    /// Warnings on the validity of the result (`summary.json` `warnings`, stderr).
+    pub warnings: Vec<String>,
 }
 
 /// Run a scenario. `observer` sees the stepping (progress). The builder makes the model
@@ -152,8 +154,8 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     // (open loop only: the balance of a closed loop needs the controller's work, not built yet)
     let open_loop = sim.control.is_none();
     // (not for eb-fractional's step-free `exact`: its cost is the output times only)
-    let step_free = sim.options.method == crate::integrate::Method::Exact
-        && matches!(sim.arm, crate::arm::Arm::EbFractional(_));
+    let step_free =
+        sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_));
     let full = open_loop && every > 1 && values * 8.0 <= CHECK_BYTES && !step_free;
     if full {
         sim.options.every = 1;
@@ -173,6 +175,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     } else {
         series
     };
+    let warnings = validity_warnings(&sim.arm, &series);
     let tip = series_table(&series);
     let modal = modal_table(&series.modal);
     sanity::finite_table(&tip, "tip.csv")?;
@@ -205,5 +208,29 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         metrics,
         steps: series.steps(),
         wall_s: started.elapsed().as_secs_f64(),
+        warnings,
     })
+}
+
+/// The rotating-frame model's validity check: its largest tip deflection against
+/// [`crate::model::rotating::VALID_DEFLECTION`] of the length.
+fn validity_warnings(arm: &Arm, series: &Series) -> Vec<String> {
+    let Arm::Rotating(m) = arm else {
+        return Vec::new();
+    };
+    let (k, w) = series
+        .tip_deflection
+        .iter()
+        .enumerate()
+        .fold(
+            (0, 0.0f64),
+            |(k, w), (j, v)| if v.abs() > w { (j, v.abs()) } else { (k, w) },
+        );
+    crate::model::rotating::validity_warning(
+        w,
+        series.time().get(k).copied().unwrap_or(0.0),
+        m.length,
+    )
+    .into_iter()
+    .collect()
 }

@@ -8,6 +8,8 @@ mod common;
 mod contract;
 #[path = "cli/control.rs"]
 mod control;
+#[path = "cli/fidelity.rs"]
+mod fidelity;
 #[path = "cli/golden.rs"]
 mod golden;
 #[path = "cli/layers.rs"]

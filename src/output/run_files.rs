@@ -125,6 +125,7 @@ impl RunResult {
             "modal_mass_kg_m2": self.modes.modal_mass,
             "poles_computed": self.poles.is_some(),
             "metrics": metrics,
+            "warnings": self.warnings,
         })
     }
 
