@@ -378,6 +378,28 @@ pub fn spinning_frequencies(
         .collect())
 }
 
+/// Largest tip deflection, as a fraction of the link length, for which the rotating-frame
+/// model is trusted: it keeps terms to second order in the deflection (the foreshortening
+/// `u = -1/2 ∫ w'^2`, the geometric stiffening), so the neglected terms are of relative size
+/// `(w/L)^2`, 1 % at this limit (issue 17 item 7).
+pub const VALID_DEFLECTION: f64 = 0.1;
+
+/// The validity warning of a rotating-frame run whose largest `|tip deflection|` is
+/// `deflection` at `time` on a link of `length`, `None` within [`VALID_DEFLECTION`].
+pub fn validity_warning(deflection: f64, time: f64, length: f64) -> Option<String> {
+    (deflection.abs() > VALID_DEFLECTION * length).then(|| {
+        format!(
+            "the tip deflection reaches {:.3} m = {:.0} % of the link length {length} m (at t = {time} s): \
+             the rotating-frame model keeps terms to second order in the deflection and is not \
+             valid beyond about {:.0} % of the length; reduce the input, or add joint or modal \
+             damping",
+            deflection.abs(),
+            100.0 * deflection.abs() / length,
+            100.0 * VALID_DEFLECTION
+        )
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -434,26 +456,4 @@ mod tests {
         let spin = spinning_eigenvalues(&set, 1.0, true);
         assert!(matches!(spin, Err(RotatingError::Modes(_))));
     }
-}
-
-/// Largest tip deflection, as a fraction of the link length, for which the rotating-frame
-/// model is trusted: it keeps terms to second order in the deflection (the foreshortening
-/// `u = -1/2 ∫ w'^2`, the geometric stiffening), so the neglected terms are of relative size
-/// `(w/L)^2`, 1 % at this limit (issue 17 item 7).
-pub const VALID_DEFLECTION: f64 = 0.1;
-
-/// The validity warning of a rotating-frame run whose largest `|tip deflection|` is
-/// `deflection` at `time` on a link of `length`, `None` within [`VALID_DEFLECTION`].
-pub fn validity_warning(deflection: f64, time: f64, length: f64) -> Option<String> {
-    (deflection.abs() > VALID_DEFLECTION * length).then(|| {
-        format!(
-            "the tip deflection reaches {:.3} m = {:.0} % of the link length {length} m (at t = {time} s): \
-             the rotating-frame model keeps terms to second order in the deflection and is not \
-             valid beyond about {:.0} % of the length; reduce the input, or add joint or modal \
-             damping",
-            deflection.abs(),
-            100.0 * deflection.abs() / length,
-            100.0 * VALID_DEFLECTION
-        )
-    })
 }
