@@ -27,6 +27,9 @@ pub(super) struct Cut {
     nodes: Vec<f64>,
     /// `w_k f_o(r_k)` (the `dr` weight included), `outputs` values per node.
     wf: Vec<f64>,
+    /// `w_k (1/pi) Re Y_o(-r_k)` (for the torque `Re (Y_T - 1)`), the same layout: the real
+    /// part that a complex input transform `U(-r)` brings in ([`Cut::add_fractional`]).
+    wre: Vec<f64>,
     outputs: usize,
     /// `∫_0^{r_lo} f_o dr`.
     low: Vec<f64>,
@@ -34,8 +37,9 @@ pub(super) struct Cut {
     pub error: Vec<f64>,
 }
 
-/// `g_o(r) = r f_o(r) = -(1/pi) Im Y_o(r e^{-i pi})` for the outputs `[q_0 .. q_{n-1}, T_j]`.
-fn integrand(plant: &Plant, gain: &[f64], r: f64, out: &mut [f64]) {
+/// `g_o(r) = r f_o(r) = -(1/pi) Im Y_o(r e^{-i pi})` for the outputs `[q_0 .. q_{n-1}, T_j]`,
+/// and in `re` (if given) `(1/pi) Re Y_o` (`Re (Y_T - 1)` for the torque).
+fn integrand_re(plant: &Plant, gain: &[f64], r: f64, out: &mut [f64], re: Option<&mut [f64]>) {
     let n = plant.modes();
     let den = |i: usize| r * r - plant.two_xi_omega[i] * r + plant.omega2[i];
     let dmin = (0..n).map(den).fold(f64::INFINITY, f64::min);
@@ -48,11 +52,30 @@ fn integrand(plant: &Plant, gain: &[f64], r: f64, out: &mut [f64]) {
         out[i] = gain[i] * (dmin / den(i)) / h * im;
     }
     out[n] = dmin / h * im;
+    if let Some(re) = re {
+        let rp = y.re / std::f64::consts::PI;
+        for i in 0..n {
+            re[i] = gain[i] * (dmin / den(i)) / h * rp;
+        }
+        // Y_T - 1 = (1/G) y - 1 = -K y
+        re[n] = -(k * y).re / std::f64::consts::PI;
+    }
+}
+
+fn integrand(plant: &Plant, gain: &[f64], r: f64, out: &mut [f64]) {
+    integrand_re(plant, gain, r, out, None);
 }
 
 impl Cut {
     /// Nodes for output times up to `t_max`; `scale[o]` the magnitude of output `o`.
-    pub(super) fn new(plant: &Plant, gain: &[f64], scale: &[f64], t_max: f64) -> Cut {
+    /// With `r_min_hi`, the nodes reach at least that far (inputs whose transform decays slowly).
+    pub(super) fn new(
+        plant: &Plant,
+        gain: &[f64],
+        scale: &[f64],
+        t_max: f64,
+        r_min_hi: f64,
+    ) -> Cut {
         let m = plant.modes() + 1;
         let alpha = plant.alpha;
         let mut g = vec![0.0; m];
@@ -88,20 +111,27 @@ impl Cut {
         for o in 0..m {
             error[o] += g[o].abs();
         }
+        r_hi = r_hi.max(r_min_hi);
 
         let (x, w) = gauss_legendre(16);
-        let rule = |a: f64, b: f64, nodes: &mut Vec<f64>, vals: &mut Vec<f64>, sum: &mut [f64]| {
+        let rule = |a: f64,
+                    b: f64,
+                    nodes: &mut Vec<f64>,
+                    vals: &mut Vec<f64>,
+                    res: &mut Vec<f64>,
+                    sum: &mut [f64]| {
             let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-            let mut g = vec![0.0; m];
+            let (mut g, mut gr) = (vec![0.0; m], vec![0.0; m]);
             sum.iter_mut().for_each(|v| *v = 0.0);
             for (xk, wk) in x.iter().zip(&w) {
                 let u = mid + half * xk;
                 let r = u.exp();
-                integrand(plant, gain, r, &mut g);
+                integrand_re(plant, gain, r, &mut g, Some(&mut gr));
                 // ∫ f dr = ∫ g du
                 nodes.push(r);
                 for o in 0..m {
                     vals.push(half * wk * g[o]);
+                    res.push(half * wk * gr[o]);
                     sum[o] += half * wk * g[o];
                 }
             }
@@ -116,17 +146,36 @@ impl Cut {
                 (a, a + width, 0)
             })
             .collect();
-        let (mut nodes, mut wf) = (Vec::new(), Vec::new());
+        let (mut nodes, mut wf, mut wre) = (Vec::new(), Vec::new(), Vec::new());
         let (mut whole, mut left, mut right) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
-        let (mut scratch_n, mut scratch_v) = (Vec::new(), Vec::new());
+        let (mut scratch_n, mut scratch_v, mut scratch_r) = (Vec::new(), Vec::new(), Vec::new());
         while let Some((a, b, depth)) = stack.pop() {
-            let (mut pn, mut pv) = (Vec::with_capacity(16), Vec::with_capacity(16 * m));
-            rule(a, b, &mut pn, &mut pv, &mut whole);
+            let (mut pn, mut pv, mut pr) = (
+                Vec::with_capacity(16),
+                Vec::with_capacity(16 * m),
+                Vec::with_capacity(16 * m),
+            );
+            rule(a, b, &mut pn, &mut pv, &mut pr, &mut whole);
             let c = 0.5 * (a + b);
             scratch_n.clear();
             scratch_v.clear();
-            rule(a, c, &mut scratch_n, &mut scratch_v, &mut left);
-            rule(c, b, &mut scratch_n, &mut scratch_v, &mut right);
+            scratch_r.clear();
+            rule(
+                a,
+                c,
+                &mut scratch_n,
+                &mut scratch_v,
+                &mut scratch_r,
+                &mut left,
+            );
+            rule(
+                c,
+                b,
+                &mut scratch_n,
+                &mut scratch_v,
+                &mut scratch_r,
+                &mut right,
+            );
             let diff: Vec<f64> = (0..m)
                 .map(|o| (whole[o] - left[o] - right[o]).abs())
                 .collect();
@@ -136,6 +185,7 @@ impl Cut {
                 }
                 nodes.extend(pn);
                 wf.extend(pv);
+                wre.extend(pr);
             } else {
                 stack.push((c, b, depth + 1));
                 stack.push((a, c, depth + 1));
@@ -144,9 +194,39 @@ impl Cut {
         Cut {
             nodes,
             wf,
+            wre,
             outputs: m,
             low,
             error,
+        }
+    }
+
+    /// Add the cut's share of the response to an input of transform `U(s) = s^(alpha - 1)`
+    /// (the Riemann-Liouville term `t^-alpha / Gamma(1 - alpha)`) at `t > 0`:
+    /// `(1/pi) ∫ e^{-rt} Im[Y(-r) U(-r)] dr`, `U(-r) = r^(alpha-1) e^{-i pi (alpha-1)}`, and its
+    /// time derivative (kernel `-r`); for the torque `Y_T - 1` (the caller adds the input itself).
+    pub(super) fn add_fractional(&self, alpha: f64, t: f64, v: &mut [f64], d: &mut [f64]) {
+        let m = self.outputs;
+        let torque = m - 1;
+        let (su, cu) = (std::f64::consts::PI * (alpha - 1.0)).sin_cos();
+        for (k, &r) in self.nodes.iter().enumerate() {
+            let e = (-r * t).exp();
+            if e == 0.0 {
+                break;
+            }
+            let mag = r.powf(alpha - 1.0);
+            // U = mag (cos - i sin)(pi (alpha - 1));  Im(Y U) = Im Y Re U + Re Y Im U
+            let (re_u, im_u) = (mag * cu, -mag * su);
+            let wf = &self.wf[k * m..(k + 1) * m];
+            let wr = &self.wre[k * m..(k + 1) * m];
+            // wf = -(1/pi) Im Y w, wr = (1/pi) Re Y w; ∫ ... dr = ∫ ... r du
+            for o in 0..m {
+                let val = r * e * (-wf[o] * re_u + wr[o] * im_u);
+                v[o] += val;
+                if o != torque {
+                    d[o] += -r * val;
+                }
+            }
         }
     }
 

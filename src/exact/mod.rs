@@ -216,6 +216,20 @@ impl ExactResponse {
     /// [`ExactError::Poles`] if the poles cannot be found, [`ExactError::FreeRotation`] for
     /// `c = 0` with a rigid mode, [`ExactError::SelfCheck`] if the response at `t = 0+` is off.
     pub fn new(model: &EbFractionalModel, t_max: f64) -> Result<Self, ExactError> {
+        Self::reaching(model, t_max, 0.0)
+    }
+
+    /// [`Self::new`] with branch-cut nodes up to at least `r_min_hi` (for
+    /// [`Self::fractional_forcing`] at times down to `60 / r_min_hi`, where `e^{-rt}` has
+    /// fallen below `e^-60`).
+    ///
+    /// # Errors
+    /// As [`Self::new`].
+    pub fn reaching(
+        model: &EbFractionalModel,
+        t_max: f64,
+        r_min_hi: f64,
+    ) -> Result<Self, ExactError> {
         let plant = Plant::new(model)?;
         let n = plant.modes();
         let gain: Vec<f64> = model
@@ -267,7 +281,8 @@ impl ExactResponse {
             }
         }
         scale[n] = scale[n].max(1.0);
-        let cut = (plant.alpha < 1.0).then(|| cut::Cut::new(&plant, &gain, &scale, t_max));
+        let cut =
+            (plant.alpha < 1.0).then(|| cut::Cut::new(&plant, &gain, &scale, t_max, r_min_hi));
         let response = ExactResponse {
             poles: terms,
             static_term,
@@ -307,6 +322,30 @@ impl ExactResponse {
         self.cut
             .as_ref()
             .map_or(vec![0.0; self.static_term.len()], |c| c.error.clone())
+    }
+
+    /// The response of the modal coordinates (values and rates) and of the joint torque less
+    /// its direct feedthrough to the input `t^-alpha / Gamma(1 - alpha)` (transform
+    /// `s^(alpha - 1)`), from rest, at `t > 0`: `sum_k Res Y s_k^(alpha-1) e^{s_k t}` + the branch
+    /// cut of `Y(-r) (-r)^(alpha - 1)` (no static term: `Y(0) s^(alpha-1)` has no pole). The
+    /// Riemann-Liouville derivative from `theta(0)` adds `-d theta(0)` times this input to the
+    /// Caputo problem (module docs of [`crate::integrate::eb_fractional`]).
+    pub fn fractional_forcing(&self, t: f64) -> (Vec<f64>, Vec<f64>) {
+        let m = self.static_term.len();
+        let (mut v, mut d) = (vec![0.0; m], vec![0.0; m]);
+        let alpha = self.plant.alpha;
+        for p in &self.poles {
+            let e = (p.s * t).exp() * p.s.powf(alpha - 1.0);
+            for o in 0..m {
+                let r = p.residue[o] * e;
+                v[o] += p.weight * r.re;
+                d[o] += p.weight * (r * p.s).re;
+            }
+        }
+        if let Some(c) = &self.cut {
+            c.add_fractional(alpha, t, &mut v, &mut d);
+        }
+        (v, d)
     }
 
     /// `Y_o(iw)` of every output.

@@ -10,7 +10,9 @@
 //! (zero for `alpha = 1` or `theta(0) = 0`), added as a known torque `-d theta(0) t^-alpha /
 //! Gamma(1 - alpha)`, integrated exactly over each step (it is infinite at `t = 0`; its value
 //! at `t_{n+1}` in backward Euler would cost order `1 - alpha`). The singular forcing makes
-//! `q' ~ t^(1-alpha)`, which limits the trapezoidal order to `2 - alpha` then.
+//! `q' ~ t^(1-alpha)`, which would limit the trapezoidal order to `2 - alpha`; so wherever the
+//! exact response is available the term is not stepped at all: the run is the Caputo run plus
+//! the exact response to that torque ([`riemann_liouville_by_superposition`], order 2).
 //!
 //! **Per-step solve.** The modes couple only through `theta = b . q`, a rank-one coupling: with
 //! the current history term inside, the implicit equations of a step read
@@ -56,6 +58,9 @@ pub fn simulate(
     observer: &mut dyn Observer,
 ) -> Result<Trajectory, SimulationError> {
     validate(model, initial, opts)?;
+    if let Some(out) = riemann_liouville_by_superposition(model, input, initial, opts, observer) {
+        return out;
+    }
     if opts.method == Method::Exact {
         // step-free: static term + residues + branch cut at the output times
         return crate::exact::simulate(model, input, initial, opts, observer);
@@ -75,6 +80,59 @@ pub fn simulate(
     };
     observer.observe_final();
     out
+}
+
+/// Riemann-Liouville from `theta(0) != 0` (`alpha < 1`, `d != 0`) as the Caputo run plus the
+/// exact response, from rest, to the known torque `-d theta(0) t^-alpha / Gamma(1 - alpha)`
+/// (the model is linear: `D_RL^alpha theta = D_C^alpha theta + theta(0) t^-alpha /
+/// Gamma(1 - alpha)`; [`crate::exact::ExactResponse::fractional_forcing`]). The singular
+/// `t^(1-alpha)` terms of `q'` then carry no step error, and the stepper keeps its order
+/// (2 for `trapezoidal`) instead of `2 - alpha`. `None` (the stepper's own Riemann-Liouville
+/// term is used) where the exact response is not available (`c = 0`, modal damping ratios of 1
+/// and more, poles not verified) or not needed. The joint torque at `t = 0` leaves out the
+/// singular term, as the steppers do. Cost: the Caputo run plus `O(K (poles + nodes) n)` for
+/// the `K` kept samples.
+fn riemann_liouville_by_superposition(
+    model: &EbFractionalModel,
+    input: &Input,
+    initial: &InitialState,
+    opts: &StepOptions,
+    observer: &mut dyn Observer,
+) -> Option<Result<Trajectory, SimulationError>> {
+    let theta0 = model.hub_angle(&initial.q);
+    let (alpha, d) = (model.joint.order, model.joint.damping);
+    let active = model.derivative == crate::joint::Derivative::RiemannLiouville
+        && alpha < 1.0
+        && theta0 != 0.0
+        && d != 0.0
+        && opts.method != Method::Exact;
+    if !active {
+        return None;
+    }
+    let t_max = opts.steps() as f64 * opts.step;
+    let response = crate::exact::ExactResponse::reaching(model, t_max, 60.0 / opts.step).ok()?;
+    let mut caputo = model.clone();
+    caputo.derivative = crate::joint::Derivative::Caputo;
+    let mut traj = match simulate(&caputo, input, initial, opts, observer) {
+        Ok(t) => t,
+        Err(e) => return Some(Err(e)),
+    };
+    let n = model.mode_count();
+    let amplitude = -d * theta0;
+    let g = crate::fractional::gamma(1.0 - alpha);
+    for k in 0..traj.time.len() {
+        let t = traj.time[k];
+        if t <= 0.0 {
+            continue;
+        }
+        let (v, dv) = response.fractional_forcing(t);
+        for i in 0..n {
+            traj.q[k][i] += amplitude * v[i];
+            traj.dq[k][i] += amplitude * dv[i];
+        }
+        traj.joint_torque[k] += amplitude * (v[n] + t.powf(-alpha) / g);
+    }
+    Some(Ok(traj))
 }
 
 fn validate(

@@ -190,3 +190,51 @@ fn the_exact_cost_and_answer_do_not_depend_on_the_step() {
     let (a, b) = (outputs(&model, &coarse), outputs(&model, &fine));
     assert!(distance(&a, &b, &a) <= 1e-13);
 }
+
+/// Riemann-Liouville from `theta(0) != 0` (issue 17 item 6), unforced: the RL transform has no
+/// initial term for a bounded `theta`, so with `q_0(0) = theta_0` (`b_0 = 1`) the modal
+/// equations give `Theta(s) = theta_0 / s + G T`, `T = -(c + d s^alpha) Theta`, hence
+/// `Theta = theta_0 / (s phi(s))`: `theta(t)` is `theta_0` times the unit-step response of the
+/// joint torque `1/phi`, which the tests' oracle gives. The trapezoidal stepper (Caputo run +
+/// the exact response to the Riemann-Liouville term) must converge at order 2 against it
+/// (observed order in [1.75, 2.6], the bounds of tests/physics/steppers_vs_oracle.rs), not at
+/// the `2 - alpha` of stepping the singular term.
+#[test]
+fn riemann_liouville_from_an_initial_angle_converges_at_order_two() {
+    use crate::common::orders::observed_orders;
+    use flexlink::model::eb_fractional::Derivative;
+    for alpha in [0.3, 0.5, 0.7, 0.9] {
+        let mut model = seed_arm([0.0, 0.01, 0.01, 0.01], joint(2.0, 0.5, alpha));
+        model.derivative = Derivative::RiemannLiouville;
+        let theta0 = 0.1;
+        let oracle = oracle::StepOracle::new(&model).unwrap();
+        let errors: Vec<f64> = [1e-3, 5e-4, 2.5e-4]
+            .iter()
+            .map(|&h| {
+                let opts = StepOptions {
+                    step: h,
+                    duration: 0.4,
+                    method: Method::Trapezoidal,
+                    history: HistoryMode::Fast,
+                    every: (0.02 / h).round() as usize,
+                };
+                let init = InitialState {
+                    q: vec![theta0, 0.0, 0.0, 0.0],
+                    dq: vec![0.0; 4],
+                };
+                let traj = simulate(&model, &Input::None, &init, &opts, &mut NoObserver).unwrap();
+                traj.time
+                    .iter()
+                    .zip(&traj.q)
+                    .map(|(t, q)| (model.hub_angle(q) - theta0 * oracle.values(*t)[2]).abs())
+                    .fold(0.0, f64::max)
+                    / theta0
+            })
+            .collect();
+        let orders = observed_orders(&errors);
+        eprintln!("RL alpha {alpha}: errors {errors:?}, orders {orders:?}");
+        for o in orders {
+            assert!((1.75..=2.6).contains(&o), "alpha {alpha}: order {o}");
+        }
+    }
+}
