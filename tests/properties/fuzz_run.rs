@@ -32,7 +32,7 @@ fn edit() -> impl Strategy<Value = String> {
         num(0.001, 0.2).prop_map(|v| format!("input.duration={v}")),
         num(0.1, 500.0).prop_map(|v| format!("input.frequency={v}")),
         num(-1.0, 1.0).prop_map(|v| format!("initial.hub_angle={v}")),
-        prop::sample::select(vec!["auto", "gl", "gl-state-space", "trapezoidal"])
+        prop::sample::select(vec!["auto", "gl", "gl-state-space", "trapezoidal", "exact"])
             .prop_map(|v| format!("simulation.method={v}")),
         prop::sample::select(vec!["caputo", "riemann-liouville"])
             .prop_map(|v| format!("simulation.derivative={v}")),
