@@ -108,6 +108,13 @@ fn at_alpha_one_the_exact_method_is_the_matrix_exponential() {
         let tau = input.value(traj.time[k]);
         law = law.max((traj.joint_torque[k] - (tau - 2.0 * got[0] - 0.5 * rate)).abs());
     }
+    eprintln!(
+        "alpha = 1: errors {:.1e} {:.1e} {:.1e} of peak, joint law {:.1e}",
+        err[0] / peak[0],
+        err[1] / peak[1],
+        err[2] / peak[2],
+        law / peak[2]
+    );
     for o in 0..3 {
         assert!(
             err[o] <= 1e-12 * peak[o],
