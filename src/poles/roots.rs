@@ -345,10 +345,17 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
                 }
             }
         }
+        // at gain t0 the rigid pair sits at |s| ~ r0 (t0 is chosen so) and every other zero
+        // of phi_t within O(t0) of a free-joint pole, |s| >= lowest: a seed whose Newton
+        // iteration ends beyond the geometric mean of the two scales has wandered onto a
+        // flexible path (which has its own start) and is dropped; kept, it would be tracked
+        // twice (alpha = 0.905, 45 modes: the d seed landed on mode 25)
+        let reach = (r0 * lowest).sqrt();
         let mut found: Vec<Complex64> = Vec::new();
         for z0 in seeds {
             if let Some((z, _)) = newton_gain(plant, t0, z0, 60, 1e-13 * z0.norm().max(1.0)) {
                 if (0.0..2.0 * PI).contains(&z.im)
+                    && z.re <= reach.ln()
                     && found
                         .iter()
                         .all(|f| (f - z).norm() > 1e-6 * z.norm().max(1.0))
@@ -412,29 +419,56 @@ fn homotopy(plant: &Plant, fraction: f64) -> Result<Vec<Complex64>, PoleError> {
 /// integer (the rounding of the summed arguments is ~`1e-12` per piece); otherwise the
 /// contour passes a zero too closely and the count is refused, never rounded.
 ///
-/// `R` ([`Plant::outer_radius`]) is beyond which `|K G| < 1/2`, so no zero lies outside;
-/// `eps` is small enough that `F` stays within `|F(0)|/2` of its value at the origin: with a
-/// spring `F(0) = c Q(0)` and the deviations `d eps^alpha Q` and `eps^2 P~` are bounded by
-/// `eps^alpha <= 0.01 c / d` and `eps^2 <= 0.01 c / sum beta`; without one the rigid pair sits at
-/// `|s| ~ (d beta_0)^{1/(2 - alpha)}` and `eps` is a hundredth of that.
+/// `R` ([`Plant::outer_radius`]) is beyond which `|K G| < 1/2`, so no zero lies outside.
+/// `eps` must leave no zero inside `|s| <= eps` on the sheet. With a rigid mode (`beta_0` the
+/// sum of the rigid `beta`), `c > 0` and `d >= 0` this is proved without `d` or `alpha`
+/// entering `eps` (the earlier bound `eps^alpha <= 0.01 c / d` underflowed below alpha ~ 0.012):
+/// for `|arg s| <= pi`, `K = c + d s^alpha` has `|arg(d s^alpha)| <= alpha pi`, so
+/// `|K| >= c_eff = c` (`alpha <= 1/2`) or `c sin(alpha pi)`; for `eps <= omega_min / 5` every
+/// flexible `|D_j| >= omega_j^2 (1 - 1/25 - 2/5) >= omega_j^2 / 2`, so
+/// `|G_flex| <= 2 S`, `S = sum beta_j / omega_j^2`; then
+/// `|s^2 phi| = |s^2 + K (beta_0 + s^2 G_flex)| >= |K| (beta_0 - 2 eps^2 S) - eps^2 > 0` once
+/// `eps^2 <= 0.01 min(c_eff beta_0, beta_0 / S)` (`>= 0.97 c_eff beta_0`), and `F(0) = c Q(0) != 0`.
+/// Otherwise `eps` is small enough that `F` stays within `|F(0)|/2` of its value at the
+/// origin: with a spring `F(0) = c Q(0)` and the deviations `d eps^alpha Q` and `eps^2 P~` are
+/// bounded by `eps^alpha <= 0.01 c / d` and `eps^2 <= 0.01 c / sum beta`; without one the rigid
+/// pair sits at `|s| ~ (d beta_0)^{1/(2 - alpha)}` and `eps` is a hundredth of that.
 pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
     use std::f64::consts::PI;
     let big = plant.outer_radius();
-    let mut eps: f64 = 1e-6;
-    if plant.d != 0.0 && plant.c != 0.0 {
-        eps = eps.min((0.01 * (plant.c / plant.d).abs()).powf(1.0 / plant.alpha));
-    }
-    let beta_sum: f64 = plant.beta.iter().sum();
-    if plant.c != 0.0 && beta_sum > 0.0 {
-        eps = eps.min((0.01 * plant.c.abs() / beta_sum).sqrt());
-    }
+    let alpha = plant.alpha;
     let rigid: f64 = (0..plant.modes())
         .filter(|&i| plant.omega2[i] == 0.0)
         .map(|i| plant.beta[i])
         .sum();
     let free_spring = plant.c == 0.0 && rigid > 0.0;
-    if free_spring && plant.d != 0.0 {
-        eps = eps.min(0.01 * (plant.d.abs() * rigid).powf(1.0 / (2.0 - plant.alpha)));
+    let mut eps: f64 = 1e-6;
+    if rigid > 0.0 && plant.c > 0.0 && plant.d >= 0.0 {
+        // zero-free disk around the branch point, independent of d and alpha's smallness
+        let flex = (0..plant.modes()).filter(|&i| plant.omega2[i] > 0.0);
+        let w_min = flex
+            .clone()
+            .fold(f64::INFINITY, |a, i| a.min(plant.omega2[i].sqrt()));
+        let s_flex: f64 = flex.map(|i| plant.beta[i] / plant.omega2[i]).sum();
+        let c_eff = if alpha <= 0.5 {
+            plant.c
+        } else {
+            plant.c * (PI * alpha).sin()
+        };
+        eps = eps
+            .min(0.2 * w_min)
+            .min((0.01 * (c_eff * rigid).min(rigid / s_flex)).sqrt());
+    } else {
+        if plant.d != 0.0 && plant.c != 0.0 {
+            eps = eps.min((0.01 * (plant.c / plant.d).abs()).powf(1.0 / alpha));
+        }
+        let beta_sum: f64 = plant.beta.iter().sum();
+        if plant.c != 0.0 && beta_sum > 0.0 {
+            eps = eps.min((0.01 * plant.c.abs() / beta_sum).sqrt());
+        }
+        if free_spring && plant.d != 0.0 {
+            eps = eps.min(0.01 * (plant.d.abs() * rigid).powf(1.0 / (2.0 - alpha)));
+        }
     }
     let eps = eps.max(1e-300);
     let (x0, x1) = (eps.ln(), big.ln());
@@ -444,7 +478,6 @@ pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
         Complex64::new(x1, PI),
         Complex64::new(x0, PI),
     ];
-    let alpha = plant.alpha;
     let factors = |z: Complex64| -> Vec<Complex64> {
         let (s, e) = plant.eval_z(z, None);
         let mut v: Vec<Complex64> = (0..plant.modes()).map(|i| plant.den(i, s)).collect();

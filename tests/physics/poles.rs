@@ -22,10 +22,20 @@ const PI: f64 = std::f64::consts::PI;
 /// own acceptance is 1e-11, [`poles::characteristic`] gives the rounding scale).
 const RESIDUAL: f64 = 1e-10;
 
-/// First point `GRID_FROM / 200` of the ignored grid test: at alpha = 0.005 the
-/// argument-principle contour fails (its circle around the branch point, sized
-/// `(0.01 c / d)^{1/alpha}`, underflows): an open defect of issue 18, reported, not hidden.
-const GRID_FROM: i32 = 10;
+/// `n` orders uniform in `(0, 1)` from a fixed seed (splitmix64; no random crate needed).
+fn random_orders(n: usize, mut state: u64) -> Vec<f64> {
+    (0..n)
+        .map(|_| {
+            state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = state;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            z ^= z >> 31;
+            // 53 random bits, shifted off 0
+            ((z >> 11) as f64 + 0.5) / (1u64 << 53) as f64
+        })
+        .collect()
+}
 
 /// The seed scenario's eb-fractional model with `count` flexible modes, joint order `alpha`
 /// and the issue's joint constants where given.
@@ -173,7 +183,9 @@ fn newton_step(model: &EbFractionalModel, s: Complex64) -> Complex64 {
 #[test]
 #[ignore = "heavy: 2 x 200 orders; run in release"]
 fn poles_on_a_200_order_grid_are_verified_counted_and_continuous() {
-    let mut grid: Vec<f64> = (GRID_FROM..=200).map(|i| i as f64 / 200.0).collect();
+    // k = 1 (alpha = 0.005) used to fail: the argument principle's circle around the branch
+    // point underflowed; alpha = 0.905 with 45 modes: a rigid seed wandered onto mode 25
+    let mut grid: Vec<f64> = (1..=200).map(|i| i as f64 / 200.0).collect();
     grid.extend([0.8, 0.79, 0.7904, 0.61, 0.123456, 0.999, 0.9999]);
     grid.sort_by(f64::total_cmp);
     grid.dedup();
@@ -192,5 +204,30 @@ fn poles_on_a_200_order_grid_are_verified_counted_and_continuous() {
                 last = Some((alpha, p));
             }
         }
+    }
+}
+
+#[test]
+#[ignore = "heavy: 2 x 2 x 100 random orders; run in release"]
+fn poles_at_random_orders_are_verified_and_counted() {
+    for count in [5, 45] {
+        for extra in [&["joint.stiffness=7"][..], &[][..]] {
+            for alpha in random_orders(100, 18 + count as u64) {
+                checked_poles(&seed_model(count, alpha, extra));
+            }
+        }
+    }
+}
+
+#[test]
+fn tiny_and_awkward_orders_give_verified_counted_poles() {
+    // the two defects the grid found, in the default run: alpha = 1/200 (origin circle
+    // underflow) and 0.905 with 45 modes (a rigid seed on a flexible path), and a few orders
+    // drawn at random
+    checked_poles(&seed_model(5, 0.005, &[]));
+    checked_poles(&seed_model(5, 1e-3, &["joint.stiffness=7"]));
+    checked_poles(&seed_model(45, 0.905, &["joint.stiffness=7"]));
+    for alpha in random_orders(3, 7) {
+        checked_poles(&seed_model(5, alpha, &[]));
     }
 }
