@@ -20,6 +20,12 @@ use nalgebra::{DMatrix, DVector};
 const STEPS: usize = 1_000_000;
 
 fn model() -> TimoshenkoKvModel {
+    model_with(10, 7.15e6, 0.5, 0.01)
+}
+
+/// The bench link with `count` flexible modes, Kelvin-Voigt `kv`, air damping `air` and a
+/// viscous joint damper `d`.
+fn model_with(count: usize, kv: f64, air: f64, d: f64) -> TimoshenkoKvModel {
     let link = Link {
         length: 0.5,
         density: 2700.0,
@@ -34,13 +40,13 @@ fn model() -> TimoshenkoKvModel {
         tip_inertia: 0.0,
         root: RootBoundary::Pinned,
     };
-    let set = flexlink::modes::solve_exact(&link, 10, 0.0).unwrap();
+    let set = flexlink::modes::solve_exact(&link, count, 0.0).unwrap();
     let joint = FractionalJoint {
         stiffness: 2.0,
-        damping: 0.01,
+        damping: d,
         order: 1.0,
     };
-    TimoshenkoKvModel::new(&set, 7.15e6, 0.5, joint, Derivative::Caputo).unwrap()
+    TimoshenkoKvModel::new(&set, kv, air, joint, Derivative::Caputo).unwrap()
 }
 
 fn bench(c: &mut Criterion) {
@@ -95,5 +101,39 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// Issue 14 item 6: the exact propagator at 40 flexible modes (82 states), 1e5 steps, undamped
+/// (modal 2 x 2 blocks) and with Kelvin-Voigt damping (dense), each against the forced dense
+/// propagator (`ExactPropagator::with_blocks(.., false)`), in one run: the ratios are the
+/// figures.
+fn bench_blocks(c: &mut Criterion) {
+    const N: usize = 100_000;
+    let h = 1e-5;
+    let mut g = c.benchmark_group("exact_propagator_40modes_1e5_steps");
+    g.sample_size(10);
+    for (name, kv, air, d) in [
+        ("undamped", 0.0, 0.0, 0.0),
+        ("kelvin_voigt", 7.15e6, 0.5, 0.0),
+    ] {
+        let m = model_with(40, kv, air, d);
+        let ss = m.state_space();
+        for blocks in [true, false] {
+            let prop = ExactPropagator::with_blocks(&ss, &m.balancing_scale(), h, blocks);
+            let label = format!("{name}/{}", if blocks { "auto" } else { "dense" });
+            g.bench_function(label, |b| {
+                b.iter(|| {
+                    let mut y = vec![0.0; prop.dim()];
+                    let mut z = vec![0.0; prop.dim()];
+                    for _ in 0..N {
+                        prop.step(&y, black_box(0.5), black_box(0.0), &mut z);
+                        std::mem::swap(&mut y, &mut z);
+                    }
+                    y
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_blocks);
 criterion_main!(benches);

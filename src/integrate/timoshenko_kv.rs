@@ -6,7 +6,7 @@
 //!
 //! | method | for | form | order | cost per step |
 //! |---|---|---|---|---|
-//! | [`Method::Exact`] | `alpha = 1` | exact discrete propagator of `dx/dt = A x + B tau` for a piecewise-linear input | exact | one `2(n+1)` matrix-vector product |
+//! | [`Method::Exact`] | `alpha = 1` | exact discrete propagator of `dx/dt = A x + B tau` for a piecewise-linear input | exact | `O(n)` on the modal `2 x 2` blocks without joint or Kelvin-Voigt coupling, else one `2(n+1)` matrix-vector product |
 //! | [`Method::Trapezoidal`] | any `alpha` | trapezoidal rule + Lubich trapezoidal CQ with starting weights (the scheme of the eb-fractional `trapezoidal` stepper with the dense `H`) | 2 | two `(n+1)` matrix-vector products + the history |
 //!
 //! `auto` is `exact` for `alpha = 1` and `trapezoidal` otherwise.
@@ -104,23 +104,57 @@ pub fn simulate(
 ///
 /// Exact for piecewise-linear inputs with breakpoints on the grid (step, pulse, bang-bang, and
 /// tables whose times are multiples of `h`); otherwise the input's linear interpolation error,
-/// `O(h^2)`, is the only error. Cost: one `(2n+2)`-matrix exponential once, then per step one
-/// `2(n+1)` matrix-vector product (column-major axpy, vectorised) plus two scalar axpys.
+/// `O(h^2)`, is the only error.
+///
+/// **Modal blocks** (issue 14 item 6). Without joint damping the lower blocks of `A` are
+/// `-K = -(W2 + c b b^T / J)` (symmetric) and `-H / J`. In the orthonormal eigenbasis
+/// `K = Q Lambda Q^T` the coordinates `xi_k = sqrt(lambda_k) (Q^T q)_k`, `xi_{m+k} = (Q^T q')_k`
+/// decouple every mode whose damping `Q^T H Q` is diagonal (undamped, or proportionally damped):
+/// `Phi` is then one `2 x 2` block per mode, `[xi_k, xi_{m+k}]`. The blocks are read off the same
+/// exponential (`Phi_xi = R Phi R^-1`, `R` the change of coordinates), and used only if every
+/// entry outside them is below 64 times the rounding bound of that product
+/// (`4 dim u max|Phi| (sum_l |R_il|) (sum_l |R^-1_lj|)`: two products of `dim` terms and an
+/// error `dim u max|Phi|` of the exponential; measured at 40 modes: at most 31 times it
+/// undamped, 1.5e9 times it with Kelvin-Voigt or a viscous joint), so the result equals the
+/// dense propagator to round-off;
+/// otherwise (Kelvin-Voigt or a viscous joint couples the modes) `Phi` stays dense.
+///
+/// Cost: one `(2n+2)`-matrix exponential and an `(n+1)` symmetric eigenproblem once, then per
+/// step `O(n)` with blocks (two multiply-adds per entry of a `2 x 2` block) or one `2(n+1)`
+/// matrix-vector product dense (column-major axpy, vectorised), plus two scalar axpys; the
+/// change of coordinates, `O(n^2)`, only at the kept samples.
 #[derive(Clone, Debug)]
 pub struct ExactPropagator {
     dim: usize,
-    /// Balancing scale of the `2(n+1)` states.
-    scale: Vec<f64>,
-    /// `Phi` in balanced coordinates, column-major.
-    phi: Vec<f64>,
+    kernel: Kernel,
     gamma0: Vec<f64>,
     gamma1: Vec<f64>,
+}
+
+/// The internal coordinates and the matrix `Phi` in them.
+#[derive(Clone, Debug)]
+enum Kernel {
+    /// Balanced coordinates `y = S x`: the balancing scale, `Phi` column-major.
+    Dense { scale: Vec<f64>, phi: Vec<f64> },
+    /// Modal coordinates `xi = R x`: `R` and `R^-1`, and `[Phi_kk, Phi_k,m+k, Phi_m+k,k,
+    /// Phi_m+k,m+k]` for each mode `k < m`.
+    Blocks {
+        to_modal: DMatrix<f64>,
+        from_modal: DMatrix<f64>,
+        blocks: Vec<[f64; 4]>,
+    },
 }
 
 impl ExactPropagator {
     /// The propagator of `ss` over a step `h`, with the balancing scale `sigma` of the
     /// displacement coordinates (see [`TimoshenkoKvModel::balancing_scale`]).
     pub fn new(ss: &LinearStateSpace, sigma: &[f64], h: f64) -> Self {
+        Self::with_blocks(ss, sigma, h, true)
+    }
+
+    /// [`Self::new`], the modal blocks allowed or not (`false`: always dense, the reference
+    /// the blocks are tested against).
+    pub fn with_blocks(ss: &LinearStateSpace, sigma: &[f64], h: f64, blocks: bool) -> Self {
         let n = ss.states();
         let m = sigma.len();
         let scale: Vec<f64> = (0..n).map(|i| if i < m { sigma[i] } else { 1.0 }).collect();
@@ -132,6 +166,14 @@ impl ExactPropagator {
         }
         big[(n, n + 1)] = 1.0 / h;
         let e = (big * h).exp();
+        let gamma0: Vec<f64> = (0..n).map(|i| e[(i, n)]).collect();
+        let gamma1: Vec<f64> = (0..n).map(|i| e[(i, n + 1)]).collect();
+        let phi_bal = e.view((0, 0), (n, n)).into_owned();
+        if blocks {
+            if let Some(p) = Self::modal(ss, &scale, &phi_bal, &gamma0, &gamma1) {
+                return p;
+            }
+        }
         let mut phi = vec![0.0; n * n];
         for j in 0..n {
             for i in 0..n {
@@ -140,11 +182,104 @@ impl ExactPropagator {
         }
         ExactPropagator {
             dim: n,
-            scale,
-            phi,
-            gamma0: (0..n).map(|i| e[(i, n)]).collect(),
-            gamma1: (0..n).map(|i| e[(i, n + 1)]).collect(),
+            kernel: Kernel::Dense { scale, phi },
+            gamma0,
+            gamma1,
         }
+    }
+
+    /// The modal-block form of the module docs, if the modes decouple (see the type docs).
+    fn modal(
+        ss: &LinearStateSpace,
+        scale: &[f64],
+        phi_bal: &DMatrix<f64>,
+        gamma0: &[f64],
+        gamma1: &[f64],
+    ) -> Option<Self> {
+        let n = ss.states();
+        if !n.is_multiple_of(2) {
+            return None;
+        }
+        let m = n / 2;
+        // x = [q, q']: the upper blocks of A must be [0, I]
+        for i in 0..m {
+            for j in 0..n {
+                let want = if j == m + i { 1.0 } else { 0.0 };
+                if ss.a[(i, j)] != want {
+                    return None;
+                }
+            }
+        }
+        let k = DMatrix::from_fn(m, m, |i, j| -0.5 * (ss.a[(m + i, j)] + ss.a[(m + j, i)]));
+        let eig = nalgebra::SymmetricEigen::try_new(k, f64::EPSILON, 0)?;
+        let top = eig.eigenvalues.iter().fold(0.0_f64, |a, l| a.max(l.abs()));
+        let mode_scale: Vec<f64> = eig
+            .eigenvalues
+            .iter()
+            .map(|&l| if l > 1e-12 * top { l.sqrt() } else { 1.0 })
+            .collect();
+        // R = diag(mode_scale, 1) diag(Q, Q)^T, applied to x; Phi_xi = R S^-1 Phi_bal S R^-1
+        let q = &eig.eigenvectors;
+        let mut to_modal = DMatrix::<f64>::zeros(n, n);
+        let mut from_modal = DMatrix::<f64>::zeros(n, n);
+        for kk in 0..m {
+            for i in 0..m {
+                to_modal[(kk, i)] = mode_scale[kk] * q[(i, kk)];
+                to_modal[(m + kk, m + i)] = q[(i, kk)];
+                from_modal[(i, kk)] = q[(i, kk)] / mode_scale[kk];
+                from_modal[(m + i, m + kk)] = q[(i, kk)];
+            }
+        }
+        let r_bal = DMatrix::from_fn(n, n, |i, j| to_modal[(i, j)] / scale[j]);
+        let r_bal_inv = DMatrix::from_fn(n, n, |i, j| scale[i] * from_modal[(i, j)]);
+        let phi = &r_bal * phi_bal * &r_bal_inv;
+        // componentwise rounding bound of Phi_xi = R Phi R^-1 (Higham: gamma_n |A||B| per
+        // product, two products) with an error of the exponential of n u max|Phi| in every
+        // entry of Phi: 4 n u max|Phi| (sum_l |R_il|) (sum_l |R^-1_lj|)
+        let biggest = phi_bal.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let rows: Vec<f64> = (0..n)
+            .map(|i| r_bal.row(i).iter().map(|v| v.abs()).sum())
+            .collect();
+        let cols: Vec<f64> = (0..n)
+            .map(|j| r_bal_inv.column(j).iter().map(|v| v.abs()).sum())
+            .collect();
+        let unit = 4.0 * n as f64 * f64::EPSILON * biggest;
+        let mut worst = 0.0_f64;
+        for j in 0..n {
+            for i in 0..n {
+                let in_block = i % m == j % m;
+                if !in_block {
+                    worst = worst.max(phi[(i, j)].abs() / (unit * rows[i] * cols[j]));
+                }
+            }
+        }
+        // measured (40 modes, h = 1e-5): 31 undamped, 1.5e9 with Kelvin-Voigt or a viscous
+        // joint; 64 sits between the noise and the smallest coupling
+        if worst > 64.0 {
+            return None;
+        }
+        let blocks = (0..m)
+            .map(|kk| {
+                [
+                    phi[(kk, kk)],
+                    phi[(kk, m + kk)],
+                    phi[(m + kk, kk)],
+                    phi[(m + kk, m + kk)],
+                ]
+            })
+            .collect();
+        let g0 = &r_bal * nalgebra::DVector::from_column_slice(gamma0);
+        let g1 = &r_bal * nalgebra::DVector::from_column_slice(gamma1);
+        Some(ExactPropagator {
+            dim: n,
+            kernel: Kernel::Blocks {
+                to_modal,
+                from_modal,
+                blocks,
+            },
+            gamma0: g0.iter().copied().collect(),
+            gamma1: g1.iter().copied().collect(),
+        })
     }
 
     /// State dimension.
@@ -152,21 +287,36 @@ impl ExactPropagator {
         self.dim
     }
 
-    /// Balanced coordinates `y = S x` of a state `x`.
+    /// Whether the propagator runs on the modal `2 x 2` blocks (else dense).
+    pub fn is_block_diagonal(&self) -> bool {
+        matches!(self.kernel, Kernel::Blocks { .. })
+    }
+
+    /// The internal coordinates `y` of a state `x` (balanced `y = S x`, or modal `xi = R x`).
     pub fn balance(&self, x: &[f64], y: &mut [f64]) {
-        for i in 0..self.dim {
-            y[i] = x[i] * self.scale[i];
+        match &self.kernel {
+            Kernel::Dense { scale, .. } => {
+                for i in 0..self.dim {
+                    y[i] = x[i] * scale[i];
+                }
+            }
+            Kernel::Blocks { to_modal, .. } => matvec_rows(to_modal, x, y),
         }
     }
 
-    /// The state `x = S^-1 y`.
+    /// The state `x` of internal coordinates `y` (the inverse of [`Self::balance`]).
     pub fn unbalance(&self, y: &[f64], x: &mut [f64]) {
-        for i in 0..self.dim {
-            x[i] = y[i] / self.scale[i];
+        match &self.kernel {
+            Kernel::Dense { scale, .. } => {
+                for i in 0..self.dim {
+                    x[i] = y[i] / scale[i];
+                }
+            }
+            Kernel::Blocks { from_modal, .. } => matvec_rows(from_modal, y, x),
         }
     }
 
-    /// One step in balanced coordinates: `out = Phi y + Gamma0 u0 + Gamma1 du`.
+    /// One step in internal coordinates: `out = Phi y + Gamma0 u0 + Gamma1 du`.
     #[inline]
     pub fn step(&self, y: &[f64], u0: f64, du: f64, out: &mut [f64]) {
         let n = self.dim;
@@ -174,9 +324,22 @@ impl ExactPropagator {
         for ((o, g0), g1) in out.iter_mut().zip(&self.gamma0).zip(&self.gamma1) {
             *o = g0 * u0 + g1 * du;
         }
+        let phi = match &self.kernel {
+            Kernel::Dense { phi, .. } => phi,
+            Kernel::Blocks { blocks, .. } => {
+                let m = blocks.len();
+                let (lo, hi) = out.split_at_mut(m);
+                let (ylo, yhi) = y.split_at(m);
+                for ((((o1, o2), p), a), b) in lo.iter_mut().zip(hi).zip(blocks).zip(ylo).zip(yhi) {
+                    *o1 += p[0] * a + p[1] * b;
+                    *o2 += p[2] * a + p[3] * b;
+                }
+                return;
+            }
+        };
         // four columns per pass over `out` (a quarter of the loads and stores of `out`)
         let quads = n / 4;
-        let (head, tail) = self.phi.split_at(4 * quads * n);
+        let (head, tail) = phi.split_at(4 * quads * n);
         for (cols, ys) in head.chunks_exact(4 * n).zip(y[..4 * quads].chunks_exact(4)) {
             let (c0, rest) = cols.split_at(n);
             let (c1, rest) = rest.split_at(n);
@@ -191,6 +354,13 @@ impl ExactPropagator {
                 *o += p * yj;
             }
         }
+    }
+}
+
+/// `out = M v` for a square `DMatrix` (row dot products).
+fn matvec_rows(m: &DMatrix<f64>, v: &[f64], out: &mut [f64]) {
+    for (i, o) in out.iter_mut().enumerate().take(m.nrows()) {
+        *o = m.row(i).iter().zip(v).map(|(a, b)| a * b).sum();
     }
 }
 
@@ -425,4 +595,94 @@ fn run_trapezoidal(
         }
     }
     Ok(rec.traj)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::beam::{Link, RootBoundary, Theory};
+
+    /// The benches' Timoshenko link with `count` flexible modes, Kelvin-Voigt `kv`, a joint
+    /// spring and a viscous joint damper `d`.
+    fn model(count: usize, kv: f64, d: f64) -> TimoshenkoKvModel {
+        let link = Link {
+            length: 0.5,
+            density: 2700.0,
+            youngs_modulus: 70e9,
+            area: 1e-4,
+            second_moment: 0.02 * 0.005f64.powi(3) / 12.0,
+            shear_modulus: 26e9,
+            shear_coefficient: 5.0 / 6.0,
+            theory: Theory::Timoshenko,
+            hub_inertia: 0.002,
+            tip_mass: 0.1,
+            tip_inertia: 0.0,
+            root: RootBoundary::Pinned,
+        };
+        let set = crate::modes::solve_exact(&link, count, 0.0).unwrap();
+        let joint = crate::joint::FractionalJoint {
+            stiffness: 2.0,
+            damping: d,
+            order: 1.0,
+        };
+        TimoshenkoKvModel::new(&set, kv, 0.0, joint, crate::joint::Derivative::Caputo).unwrap()
+    }
+
+    /// `steps` steps of a bang-bang torque from rest with `prop`; the states `x` at the end.
+    fn run(prop: &ExactPropagator, steps: usize) -> Vec<f64> {
+        let n = prop.dim();
+        let (mut y, mut z) = (vec![0.0; n], vec![0.0; n]);
+        let x0: Vec<f64> = (0..n).map(|i| 1e-4 * (i as f64).cos()).collect();
+        prop.balance(&x0, &mut y);
+        for k in 0..steps {
+            let (u0, u1) = if k < steps / 2 {
+                (0.5, 0.5)
+            } else {
+                (-0.5, -0.5)
+            };
+            prop.step(&y, u0, u1 - u0, &mut z);
+            std::mem::swap(&mut y, &mut z);
+        }
+        let mut x = vec![0.0; n];
+        prop.unbalance(&y, &mut x);
+        x
+    }
+
+    #[test]
+    fn modal_blocks_equal_the_dense_propagator_to_round_off() {
+        // 40 flexible modes, no damping: the blocks apply. Each dropped entry is at the
+        // rounding level of a dense product (~8 dim u of max|Phi|, up to the conditioning of
+        // the change of coordinates) and a row has dim of them, so the two propagators differ
+        // by at most 8 dim^2 u of the state per step: the bound over `steps` steps, in balanced
+        // units (measured: 1.2e-12 of peak after 400 steps, 3e-15 per step).
+        let m = model(40, 0.0, 0.0);
+        let (ss, sigma, h) = (m.state_space(), m.balancing_scale(), 1e-5);
+        let blocks = ExactPropagator::new(&ss, &sigma, h);
+        let dense = ExactPropagator::with_blocks(&ss, &sigma, h, false);
+        assert!(blocks.is_block_diagonal());
+        assert!(!dense.is_block_diagonal());
+        let steps = 400;
+        let (xb, xd) = (run(&blocks, steps), run(&dense, steps));
+        let n = xb.len();
+        let mut yd = vec![0.0; n];
+        dense.balance(&xd, &mut yd);
+        let mut yb = vec![0.0; n];
+        dense.balance(&xb, &mut yb);
+        let peak = yd.iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+        let err = yb
+            .iter()
+            .zip(&yd)
+            .fold(0.0_f64, |a, (p, q)| a.max((p - q).abs()));
+        let bound = steps as f64 * 8.0 * (n * n) as f64 * f64::EPSILON * peak;
+        assert!(err <= bound, "{err:e} > {bound:e} (peak {peak:e})");
+    }
+
+    #[test]
+    fn kelvin_voigt_or_a_viscous_joint_keep_the_dense_propagator() {
+        for (kv, d) in [(7.15e6, 0.0), (0.0, 0.01)] {
+            let m = model(5, kv, d);
+            let p = ExactPropagator::new(&m.state_space(), &m.balancing_scale(), 1e-5);
+            assert!(!p.is_block_diagonal(), "kv {kv}, d {d}");
+        }
+    }
 }
