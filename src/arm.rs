@@ -434,8 +434,24 @@ impl Arm {
     /// # Errors
     /// [`PoleError::NotLti`] for the rotating model; otherwise the pole and the check it failed.
     pub fn try_poles(&self) -> Result<Vec<Pole>, PoleError> {
+        self.try_poles_until(None)
+    }
+
+    /// [`Self::try_poles`], given up with [`PoleError::Cancelled`] once `until` has passed
+    /// (eb-fractional: at every path step and contour piece of [`crate::poles::poles_until`];
+    /// timoshenko-kv: before its one eigenproblem, itself bounded by `MAX_POLE_STATES`).
+    ///
+    /// # Errors
+    /// As [`Self::try_poles`], and [`PoleError::Cancelled`].
+    pub fn try_poles_until(
+        &self,
+        until: Option<std::time::Instant>,
+    ) -> Result<Vec<Pole>, PoleError> {
+        if until.is_some_and(|t| std::time::Instant::now() >= t) {
+            return Err(PoleError::Cancelled);
+        }
         match self {
-            Arm::EbFractional(m) => eb_try_poles(m),
+            Arm::EbFractional(m) => eb_try_poles_until(m, until),
             Arm::TimoshenkoKv(m) => m
                 .poles(MAX_POLE_DENOMINATOR, MAX_POLE_STATES)
                 .map(merge_origin)
@@ -529,10 +545,21 @@ pub fn eb_poles(model: &EbFractionalModel) -> Option<Vec<Pole>> {
 /// # Errors
 /// The [`PoleError`] naming the pole and the check it failed.
 pub fn eb_try_poles(model: &EbFractionalModel) -> Result<Vec<Pole>, PoleError> {
+    eb_try_poles_until(model, None)
+}
+
+/// [`eb_try_poles`], given up with [`PoleError::Cancelled`] once `until` has passed.
+///
+/// # Errors
+/// As [`eb_try_poles`], and [`PoleError::Cancelled`].
+pub fn eb_try_poles_until(
+    model: &EbFractionalModel,
+    until: Option<std::time::Instant>,
+) -> Result<Vec<Pole>, PoleError> {
     if model.joint.damping == 0.0 && model.joint.order != 1.0 {
         let mut ode = model.clone();
         ode.joint.order = 1.0;
-        return eb_try_poles(&ode);
+        return eb_try_poles_until(&ode, until);
     }
     let (c, d) = (model.joint.stiffness, model.joint.damping);
     let mut out: Vec<Pole> = if c == 0.0 && d == 0.0 {
@@ -546,7 +573,7 @@ pub fn eb_try_poles(model: &EbFractionalModel) -> Result<Vec<Pole>, PoleError> {
             })
             .collect()
     } else {
-        crate::poles::poles(model)?
+        crate::poles::poles_until(model, until)?
             .into_iter()
             .map(|s| Pole { s })
             .collect()

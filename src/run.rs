@@ -67,19 +67,20 @@ fn keep_every(s: Series, every: usize) -> Series {
 }
 
 /// The poles of `arm` ([`Arm::poles`]) if they are found within `budget`, else `None`. They
-/// are computed on a thread of their own; one that overruns is left to finish on its own
-/// (the pole finder has no cancellation point) and its answer is dropped.
+/// are computed on a thread of their own with the same deadline ([`Arm::try_poles_until`]):
+/// one that overruns gives up within one step of the search and its answer is dropped.
 pub fn poles_within(arm: &Arm, budget: std::time::Duration) -> Option<Vec<Pole>> {
     if !arm.is_lti() {
         return None;
     }
     let arm = arm.clone();
+    let until = std::time::Instant::now() + budget;
     let (tx, rx) = std::sync::mpsc::channel();
     let spawned = std::thread::Builder::new()
         .name("poles".into())
         .spawn(move || {
             // the receiver may have given up: nothing to do then
-            let _ = tx.send(arm.poles());
+            let _ = tx.send(arm.try_poles_until(Some(until)).ok());
         });
     match spawned {
         Ok(_) => rx.recv_timeout(budget).ok().flatten(),

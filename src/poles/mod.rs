@@ -23,7 +23,7 @@ mod poly;
 mod roots;
 
 pub use plant::{Eval, Plant};
-pub use roots::{all_poles, count_zeros, Root};
+pub use roots::{all_poles, all_poles_until, count_zeros, count_zeros_until, Root};
 
 use num_complex::Complex64;
 
@@ -72,6 +72,9 @@ pub enum PoleError {
     /// The root finder lost or duplicated a pole.
     #[error("pole finding failed: {0}")]
     RootFinding(String),
+    /// The search passed its deadline ([`poles_until`]) and was given up.
+    #[error("the pole search passed its time budget and was given up")]
+    Cancelled,
     /// The argument principle disagrees with the poles found.
     #[error(
         "the argument principle counts {counted} poles on the principal sheet, the root finder \
@@ -96,8 +99,18 @@ pub fn is_real(plant: &Plant, root: &Root) -> bool {
 /// the companion linearisation in `mu = s^{1/m}` refined by Newton's method, independent of `A_r`
 /// (MODEL.md section 4).
 pub fn poles(model: &EbFractionalModel) -> Result<Vec<Complex64>, PoleError> {
+    poles_until(model, None)
+}
+
+/// [`poles`], given up with [`PoleError::Cancelled`] once `until` has passed: every loop of
+/// the search whose length is not fixed in advance checks it, so a caller with a time budget
+/// (`simulate`'s pole thread) gets its thread back within one path step or contour piece.
+pub fn poles_until(
+    model: &EbFractionalModel,
+    until: Option<std::time::Instant>,
+) -> Result<Vec<Complex64>, PoleError> {
     let plant = Plant::new(model)?;
-    let mut out: Vec<Complex64> = all_poles(&plant)?
+    let mut out: Vec<Complex64> = all_poles_until(&plant, until)?
         .into_iter()
         .filter_map(|r| {
             if is_real(&plant, &r) {

@@ -21,6 +21,8 @@
 //! (the keyhole contour of the cut `s` plane), with `R` beyond which `|K G| < 1/2` and `eps`
 //! inside which `F` stays close to `F(0) != 0`.
 
+use std::time::Instant;
+
 use num_complex::Complex64;
 
 use super::plant::{Eval, Plant};
@@ -149,6 +151,21 @@ fn ode_eigenvalues(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
 
 /// All poles (both half planes) of the closed loop on the principal sheet.
 pub fn all_poles(plant: &Plant) -> Result<Vec<Root>, PoleError> {
+    all_poles_until(plant, None)
+}
+
+/// [`PoleError::Cancelled`] if `until` has passed: the check of every loop of the search whose
+/// length is not fixed in advance (path steps, contour bisections).
+fn check_time(until: Option<Instant>) -> Result<(), PoleError> {
+    match until {
+        Some(t) if Instant::now() >= t => Err(PoleError::Cancelled),
+        _ => Ok(()),
+    }
+}
+
+/// [`all_poles`], given up with [`PoleError::Cancelled`] once `until` has passed (checked at
+/// every path step and contour piece, so the work stops within one such step of it).
+pub fn all_poles_until(plant: &Plant, until: Option<Instant>) -> Result<Vec<Root>, PoleError> {
     let alpha = plant.alpha;
     if alpha == 1.0 {
         // without a joint spring the rigid rotation is free: the eigenvalue at s = 0 (below
@@ -170,10 +187,10 @@ pub fn all_poles(plant: &Plant) -> Result<Vec<Root>, PoleError> {
     }
     // the upper half by the homotopy (a second pass with a four times finer step if the
     // count disagrees), the lower half by symmetry: F(conj s) = conj F(s)
-    let counted = count_zeros(plant)?;
-    let mut upper = homotopy(plant, 0.3)?;
+    let counted = count_zeros_until(plant, until)?;
+    let mut upper = homotopy(plant, 0.3, until)?;
     if 2 * upper.len() != counted {
-        upper = homotopy(plant, 0.075)?;
+        upper = homotopy(plant, 0.075, until)?;
     }
     let mut zs: Vec<Complex64> = upper.iter().map(|z| z.conj()).collect();
     zs.extend(upper);
@@ -255,20 +272,22 @@ fn track(
     t0: f64,
     z0: Complex64,
     fraction: f64,
-) -> Result<Complex64, f64> {
+    until: Option<Instant>,
+) -> Result<Result<Complex64, f64>, PoleError> {
     let (mut t, mut z) = (t0, z0);
     let mut h = (1.0 - t).min(0.05);
     let mut steps = 0usize;
     while t < 1.0 {
+        check_time(until)?;
         steps += 1;
         if steps > 100_000 || h < 1e-12 {
-            return Err(t);
+            return Ok(Err(t));
         }
         let s = z.exp();
         let (s, e) = plant.eval_z_gain(z, plant.nearest_mode(s), t);
         let dzdt = -e.dpsi_dt / (s * e.dpsi_ds);
         if !(dzdt.re.is_finite() && dzdt.im.is_finite()) {
-            return Err(t);
+            return Ok(Err(t));
         }
         let cap = step_cap(logw, own, z, fraction);
         let mut hh = h.min(1.0 - t);
@@ -287,7 +306,7 @@ fn track(
             _ => h = 0.5 * hh,
         }
     }
-    Ok(z)
+    Ok(Ok(z))
 }
 
 /// The starting points of the paths (upper half of the `z` strip and the next sheet,
@@ -372,13 +391,17 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
 /// The zeros of `F(e^z)` with `0 < Im z < pi` (the upper half of the principal sheet) for
 /// `alpha < 1`, by tracking every start of [`starts`] along the homotopy `phi_t = 1 + t K G`,
 /// `t: 0 -> 1`, polishing at `t = 1` ([`newton_z`]), and keeping the distinct ones inside the
-/// strip. `fraction` is the step bound of [`step_cap`].
-fn homotopy(plant: &Plant, fraction: f64) -> Result<Vec<Complex64>, PoleError> {
+/// strip. `fraction` is the step bound of [`step_cap`]; `until` the deadline.
+fn homotopy(
+    plant: &Plant,
+    fraction: f64,
+    until: Option<Instant>,
+) -> Result<Vec<Complex64>, PoleError> {
     use std::f64::consts::PI;
     let logw = log_frequencies(plant);
     let mut zs = Vec::new();
     for (own, t0, z0) in starts(plant, &logw) {
-        match track(plant, &logw, own, t0, z0, fraction) {
+        match track(plant, &logw, own, t0, z0, fraction, until)? {
             Ok(z) => {
                 if z.im > 0.0 && z.im < PI {
                     zs.push(newton_z(plant, z)?);
@@ -434,6 +457,11 @@ fn homotopy(plant: &Plant, fraction: f64) -> Result<Vec<Complex64>, PoleError> {
 /// bounded by `eps^alpha <= 0.01 c / d` and `eps^2 <= 0.01 c / sum beta`; without one the rigid
 /// pair sits at `|s| ~ (d beta_0)^{1/(2 - alpha)}` and `eps` is a hundredth of that.
 pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
+    count_zeros_until(plant, None)
+}
+
+/// [`count_zeros`], given up with [`PoleError::Cancelled`] once `until` has passed.
+pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize, PoleError> {
     use std::f64::consts::PI;
     let big = plant.outer_radius();
     let alpha = plant.alpha;
@@ -496,7 +524,7 @@ pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
         for p in 0..pieces {
             let zb = a + (b - a) * ((p + 1) as f64 / pieces as f64);
             let fb = factors(zb);
-            total += winding_piece(&factors, za, zb, &fa, &fb, 0)?;
+            total += winding_piece(&factors, za, zb, &fa, &fb, 0, until)?;
             (za, fa) = (zb, fb);
         }
     }
@@ -520,7 +548,9 @@ fn winding_piece(
     fa: &[Complex64],
     fb: &[Complex64],
     depth: u32,
+    until: Option<Instant>,
 ) -> Result<f64, PoleError> {
+    check_time(until)?;
     let mid = 0.5 * (za + zb);
     let fm = factors(mid);
     let small = |d: f64| d.is_finite() && d.abs() < std::f64::consts::FRAC_PI_4;
@@ -543,8 +573,8 @@ fn winding_piece(
             mid.exp()
         )));
     }
-    Ok(winding_piece(factors, za, mid, fa, &fm, depth + 1)?
-        + winding_piece(factors, mid, zb, &fm, fb, depth + 1)?)
+    Ok(winding_piece(factors, za, mid, fa, &fm, depth + 1, until)?
+        + winding_piece(factors, mid, zb, &fm, fb, depth + 1, until)?)
 }
 
 #[cfg(test)]

@@ -231,3 +231,22 @@ fn tiny_and_awkward_orders_give_verified_counted_poles() {
         checked_poles(&seed_model(5, alpha, &[]));
     }
 }
+
+#[test]
+fn a_passed_deadline_gives_the_search_up_with_a_typed_error() {
+    // issue 15 item 4: the budgeted pole thread of `simulate` must be able to stop; every
+    // unbounded loop of the search checks the deadline, the first one at once
+    let model = seed_model(5, 0.7904, &[]);
+    let now = std::time::Instant::now();
+    assert_eq!(
+        poles::poles_until(&model, Some(now)),
+        Err(poles::PoleError::Cancelled)
+    );
+    let arm = Arm::EbFractional(model.clone());
+    assert_eq!(
+        arm.try_poles_until(Some(now)),
+        Err(poles::PoleError::Cancelled)
+    );
+    // no deadline: the same poles as without one
+    assert_eq!(poles::poles_until(&model, None), poles::poles(&model));
+}
