@@ -21,6 +21,8 @@
 //! (the keyhole contour of the cut `s` plane), with `R` beyond which `|K G| < 1/2` and `eps`
 //! inside which `F` stays close to `F(0) != 0`.
 
+use std::time::Instant;
+
 use num_complex::Complex64;
 
 use super::plant::{Eval, Plant};
@@ -149,6 +151,21 @@ fn ode_eigenvalues(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
 
 /// All poles (both half planes) of the closed loop on the principal sheet.
 pub fn all_poles(plant: &Plant) -> Result<Vec<Root>, PoleError> {
+    all_poles_until(plant, None)
+}
+
+/// [`PoleError::Cancelled`] if `until` has passed: the check of every loop of the search whose
+/// length is not fixed in advance (path steps, contour bisections).
+fn check_time(until: Option<Instant>) -> Result<(), PoleError> {
+    match until {
+        Some(t) if Instant::now() >= t => Err(PoleError::Cancelled),
+        _ => Ok(()),
+    }
+}
+
+/// [`all_poles`], given up with [`PoleError::Cancelled`] once `until` has passed (checked at
+/// every path step and contour piece, so the work stops within one such step of it).
+pub fn all_poles_until(plant: &Plant, until: Option<Instant>) -> Result<Vec<Root>, PoleError> {
     let alpha = plant.alpha;
     if alpha == 1.0 {
         // without a joint spring the rigid rotation is free: the eigenvalue at s = 0 (below
@@ -170,10 +187,10 @@ pub fn all_poles(plant: &Plant) -> Result<Vec<Root>, PoleError> {
     }
     // the upper half by the homotopy (a second pass with a four times finer step if the
     // count disagrees), the lower half by symmetry: F(conj s) = conj F(s)
-    let counted = count_zeros(plant)?;
-    let mut upper = homotopy(plant, 0.3)?;
+    let counted = count_zeros_until(plant, until)?;
+    let mut upper = homotopy(plant, 0.3, until)?;
     if 2 * upper.len() != counted {
-        upper = homotopy(plant, 0.075)?;
+        upper = homotopy(plant, 0.075, until)?;
     }
     let mut zs: Vec<Complex64> = upper.iter().map(|z| z.conj()).collect();
     zs.extend(upper);
@@ -255,20 +272,22 @@ fn track(
     t0: f64,
     z0: Complex64,
     fraction: f64,
-) -> Result<Complex64, f64> {
+    until: Option<Instant>,
+) -> Result<Result<Complex64, f64>, PoleError> {
     let (mut t, mut z) = (t0, z0);
     let mut h = (1.0 - t).min(0.05);
     let mut steps = 0usize;
     while t < 1.0 {
+        check_time(until)?;
         steps += 1;
         if steps > 100_000 || h < 1e-12 {
-            return Err(t);
+            return Ok(Err(t));
         }
         let s = z.exp();
         let (s, e) = plant.eval_z_gain(z, plant.nearest_mode(s), t);
         let dzdt = -e.dpsi_dt / (s * e.dpsi_ds);
         if !(dzdt.re.is_finite() && dzdt.im.is_finite()) {
-            return Err(t);
+            return Ok(Err(t));
         }
         let cap = step_cap(logw, own, z, fraction);
         let mut hh = h.min(1.0 - t);
@@ -287,7 +306,7 @@ fn track(
             _ => h = 0.5 * hh,
         }
     }
-    Ok(z)
+    Ok(Ok(z))
 }
 
 /// The starting points of the paths (upper half of the `z` strip and the next sheet,
@@ -345,10 +364,17 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
                 }
             }
         }
+        // at gain t0 the rigid pair sits at |s| ~ r0 (t0 is chosen so) and every other zero
+        // of phi_t within O(t0) of a free-joint pole, |s| >= lowest: a seed whose Newton
+        // iteration ends beyond the geometric mean of the two scales has wandered onto a
+        // flexible path (which has its own start) and is dropped; kept, it would be tracked
+        // twice (alpha = 0.905, 45 modes: the d seed landed on mode 25)
+        let reach = (r0 * lowest).sqrt();
         let mut found: Vec<Complex64> = Vec::new();
         for z0 in seeds {
             if let Some((z, _)) = newton_gain(plant, t0, z0, 60, 1e-13 * z0.norm().max(1.0)) {
                 if (0.0..2.0 * PI).contains(&z.im)
+                    && z.re <= reach.ln()
                     && found
                         .iter()
                         .all(|f| (f - z).norm() > 1e-6 * z.norm().max(1.0))
@@ -365,13 +391,17 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
 /// The zeros of `F(e^z)` with `0 < Im z < pi` (the upper half of the principal sheet) for
 /// `alpha < 1`, by tracking every start of [`starts`] along the homotopy `phi_t = 1 + t K G`,
 /// `t: 0 -> 1`, polishing at `t = 1` ([`newton_z`]), and keeping the distinct ones inside the
-/// strip. `fraction` is the step bound of [`step_cap`].
-fn homotopy(plant: &Plant, fraction: f64) -> Result<Vec<Complex64>, PoleError> {
+/// strip. `fraction` is the step bound of [`step_cap`]; `until` the deadline.
+fn homotopy(
+    plant: &Plant,
+    fraction: f64,
+    until: Option<Instant>,
+) -> Result<Vec<Complex64>, PoleError> {
     use std::f64::consts::PI;
     let logw = log_frequencies(plant);
     let mut zs = Vec::new();
     for (own, t0, z0) in starts(plant, &logw) {
-        match track(plant, &logw, own, t0, z0, fraction) {
+        match track(plant, &logw, own, t0, z0, fraction, until)? {
             Ok(z) => {
                 if z.im > 0.0 && z.im < PI {
                     zs.push(newton_z(plant, z)?);
@@ -412,29 +442,61 @@ fn homotopy(plant: &Plant, fraction: f64) -> Result<Vec<Complex64>, PoleError> {
 /// integer (the rounding of the summed arguments is ~`1e-12` per piece); otherwise the
 /// contour passes a zero too closely and the count is refused, never rounded.
 ///
-/// `R` ([`Plant::outer_radius`]) is beyond which `|K G| < 1/2`, so no zero lies outside;
-/// `eps` is small enough that `F` stays within `|F(0)|/2` of its value at the origin: with a
-/// spring `F(0) = c Q(0)` and the deviations `d eps^alpha Q` and `eps^2 P~` are bounded by
-/// `eps^alpha <= 0.01 c / d` and `eps^2 <= 0.01 c / sum beta`; without one the rigid pair sits at
-/// `|s| ~ (d beta_0)^{1/(2 - alpha)}` and `eps` is a hundredth of that.
+/// `R` ([`Plant::outer_radius`]) is beyond which `|K G| < 1/2`, so no zero lies outside.
+/// `eps` must leave no zero inside `|s| <= eps` on the sheet. With a rigid mode (`beta_0` the
+/// sum of the rigid `beta`), `c > 0` and `d >= 0` this is proved without `d` or `alpha`
+/// entering `eps` (the earlier bound `eps^alpha <= 0.01 c / d` underflowed below alpha ~ 0.012):
+/// for `|arg s| <= pi`, `K = c + d s^alpha` has `|arg(d s^alpha)| <= alpha pi`, so
+/// `|K| >= c_eff = c` (`alpha <= 1/2`) or `c sin(alpha pi)`; for `eps <= omega_min / 5` every
+/// flexible `|D_j| >= omega_j^2 (1 - 1/25 - 2/5) >= omega_j^2 / 2`, so
+/// `|G_flex| <= 2 S`, `S = sum beta_j / omega_j^2`; then
+/// `|s^2 phi| = |s^2 + K (beta_0 + s^2 G_flex)| >= |K| (beta_0 - 2 eps^2 S) - eps^2 > 0` once
+/// `eps^2 <= 0.01 min(c_eff beta_0, beta_0 / S)` (`>= 0.97 c_eff beta_0`), and `F(0) = c Q(0) != 0`.
+/// Otherwise `eps` is small enough that `F` stays within `|F(0)|/2` of its value at the
+/// origin: with a spring `F(0) = c Q(0)` and the deviations `d eps^alpha Q` and `eps^2 P~` are
+/// bounded by `eps^alpha <= 0.01 c / d` and `eps^2 <= 0.01 c / sum beta`; without one the rigid
+/// pair sits at `|s| ~ (d beta_0)^{1/(2 - alpha)}` and `eps` is a hundredth of that.
 pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
+    count_zeros_until(plant, None)
+}
+
+/// [`count_zeros`], given up with [`PoleError::Cancelled`] once `until` has passed.
+pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize, PoleError> {
     use std::f64::consts::PI;
     let big = plant.outer_radius();
-    let mut eps: f64 = 1e-6;
-    if plant.d != 0.0 && plant.c != 0.0 {
-        eps = eps.min((0.01 * (plant.c / plant.d).abs()).powf(1.0 / plant.alpha));
-    }
-    let beta_sum: f64 = plant.beta.iter().sum();
-    if plant.c != 0.0 && beta_sum > 0.0 {
-        eps = eps.min((0.01 * plant.c.abs() / beta_sum).sqrt());
-    }
+    let alpha = plant.alpha;
     let rigid: f64 = (0..plant.modes())
         .filter(|&i| plant.omega2[i] == 0.0)
         .map(|i| plant.beta[i])
         .sum();
     let free_spring = plant.c == 0.0 && rigid > 0.0;
-    if free_spring && plant.d != 0.0 {
-        eps = eps.min(0.01 * (plant.d.abs() * rigid).powf(1.0 / (2.0 - plant.alpha)));
+    let mut eps: f64 = 1e-6;
+    if rigid > 0.0 && plant.c > 0.0 && plant.d >= 0.0 {
+        // zero-free disk around the branch point, independent of d and alpha's smallness
+        let flex = (0..plant.modes()).filter(|&i| plant.omega2[i] > 0.0);
+        let w_min = flex
+            .clone()
+            .fold(f64::INFINITY, |a, i| a.min(plant.omega2[i].sqrt()));
+        let s_flex: f64 = flex.map(|i| plant.beta[i] / plant.omega2[i]).sum();
+        let c_eff = if alpha <= 0.5 {
+            plant.c
+        } else {
+            plant.c * (PI * alpha).sin()
+        };
+        eps = eps
+            .min(0.2 * w_min)
+            .min((0.01 * (c_eff * rigid).min(rigid / s_flex)).sqrt());
+    } else {
+        if plant.d != 0.0 && plant.c != 0.0 {
+            eps = eps.min((0.01 * (plant.c / plant.d).abs()).powf(1.0 / alpha));
+        }
+        let beta_sum: f64 = plant.beta.iter().sum();
+        if plant.c != 0.0 && beta_sum > 0.0 {
+            eps = eps.min((0.01 * plant.c.abs() / beta_sum).sqrt());
+        }
+        if free_spring && plant.d != 0.0 {
+            eps = eps.min(0.01 * (plant.d.abs() * rigid).powf(1.0 / (2.0 - alpha)));
+        }
     }
     let eps = eps.max(1e-300);
     let (x0, x1) = (eps.ln(), big.ln());
@@ -444,7 +506,6 @@ pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
         Complex64::new(x1, PI),
         Complex64::new(x0, PI),
     ];
-    let alpha = plant.alpha;
     let factors = |z: Complex64| -> Vec<Complex64> {
         let (s, e) = plant.eval_z(z, None);
         let mut v: Vec<Complex64> = (0..plant.modes()).map(|i| plant.den(i, s)).collect();
@@ -463,7 +524,7 @@ pub fn count_zeros(plant: &Plant) -> Result<usize, PoleError> {
         for p in 0..pieces {
             let zb = a + (b - a) * ((p + 1) as f64 / pieces as f64);
             let fb = factors(zb);
-            total += winding_piece(&factors, za, zb, &fa, &fb, 0)?;
+            total += winding_piece(&factors, za, zb, &fa, &fb, 0, until)?;
             (za, fa) = (zb, fb);
         }
     }
@@ -487,7 +548,9 @@ fn winding_piece(
     fa: &[Complex64],
     fb: &[Complex64],
     depth: u32,
+    until: Option<Instant>,
 ) -> Result<f64, PoleError> {
+    check_time(until)?;
     let mid = 0.5 * (za + zb);
     let fm = factors(mid);
     let small = |d: f64| d.is_finite() && d.abs() < std::f64::consts::FRAC_PI_4;
@@ -510,8 +573,8 @@ fn winding_piece(
             mid.exp()
         )));
     }
-    Ok(winding_piece(factors, za, mid, fa, &fm, depth + 1)?
-        + winding_piece(factors, mid, zb, &fm, fb, depth + 1)?)
+    Ok(winding_piece(factors, za, mid, fa, &fm, depth + 1, until)?
+        + winding_piece(factors, mid, zb, &fm, fb, depth + 1, until)?)
 }
 
 #[cfg(test)]
