@@ -1,4 +1,4 @@
-//! Fast (nested FFT blocks) vs direct history sums (MODEL.md section 2, issue 3 speed targets):
+//! FFT (nested FFT blocks, `history = "fft"`) vs direct history sums (MODEL.md section 2, issue 3 speed targets):
 //! an online run of N steps of `lag_sum` + `push` with Grunwald-Letnikov weights, alpha = 0.5.
 //! Targets: fast >= 100x faster than direct at 1e5 steps; fast cost growth 1e5 -> 1e6 <= 15x.
 //! Issue 14: soe (sum of exponentials, O(log N) memory) time per step at 1e7 steps at most 1.5x
@@ -38,7 +38,7 @@ fn bench(c: &mut Criterion) {
     for &n in &[10_000usize, 100_000, 1_000_000] {
         let w = grunwald_letnikov_weights(0.5, n);
         g.bench_with_input(BenchmarkId::new("fast", n), &n, |b, &n| {
-            b.iter(|| online(black_box(&w), 1, n, HistoryMode::Fast))
+            b.iter(|| online(black_box(&w), 1, n, HistoryMode::Fft))
         });
         if n <= 100_000 {
             g.bench_with_input(BenchmarkId::new("direct", n), &n, |b, &n| {
@@ -61,13 +61,13 @@ fn bench(c: &mut Criterion) {
     let n = 1_000_000;
     let w = grunwald_letnikov_weights(0.5, n);
     g.bench_with_input(BenchmarkId::new("fast-dim2", n), &n, |b, &n| {
-        b.iter(|| online(black_box(&w), 2, n, HistoryMode::Fast))
+        b.iter(|| online(black_box(&w), 2, n, HistoryMode::Fft))
     });
     // vector history (gl-state-space of a rigid + 4 mode arm: 20 states)
     let n = 100_000;
     let w = grunwald_letnikov_weights(0.5, n);
     g.bench_with_input(BenchmarkId::new("fast-dim20", n), &n, |b, &n| {
-        b.iter(|| online(black_box(&w), 20, n, HistoryMode::Fast))
+        b.iter(|| online(black_box(&w), 20, n, HistoryMode::Fft))
     });
     g.bench_with_input(BenchmarkId::new("soe-dim20", n), &n, |b, &n| {
         b.iter(|| online(black_box(&w), 20, n, HistoryMode::Soe))

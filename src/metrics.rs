@@ -11,7 +11,8 @@ pub struct Metrics {
     pub peak_tip_deflection_m: f64,
     /// `sqrt(mean (w(L,t) - L theta(t))^2)` over the kept samples, m.
     pub rms_tip_deflection_m: f64,
-    /// 2% settling time of the hub angle, s (see [`settling_time`]).
+    /// 2% settling time of the hub angle, s (see [`settling_time`]); NaN (`null` in
+    /// `summary.json`, empty in `sweep.csv`) for a run that does not settle.
     pub settling_time_s: f64,
     /// Hub angle at the last sample, rad.
     pub final_hub_angle_rad: f64,
@@ -52,11 +53,19 @@ pub fn rms(x: &[f64]) -> f64 {
     (x.iter().map(|v| v * v).sum::<f64>() / x.len() as f64).sqrt()
 }
 
-/// 2% settling time: the first sample time after which `y` stays within a band of
+/// Share of the run, at its end, over which `y` must stay within the band to count as settled
+/// ([`settling_time`]). The final value `y_end` is only known from the last sample: a hub still
+/// oscillating at the end of the run (the seed arm over 5 s) is "within 2% of `y_end`" only
+/// over the last fraction of a period, which says nothing about settling. Held over the last
+/// tenth of the run, the band is a property of the response, not of where the run stopped.
+pub const SETTLED_TAIL: f64 = 0.1;
+
+/// 2% settling time: the first sample time `t_s` after which `y` stays within a band of
 /// `±0.02 * scale` around its final value `y_end`, where `scale = |y_end - y_0|`, or, when the
 /// output returns to where it started (`|y_end - y_0|` below 2% of the largest excursion
-/// `max |y - y_0|`), that largest excursion. 0 for a constant series; the last time if it never
-/// settles before the end.
+/// `max |y - y_0|`), that largest excursion. 0 for a constant series. NaN (`null`, "never
+/// settles") when `t_s` is later than `t_0 + (1 - SETTLED_TAIL) (t_end - t_0)`: the run does
+/// not show the output holding the band over its last tenth ([`SETTLED_TAIL`]).
 pub fn settling_time(t: &[f64], y: &[f64]) -> f64 {
     let (Some(&y0), Some(&yend)) = (y.first(), y.last()) else {
         return 0.0;
@@ -72,10 +81,15 @@ pub fn settling_time(t: &[f64], y: &[f64]) -> f64 {
         return 0.0;
     }
     let band = 0.02 * scale;
-    match y.iter().rposition(|v| (v - yend).abs() > band) {
+    let ts = match y.iter().rposition(|v| (v - yend).abs() > band) {
         None => t[0],
-        Some(i) if i + 1 < t.len() => t[i + 1],
-        Some(_) => t[t.len() - 1],
+        Some(i) => t[(i + 1).min(t.len() - 1)],
+    };
+    let (t0, tend) = (t[0], t[t.len() - 1]);
+    if ts > t0 + (1.0 - SETTLED_TAIL) * (tend - t0) {
+        f64::NAN
+    } else {
+        ts
     }
 }
 
@@ -156,6 +170,15 @@ mod tests {
         let ts = settling_time(&t, &y);
         assert!((ts - expect).abs() < 2e-4, "{ts} vs {expect}");
         assert_eq!(settling_time(&t, &vec![0.5; t.len()]), 0.0);
+        // still oscillating at the end: y = cos(2 pi 3 t) e^(-t/10) over 2 s never holds the
+        // 2% band over the last 0.2 s (it swings by about 2 e^-0.2 = 1.6 there)
+        let y: Vec<f64> = t
+            .iter()
+            .map(|t| (6.0 * std::f64::consts::PI * t).cos() * (-t / 10.0).exp())
+            .collect();
+        assert!(settling_time(&t, &y).is_nan());
+        // a ramp reaches its final value only at the end
+        assert!(settling_time(&t, &t).is_nan());
         assert!((rms(&[3.0, -4.0]) - (12.5f64).sqrt()).abs() < 1e-15);
         assert_eq!(peak_abs(&[1.0, -3.0, 2.0]), 3.0);
     }

@@ -87,6 +87,135 @@ pub fn poles_within(arm: &Arm, budget: std::time::Duration) -> Option<Vec<Pole>>
     }
 }
 
+/// Environment variable that replaces the machine's available memory, bytes, in
+/// [`available_memory`]: the test hook of the size check (a run is refused without allocating
+/// anything), and a way to hold a run to less than the machine has.
+pub const MEMORY_LIMIT_VAR: &str = "FLEXLINK_MEMORY_LIMIT";
+
+/// Bytes a process of flexlink holds before a run's own data (the binary, the mode basis, the
+/// allocator's arenas): 16 MiB, above the 6-9 MB peak RSS measured for a 10-step run.
+pub const BASE_BYTES: u64 = 16 << 20;
+
+/// The estimated peak memory of a run, bytes, by part ([`memory_estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MemoryEstimate {
+    /// The history sums ([`crate::fractional::history_bytes`] of the history the stepper
+    /// builds, plus its weight vector where it holds one).
+    pub history: u64,
+    /// The kept samples: the series, and the tip/modal tables built from them.
+    pub samples: u64,
+    /// The every-step copy of the energy check (at most [`CHECK_BYTES`] and its thinning).
+    pub check: u64,
+    /// [`BASE_BYTES`].
+    pub base: u64,
+}
+
+impl MemoryEstimate {
+    /// The whole estimate.
+    pub fn total(&self) -> u64 {
+        self.history + self.samples + self.check + self.base
+    }
+}
+
+/// The peak memory of running `sim` (of scenario `scn`), estimated from its sizes before
+/// anything is allocated:
+/// - history: eb-fractional `gl` one value per step, `trapezoidal` two (timoshenko-kv too),
+///   `gl-state-space` the `2 m n` states of the commensurate order `k/m`, none for an integer
+///   order, `exact` or the rotating model; its bytes by [`crate::fractional::history_bytes`] of
+///   the mode [`HistoryMode::resolved`] picks (which counts the weights it holds), plus
+///   `8 (N + 1)` for timoshenko-kv's weight vector, built whole before the soe keeps 64.
+/// - samples: `N / every + 1` kept samples, each held in the series (time, `q`, `q'`, input,
+///   joint torque, six outputs, four control values: `8 (2 n + 15)` plus two `Vec` headers of
+///   24) and again in the tables (`tip.csv`'s row and `modal.csv`'s `2 n + 1`, with headers).
+/// - check: the every-step series of the energy balance when it is stepped so (its values
+///   times 8 and the same again for the tables of the thinned copy).
+pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
+    use crate::fractional::{commensurate_order, history_bytes, HistoryMode};
+    // (HistoryMode::resolved picks soe or the FFT for the GL weights)
+    use crate::integrate::Method;
+    let steps = sim.options.steps() as u64;
+    let n = sim.arm.coordinates() as u64;
+    let alpha = scn.joint.order;
+    let fractional = alpha > 0.0 && alpha < 1.0 && scn.joint.damping != 0.0;
+    let mode = sim.options.history;
+    let gl_history = |dim: u64, weights: bool| {
+        let m = mode.resolved(steps as usize + 1, true);
+        history_bytes(steps + 1, dim, m) + if weights { 8 * (steps + 2) } else { 0 }
+    };
+    let history = match (&sim.arm, sim.options.method) {
+        _ if !fractional => 0,
+        (Arm::EbFractional(_), Method::Gl) => gl_history(1, false),
+        (Arm::EbFractional(_), Method::Trapezoidal) => gl_history(2, false),
+        // timoshenko-kv passes the whole weight vector in, also where it keeps only NEAR
+        (Arm::TimoshenkoKv(_), Method::Trapezoidal) => gl_history(2, true),
+        (Arm::EbFractional(_), Method::GlStateSpace) => {
+            let m = commensurate_order(alpha, 10).map_or(1, |(_, m)| u64::from(m));
+            history_bytes(steps + 1, 2 * m * n, HistoryMode::Fft)
+        }
+        _ => 0,
+    };
+    let kept = steps / sim.options.every.max(1) as u64 + 2;
+    let per_sample = 8 * (2 * n + 15) + 2 * 24 + 8 * (10 + 2 * n + 1) + 2 * 24;
+    let values = (steps + 1) * (2 * n + 6);
+    let check =
+        if sim.control.is_none() && sim.options.every > 1 && values as f64 * 8.0 <= CHECK_BYTES {
+            // the every-step series (values and two Vec headers a step) before it is thinned
+            8 * values + 48 * (steps + 1)
+        } else {
+            0
+        };
+    MemoryEstimate {
+        history,
+        samples: kept * per_sample,
+        check,
+        base: BASE_BYTES,
+    }
+}
+
+/// The memory this process may still use, bytes: [`MEMORY_LIMIT_VAR`] if set, else the smaller
+/// of `MemAvailable` of `/proc/meminfo` and the room left under the cgroup's limit
+/// (`memory.max - memory.current` of cgroup v2, `memory.limit_in_bytes - memory.usage_in_bytes`
+/// of v1); `None` where none of these can be read (the check is then skipped).
+pub fn available_memory() -> Option<u64> {
+    if let Ok(v) = std::env::var(MEMORY_LIMIT_VAR) {
+        return v.trim().parse().ok();
+    }
+    let read = |p: &str| std::fs::read_to_string(p).ok();
+    let num = |p: &str| read(p).and_then(|s| s.trim().parse::<u64>().ok());
+    let meminfo = read("/proc/meminfo").and_then(|s| {
+        s.lines()
+            .find(|l| l.starts_with("MemAvailable:"))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|kb| kb.parse::<u64>().ok())
+            .map(|kb| kb * 1024)
+    });
+    let v2 = num("/sys/fs/cgroup/memory.max")
+        .zip(num("/sys/fs/cgroup/memory.current"))
+        .map(|(max, cur)| max.saturating_sub(cur));
+    let v1 = num("/sys/fs/cgroup/memory/memory.limit_in_bytes")
+        .zip(num("/sys/fs/cgroup/memory/memory.usage_in_bytes"))
+        .map(|(max, cur)| max.saturating_sub(cur));
+    [meminfo, v2, v1].into_iter().flatten().min()
+}
+
+/// Refuse a run whose estimate does not fit in `available` bytes (none: not checked).
+///
+/// # Errors
+/// [`RunError::TooLarge`] with the estimate and what to change.
+pub fn check_fits(estimate: &MemoryEstimate, available: Option<u64>) -> Result<(), RunError> {
+    match available {
+        Some(avail) if estimate.total() > avail => Err(RunError::TooLarge {
+            estimate: *estimate,
+            available: avail,
+        }),
+        _ => Ok(()),
+    }
+}
+
+fn mb(b: u64) -> f64 {
+    b as f64 / 1e6
+}
+
 /// What can go wrong in a run.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
@@ -105,6 +234,14 @@ pub enum RunError {
     /// The finished run fails a physical sanity check ([`crate::sanity`]).
     #[error(transparent)]
     Sanity(#[from] crate::sanity::SanityError),
+    /// The run would not fit in the available memory (refused before it starts: exit 2).
+    #[error("the run needs about {:.1} MB (history {:.1} MB, kept samples {:.1} MB, energy-check copy {:.1} MB, base {:.1} MB) and {:.1} MB are available; use a larger output.every (fewer kept samples), a larger simulation.step or a shorter simulation.duration, or simulation.history = \"fast\" or \"soe\" (bounded memory) instead of \"direct\" or \"fft\"", mb(estimate.total()), mb(estimate.history), mb(estimate.samples), mb(estimate.check), mb(estimate.base), mb(*available))]
+    TooLarge {
+        /// The estimate.
+        estimate: MemoryEstimate,
+        /// Bytes available.
+        available: u64,
+    },
 }
 
 /// A finished run: everything the output files hold.
@@ -143,6 +280,7 @@ pub struct RunResult {
 pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, RunError> {
     let started = Instant::now();
     let mut sim = build::simulation(scn)?;
+    check_fits(&memory_estimate(scn, &sim), available_memory())?;
     // the energy balance needs every step (kept samples alias the high modes): step with
     // every = 1 when the whole trajectory fits in CHECK_BYTES, check, then keep every k-th
     let every = sim.options.every;

@@ -6,7 +6,7 @@
 //!
 //! - [`HistoryMode::Direct`]: the sum as written, O(n d) at step `n`, O(N^2 d) over `N` steps.
 //!   The oracle.
-//! - [`HistoryMode::Fast`]: nested FFT blocks after Hairer, Lubich and Schlichte (1985). The lags
+//! - [`HistoryMode::Fft`]: nested FFT blocks after Hairer, Lubich and Schlichte (1985). The lags
 //!   are split into `[1, B)` (summed directly, O(B d) per step) and the dyadic ranges
 //!   `[L, 2L)`, `L = B 2^l`. For each level, the targets form blocks `[kL, (k+1)L)`; as soon as
 //!   `x_0..x_{kL-1}` are known (after the `kL`-th push) the contribution of the lags `[L, 2L)` to
@@ -30,14 +30,51 @@ use super::soe::{self, Soe};
 /// How history sums are computed (`simulation.history`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum HistoryMode {
-    /// O(N log^2 N) nested FFT blocks (the default).
+    /// The default: [`HistoryMode::Soe`] for the Grunwald-Letnikov weights of `0 < alpha < 1`
+    /// (the `gl` and `trapezoidal` steppers) from [`SOE_FROM_STEPS`] steps on, where the FFT
+    /// history's O(N) memory starts to matter; [`HistoryMode::Fft`] otherwise (shorter runs,
+    /// whose FFT history is exact to rounding and small, and the other weights).
     #[default]
     Fast,
     /// O(N^2) direct summation, the oracle.
     Direct,
     /// Sum of exponentials ([`super::soe`]): O(N log N) work, O(log N) memory, for
-    /// Grunwald-Letnikov weights of order `0 < alpha < 1` (other weights fall back to `Fast`).
+    /// Grunwald-Letnikov weights of order `0 < alpha < 1` (other weights fall back to `Fft`).
+    /// Error of a lag sum at most `soe::WEIGHT_TOLERANCE max |x|` (module docs of `soe`).
     Soe,
+    /// O(N log^2 N) nested FFT blocks at every length, O(N) memory (`history = "fft"`).
+    Fft,
+}
+
+/// From this many steps on, [`HistoryMode::Fast`] uses the sum of exponentials for the
+/// Grunwald-Letnikov weights. Below it the FFT history holds less than about 10 MB
+/// ([`history_bytes`] of 5e4 steps of 2 states: 8.4 MB) and agrees with the direct sum to
+/// rounding (1e-13), so the short runs (and the golden records of `tests/cli/golden.rs`, at
+/// most 1e4 steps) keep it; from it on the soe history's memory is O(log N) (under 10 kB) and
+/// its lag sums are within `soe::WEIGHT_TOLERANCE max |x|` (5e-11) of the direct ones, measured
+/// on whole runs within 1e-9 of the peak at 1e4 and 1e5 steps (`tests/physics/history_soe.rs`).
+pub const SOE_FROM_STEPS: usize = 50_000;
+
+impl HistoryMode {
+    /// The history `mode` actually uses over `steps` steps, `gl` whether its weights are the
+    /// Grunwald-Letnikov weights of an order `0 < alpha < 1` (the `gl` and `trapezoidal`
+    /// steppers; `gl-state-space` and the Riemann-Liouville start have others): never `Fast`.
+    pub fn resolved(self, steps: usize, gl: bool) -> HistoryMode {
+        match self {
+            HistoryMode::Direct => HistoryMode::Direct,
+            m if gl && steps >= soe::NEAR && soe_for(m, steps) => HistoryMode::Soe,
+            _ => HistoryMode::Fft,
+        }
+    }
+}
+
+/// Whether `mode` uses the sum of exponentials for Grunwald-Letnikov weights over `steps` steps.
+fn soe_for(mode: HistoryMode, steps: usize) -> bool {
+    match mode {
+        HistoryMode::Soe => true,
+        HistoryMode::Fast => steps >= SOE_FROM_STEPS,
+        HistoryMode::Direct | HistoryMode::Fft => false,
+    }
 }
 
 impl HistoryMode {
@@ -47,6 +84,7 @@ impl HistoryMode {
             "fast" => Some(HistoryMode::Fast),
             "direct" => Some(HistoryMode::Direct),
             "soe" => Some(HistoryMode::Soe),
+            "fft" => Some(HistoryMode::Fft),
             _ => None,
         }
     }
@@ -57,6 +95,7 @@ impl HistoryMode {
             HistoryMode::Fast => "fast",
             HistoryMode::Direct => "direct",
             HistoryMode::Soe => "soe",
+            HistoryMode::Fft => "fft",
         }
     }
 }
@@ -126,7 +165,7 @@ impl History {
         while weights.len() > 1 && weights.last() == Some(&0.0) {
             weights.pop();
         }
-        if mode == HistoryMode::Soe {
+        if soe_for(mode, weights.len() - 1) {
             if let Some(alpha) = gl_order(&weights) {
                 let steps = weights.len() - 1;
                 weights.truncate(soe::NEAR);
@@ -134,13 +173,12 @@ impl History {
                 return Self::with_soe(weights, alpha, steps, dim);
             }
         }
-        let mode = if mode == HistoryMode::Soe {
-            HistoryMode::Fast
-        } else {
-            mode
+        let mode = match mode {
+            HistoryMode::Soe | HistoryMode::Fast => HistoryMode::Fft,
+            m => m,
         };
         let mut levels = Vec::new();
-        if mode == HistoryMode::Fast {
+        if mode == HistoryMode::Fft {
             let mut planner = FftPlanner::<f64>::new();
             let mut len = DIRECT_LAGS;
             while len < weights.len() {
@@ -201,7 +239,7 @@ impl History {
     /// [`HistoryMode::Soe`] (`0 < alpha < 1`) the `steps + 1` weights are never held, so the
     /// memory stays O(log steps).
     pub fn grunwald_letnikov(alpha: f64, steps: usize, dim: usize, mode: HistoryMode) -> Self {
-        if mode == HistoryMode::Soe && alpha > 0.0 && alpha < 1.0 && steps >= soe::NEAR {
+        if soe_for(mode, steps) && alpha > 0.0 && alpha < 1.0 && steps >= soe::NEAR {
             let w = super::grunwald_letnikov_weights(alpha, soe::NEAR - 1);
             return Self::with_soe(w, alpha, steps, dim);
         }
@@ -265,11 +303,11 @@ impl History {
         }
         let far = match self.mode {
             HistoryMode::Direct => n,
-            HistoryMode::Fast | HistoryMode::Soe => n.min(DIRECT_LAGS - 1),
+            HistoryMode::Fft | HistoryMode::Fast | HistoryMode::Soe => n.min(DIRECT_LAGS - 1),
         };
         let far = far.min(self.weights.len().saturating_sub(1));
         match self.mode {
-            HistoryMode::Fast if !self.levels.is_empty() && self.acc.len() >= (n + 1) * d => {
+            HistoryMode::Fft if !self.levels.is_empty() && self.acc.len() >= (n + 1) * d => {
                 out.copy_from_slice(&self.acc[n * d..(n + 1) * d]);
             }
             _ => out.iter_mut().for_each(|o| *o = 0.0),
@@ -309,7 +347,7 @@ impl History {
         }
         self.x.extend_from_slice(x);
         self.count += 1;
-        if self.mode == HistoryMode::Fast {
+        if self.mode == HistoryMode::Fft {
             let n = self.count;
             for li in 0..self.levels.len() {
                 let len = self.levels[li].len;
@@ -492,7 +530,8 @@ pub fn history_bytes(steps: u64, states: u64, mode: HistoryMode) -> u64 {
             let near = soe::NEAR as u64;
             8 * (2 * k + k * d + near * d + near)
         }
-        HistoryMode::Fast => {
+        // Fast as its largest case, the FFT ([`HistoryMode::resolved`] says which it is)
+        HistoryMode::Fft | HistoryMode::Fast => {
             let mut bytes = 8 * (n + 1) + 8 * n * d;
             let mut len = DIRECT_LAGS as u64;
             let mut top = 0;
@@ -566,7 +605,7 @@ mod tests {
         for dim in [1, 2, 3] {
             let w = grunwald_letnikov_weights(0.5, steps);
             let direct = online(History::new(w.clone(), dim, HistoryMode::Direct), steps);
-            let fast = online(History::new(w, dim, HistoryMode::Fast), steps);
+            let fast = online(History::new(w, dim, HistoryMode::Fft), steps);
             let err = direct
                 .iter()
                 .zip(&fast)
@@ -581,6 +620,6 @@ mod tests {
         let small = history_bytes(1_000_000, 2, HistoryMode::Soe);
         let big = history_bytes(100_000_000, 2, HistoryMode::Soe);
         assert!(big < 32_000 && big - small < 4_000, "{small} {big}");
-        assert!(history_bytes(1_000_000, 2, HistoryMode::Fast) > 40_000_000);
+        assert!(history_bytes(1_000_000, 2, HistoryMode::Fft) > 40_000_000);
     }
 }

@@ -83,8 +83,17 @@ fn simulate_writes_every_file_with_the_spec_columns() {
         "dominant_frequency_hz",
         "min_damping_ratio",
     ] {
-        assert!(summary["metrics"][k].is_number(), "{k}");
+        // settling_time_s: null for a hub that has not settled by the end (0.5 s here)
+        let v = &summary["metrics"][k];
+        assert!(
+            v.is_number() || (k == "settling_time_s" && v.is_null()),
+            "{k}"
+        );
     }
+    assert!(
+        summary["metrics"]["settling_time_s"].is_null(),
+        "0.5 s: not settled"
+    );
     // the resolved scenario reproduces the run
     let (code, _, err) = run(&["check", out.join("scenario.toml").to_str().unwrap()]);
     assert_eq!(code, Some(0), "{err}");
@@ -212,8 +221,9 @@ fn sweep_rows_equal_single_runs_and_shards_make_the_whole() {
         (7, "dominant_frequency_hz"),
         (8, "min_damping_ratio"),
     ] {
-        let a: f64 = row[col].parse().unwrap();
-        assert_eq!(a, summary["metrics"][key].as_f64().unwrap(), "{key}");
+        // empty in sweep.csv where null in summary.json (a hub that does not settle)
+        let a: Option<f64> = (!row[col].is_empty()).then(|| row[col].parse().unwrap());
+        assert_eq!(a, summary["metrics"][key].as_f64(), "{key}");
     }
     // its series equal the single run's, byte for byte
     assert_eq!(

@@ -10,7 +10,7 @@ use flexlink::model::input::Input;
 
 /// max over samples and states of `|soe - direct|` relative to the peak of each state column,
 /// for `steps` steps of `auto` (trapezoidal) and `gl` on the seed arm, moving start, sine torque.
-fn soe_vs_direct(steps: usize) -> f64 {
+fn soe_vs_direct(steps: usize, mode: HistoryMode) -> f64 {
     let m = seed_arm([0.0, 0.01, 0.01, 0.01], joint(2.0, 0.5, 0.5));
     let input = Input::Sine {
         amplitude: 0.1,
@@ -30,7 +30,7 @@ fn soe_vs_direct(steps: usize) -> f64 {
             history,
             every: 10,
         };
-        let a = simulate(&m, &input, &init, &mk(HistoryMode::Soe), &mut NoObserver).unwrap();
+        let a = simulate(&m, &input, &init, &mk(mode), &mut NoObserver).unwrap();
         let b = simulate(&m, &input, &init, &mk(HistoryMode::Direct), &mut NoObserver).unwrap();
         let nq = a.q[0].len();
         for col in 0..2 * nq {
@@ -48,14 +48,35 @@ fn soe_vs_direct(steps: usize) -> f64 {
                 worst = worst.max(diff / peak);
             }
         }
-        eprintln!("{method:?}, {steps} steps: max |soe - direct| / peak = {worst:.2e}");
+        eprintln!(
+            "{method:?} {mode:?}, {steps} steps: max |{mode:?} - direct| / peak = {worst:.2e}"
+        );
     }
     worst
 }
 
 #[test]
 fn soe_history_matches_direct_at_1e4_steps() {
-    let worst = soe_vs_direct(10_000);
+    let worst = soe_vs_direct(10_000, HistoryMode::Soe);
+    assert!(worst <= 1e-9, "{worst:e}");
+}
+
+/// The default history (`history = "fast"`, [`HistoryMode::Fast`]) at 1e4 steps (below
+/// `SOE_FROM_STEPS`: the FFT history, rounding-level) and 1e5 steps (the ignored test below:
+/// the sum of exponentials) is within 1e-9 of the peak of the direct oracle.
+#[test]
+fn default_history_matches_direct_at_1e4_steps() {
+    assert!(10_000 < flexlink::fractional::history::SOE_FROM_STEPS);
+    let worst = soe_vs_direct(10_000, HistoryMode::Fast);
+    assert!(worst <= 1e-9, "{worst:e}");
+}
+
+/// Release only: `cargo test --release --test physics -- --ignored default_history`.
+#[test]
+#[ignore]
+fn default_history_matches_direct_at_1e5_steps() {
+    assert!(100_000 >= flexlink::fractional::history::SOE_FROM_STEPS);
+    let worst = soe_vs_direct(100_000, HistoryMode::Fast);
     assert!(worst <= 1e-9, "{worst:e}");
 }
 
@@ -63,6 +84,6 @@ fn soe_history_matches_direct_at_1e4_steps() {
 #[test]
 #[ignore]
 fn soe_history_matches_direct_at_1e5_steps() {
-    let worst = soe_vs_direct(100_000);
+    let worst = soe_vs_direct(100_000, HistoryMode::Soe);
     assert!(worst <= 1e-9, "{worst:e}");
 }

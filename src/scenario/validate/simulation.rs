@@ -74,6 +74,7 @@ pub(super) fn simulation(
             (HistoryMode::Fast, "fast"),
             (HistoryMode::Direct, "direct"),
             (HistoryMode::Soe, "soe"),
+            (HistoryMode::Fft, "fft"),
         ],
         HistoryMode::Fast,
     );
