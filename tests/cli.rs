@@ -16,6 +16,8 @@ mod layers;
 mod modes;
 #[path = "cli/plot.rs"]
 mod plot;
+#[path = "cli/shards.rs"]
+mod shards;
 #[path = "cli/simulate.rs"]
 mod simulate;
 #[path = "cli/statespace.rs"]
