@@ -54,6 +54,7 @@ use crate::arm::Arm;
 use crate::integrate::{Method, Trajectory};
 use crate::joint::Derivative;
 use crate::model::eb_fractional::EbFractionalModel;
+use crate::model::timoshenko_kv::TimoshenkoKvModel;
 use crate::output::Table;
 
 /// Why a run's numbers cannot be trusted.
@@ -133,10 +134,79 @@ pub struct Balance {
     pub scale: f64,
 }
 
-/// Powers and energy at each sample of `traj` (stride `stride`): `(E, P_in, P_d, P_m)`.
-fn powers(m: &EbFractionalModel, traj: &Trajectory, k: usize) -> [f64; 4] {
+/// How the modal damping dissipates: `P_m = J sum_i 2 xi_i omega_i q_i'^2` (eb-fractional,
+/// diagonal) or `P_m = q'^T H q'` (timoshenko-kv, `H` the dense Kelvin-Voigt and air damping
+/// matrix, symmetric positive semidefinite: the Hessian of the Rayleigh function).
+#[derive(Clone, Copy, Debug)]
+pub enum ModalDamping<'a> {
+    /// `xi_i`.
+    Ratios(&'a [f64]),
+    /// `H`, N m s.
+    Matrix(&'a nalgebra::DMatrix<f64>),
+}
+
+/// The modal system `J (q'' + W2 q) + D q' = b T_j`, `T_j = tau - c theta - d D^alpha theta`,
+/// `theta = b . q` that eb-fractional and timoshenko-kv share (MODEL.md sections 2 and 3),
+/// with `D = 2 J xi omega` (diagonal) or `D = H`: multiplying by `q'` gives the same balance
+/// `dE/dt = tau theta' - P_d - P_m` (module docs) with the model's `P_m` ([`ModalDamping`]).
+#[derive(Clone, Copy, Debug)]
+pub struct ModalSystem<'a> {
+    /// `omega_i`, rad/s.
+    pub omega: &'a [f64],
+    /// `b_i`, the hub angle of each mode.
+    pub root: &'a [f64],
+    /// `J`, kg m^2.
+    pub modal_mass: f64,
+    /// The joint spring `c`, N m/rad.
+    pub stiffness: f64,
+    /// The joint damper `d` (for the hint).
+    pub damping: f64,
+    /// The joint order `alpha` (for the hint).
+    pub order: f64,
+    /// The modal damping.
+    pub modal_damping: ModalDamping<'a>,
+}
+
+impl<'a> ModalSystem<'a> {
+    /// The modal system of an eb-fractional model.
+    pub fn eb(m: &'a EbFractionalModel) -> Self {
+        ModalSystem {
+            omega: &m.omega,
+            root: &m.root_slope,
+            modal_mass: m.modal_mass,
+            stiffness: m.joint.stiffness,
+            damping: m.joint.damping,
+            order: m.joint.order,
+            modal_damping: ModalDamping::Ratios(&m.damping_ratio),
+        }
+    }
+
+    /// The modal system of a linear timoshenko-kv model.
+    pub fn timoshenko(m: &'a TimoshenkoKvModel) -> Self {
+        ModalSystem {
+            omega: &m.omega,
+            root: &m.root_rotation,
+            modal_mass: m.modal_mass,
+            stiffness: m.joint.stiffness,
+            damping: m.joint.damping,
+            order: m.joint.order,
+            modal_damping: ModalDamping::Matrix(&m.damping),
+        }
+    }
+
+    fn mode_count(&self) -> usize {
+        self.omega.len()
+    }
+
+    fn hub_angle(&self, q: &[f64]) -> f64 {
+        self.root.iter().zip(q).map(|(b, q)| b * q).sum()
+    }
+}
+
+/// Powers and energy at sample `k` of `traj`: `(E, P_in, P_d, P_m)`.
+fn powers(m: &ModalSystem, traj: &Trajectory, k: usize) -> [f64; 4] {
     let (q, dq) = (&traj.q[k], &traj.dq[k]);
-    let c = m.joint.stiffness;
+    let c = m.stiffness;
     let j = m.modal_mass;
     let theta = m.hub_angle(q);
     let rate = m.hub_angle(dq);
@@ -145,7 +215,12 @@ fn powers(m: &EbFractionalModel, traj: &Trajectory, k: usize) -> [f64; 4] {
     for i in 0..m.mode_count() {
         let w = m.omega[i];
         e += 0.5 * j * (dq[i] * dq[i] + w * w * q[i] * q[i]);
-        pm += j * 2.0 * m.damping_ratio[i] * w * dq[i] * dq[i];
+        pm += match m.modal_damping {
+            ModalDamping::Ratios(xi) => j * 2.0 * xi[i] * w * dq[i] * dq[i],
+            ModalDamping::Matrix(h) => {
+                dq[i] * (0..m.mode_count()).map(|l| h[(i, l)] * dq[l]).sum::<f64>()
+            }
+        };
     }
     let tau = traj.input[k];
     let pd = (tau - c * theta - traj.joint_torque[k]) * rate;
@@ -153,7 +228,7 @@ fn powers(m: &EbFractionalModel, traj: &Trajectory, k: usize) -> [f64; 4] {
 }
 
 /// `r` and `W_d` at the samples `0, stride, 2 stride, ...` by the cumulative trapezoid rule.
-fn residual(m: &EbFractionalModel, traj: &Trajectory, stride: usize) -> (Vec<f64>, Vec<f64>, f64) {
+fn residual(m: &ModalSystem, traj: &Trajectory, stride: usize) -> (Vec<f64>, Vec<f64>, f64) {
     let idx: Vec<usize> = (0..traj.time.len()).step_by(stride).collect();
     let p: Vec<[f64; 4]> = idx.iter().map(|&k| powers(m, traj, k)).collect();
     let (mut w_in, mut w_d, mut w_m) = (0.0, 0.0, 0.0);
@@ -181,7 +256,7 @@ fn residual(m: &EbFractionalModel, traj: &Trajectory, stride: usize) -> (Vec<f64
 /// `E_(n+1) - E_n = h v_(n+1) F_(n+1) - J/2 sum_i ((v_(n+1) - v_n)^2 + omega_i^2 (q_(n+1) - q_n)^2)`,
 /// so its energy falls short of the exact balance by the last sum (first order in `h`), which
 /// is computed here from consecutive samples (every step kept).
-fn backward_euler_dissipation(m: &EbFractionalModel, traj: &Trajectory) -> Vec<f64> {
+fn backward_euler_dissipation(m: &ModalSystem, traj: &Trajectory) -> Vec<f64> {
     let mut acc = 0.0;
     let mut out = vec![0.0; traj.time.len()];
     for (k, slot) in out.iter_mut().enumerate().skip(1) {
@@ -189,6 +264,7 @@ fn backward_euler_dissipation(m: &EbFractionalModel, traj: &Trajectory) -> Vec<f
             let dv = traj.dq[k][i] - traj.dq[k - 1][i];
             let dx = traj.q[k][i] - traj.q[k - 1][i];
             acc += 0.5 * m.modal_mass * (dv * dv + m.omega[i] * m.omega[i] * dx * dx);
+            // (eb-fractional only: the timoshenko-kv steppers are second order or exact)
         }
         *slot = acc;
     }
@@ -199,6 +275,11 @@ fn backward_euler_dissipation(m: &EbFractionalModel, traj: &Trajectory) -> Vec<f
 /// Euler steppers (`gl`, `gl-state-space`), whose own energy loss
 /// ([`backward_euler_dissipation`], twice it) joins the tolerance.
 pub fn eb_balance(m: &EbFractionalModel, traj: &Trajectory, first_order: bool) -> Balance {
+    modal_balance(&ModalSystem::eb(m), traj, first_order)
+}
+
+/// The energy balance of a run of either modal model ([`eb_balance`]).
+pub fn modal_balance(m: &ModalSystem, traj: &Trajectory, first_order: bool) -> Balance {
     let (r, wd, scale) = residual(m, traj, 1);
     let numerical = if first_order {
         backward_euler_dissipation(m, traj)
@@ -240,9 +321,10 @@ pub fn eb_balance(m: &EbFractionalModel, traj: &Trajectory, first_order: bool) -
     }
 }
 
-/// The energy balance of a run whose `traj` holds every step, for the models that have one
-/// (eb-fractional, [`check_eb`]; timoshenko-kv and the rotating model get only the finiteness
-/// check of [`finite_table`] so far). `method` decides the first-order allowance of
+/// The energy balance of a run whose `traj` holds every step, for the models that have one:
+/// eb-fractional and linear timoshenko-kv ([`check_modal`]; the rotating model gets only the
+/// finiteness check of [`finite_table`] so far: its energy needs the configuration-dependent
+/// mass matrix of the nonlinear model). `method` decides the first-order allowance of
 /// [`eb_balance`] (`gl`, `gl-state-space`).
 ///
 /// # Errors
@@ -253,9 +335,15 @@ pub fn check_energy(
     method: Method,
     step: f64,
 ) -> Result<(), SanityError> {
-    if let Arm::EbFractional(m) = arm {
-        let first_order = matches!(method, Method::Gl | Method::GlStateSpace);
-        check_eb(m, traj, m.derivative, step, first_order)?;
+    let first_order = matches!(method, Method::Gl | Method::GlStateSpace);
+    match arm {
+        Arm::EbFractional(m) => {
+            check_eb(m, traj, m.derivative, step, first_order)?;
+        }
+        Arm::TimoshenkoKv(m) => {
+            check_modal(&ModalSystem::timoshenko(m), traj, m.derivative, step, false)?;
+        }
+        Arm::Rotating(_) => {}
     }
     Ok(())
 }
@@ -273,7 +361,21 @@ pub fn check_eb(
     step: f64,
     first_order: bool,
 ) -> Result<Balance, SanityError> {
-    let b = eb_balance(m, traj, first_order);
+    check_modal(&ModalSystem::eb(m), traj, derivative, step, first_order)
+}
+
+/// [`check_eb`] for either modal model ([`ModalSystem`]).
+///
+/// # Errors
+/// As [`check_eb`].
+pub fn check_modal(
+    m: &ModalSystem,
+    traj: &Trajectory,
+    derivative: Derivative,
+    step: f64,
+    first_order: bool,
+) -> Result<Balance, SanityError> {
+    let b = modal_balance(m, traj, first_order);
     let theta0 = traj.q.first().map_or(0.0, |q| m.hub_angle(q));
     let passive = derivative == Derivative::Caputo || theta0 == 0.0;
     if !passive {
@@ -283,11 +385,11 @@ pub fn check_eb(
         return Ok(b);
     }
     // the stiff joint mode of a large damper: J s^2 + d s^alpha = 0, |s| = (d/J)^(1/(2-alpha))
-    let joint_mode = (m.joint.damping / m.modal_mass).powf(1.0 / (2.0 - m.joint.order));
+    let joint_mode = (m.damping / m.modal_mass).powf(1.0 / (2.0 - m.order));
     let hint = format!(
         "; the joint damper's mode |s| = (d/J)^(1/(2-alpha)) = {joint_mode:.3e} rad/s has |s| h = {:.3}, and above about 0.3 the trapezoidal convolution quadrature (not L-stable) no longer damps it: use a smaller simulation.step, simulation.method = \"gl\" (backward Euler, L-stable, first order) or a smaller joint.damping (here d = {}); with more modes, a smaller step resolves the highest one",
         joint_mode * step,
-        m.joint.damping
+        m.damping
     );
     let worst = (0..b.time.len())
         .filter(|&k| b.residual[k].abs() > b.tolerance[k])

@@ -7,6 +7,8 @@ mod common;
 
 #[path = "physics/control.rs"]
 mod control;
+#[path = "physics/energy_balance.rs"]
+mod energy_balance;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/history_soe.rs"]
