@@ -125,8 +125,11 @@ impl MemoryEstimate {
 ///   the mode [`HistoryMode::resolved`] picks (which counts the weights it holds), plus
 ///   `8 (N + 1)` for timoshenko-kv's weight vector, built whole before the soe keeps 64.
 /// - samples: `N / every + 1` kept samples, each held in the series (time, `q`, `q'`, input,
-///   joint torque, six outputs, four control values: `8 (2 n + 15)` plus two `Vec` headers of
-///   24) and again in the tables (`tip.csv`'s row and `modal.csv`'s `2 n + 1`, with headers).
+///   joint torque, six outputs, four control values: `8 (2 n + 15)`) and again in the tables
+///   (`tip.csv`'s row of 10 and `modal.csv`'s `2 n + 1`), four `Vec`s of 40 B overhead; and the
+///   metrics' copies and spectrum (36 B per point of the padded FFT, 4 to 8 per sample).
+///   Measured against peak RSS (release, seed arm, default `every = 10`, `/usr/bin/time`):
+///   1e5 steps estimate 40 MB, RSS 32 MB; 1e6 88 MB, 74 MB; 1e7 688 MB, 640 MB.
 /// - check: the every-step series of the energy balance when it is stepped so (its values
 ///   times 8 and the same again for the tables of the thinned copy).
 pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
@@ -155,7 +158,13 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
         _ => 0,
     };
     let kept = steps / sim.options.every.max(1) as u64 + 2;
-    let per_sample = 8 * (2 * n + 15) + 2 * 24 + 8 * (10 + 2 * n + 1) + 2 * 24;
+    // four Vec rows a sample (q, q', the two table rows): 24 B header + 16 B of allocator
+    let per_sample = 8 * (2 * n + 15) + 8 * (10 + 2 * n + 1) + 4 * (24 + 16);
+    // the metrics: three columns of tip.csv, and the spectrum of the dominant frequency
+    // (metrics::dominant_frequency: size = next power of two >= 4 kept, its 16-byte buffer,
+    // 8-byte magnitudes of half, and the FFT plan's twiddles, about 16 size)
+    let size = (4 * kept).next_power_of_two();
+    let metrics = 3 * 8 * kept + 16 * size + 4 * size + 16 * size;
     let values = (steps + 1) * (2 * n + 6);
     let check =
         if sim.control.is_none() && sim.options.every > 1 && values as f64 * 8.0 <= CHECK_BYTES {
@@ -166,7 +175,7 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
         };
     MemoryEstimate {
         history,
-        samples: kept * per_sample,
+        samples: kept * per_sample + metrics,
         check,
         base: BASE_BYTES,
     }

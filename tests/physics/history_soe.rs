@@ -66,7 +66,7 @@ fn soe_history_matches_direct_at_1e4_steps() {
 /// the sum of exponentials) is within 1e-9 of the peak of the direct oracle.
 #[test]
 fn default_history_matches_direct_at_1e4_steps() {
-    assert!(10_000 < flexlink::fractional::history::SOE_FROM_STEPS);
+    assert_eq!(HistoryMode::Fast.resolved(10_001, true), HistoryMode::Fft);
     let worst = soe_vs_direct(10_000, HistoryMode::Fast);
     assert!(worst <= 1e-9, "{worst:e}");
 }
@@ -75,7 +75,7 @@ fn default_history_matches_direct_at_1e4_steps() {
 #[test]
 #[ignore]
 fn default_history_matches_direct_at_1e5_steps() {
-    assert!(100_000 >= flexlink::fractional::history::SOE_FROM_STEPS);
+    assert_eq!(HistoryMode::Fast.resolved(100_001, true), HistoryMode::Soe);
     let worst = soe_vs_direct(100_000, HistoryMode::Fast);
     assert!(worst <= 1e-9, "{worst:e}");
 }
