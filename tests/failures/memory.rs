@@ -45,3 +45,29 @@ fn a_run_beyond_the_available_memory_is_refused_before_it_starts() {
         String::from_utf8_lossy(&run.stderr)
     );
 }
+
+/// The estimate follows the history the run will build: O(log N) for the default at 1e7 steps,
+/// the FFT's and the direct sum's O(N) (`history_bytes`), and the kept samples scale with
+/// `1 / output.every`. Nothing is stepped.
+#[test]
+fn the_estimate_follows_the_history_and_the_thinning() {
+    use flexlink::scenario::{self, Source};
+    let src = Source::read(&crate::common::bin::seed()).unwrap();
+    let estimate = |sets: &[&str]| {
+        let mut all = vec!["simulation.duration=1000".to_string()];
+        all.extend(sets.iter().map(|s| s.to_string()));
+        let scn = scenario::load(&src, &all).unwrap();
+        let sim = flexlink::build::simulation(&scn).unwrap();
+        flexlink::run::memory_estimate(&scn, &sim)
+    };
+    let default = estimate(&[]);
+    assert!(default.history < 100_000, "{default:?}");
+    let fft = estimate(&["simulation.history=\"fft\""]);
+    // trapezoidal: two components, 1e7 steps: the sources alone are 160 MB
+    assert!(fft.history > 160_000_000, "{fft:?}");
+    let direct = estimate(&["simulation.history=\"direct\""]);
+    assert_eq!(direct.history, 8 * (10_000_001 + 1) + 8 * 10_000_001 * 2);
+    let thin = estimate(&["output.every=1000"]);
+    assert!(thin.samples * 50 < default.samples, "{thin:?} {default:?}");
+    assert!(default.total() > default.samples && default.check == 0);
+}
