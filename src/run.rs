@@ -126,10 +126,11 @@ impl MemoryEstimate {
 ///   `8 (N + 1)` for timoshenko-kv's weight vector, built whole before the soe keeps 64.
 /// - samples: `N / every + 1` kept samples, each held in the series (time, `q`, `q'`, input,
 ///   joint torque, six outputs, four control values: `8 (2 n + 15)`) and again in the tables
-///   (`tip.csv`'s row of 10 and `modal.csv`'s `2 n + 1`), four `Vec`s of 40 B overhead; and the
-///   metrics' copies and spectrum (36 B per point of the padded FFT, 4 to 8 per sample).
+///   (`tip.csv`'s row of 10 and `modal.csv`'s `2 n + 1`), four `Vec`s of 40 B overhead; the
+///   series is freed before the metrics' copies and spectrum (36 B per point of the padded
+///   FFT, 4 to 8 per sample) are allocated, so the larger of the two counts.
 ///   Measured against peak RSS (release, seed arm, default `every = 10`, `/usr/bin/time`):
-///   1e5 steps estimate 40 MB, RSS 32 MB; 1e6 88 MB, 74 MB; 1e7 688 MB, 640 MB.
+///   1e5 steps estimate 38 MB, RSS 33 MB; 1e6 66 MB, 59 MB; 1e7 513 MB, 433 MB.
 /// - check: the every-step series of the energy balance when it is stepped so (its values
 ///   times 8 and the same again for the tables of the thinned copy).
 pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
@@ -158,8 +159,10 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
         _ => 0,
     };
     let kept = steps / sim.options.every.max(1) as u64 + 2;
-    // four Vec rows a sample (q, q', the two table rows): 24 B header + 16 B of allocator
-    let per_sample = 8 * (2 * n + 15) + 8 * (10 + 2 * n + 1) + 4 * (24 + 16);
+    // two Vec rows a sample in the series (q, q') and two in the tables: 24 B header + 16 B of
+    // allocator each
+    let series = 8 * (2 * n + 15) + 2 * (24 + 16);
+    let tables = 8 * (10 + 2 * n + 1) + 2 * (24 + 16);
     // the metrics: three columns of tip.csv, and the spectrum of the dominant frequency
     // (metrics::dominant_frequency: size = next power of two >= 4 kept, its 16-byte buffer,
     // 8-byte magnitudes of half, and the FFT plan's twiddles, about 16 size)
@@ -175,7 +178,8 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
         };
     MemoryEstimate {
         history,
-        samples: kept * per_sample + metrics,
+        // the series is freed before the metrics are computed ([`run`])
+        samples: kept * tables + (kept * series).max(metrics),
         check,
         base: BASE_BYTES,
     }
@@ -316,9 +320,13 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         series
     };
     let tip = series_table(&series);
+    let control = control_table(&series);
     let modal = modal_table(&series.modal);
     sanity::finite_table(&tip, "tip.csv")?;
     sanity::finite_table(&modal, "modal.csv")?;
+    let steps = series.steps();
+    // the series is copied into the tables: free it before the metrics' spectrum is allocated
+    drop(series);
     let poles = poles_within(&sim.arm, POLE_BUDGET);
     let metrics = run_metrics(scn, &tip, poles.as_deref());
     let finite_metrics = [
@@ -343,9 +351,9 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         method: sim.options.method.name(),
         tip,
         modal,
-        control: control_table(&series),
+        control,
         metrics,
-        steps: series.steps(),
+        steps,
         wall_s: started.elapsed().as_secs_f64(),
     })
 }
