@@ -9,6 +9,8 @@ mod common;
 mod control;
 #[path = "physics/exact_method.rs"]
 mod exact_method;
+#[path = "physics/energy_balance.rs"]
+mod energy_balance;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/history_soe.rs"]
