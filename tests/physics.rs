@@ -7,10 +7,10 @@ mod common;
 
 #[path = "physics/control.rs"]
 mod control;
-#[path = "physics/exact_method.rs"]
-mod exact_method;
 #[path = "physics/energy_balance.rs"]
 mod energy_balance;
+#[path = "physics/exact_method.rs"]
+mod exact_method;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/history_soe.rs"]
