@@ -153,9 +153,15 @@ pub enum Command {
         /// Do not write each run's series.
         #[arg(long)]
         no_series: bool,
-        /// Also plot a metric over the varied keys.
+        /// Also write sweep.svg: the metric over the varied key (one key), a heat map over the
+        /// grid (two keys), one line per combination of the other keys (more).
         #[arg(long)]
         plot: bool,
+        /// The metric --plot draws: a metric column of sweep.csv (peak_tip_deflection_m,
+        /// rms_tip_deflection_m, settling_time_s, final_hub_angle_rad, dominant_frequency_hz,
+        /// min_damping_ratio, wall_s).
+        #[arg(long, value_name = "NAME", default_value = "peak_tip_deflection_m")]
+        metric: String,
         /// Refuse a sweep of more runs than N (this shard's runs).
         #[arg(long, value_name = "N", default_value_t = 10_000)]
         max_runs: usize,

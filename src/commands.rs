@@ -174,6 +174,7 @@ pub fn run(cli: Cli) -> Result<()> {
             shard,
             no_series,
             plot,
+            metric,
             max_runs,
             resume,
         } => sweep(SweepFlags {
@@ -185,6 +186,7 @@ pub fn run(cli: Cli) -> Result<()> {
             shard: shard.as_deref(),
             no_series,
             plot,
+            metric: &metric,
             max_runs,
             resume,
             quiet,
@@ -703,6 +705,7 @@ pub struct SweepFlags<'a> {
     shard: Option<&'a str>,
     no_series: bool,
     plot: bool,
+    metric: &'a str,
     max_runs: usize,
     resume: bool,
     quiet: bool,
@@ -735,6 +738,7 @@ fn sweep(f: SweepFlags) -> Result<()> {
     if f.jobs == Some(0) {
         return usage("-j 0: need at least one job".into());
     }
+    let metric = sweep_metric(f.metric)?;
     let shard = f.shard.map(Shard::parse).transpose()?;
     let total = count_combinations(&varies);
     let runs = runs_in_shard(total, shard);
@@ -917,7 +921,7 @@ fn sweep(f: SweepFlags) -> Result<()> {
         });
     }
     if f.plot {
-        let svg = sweep_plot(&finished, &varies, &keys, &base.name)?;
+        let svg = sweep_plot(&finished, &varies, &keys, metric, &base.name)?;
         output::write_atomic(&svg_path, |w| w.write_all(svg.as_bytes()))?;
     }
     if !f.quiet {
@@ -971,12 +975,48 @@ fn remove_stale_runs(
     }
 }
 
-/// `sweep --plot`: the peak tip deflection over the varied keys, numeric key values as they
-/// are, others (method names) by their position in the `--vary` list.
+/// The `--metric` of `sweep --plot`: one of sweep.csv's metric columns
+/// ([`flexlink::output::columns::SWEEP_METRICS`]), checked before any run.
+fn sweep_metric(name: &str) -> Result<&'static flexlink::output::columns::Column> {
+    use flexlink::output::columns::SWEEP_METRICS;
+    if let Some(c) = SWEEP_METRICS.iter().find(|c| c.name == name) {
+        return Ok(c);
+    }
+    let names: Vec<&str> = SWEEP_METRICS.iter().map(|c| c.name).collect();
+    let hint = scenario::diagnostic::nearest(name, &names)
+        .map_or(String::new(), |n| format!(" (did you mean `{n}`?)"));
+    usage(format!(
+        "--metric {name}: not a metric column of sweep.csv{hint}; one of {}",
+        names.join(", ")
+    ))
+}
+
+/// Axis label of a sweep.csv metric column: its name without the unit suffix, in words, and
+/// its unit (`peak tip deflection (m)`); a dimensionless one says so.
+fn metric_label(c: &flexlink::output::columns::Column) -> String {
+    let unit = c.unit.split(',').next().unwrap_or("").trim();
+    let mut words = c.name.to_owned();
+    for suffix in ["_rad_s", "_hz", "_rad", "_m", "_s"] {
+        if let Some(w) = words.strip_suffix(suffix) {
+            words = w.to_owned();
+            break;
+        }
+    }
+    let words = words.replace('_', " ");
+    match unit {
+        "1" | "" => format!("{words} (dimensionless)"),
+        u => format!("{words} ({u})"),
+    }
+}
+
+/// `sweep --plot`: `metric` over the varied keys, numeric key values as they are, others
+/// (method names) by their position in the `--vary` list; axes labelled with the keys' units
+/// ([`scenario::template::key_unit`]).
 fn sweep_plot(
     rows: &[&flexlink::sweep::FinishedRow],
     varies: &[flexlink::sweep::Vary],
     keys: &[String],
+    metric: &flexlink::output::columns::Column,
     title: &str,
 ) -> Result<String> {
     let values: Vec<Vec<f64>> = rows
@@ -993,12 +1033,10 @@ fn sweep_plot(
                 .collect()
         })
         .collect();
-    // the plotted metric, by its column of sweep.csv
-    let plotted = &flexlink::output::columns::metric::PEAK_TIP_DEFLECTION;
     let column = flexlink::output::columns::sweep_header(keys)
         .iter()
-        .position(|h| *h == plotted.name);
-    let metric: Vec<f64> = rows
+        .position(|h| *h == metric.name);
+    let metric_values: Vec<f64> = rows
         .iter()
         .map(|r| {
             column
@@ -1007,11 +1045,25 @@ fn sweep_plot(
                 .unwrap_or(f64::NAN)
         })
         .collect();
-    Ok(flexlink::plot::sweep_svg(
+    let key_labels: Vec<String> = keys
+        .iter()
+        .zip(varies)
+        .map(|(k, var)| {
+            let numeric = var.values.iter().all(|v| v.parse::<f64>().is_ok());
+            match scenario::template::key_unit(k) {
+                _ if !numeric => format!("{k} ({})", var.values.join(", ")),
+                Some(u) if u != "1" => format!("{k} ({u})"),
+                _ => k.clone(),
+            }
+        })
+        .collect();
+    let label = metric_label(metric);
+    Ok(flexlink::plot::sweep_svg(&flexlink::plot::Sweep {
         keys,
-        &values,
-        plotted.name,
-        &metric,
+        key_labels: &key_labels,
+        values: &values,
+        metric: &label,
+        metric_values: &metric_values,
         title,
-    )?)
+    })?)
 }

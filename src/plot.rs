@@ -282,15 +282,21 @@ fn axis(
     })
 }
 
-/// Log-axis range: whole decades around `[lo, hi]` so that plotters puts labels at powers of ten
-/// (it labels only those), widened by a decade each side when the data sit on one power of ten.
+/// Log-axis range: the data's `[lo, hi]` (nudged outwards by 1e-9 so that rounding does not
+/// drop a tick on an end), as long as it holds a power of ten (plotters labels only those);
+/// otherwise whole decades around it, widened by a decade each side when the data sit on one
+/// frequency.
 fn log_range(lo: f64, hi: f64) -> Range<f64> {
+    let (a, b) = (lo * (1.0 - 1e-9), hi * (1.0 + 1e-9));
+    let first_decade = 10f64.powf(a.log10().ceil());
+    if hi > lo && first_decade <= b {
+        return a..b;
+    }
     let a = lo.log10().floor();
     let mut b = hi.log10().ceil();
     if b <= a {
         b = a + 1.0;
     }
-    // Nudged outwards so that rounding of 10^a does not drop the end ticks.
     10f64.powf(a) * (1.0 - 1e-9)..10f64.powf(b) * (1.0 + 1e-9)
 }
 
@@ -619,12 +625,56 @@ fn xy(x: &[f64], y: &[f64], buckets: usize) -> Vec<(f64, f64)> {
     thin(x.iter().copied().zip(y.iter().copied()).collect(), buckets)
 }
 
-/// Time history of `tip.csv` (columns `time_s, hub_angle_rad, hub_rate_rad_s, tip_position_m,
-/// tip_deflection_m, input, joint_torque_nm`; only `time_s`, `tip_position_m`,
-/// `tip_deflection_m` and `hub_angle_rad` are read): three stacked panels sharing the time axis,
-/// tip position `w(L,t)` (m), tip deflection `w(L,t) - L theta(t)` (m, usually orders of
-/// magnitude smaller, hence its own panel) and hub angle `theta(t)` (rad).
-pub fn tip_svg(tip: &Table, title: &str) -> Result<String, PlotError> {
+/// What the `input` column of `tip.csv` holds (SPEC.md `tip.csv`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum InputKind {
+    /// Motor torque `tau`, N m (pinned hub).
+    MotorTorque,
+    /// The prescribed hub angle, rad (clamped hub): the same curve as `hub_angle_rad`.
+    HubAngle,
+}
+
+impl InputKind {
+    /// The input of an arm with the mode basis `modes`: the hub angle for a clamped hub, else
+    /// the motor torque.
+    pub fn of(modes: &crate::modes::ModeSet) -> Self {
+        if modes.link.root == crate::beam::RootBoundary::Clamped {
+            InputKind::HubAngle
+        } else {
+            InputKind::MotorTorque
+        }
+    }
+}
+
+/// The frequencies `omega_i / (2 pi)` (Hz) of `modes`, in mode order, for [`modes_svg`].
+pub fn mode_frequencies_hz(modes: &crate::modes::ModeSet) -> Vec<f64> {
+    modes
+        .modes
+        .iter()
+        .map(|m| m.omega / (2.0 * std::f64::consts::PI))
+        .collect()
+}
+
+/// Beyond this hub angle (rad) the tip position `w(L,t) = L theta + w` of `tip.csv` is an arc
+/// length, not a transverse position (`theta - sin theta` is 16 % of `theta` at 1 rad), so
+/// [`tip_svg`] draws the tip deflection and the hub angle only.
+pub const LARGE_ROTATION_RAD: f64 = 1.0;
+
+/// The title of a run's figures: `"<scenario> (<model>, <method>)"`, from `summary.json`'s
+/// `scenario`, `model` and `method`.
+pub fn run_title(scenario: &str, model: &str, method: &str) -> String {
+    format!("{scenario} ({model}, {method})")
+}
+
+/// Time history of `tip.csv` (columns `time_s, hub_angle_rad, tip_position_m,
+/// tip_deflection_m, input, joint_torque_nm` are read by name): stacked panels sharing the time
+/// axis, tip position `w(L,t)` (m), tip deflection `w(L,t) - L theta(t)` (m, usually orders of
+/// magnitude smaller, hence its own panel), hub angle `theta(t)` (rad) and the torques (N m):
+/// the motor torque input `tau` with the joint torque `T_j = tau - c theta - d D^alpha theta`
+/// (MODEL.md section 2) in one panel for a torque input, the joint torque alone for a
+/// prescribed hub angle (`input` is then the hub angle, already drawn). When `|theta|` exceeds
+/// [`LARGE_ROTATION_RAD`] the tip position panel is left out (an arc length, see there).
+pub fn tip_svg(tip: &Table, title: &str, input: InputKind) -> Result<String, PlotError> {
     const WHAT: &str = "tip.svg";
     if tip.rows.is_empty() {
         return Err(PlotError::Empty { what: WHAT });
@@ -633,33 +683,54 @@ pub fn tip_svg(tip: &Table, title: &str) -> Result<String, PlotError> {
     let pos = column(tip, tip::TIP_POSITION.name, WHAT)?;
     let defl = column(tip, tip::TIP_DEFLECTION.name, WHAT)?;
     let hub = column(tip, tip::HUB_ANGLE.name, WHAT)?;
+    let tau = column(tip, tip::INPUT.name, WHAT)?;
+    let joint = column(tip, tip::JOINT_TORQUE.name, WHAT)?;
     let x_axis = axis(t.iter().copied(), tip::TIME.name, WHAT, true)?;
     let x_fmt = tick_formatter(&x_axis, 10);
-    let (w, h) = (1000, 860);
+    let large = hub.iter().any(|h| h.abs() > LARGE_ROTATION_RAD);
+    let w = 1000;
     let buckets = (w * S) as usize;
+    let line = |label: Option<&str>, y: &[f64], color| Series {
+        label: label.map(str::to_owned),
+        points: xy(&t, y, buckets),
+        color,
+        markers: t.len() == 1,
+    };
+    let mut panels: Vec<(&str, Vec<Series>)> = Vec::new();
+    if !large {
+        panels.push(("tip position (m)", vec![line(None, &pos, PALETTE[0])]));
+    }
+    panels.push(("tip deflection (m)", vec![line(None, &defl, PALETTE[1])]));
+    let hub_desc = match input {
+        InputKind::MotorTorque => "hub angle (rad)",
+        InputKind::HubAngle => "hub angle, prescribed (rad)",
+    };
+    panels.push((hub_desc, vec![line(None, &hub, PALETTE[2])]));
+    panels.push(match input {
+        InputKind::MotorTorque => (
+            "torque (N m)",
+            vec![
+                line(Some("motor torque (input)"), &tau, PALETTE[3]),
+                line(Some("joint torque"), &joint, PALETTE[6]),
+            ],
+        ),
+        InputKind::HubAngle => ("joint torque (N m)", vec![line(None, &joint, PALETTE[6])]),
+    });
+    let n = panels.len();
+    let h = 60 + 230 * n as u32;
     figure(w, h, title, WHAT, |area| {
-        let panels = area.split_evenly((3, 1));
-        let specs = [
-            ("tip position (m)", &pos, PALETTE[0]),
-            ("tip deflection (m)", &defl, PALETTE[1]),
-            ("hub angle (rad)", &hub, PALETTE[2]),
-        ];
-        for (k, (y_desc, y, color)) in specs.into_iter().enumerate() {
+        let areas = area.split_evenly((n, 1));
+        for (k, (y_desc, series)) in panels.into_iter().enumerate() {
             draw_panel(
-                &panels[k],
+                &areas[k],
                 x_axis.range.clone(),
                 x_axis.unit,
                 &x_fmt,
                 Panel {
                     x_desc: "time (s)",
                     y_desc,
-                    series: vec![Series {
-                        label: None,
-                        points: xy(&t, y, buckets),
-                        color,
-                        markers: t.len() == 1,
-                    }],
-                    x_labels: k == 2,
+                    series,
+                    x_labels: k == n - 1,
                     legend_note: None,
                 },
                 WHAT,
@@ -669,12 +740,32 @@ pub fn tip_svg(tip: &Table, title: &str) -> Result<String, PlotError> {
     })
 }
 
+/// A frequency for a legend: 4 significant digits, `0` exactly for the rigid mode.
+fn hz(f: f64) -> String {
+    if f == 0.0 {
+        return "0".to_owned();
+    }
+    let digits = (3 - f.abs().log10().floor() as i32).clamp(0, 12) as usize;
+    if (1e-3..1e6).contains(&f.abs()) {
+        format!("{f:.digits$}")
+    } else {
+        format!("{f:.3e}")
+    }
+}
+
 /// Mode shapes of `modes --shapes` (columns `x_m, phi0, psi0, phi1, psi1, ...`): the
 /// displacement shapes `phi_i(x)` over `x`, one line per `phi` column (MODEL.md "Mode
 /// normalisation": scaled to modal mass `J`, rigid mode `phi_0 = x`, so `phi_i` is in m per unit
-/// modal coordinate `q_i`), legend `mode i` with `i` taken from the column
-/// name. The `psi` (slope or rotation) columns are not drawn.
-pub fn modes_svg(shapes: &Table, title: &str) -> Result<String, PlotError> {
+/// modal coordinate `q_i`). `frequencies_hz[i]` is the frequency of mode `i` (column `phi<i>`),
+/// written in its legend entry `mode i: f Hz`; with `rigid`, mode 0 is the rigid mode, drawn in
+/// grey and labelled `mode 0: rigid (0 Hz)`. A mode without a frequency in the list is
+/// labelled `mode i`. The `psi` (slope or rotation) columns are not drawn.
+pub fn modes_svg(
+    shapes: &Table,
+    title: &str,
+    frequencies_hz: &[f64],
+    rigid: bool,
+) -> Result<String, PlotError> {
     const WHAT: &str = "modes.svg";
     if shapes.rows.is_empty() {
         return Err(PlotError::Empty { what: WHAT });
@@ -689,11 +780,27 @@ pub fn modes_svg(shapes: &Table, title: &str) -> Result<String, PlotError> {
         let y = column_at(shapes, j, WHAT)?;
         let mut pts: Vec<(f64, f64)> = x.iter().copied().zip(y).collect();
         pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-        let k = series.len();
+        let i = index.parse::<usize>().ok();
+        let is_rigid = rigid && i == Some(0);
+        let label = match i.and_then(|i| frequencies_hz.get(i)) {
+            _ if is_rigid => format!("mode {index}: rigid (0 Hz)"),
+            Some(&f) => format!("mode {index}: {} Hz", hz(f)),
+            None => format!("mode {index}"),
+        };
+        let k = if rigid {
+            series.len().saturating_sub(1)
+        } else {
+            series.len()
+        };
+        let color = if is_rigid {
+            RGBColor(150, 150, 150)
+        } else {
+            color(k)
+        };
         series.push(Series {
-            label: Some(format!("mode {index}")),
+            label: Some(label),
             points: thin(pts, (1000 * S) as usize),
-            color: PALETTE[k % PALETTE.len()],
+            color,
             markers: x.len() == 1,
         });
     }
@@ -724,6 +831,17 @@ pub fn modes_svg(shapes: &Table, title: &str) -> Result<String, PlotError> {
     })
 }
 
+/// Series colour `k`: the [`PALETTE`] first, then hues spaced by the golden angle (never the
+/// same colour twice in one figure).
+fn color(k: usize) -> RGBColor {
+    if let Some(c) = PALETTE.get(k) {
+        return *c;
+    }
+    let hue = ((k - PALETTE.len()) as f64 * 0.618_033_988_75 + 0.1).fract();
+    let (r, g, b) = HSLColor(hue, 0.7, 0.42).rgb();
+    RGBColor(r, g, b)
+}
+
 /// Keep legend entries for the first `MAX_LEGEND - 1` labelled series when there are more than
 /// `MAX_LEGEND`; returns the note counting the others.
 fn cap_legend(series: &mut [Series]) -> Option<String> {
@@ -738,7 +856,7 @@ fn cap_legend(series: &mut [Series]) -> Option<String> {
 }
 
 /// Bode plot of `frf.csv` (columns `frequency_hz, magnitude_db, phase_deg`): magnitude (dB) and
-/// phase (deg) panels over a logarithmic frequency axis spanning whole decades. Rows are sorted
+/// phase (deg) panels over a logarithmic frequency axis ending where the data end. Rows are sorted
 /// by frequency; every frequency must be positive.
 pub fn bode_svg(frf: &Table, title: &str) -> Result<String, PlotError> {
     const WHAT: &str = "frf.svg";
@@ -766,7 +884,11 @@ pub fn bode_svg(frf: &Table, title: &str) -> Result<String, PlotError> {
     figure(1000, 720, title, WHAT, |area| {
         let panels = area.split_evenly((2, 1));
         let specs = [
-            ("magnitude (dB)", &mag, PALETTE[0]),
+            (
+                "tip position / motor torque (dB re 1 m/(N m))",
+                &mag,
+                PALETTE[0],
+            ),
             ("phase (deg)", &phase, PALETTE[1]),
         ];
         for (k, (y_desc, y, color)) in specs.into_iter().enumerate() {
@@ -800,40 +922,58 @@ pub fn bode_svg(frf: &Table, title: &str) -> Result<String, PlotError> {
     })
 }
 
-/// Sweep plot: `metric` (its name, with unit, as in `sweep.csv`) over the first varied key.
+/// What a sweep plot draws: the varied keys, their values per run, and one metric.
+#[derive(Clone, Copy, Debug)]
+pub struct Sweep<'a> {
+    /// The varied keys in `--vary` order.
+    pub keys: &'a [String],
+    /// The axis label of each key (with its unit, `joint.stiffness (N m/rad)`).
+    pub key_labels: &'a [String],
+    /// `values[r][k]`: the value of `keys[k]` in run `r`.
+    pub values: &'a [Vec<f64>],
+    /// The metric's axis label (with its unit).
+    pub metric: &'a str,
+    /// `metric_values[r]`: the metric of run `r`, NaN for a failed run.
+    pub metric_values: &'a [f64],
+    /// The figure's title.
+    pub title: &'a str,
+}
+
+/// Sweep plot of one metric over the varied keys.
 ///
-/// `keys` are the varied keys in `--vary` order, `values[r][k]` is the value of `keys[k]` in
-/// run `r` and `metric_values[r]` its metric. With one key: one line. With two keys: one line per
-/// distinct value of the second key (legend `key=value`). With more than two keys: one line per
-/// distinct combination of all keys after the first (legend `key2=v2, key3=v3, ...`); beyond 12
-/// lines the legend lists the first 11 and counts the rest. A non-finite metric (a failed run)
-/// leaves its point out and breaks its line there; the x axis still spans all runs. Points are
-/// marked, since sweeps have few runs.
-pub fn sweep_svg(
-    keys: &[String],
-    values: &[Vec<f64>],
-    metric: &str,
-    metric_values: &[f64],
-    title: &str,
-) -> Result<String, PlotError> {
+/// With one key: the metric over it, one line. With two keys: a heat map of the metric over the
+/// grid of the two keys (first key on x, second on y; each run a cell reaching half way to its
+/// neighbours) with a colour bar; a failed run is a light grey cell, named in a note. With more
+/// than two keys: one line per distinct combination of all keys after the first (legend
+/// `key2=v2, key3=v3, ...`, colours never repeated); beyond 12 lines the legend lists the first
+/// 11 and counts the rest, and a failed run leaves its point out and breaks its line there.
+/// Points are marked, since sweeps have few runs.
+pub fn sweep_svg(sw: &Sweep<'_>) -> Result<String, PlotError> {
     const WHAT: &str = "sweep.svg";
+    let keys = sw.keys;
     if keys.is_empty() {
         return Err(PlotError::Shape {
             what: WHAT,
             reason: "no varied key".to_owned(),
         });
     }
-    if values.len() != metric_values.len() {
+    if sw.key_labels.len() != keys.len() {
+        return Err(PlotError::Shape {
+            what: WHAT,
+            reason: format!("{} keys but {} key labels", keys.len(), sw.key_labels.len()),
+        });
+    }
+    if sw.values.len() != sw.metric_values.len() {
         return Err(PlotError::Shape {
             what: WHAT,
             reason: format!(
                 "{} runs of key values but {} metric values",
-                values.len(),
-                metric_values.len()
+                sw.values.len(),
+                sw.metric_values.len()
             ),
         });
     }
-    for (row, v) in values.iter().enumerate() {
+    for (row, v) in sw.values.iter().enumerate() {
         if v.len() != keys.len() {
             return Err(PlotError::RaggedRow {
                 what: WHAT,
@@ -846,14 +986,16 @@ pub fn sweep_svg(
             check_finite(x, &keys[k], row, WHAT)?;
         }
     }
-    // Group the runs with a finite metric by the values of keys[1..].
-    // (values of keys[1..], points (first key, metric)) per line.
-    type Line = (Vec<f64>, Vec<(f64, f64)>);
-    let mut groups: Vec<Line> = Vec::new();
-    if !metric_values.iter().any(|m| m.is_finite()) {
+    if !sw.metric_values.iter().any(|m| m.is_finite()) {
         return Err(PlotError::Empty { what: WHAT });
     }
-    for (v, &m) in values.iter().zip(metric_values) {
+    if keys.len() == 2 {
+        return heat_map(sw);
+    }
+    // Group the runs by the values of keys[1..]: (values of keys[1..], points) per line.
+    type Line = (Vec<f64>, Vec<(f64, f64)>);
+    let mut groups: Vec<Line> = Vec::new();
+    for (v, &m) in sw.values.iter().zip(sw.metric_values) {
         let m = if m.is_finite() { m } else { f64::NAN };
         let rest = &v[1..];
         match groups.iter_mut().find(|g| g.0.as_slice() == rest) {
@@ -890,29 +1032,187 @@ pub fn sweep_svg(
             Series {
                 label,
                 points: pts,
-                color: PALETTE[i % PALETTE.len()],
+                color: color(i),
                 markers: true,
             }
         })
         .collect();
     let legend_note = cap_legend(&mut series);
     let x_fmt = tick_formatter(&x_axis, 10);
-    let x_desc = keys[0].clone();
-    figure(1000, 600, title, WHAT, |area| {
+    figure(1000, 600, sw.title, WHAT, |area| {
         draw_panel(
             area,
             x_axis.range.clone(),
             x_axis.unit,
             &x_fmt,
             Panel {
-                x_desc: &x_desc,
-                y_desc: metric,
+                x_desc: &sw.key_labels[0],
+                y_desc: sw.metric,
                 series,
                 x_labels: true,
                 legend_note,
             },
             WHAT,
         )
+    })
+}
+
+/// Colour of `v` in `[0, 1]` on the viridis map (perceptually uniform, readable in grey and with
+/// the common colour-vision deficiencies): linear between its values at 0, 1/8, ..., 1.
+fn viridis(v: f64) -> RGBColor {
+    const STOPS: [(u8, u8, u8); 9] = [
+        (68, 1, 84),
+        (71, 44, 122),
+        (59, 81, 139),
+        (44, 113, 142),
+        (33, 144, 141),
+        (39, 173, 129),
+        (92, 200, 99),
+        (170, 220, 50),
+        (253, 231, 37),
+    ];
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let x = v * (STOPS.len() - 1) as f64;
+    let i = (x.floor() as usize).min(STOPS.len() - 2);
+    let f = x - i as f64;
+    let mix = |a: u8, b: u8| (a as f64 + f * (b as f64 - a as f64)).round() as u8;
+    let (a, b) = (STOPS[i], STOPS[i + 1]);
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// Cell edges of sorted distinct values `v`: half way between neighbours, the ends half a gap
+/// out (a single value gets `+-10%` of itself, or `+-0.5` at zero).
+fn cell_edges(v: &[f64]) -> Vec<f64> {
+    if v.len() == 1 {
+        let pad = if v[0] == 0.0 { 0.5 } else { 0.1 * v[0].abs() };
+        return vec![v[0] - pad, v[0] + pad];
+    }
+    let mut e = Vec::with_capacity(v.len() + 1);
+    e.push(v[0] - 0.5 * (v[1] - v[0]));
+    e.extend(v.windows(2).map(|w| 0.5 * (w[0] + w[1])));
+    let n = v.len();
+    e.push(v[n - 1] + 0.5 * (v[n - 1] - v[n - 2]));
+    e
+}
+
+fn distinct_sorted(v: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = v.collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// The two-key sweep plot of [`sweep_svg`]: one filled cell per run, coloured by its metric on
+/// [`viridis`] between the smallest and largest finite metric, and a colour bar.
+fn heat_map(sw: &Sweep<'_>) -> Result<String, PlotError> {
+    const WHAT: &str = "sweep.svg";
+    let xs = distinct_sorted(sw.values.iter().map(|v| v[0]));
+    let ys = distinct_sorted(sw.values.iter().map(|v| v[1]));
+    let (xe, ye) = (cell_edges(&xs), cell_edges(&ys));
+    let x_axis = axis(xe.iter().copied(), &sw.keys[0], WHAT, true)?;
+    let y_axis = axis(ye.iter().copied(), &sw.keys[1], WHAT, true)?;
+    let m_axis = axis(
+        sw.metric_values.iter().copied().filter(|m| m.is_finite()),
+        sw.metric,
+        WHAT,
+        true,
+    )?;
+    let (m_lo, m_hi) = (m_axis.range.start, m_axis.range.end);
+    let failed = sw.metric_values.iter().filter(|m| !m.is_finite()).count();
+    let x_fmt = tick_formatter(&x_axis, 10);
+    let y_fmt = tick_formatter(&y_axis, 8);
+    let m_fmt = tick_formatter(&m_axis, 8);
+    let title = if failed > 0 {
+        format!("{} ({failed} failed: grey)", sw.title)
+    } else {
+        sw.title.to_owned()
+    };
+    figure(1000, 700, &title, WHAT, |area| {
+        let (main, bar) = area.split_horizontally(800 * S);
+        let mut chart = ChartBuilder::on(&main)
+            .margin_top(8 * S)
+            .margin_right(16 * S)
+            .margin_left(8 * S)
+            .x_label_area_size(48 * S)
+            .y_label_area_size(90 * S)
+            .build_cartesian_2d(x_axis.range.clone(), y_axis.range.clone())
+            .map_err(draw_err(WHAT))?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&sw.key_labels[0])
+            .y_desc(&sw.key_labels[1])
+            .x_labels(10)
+            .y_labels(8)
+            .x_label_formatter(&x_fmt)
+            .y_label_formatter(&y_fmt)
+            .label_style((FONT, LABEL_SIZE))
+            .axis_desc_style((FONT, DESC_SIZE))
+            .axis_style(ShapeStyle::from(BLACK).stroke_width(S))
+            .set_all_tick_mark_size(5 * S)
+            .draw()
+            .map_err(draw_err(WHAT))?;
+        let cell = |v: &[f64], m: f64| {
+            let i = xs.partition_point(|x| *x < v[0]);
+            let j = ys.partition_point(|y| *y < v[1]);
+            let style = if m.is_finite() {
+                viridis((m / m_axis.unit - m_lo) / (m_hi - m_lo)).filled()
+            } else {
+                RGBColor(221, 221, 221).filled()
+            };
+            Rectangle::new(
+                [
+                    (xe[i] / x_axis.unit, ye[j] / y_axis.unit),
+                    (xe[i + 1] / x_axis.unit, ye[j + 1] / y_axis.unit),
+                ],
+                style,
+            )
+        };
+        chart
+            .draw_series(
+                sw.values
+                    .iter()
+                    .zip(sw.metric_values)
+                    .map(|(v, &m)| cell(v, m)),
+            )
+            .map_err(draw_err(WHAT))?;
+        // the colour bar: 64 bands over the metric range, its axis labelled with the metric
+        let mut cb = ChartBuilder::on(&bar)
+            .margin_top(8 * S)
+            .margin_right(8 * S)
+            .x_label_area_size(48 * S)
+            .y_label_area_size(110 * S)
+            .build_cartesian_2d(0.0..1.0, m_lo..m_hi)
+            .map_err(draw_err(WHAT))?;
+        cb.configure_mesh()
+            .disable_mesh()
+            .disable_x_axis()
+            .y_desc(sw.metric)
+            .y_labels(8)
+            .y_label_formatter(&m_fmt)
+            .label_style((FONT, LABEL_SIZE))
+            .axis_desc_style((FONT, DESC_SIZE))
+            .axis_style(ShapeStyle::from(BLACK).stroke_width(S))
+            .set_all_tick_mark_size(5 * S)
+            .draw()
+            .map_err(draw_err(WHAT))?;
+        const BANDS: usize = 64;
+        cb.draw_series((0..BANDS).map(|k| {
+            let (a, b) = (k as f64 / BANDS as f64, (k + 1) as f64 / BANDS as f64);
+            Rectangle::new(
+                [
+                    (0.0, m_lo + a * (m_hi - m_lo)),
+                    (1.0, m_lo + b * (m_hi - m_lo)),
+                ],
+                viridis(0.5 * (a + b)).filled(),
+            )
+        }))
+        .map_err(draw_err(WHAT))?;
+        Ok(())
     })
 }
 

@@ -139,10 +139,14 @@ impl RunResult {
     pub fn write(&self, dir: &Path, plots: bool) -> Result<(), OutputError> {
         // draw before writing anything
         let svgs = if plots {
-            let title = &self.scenario.name;
-            let tip = crate::plot::tip_svg(&self.tip, title)?;
-            let shapes = records::shape_table(&self.modes, 201);
-            Some((tip, crate::plot::modes_svg(&shapes, title)?))
+            use crate::plot::{mode_frequencies_hz, run_title, InputKind};
+            let (scn, modes) = (&self.scenario, &self.modes);
+            let title = &run_title(&scn.name, scn.model.name(), self.method);
+            let tip = crate::plot::tip_svg(&self.tip, title, InputKind::of(modes))?;
+            let shapes = records::shape_table(modes, 201);
+            let freqs = mode_frequencies_hz(modes);
+            let rigid = modes.has_rigid_mode();
+            Some((tip, crate::plot::modes_svg(&shapes, title, &freqs, rigid)?))
         } else {
             None
         };

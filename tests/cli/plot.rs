@@ -4,7 +4,7 @@
 //! Set `FLEXLINK_PLOT_DIR=/some/dir` to keep the SVGs of the realistic cases for viewing.
 
 use flexlink::output::Table;
-use flexlink::plot::{bode_svg, modes_svg, sweep_svg, tip_svg, PlotError};
+use flexlink::plot::{bode_svg, modes_svg, sweep_svg, tip_svg, InputKind, PlotError, Sweep};
 use std::f64::consts::PI;
 
 /// tip.csv of a realistic run: hub angle a smooth step to 0.05 rad (time constant 0.2 s), link
@@ -115,6 +115,24 @@ fn sweep_data() -> (Vec<String>, Vec<Vec<f64>>, Vec<f64>) {
     (keys, values, metric)
 }
 
+/// A sweep plot whose key labels are the keys.
+fn sw(
+    keys: &[String],
+    values: &[Vec<f64>],
+    metric: &str,
+    metric_values: &[f64],
+    title: &str,
+) -> Result<String, PlotError> {
+    sweep_svg(&Sweep {
+        keys,
+        key_labels: keys,
+        values,
+        metric,
+        metric_values,
+        title,
+    })
+}
+
 fn keep(name: &str, svg: &str) {
     if let Ok(dir) = std::env::var("FLEXLINK_PLOT_DIR") {
         std::fs::write(std::path::Path::new(&dir).join(name), svg).unwrap();
@@ -128,6 +146,10 @@ struct Svg {
     series: usize,
     legend_samples: usize,
     texts: Vec<String>,
+    /// Fill colours of the `<rect>`s other than the white background and legend box.
+    fills: Vec<String>,
+    /// Stroke colours of the data series.
+    strokes: Vec<String>,
 }
 
 fn parse(svg: &str) -> Svg {
@@ -136,6 +158,8 @@ fn parse(svg: &str) -> Svg {
     let mut series = 0;
     let mut legend_samples = 0;
     let mut texts = Vec::new();
+    let mut fills = Vec::new();
+    let mut strokes = Vec::new();
     for n in doc.descendants() {
         match n.tag_name().name() {
             "polyline" if !matches!(n.attribute("stroke"), Some("#000000" | "#FFFFFF")) => {
@@ -153,9 +177,17 @@ fn parse(svg: &str) -> Svg {
                     legend_samples += 1;
                 } else if !pts.is_empty() {
                     series += 1;
+                    strokes.push(n.attribute("stroke").unwrap_or("").to_owned());
                 }
             }
             "text" => texts.push(n.text().unwrap_or("").trim().to_owned()),
+            "rect" => {
+                if let Some(f) = n.attribute("fill") {
+                    if f != "#FFFFFF" && f != "none" {
+                        fills.push(f.to_owned());
+                    }
+                }
+            }
             _ => {}
         }
     }
@@ -163,6 +195,8 @@ fn parse(svg: &str) -> Svg {
         series,
         legend_samples,
         texts,
+        fills,
+        strokes,
     }
 }
 
@@ -183,26 +217,64 @@ fn checked(name: &str, svg: &str, series: usize, labels: &[&str]) -> Svg {
 }
 
 #[test]
-fn tip_plot_has_three_panels_with_units() {
-    let svg = tip_svg(&tip_table(), "step of 0.05 rad").unwrap();
+fn tip_plot_has_four_panels_with_units_and_the_torques() {
+    let title = "seed-arm (eb-fractional, trapezoidal)";
+    let svg = tip_svg(&tip_table(), title, InputKind::MotorTorque).unwrap();
     let axes = [
         "time (s)",
         "tip position (m)",
         "tip deflection (m)",
         "hub angle (rad)",
+        "torque (N m)",
+        "motor torque (input)",
+        "joint torque",
     ];
-    let s = checked("tip.svg", &svg, 3, &axes);
-    assert!(has_text(&s, "step of 0.05 rad"), "{:?}", s.texts);
+    // position, deflection, hub angle, and the two torques in one panel
+    let s = checked("tip.svg", &svg, 5, &axes);
+    assert!(has_text(&s, title), "{:?}", s.texts);
+    assert_eq!(s.legend_samples, 2);
     // 1e-3 m deflection ticks carry a common exponent, not 0.000 or 0.001 rounding.
     assert!(s.texts.iter().any(|t| t.ends_with("e-3")), "{:?}", s.texts);
     // 5001 samples are thinned to at most 4 per pixel column of a 1000 px wide figure.
-    assert!(svg.len() < 400_000, "SVG of {} bytes", svg.len());
+    assert!(svg.len() < 600_000, "SVG of {} bytes", svg.len());
+}
+
+/// A spin-up (clamped hub, prescribed hub angle up to 60 rad): no tip position panel (an arc
+/// of 60 m), the prescribed hub angle and the joint torque alone.
+#[test]
+fn large_rotation_plots_deflection_and_hub_angle_not_the_arc() {
+    let mut t = tip_table();
+    for r in &mut t.rows {
+        let time = r[0];
+        r[1] = 12.0 * time; // hub angle, rad
+        r[3] = r[1] + r[4]; // the arc L theta + w with L = 1 m
+        r[5] = r[1]; // the input is the hub angle
+    }
+    let svg = tip_svg(&t, "spin-up", InputKind::HubAngle).unwrap();
+    let labels = [
+        "tip deflection (m)",
+        "hub angle, prescribed (rad)",
+        "joint torque (N m)",
+    ];
+    let s = checked("tip_spin.svg", &svg, 3, &labels);
+    assert!(!has_text(&s, "tip position (m)"), "{:?}", s.texts);
+    assert_eq!(s.legend_samples, 0);
 }
 
 #[test]
-fn modes_plot_has_one_line_per_mode_and_a_legend() {
-    let svg = modes_svg(&shapes_table(), "pinned-free modes").unwrap();
-    let legend = ["mode 0", "mode 1", "mode 2", "mode 3"];
+fn modes_plot_labels_each_mode_with_its_frequency_and_marks_the_rigid_mode() {
+    // Frequencies of the test shapes for EI = rho A = 1: omega = b^2 (rad/s).
+    let f: Vec<f64> = [0.0, 3.926_602_f64, 7.068_583, 10.210_176]
+        .iter()
+        .map(|b| b * b / (2.0 * PI))
+        .collect();
+    let svg = modes_svg(&shapes_table(), "pinned-free modes", &f, true).unwrap();
+    let legend = [
+        "mode 0: rigid (0 Hz)",
+        "mode 1: 2.454 Hz",
+        "mode 2: 7.952 Hz",
+        "mode 3: 16.59 Hz",
+    ];
     let s = checked("modes.svg", &svg, 4, &legend);
     for label in [
         "position along the link x (m)",
@@ -212,35 +284,64 @@ fn modes_plot_has_one_line_per_mode_and_a_legend() {
     }
     assert_eq!(s.legend_samples, 4);
     assert!(!s.texts.iter().any(|t| t.starts_with("mode psi")));
+    // Without frequencies (or a clamped hub): bare indices, no rigid mode.
+    let s = parse(&modes_svg(&shapes_table(), "m", &[], false).unwrap());
+    assert!(has_text(&s, "mode 0") && !s.texts.iter().any(|t| t.contains("rigid")));
 }
 
 #[test]
 fn bode_plot_has_magnitude_and_phase_over_log_frequency() {
-    let svg = bode_svg(&frf_table(), "tip position / motor torque").unwrap();
+    let svg = bode_svg(&frf_table(), "seed-arm").unwrap();
     let labels = [
         "frequency (Hz)",
-        "magnitude (dB)",
+        "tip position / motor torque (dB re 1 m/(N m))",
         "phase (deg)",
         "0.1",
         "1",
         "10",
         "100",
     ];
-    checked("frf.svg", &svg, 2, &labels);
+    let s = checked("frf.svg", &svg, 2, &labels);
+    // The axis ends where the data end (200 Hz), not at the next decade.
+    assert!(!has_text(&s, "1000"), "{:?}", s.texts);
 }
 
 #[test]
-fn sweep_plot_has_one_line_per_second_key_value() {
+fn two_key_sweep_is_a_heat_map_with_a_colour_bar() {
     let (keys, values, metric) = sweep_data();
-    let svg = sweep_svg(&keys, &values, "peak_tip_deflection_m", &metric, "sweep").unwrap();
-    let legend = ["hub.inertia_kg_m2=0.1", "hub.inertia_kg_m2=0.4"];
-    let s = checked("sweep.svg", &svg, 3, &legend);
-    assert!(has_text(&s, "joint.alpha"), "{:?}", s.texts);
-    assert!(has_text(&s, "peak_tip_deflection_m"), "{:?}", s.texts);
-    assert_eq!(s.legend_samples, 3);
+    let labels = vec!["joint.alpha".to_owned(), "hub.inertia (kg m^2)".to_owned()];
+    let svg = sweep_svg(&Sweep {
+        keys: &keys,
+        key_labels: &labels,
+        values: &values,
+        metric: "peak tip deflection (m)",
+        metric_values: &metric,
+        title: "sweep",
+    })
+    .unwrap();
+    let s = checked(
+        "sweep.svg",
+        &svg,
+        0,
+        &[
+            "joint.alpha",
+            "hub.inertia (kg m^2)",
+            "peak tip deflection (m)",
+        ],
+    );
+    // 21 cells of distinct colours (the metric differs in every run), 64 colour-bar bands.
+    let cells: std::collections::BTreeSet<&String> = s.fills.iter().collect();
+    assert!(s.fills.len() >= 21 + 64, "{} rects", s.fills.len());
+    assert!(cells.len() >= 21 + 60, "{} colours", cells.len());
+    // A failed run: a grey cell, named in the title.
+    let mut failed = metric.clone();
+    failed[3] = f64::NAN;
+    let s = parse(&sw(&keys, &values, "m", &failed, "sweep").unwrap());
+    assert!(has_text(&s, "sweep (1 failed: grey)"), "{:?}", s.texts);
+    assert!(s.fills.iter().any(|f| f == "#DDDDDD"), "{:?}", s.fills);
     // One key: one line, no legend.
     let one: Vec<Vec<f64>> = values[..7].iter().map(|v| vec![v[0]]).collect();
-    let svg = sweep_svg(&keys[..1], &one, "peak_tip_deflection_m", &metric[..7], "s").unwrap();
+    let svg = sw(&keys[..1], &one, "peak_tip_deflection_m", &metric[..7], "s").unwrap();
     let s = parse(&svg);
     assert_eq!((s.series, s.legend_samples), (1, 0));
     // Three keys: one line per combination of the last two; a failed run (NaN) is left out and
@@ -261,7 +362,7 @@ fn sweep_plot_has_one_line_per_second_key_value() {
             }
         }
     }
-    let svg = sweep_svg(&keys3, &v3, "m", &m3, "three keys").unwrap();
+    let svg = sw(&keys3, &v3, "m", &m3, "three keys").unwrap();
     keep("sweep3.svg", &svg);
     let s = parse(&svg);
     assert_eq!((s.series, s.legend_samples), (6, 4));
@@ -269,22 +370,24 @@ fn sweep_plot_has_one_line_per_second_key_value() {
 }
 
 #[test]
-fn many_sweep_lines_cap_the_legend() {
-    let keys = vec!["a".to_owned(), "b".to_owned()];
+fn many_sweep_lines_cap_the_legend_and_never_repeat_a_colour() {
+    let keys = vec!["a".to_owned(), "b".to_owned(), "c".to_owned()];
     let mut v = Vec::new();
     let mut m = Vec::new();
     for b in 0..20 {
         for a in 0..3 {
-            v.push(vec![a as f64, b as f64]);
+            v.push(vec![a as f64, b as f64, 1.0]);
             m.push((a * b) as f64);
         }
     }
-    let svg = sweep_svg(&keys, &v, "m", &m, "twenty lines").unwrap();
+    let svg = sw(&keys, &v, "m", &m, "twenty lines").unwrap();
     keep("sweep20.svg", &svg);
     let s = parse(&svg);
     assert_eq!(s.series, 20);
     assert_eq!(s.legend_samples, 11);
     assert!(has_text(&s, "+ 9 more"), "{:?}", s.texts);
+    let colours: std::collections::BTreeSet<&String> = s.strokes.iter().collect();
+    assert_eq!(colours.len(), 20, "{:?}", s.strokes);
 }
 
 fn tip_rows(rows: Vec<[f64; 7]>) -> Table {
@@ -301,18 +404,18 @@ fn degenerate_inputs_give_a_picture_or_an_error() {
             .map(|k| [k as f64, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
             .collect(),
     );
-    let svg = tip_svg(&rest, "at rest").unwrap();
+    let svg = tip_svg(&rest, "at rest", InputKind::MotorTorque).unwrap();
     keep("tip_rest.svg", &svg);
     let s = parse(&svg);
-    assert_eq!(s.series, 3);
+    assert_eq!(s.series, 5);
     let constant = tip_rows(
         (0..10)
             .map(|k| [k as f64, 0.05, 0.0, 0.05, 1e-3, 0.0, 0.0])
             .collect(),
     );
-    parse(&tip_svg(&constant, "constant").unwrap());
+    parse(&tip_svg(&constant, "constant", InputKind::MotorTorque).unwrap());
     let single = tip_rows(vec![[0.0, 0.05, 0.0, 0.05, 1e-3, 0.0, 0.0]]);
-    let svg = tip_svg(&single, "single row").unwrap();
+    let svg = tip_svg(&single, "single row", InputKind::MotorTorque).unwrap();
     keep("tip_single.svg", &svg);
     parse(&svg);
     // Huge but drawable range, tiny range on a large offset.
@@ -320,7 +423,7 @@ fn degenerate_inputs_give_a_picture_or_an_error() {
         [0.0, -1e100, 0.0, 1e-300, 1e6, 0.0, 0.0],
         [1.0, 1e100, 0.0, 0.0, 1e6 + 1e-10, 0.0, 0.0],
     ]);
-    let svg = tip_svg(&huge, "huge").unwrap();
+    let svg = tip_svg(&huge, "huge", InputKind::MotorTorque).unwrap();
     keep("tip_huge.svg", &svg);
     parse(&svg);
     // Too wide to subtract, non-finite, empty, ragged, missing columns: errors.
@@ -329,37 +432,37 @@ fn degenerate_inputs_give_a_picture_or_an_error() {
         [1.0, 1e300, 0.0, 0.0, 0.0, 0.0, 0.0],
     ]);
     assert!(matches!(
-        tip_svg(&too_wide, "x"),
+        tip_svg(&too_wide, "x", InputKind::MotorTorque),
         Err(PlotError::RangeTooWide { .. })
     ));
     let nan = tip_rows(vec![[0.0, f64::NAN, 0.0, 0.0, 0.0, 0.0, 0.0]]);
     assert!(matches!(
-        tip_svg(&nan, "x"),
+        tip_svg(&nan, "x", InputKind::MotorTorque),
         Err(PlotError::NonFinite { row: 0, .. })
     ));
     assert!(matches!(
-        tip_svg(&tip_rows(vec![]), "x"),
+        tip_svg(&tip_rows(vec![]), "x", InputKind::MotorTorque),
         Err(PlotError::Empty { .. })
     ));
     let mut ragged = tip_table();
     ragged.rows[3].pop();
     assert!(matches!(
-        tip_svg(&ragged, "x"),
+        tip_svg(&ragged, "x", InputKind::MotorTorque),
         Err(PlotError::RaggedRow { row: 3, .. })
     ));
     assert!(matches!(
-        tip_svg(&frf_table(), "x"),
+        tip_svg(&frf_table(), "x", InputKind::MotorTorque),
         Err(PlotError::MissingColumn { .. })
     ));
     assert!(matches!(
-        modes_svg(&tip_table(), "x"),
+        modes_svg(&tip_table(), "x", &[], false),
         Err(PlotError::MissingColumn { .. })
     ));
 
     // Modes: one sample point; Bode: one frequency, a frequency on a power of ten, zero Hz.
     let mut shapes = shapes_table();
     shapes.rows.truncate(1);
-    parse(&modes_svg(&shapes, "one point").unwrap());
+    parse(&modes_svg(&shapes, "one point", &[], false).unwrap());
     let mut frf = frf_table();
     frf.rows = vec![vec![10.0, -3.0, -90.0]];
     parse(&bode_svg(&frf, "one frequency").unwrap());
@@ -377,19 +480,19 @@ fn degenerate_inputs_give_a_picture_or_an_error() {
 
     // Sweeps: one run, all runs failed, mismatched lengths, no key.
     let keys = vec!["joint.alpha".to_owned()];
-    let svg = sweep_svg(&keys, &[vec![0.5]], "m", &[1e-3], "one run").unwrap();
+    let svg = sw(&keys, &[vec![0.5]], "m", &[1e-3], "one run").unwrap();
     keep("sweep_one.svg", &svg);
     parse(&svg);
     assert!(matches!(
-        sweep_svg(&keys, &[vec![0.5]], "m", &[f64::NAN], "x"),
+        sw(&keys, &[vec![0.5]], "m", &[f64::NAN], "x"),
         Err(PlotError::Empty { .. })
     ));
     assert!(matches!(
-        sweep_svg(&keys, &[vec![0.5]], "m", &[], "x"),
+        sw(&keys, &[vec![0.5]], "m", &[], "x"),
         Err(PlotError::Shape { .. })
     ));
     assert!(matches!(
-        sweep_svg(&[], &[], "m", &[], "x"),
+        sw(&[], &[], "m", &[], "x"),
         Err(PlotError::Shape { .. })
     ));
 }
@@ -397,10 +500,10 @@ fn degenerate_inputs_give_a_picture_or_an_error() {
 #[test]
 fn titles_and_labels_are_escaped() {
     let title = "alpha < 1 & D^α — \"quoted\"";
-    let s = parse(&tip_svg(&tip_table(), title).unwrap());
+    let s = parse(&tip_svg(&tip_table(), title, InputKind::MotorTorque).unwrap());
     assert!(has_text(&s, title), "{:?}", s.texts);
     let keys = vec!["a<b".to_owned()];
-    let s = parse(&sweep_svg(&keys, &[vec![1.0], vec![2.0]], "m&n", &[1.0, 2.0], "t").unwrap());
+    let s = parse(&sw(&keys, &[vec![1.0], vec![2.0]], "m&n", &[1.0, 2.0], "t").unwrap());
     assert!(has_text(&s, "a<b") && has_text(&s, "m&n"), "{:?}", s.texts);
 }
 
@@ -449,7 +552,7 @@ fn awkward_tip_tables() {
     for rows in awkward_tables(7) {
         let mut tip = tip_table();
         tip.rows = rows;
-        if let Ok(svg) = tip_svg(&tip, "awkward") {
+        if let Ok(svg) = tip_svg(&tip, "awkward", InputKind::MotorTorque) {
             parse(&svg);
         }
     }
@@ -460,7 +563,7 @@ fn awkward_shape_tables() {
     for rows in awkward_tables(5) {
         let mut shapes = Table::new(["x_m", "phi0", "psi0", "phi1", "psi1"]);
         shapes.rows = rows;
-        if let Ok(svg) = modes_svg(&shapes, "awkward") {
+        if let Ok(svg) = modes_svg(&shapes, "awkward", &[], false) {
             parse(&svg);
         }
     }
@@ -486,7 +589,7 @@ fn awkward_sweeps() {
     for rows in awkward_tables(3) {
         let values: Vec<Vec<f64>> = rows.iter().map(|r| r[..2].to_vec()).collect();
         let metric: Vec<f64> = rows.iter().map(|r| r[2]).collect();
-        if let Ok(svg) = sweep_svg(&keys, &values, "m", &metric, "awkward") {
+        if let Ok(svg) = sw(&keys, &values, "m", &metric, "awkward") {
             parse(&svg);
         }
     }
