@@ -98,6 +98,10 @@ pub enum Command {
         /// Also write tip.svg and modes.svg.
         #[arg(long)]
         plot: bool,
+        /// With --plot, also write link.svg: the deflected link, animated (SVG with SMIL; open
+        /// it in a web browser).
+        #[arg(long, requires = "plot")]
+        animate: bool,
     },
     /// List the mode basis (joint free), or the closed-loop poles with --poles.
     #[command(

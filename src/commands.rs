@@ -164,7 +164,8 @@ pub fn run(cli: Cli) -> Result<()> {
             scenario,
             output,
             plot,
-        } => simulate(&scenario, output, plot, quiet),
+            animate,
+        } => simulate(&scenario, output, (plot, animate), quiet),
         Command::Sweep {
             scenario,
             vary,
@@ -602,7 +603,14 @@ fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>) -> Resul
         }
     }
 }
-fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: bool) -> Result<()> {
+/// `flexlink simulate`: run, then write the set of files (with `plots.0`, the SVGs; with
+/// `plots.1`, also the animated `link.svg`).
+fn simulate(
+    args: &ScenarioArgs,
+    output: Option<PathBuf>,
+    plots: (bool, bool),
+    quiet: bool,
+) -> Result<()> {
     let scn = load(args, &[])?;
     let dir = output.unwrap_or_else(|| scn.output.directory.clone());
     refuse_input_in_output(args.scenario.as_deref(), &dir)?;
@@ -615,7 +623,7 @@ fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: boo
     let mut progress = ProgressObserver::new("simulate", quiet);
     let result = run::run(&scn, &mut progress)?;
     progress.finish();
-    result.write(&dir, plot)?;
+    result.write_with(&dir, plots.0, plots.1)?;
     if !quiet {
         eprintln!(
             "{}: {} steps of {} s with method {} in {:.3} s; wrote {}",

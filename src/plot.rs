@@ -1216,6 +1216,259 @@ fn heat_map(sw: &Sweep<'_>) -> Result<String, PlotError> {
     })
 }
 
+/// Escape `s` for SVG text and attribute values.
+fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// The largest `{1, 2, 5} x 10^k` not above `x` (`x > 0`).
+fn nice_floor(x: f64) -> f64 {
+    let p = 10f64.powf(x.log10().floor());
+    [5.0, 2.0, 1.0]
+        .into_iter()
+        .map(|m| m * p)
+        .find(|v| *v <= x * (1.0 + 1e-12))
+        .unwrap_or(p)
+}
+
+/// At most this many frames in [`link_svg`].
+pub const LINK_FRAMES: usize = 200;
+/// Points along the link per frame of [`link_svg`].
+const LINK_POINTS: usize = 41;
+
+/// The animated link of `simulate --plot --animate` (`link.svg`): the deflected link drawn in
+/// the plane, in metres, from the modal coordinates `q_i(t)` of `modal.csv` and the mode shapes
+/// `phi_i(x)` of the `--shapes` table (the same modes, sampled at the same times as `tip.csv`).
+///
+/// The displacement is `w(x,t) = sum_i phi_i(x) q_i(t)` (MODEL.md section 3, modal expansion);
+/// the deflection from the hub's line is `v = w - x theta` for a torque-driven (pinned) hub,
+/// whose basis holds the rigid mode, and `v = w` for a prescribed hub angle (clamped-free modes
+/// in the rotating frame). The point at `x` is `(x cos theta - k v sin theta, x sin theta + k v
+/// cos theta)`, where `k` (1, or the largest 1-2-5 number that makes the largest deflection at
+/// most 15 % of `L` visible as such) exaggerates the deflection; `k` is in the caption and in
+/// the `data-exaggeration` attribute. At `x = L`, `v` is `tip.csv`'s `tip_deflection_m`.
+///
+/// The link is one `<polyline>` whose `points` are animated with SMIL (`<animate>`, up to
+/// [`LINK_FRAMES`] frames evenly spaced in time, looped), played in the run's duration clamped
+/// to 2 .. 20 s, with a time bar; six faint snapshots (t = 0, T/5, ..., T) stay in the picture,
+/// so a viewer without animation still shows the motion. `O(frames x points x modes)`.
+pub fn link_svg(
+    tip: &Table,
+    modal: &Table,
+    shapes: &Table,
+    title: &str,
+    input: InputKind,
+) -> Result<String, PlotError> {
+    const WHAT: &str = "link.svg";
+    if tip.rows.is_empty() || shapes.rows.is_empty() {
+        return Err(PlotError::Empty { what: WHAT });
+    }
+    if modal.rows.len() != tip.rows.len() {
+        return Err(PlotError::Shape {
+            what: WHAT,
+            reason: format!(
+                "{} rows of modal coordinates but {} of tip.csv",
+                modal.rows.len(),
+                tip.rows.len()
+            ),
+        });
+    }
+    let t = column(tip, tip::TIME.name, WHAT)?;
+    let theta = column(tip, tip::HUB_ANGLE.name, WHAT)?;
+    let x = column(shapes, SHAPE_X.name, WHAT)?;
+    let mut phi = Vec::new();
+    let mut q = Vec::new();
+    for i in 0.. {
+        let name = format!("phi{i}");
+        if !shapes.header.iter().any(|h| h.trim() == name) {
+            break;
+        }
+        phi.push(column(shapes, &name, WHAT)?);
+        q.push(column(modal, &format!("q{i}"), WHAT)?);
+    }
+    if phi.is_empty() {
+        return Err(PlotError::MissingColumn {
+            what: WHAT,
+            column: "phi0".to_owned(),
+        });
+    }
+    let len = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    if !(len > 0.0 && len <= MAX_ABS) {
+        return Err(PlotError::Shape {
+            what: WHAT,
+            reason: format!("link length {len} m from the shapes"),
+        });
+    }
+    // sample points along the link and frames in time
+    let np = LINK_POINTS.min(x.len());
+    let pts: Vec<usize> = (0..np)
+        .map(|k| k * (x.len() - 1) / (np - 1).max(1))
+        .collect();
+    let nf = LINK_FRAMES.min(t.len());
+    let frames: Vec<usize> = (0..nf)
+        .map(|k| k * (t.len() - 1) / (nf - 1).max(1))
+        .collect();
+    let deflection = |r: usize, j: usize| {
+        let w: f64 = phi.iter().zip(&q).map(|(p, q)| p[j] * q[r]).sum();
+        match input {
+            InputKind::MotorTorque => w - x[j] * theta[r],
+            InputKind::HubAngle => w,
+        }
+    };
+    let v: Vec<Vec<f64>> = frames
+        .iter()
+        .map(|&r| pts.iter().map(|&j| deflection(r, j)).collect())
+        .collect();
+    let vmax = v.iter().flatten().fold(0.0f64, |m, d| m.max(d.abs()));
+    if !vmax.is_finite() || vmax > MAX_ABS {
+        return Err(PlotError::RangeTooWide {
+            what: WHAT,
+            column: "deflection".to_owned(),
+            lo: -vmax,
+            hi: vmax,
+        });
+    }
+    let k = if vmax > 0.0 && vmax < 0.05 * len {
+        nice_floor(0.15 * len / vmax)
+    } else {
+        1.0
+    };
+    let world: Vec<Vec<(f64, f64)>> = frames
+        .iter()
+        .zip(&v)
+        .map(|(&r, vr)| {
+            let (s, c) = theta[r].sin_cos();
+            pts.iter()
+                .zip(vr)
+                .map(|(&j, d)| (x[j] * c - k * d * s, x[j] * s + k * d * c))
+                .collect()
+        })
+        .collect();
+    // the view: all frames, equal scale on both axes, 5 % margins
+    let (mut x0, mut x1, mut y0, mut y1) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+    for p in world.iter().flatten() {
+        (x0, x1, y0, y1) = (x0.min(p.0), x1.max(p.0), y0.min(p.1), y1.max(p.1));
+    }
+    let m = 0.05 * (x1 - x0).max(y1 - y0).max(len);
+    let (x0, x1, y0, y1) = (x0 - m, x1 + m, y0 - m, y1 + m);
+    let (w_px, top, plot_h) = (900.0, 70.0, 560.0);
+    let scale = ((w_px - 40.0) / (x1 - x0)).min(plot_h / (y1 - y0));
+    let (cx, cy) = (
+        20.0 + 0.5 * (w_px - 40.0 - scale * (x1 - x0)),
+        top + 0.5 * (plot_h - scale * (y1 - y0)),
+    );
+    let h_px = top + plot_h + 60.0;
+    // coordinates in metres, 6 significant digits of L
+    let decimals = (5 - len.log10().floor() as i32).clamp(0, 15) as usize;
+    let fmt = |f: &[(f64, f64)]| {
+        f.iter()
+            .map(|p| format!("{:.decimals$},{:.decimals$}", p.0 + 0.0, p.1 + 0.0))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let t_end = t[t.len() - 1] - t[0];
+    let play = if t_end.is_finite() && t_end > 0.0 {
+        t_end.clamp(2.0, 20.0)
+    } else {
+        2.0
+    };
+    let speed = if (play - t_end).abs() <= 1e-9 * play {
+        "real time".to_owned()
+    } else {
+        format!("{t_end} s of motion played in {play} s")
+    };
+    let caption = if k == 1.0 {
+        format!("deflection to scale; {speed}")
+    } else {
+        format!("deflection x {k}; {speed}")
+    };
+    let mut svg = String::new();
+    use std::fmt::Write as _;
+    let _ = write!(
+        svg,
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w_px}\" height=\"{h_px}\" \
+         viewBox=\"0 0 {w_px} {h_px}\">\n<rect width=\"{w_px}\" height=\"{h_px}\" \
+         fill=\"#FFFFFF\"/>\n<text x=\"{}\" y=\"30\" text-anchor=\"middle\" \
+         font-family=\"{FONT}\" font-size=\"22\">{}</text>\n<text x=\"{}\" y=\"54\" \
+         text-anchor=\"middle\" font-family=\"{FONT}\" font-size=\"15\">{}</text>\n",
+        w_px / 2.0,
+        xml_escape(title),
+        w_px / 2.0,
+        xml_escape(&caption)
+    );
+    // metres to pixels, y up
+    let _ = writeln!(
+        svg,
+        "<g transform=\"matrix({scale} 0 0 {} {} {})\">",
+        -scale,
+        cx - scale * x0,
+        cy + scale * y1
+    );
+    let stroke = |c: RGBColor| format!("#{:02X}{:02X}{:02X}", c.0, c.1, c.2);
+    for s in 0..6 {
+        let f = s * (nf - 1) / 5;
+        let _ = writeln!(
+            svg,
+            "<polyline points=\"{}\" fill=\"none\" stroke=\"#B4B4B4\" stroke-width=\"{}\" \
+             data-time-s=\"{}\"/>",
+            fmt(&world[f]),
+            1.5 / scale,
+            t[frames[f]]
+        );
+    }
+    let values: Vec<String> = world.iter().map(|f| fmt(f)).collect();
+    let _ = writeln!(
+        svg,
+        "<polyline points=\"{}\" fill=\"none\" stroke=\"{}\" stroke-width=\"{}\" \
+         stroke-linecap=\"round\" \
+         data-exaggeration=\"{k}\" data-length-m=\"{len}\">\n<animate attributeName=\"points\" \
+         dur=\"{play}s\" repeatCount=\"indefinite\" values=\"{}\"/>\n</polyline>",
+        values[0],
+        stroke(PALETTE[0]),
+        4.0 / scale,
+        values.join(";")
+    );
+    let _ = writeln!(
+        svg,
+        "<circle cx=\"0\" cy=\"0\" r=\"{}\" fill=\"#444444\"/>\n</g>",
+        6.0 / scale
+    );
+    // the snapshots' times beside their tips, in pixels
+    for s in 1..6 {
+        let f = s * (nf - 1) / 5;
+        let (tx, ty) = world[f][world[f].len() - 1];
+        let _ = writeln!(
+            svg,
+            "<text x=\"{:.1}\" y=\"{:.1}\" font-family=\"{FONT}\" font-size=\"12\" \
+             fill=\"#777777\">{} s</text>",
+            cx + scale * (tx - x0) + 4.0,
+            cy + scale * (y1 - ty) - 4.0,
+            t[frames[f]]
+        );
+    }
+    // the time bar
+    let (bx, by, bw) = (60.0, h_px - 36.0, w_px - 120.0);
+    let _ = write!(
+        svg,
+        "<rect x=\"{bx}\" y=\"{by}\" width=\"{bw}\" height=\"8\" fill=\"#EEEEEE\"/>\n\
+         <rect x=\"{bx}\" y=\"{by}\" width=\"0\" height=\"8\" fill=\"{}\">\
+         <animate attributeName=\"width\" dur=\"{play}s\" repeatCount=\"indefinite\" \
+         values=\"0;{bw}\"/></rect>\n<text x=\"{bx}\" y=\"{}\" font-family=\"{FONT}\" \
+         font-size=\"14\">time {} s</text>\n<text x=\"{}\" y=\"{}\" text-anchor=\"end\" \
+         font-family=\"{FONT}\" font-size=\"14\">{} s</text>\n</svg>\n",
+        stroke(PALETTE[0]),
+        by + 26.0,
+        t[0],
+        bx + bw,
+        by + 26.0,
+        t[t.len() - 1]
+    );
+    Ok(svg)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

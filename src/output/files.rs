@@ -108,7 +108,7 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
 /// `sweep-I-of-N.csv/.svg/.partial.csv`) and the series folders `run-NNNN`. A new output file
 /// is added here, so that an old one does not survive beside new results.
 pub fn is_own_name(name: &OsStr) -> bool {
-    const RUN: [&str; 9] = [
+    const RUN: [&str; 10] = [
         "tip.csv",
         "modal.csv",
         "control.csv",
@@ -118,6 +118,7 @@ pub fn is_own_name(name: &OsStr) -> bool {
         "summary.json",
         "tip.svg",
         "modes.svg",
+        "link.svg",
     ];
     let Some(s) = name.to_str() else {
         return false;

@@ -137,7 +137,31 @@ impl RunResult {
     /// [`OutputError`] for the first file that cannot be drawn or written; `dir` is then as
     /// before.
     pub fn write(&self, dir: &Path, plots: bool) -> Result<(), OutputError> {
+        self.write_with(dir, plots, false)
+    }
+
+    /// [`Self::write`], and with `animate` (and `plots`) also `link.svg`, the animated
+    /// deflected link ([`crate::plot::link_svg`]).
+    ///
+    /// # Errors
+    /// As [`Self::write`].
+    pub fn write_with(&self, dir: &Path, plots: bool, animate: bool) -> Result<(), OutputError> {
         // draw before writing anything
+        let link = if plots && animate {
+            let (scn, modes) = (&self.scenario, &self.modes);
+            let title = crate::plot::run_title(&scn.name, scn.model.name(), self.method);
+            let shapes = records::shape_table(modes, 201);
+            let input = crate::plot::InputKind::of(modes);
+            Some(crate::plot::link_svg(
+                &self.tip,
+                &self.modal,
+                &shapes,
+                &title,
+                input,
+            )?)
+        } else {
+            None
+        };
         let svgs = if plots {
             use crate::plot::{mode_frequencies_hz, run_title, InputKind};
             let (scn, modes) = (&self.scenario, &self.modes);
@@ -169,6 +193,9 @@ impl RunResult {
             if let Some((tip, modes)) = &svgs {
                 text("tip.svg", tip)?;
                 text("modes.svg", modes)?;
+            }
+            if let Some(link) = &link {
+                text("link.svg", link)?;
             }
             Ok(())
         })

@@ -3,6 +3,8 @@
 //!
 //! Set `FLEXLINK_PLOT_DIR=/some/dir` to keep the SVGs of the realistic cases for viewing.
 
+use crate::common::bin::run;
+use crate::common::data::parse_csv;
 use flexlink::output::Table;
 use flexlink::plot::{bode_svg, modes_svg, sweep_svg, tip_svg, InputKind, PlotError, Sweep};
 use std::f64::consts::PI;
@@ -593,4 +595,89 @@ fn awkward_sweeps() {
             parse(&svg);
         }
     }
+}
+
+/// `simulate --plot --animate`: link.svg animates the link's points with SMIL, one frame per
+/// sampled time, and the tip of each frame is the tip of tip.csv: `(L cos theta - k v sin
+/// theta, L sin theta + k v cos theta)` with `v = tip_deflection_m` and the exaggeration `k` of
+/// the file. The points are written to 6 significant digits of `L`, so they agree to
+/// `1e-5 L`.
+#[test]
+fn animation_frames_end_at_the_tip_of_tip_csv() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let o = out.to_str().unwrap();
+    let args = [
+        "simulate",
+        "-q",
+        "-o",
+        o,
+        "--plot",
+        "--animate",
+        "--set",
+        "simulation.duration=0.5",
+        "--set",
+        "simulation.step=1e-3",
+        "--set",
+        "output.every=1",
+    ];
+    let (code, _, err) = run(&args);
+    assert_eq!(code, Some(0), "{err}");
+    let text = std::fs::read_to_string(out.join("link.svg")).unwrap();
+    keep("link.svg", &text);
+    let doc = roxmltree::Document::parse(&text).unwrap();
+    let link = doc
+        .descendants()
+        .find(|n| n.attribute("data-exaggeration").is_some())
+        .expect("the animated link");
+    let k: f64 = link
+        .attribute("data-exaggeration")
+        .unwrap()
+        .parse()
+        .unwrap();
+    let len: f64 = link.attribute("data-length-m").unwrap().parse().unwrap();
+    let anim = link.children().find(|n| n.has_tag_name("animate")).unwrap();
+    assert_eq!(anim.attribute("attributeName"), Some("points"));
+    assert_eq!(anim.attribute("repeatCount"), Some("indefinite"));
+    let frames: Vec<&str> = anim.attribute("values").unwrap().split(';').collect();
+    let (header, rows) = parse_csv(&std::fs::read_to_string(out.join("tip.csv")).unwrap());
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let (th, v) = (col("hub_angle_rad"), col("tip_deflection_m"));
+    // 501 samples: 200 frames at rows k * 500 / 199
+    assert_eq!(frames.len(), 200);
+    let mut largest = 0.0f64;
+    for (f, frame) in frames.iter().enumerate() {
+        let row = &rows[f * (rows.len() - 1) / 199];
+        let (s, c) = row[th].sin_cos();
+        let want = (len * c - k * row[v] * s, len * s + k * row[v] * c);
+        let tip = frame.split_whitespace().last().unwrap();
+        let (x, y) = tip.split_once(',').unwrap();
+        let (x, y): (f64, f64) = (x.parse().unwrap(), y.parse().unwrap());
+        assert!(
+            (x - want.0).abs() <= 1e-5 * len && (y - want.1).abs() <= 1e-5 * len,
+            "frame {f}: tip ({x}, {y}), tip.csv gives {want:?}"
+        );
+        largest = largest.max((k * row[v]).abs());
+    }
+    // the exaggeration makes the largest deflection 5 .. 15 % of L, or is 1
+    assert!(
+        k == 1.0 || (0.05 * len..=0.15 * len).contains(&largest),
+        "{k} {largest}"
+    );
+    let texts = parse(&text).texts;
+    assert!(
+        texts
+            .iter()
+            .any(|t| t == &format!("deflection x {k}; 0.5 s of motion played in 2 s")),
+        "{texts:?}"
+    );
+    assert!(
+        texts
+            .iter()
+            .any(|t| t.starts_with("seed-arm (eb-fractional")),
+        "{texts:?}"
+    );
+    // --animate needs --plot
+    let (code, _, err) = run(&["simulate", "-o", o, "--animate"]);
+    assert_eq!(code, Some(2), "{err}");
 }
