@@ -23,7 +23,7 @@ pub struct Cli {
 /// Scenario and `--set` edits, shared by most commands.
 #[derive(Debug, Args, Clone)]
 pub struct ScenarioArgs {
-    /// Scenario file (TOML); the built-in seed arm if left out.
+    /// Scenario file (TOML; `-`: standard input); the built-in seed arm if left out.
     pub scenario: Option<PathBuf>,
     /// Override one key before validation: KEY is the dotted TOML path, VALUE a TOML value
     /// (a bare word is taken as a string). Repeatable.
@@ -104,8 +104,12 @@ pub enum Command {
         animate: bool,
     },
     /// List the mode basis (joint free), or the closed-loop poles with --poles.
+    ///
+    /// Mode numbering: for a pinned hub (the default) mode 0 is the rigid mode and modes 1.. are
+    /// flexible; for a clamped hub, and with --spin (which always uses clamped-free modes in the
+    /// rotating frame), mode 0 is the first flexible mode.
     #[command(
-        after_help = "Examples:\n  flexlink modes --count 10 --format csv\n  flexlink modes arm.toml --method fem --shapes shapes.csv"
+        after_help = "Examples:\n  flexlink modes --count 10 --format csv\n  flexlink modes arm.toml --method fem --shapes shapes.csv\n  flexlink modes arm.toml --spin 10"
     )]
     Modes {
         #[command(flatten)]
@@ -134,7 +138,7 @@ pub enum Command {
     },
     /// Run the Cartesian product of parameter values and write sweep.csv.
     #[command(
-        after_help = "Example:\n  flexlink sweep arm.toml --vary joint.stiffness=1:4:1 --vary joint.damping=0.1,0.5"
+        after_help = "Example:\n  flexlink sweep arm.toml --vary joint.stiffness=1:4:1 --vary joint.damping=0.1,0.5 --plot --metric rms_tip_deflection_m"
     )]
     Sweep {
         /// Scenario file.
@@ -145,7 +149,7 @@ pub enum Command {
         /// Override one key of the base scenario before the varied keys are applied. Repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]
         set: Vec<String>,
-        /// Output directory.
+        /// Output directory (default: output.directory + "-sweep", else flexlink-out/<name>-sweep).
         #[arg(short = 'o', long = "output", value_name = "DIR")]
         output: Option<PathBuf>,
         /// Parallel jobs (default: all cores; at most 4 x the cores).
@@ -174,16 +178,19 @@ pub enum Command {
         resume: bool,
     },
     /// Frequency response of tip position over motor torque, from the transfer function.
+    #[command(
+        after_help = "Example:\n  flexlink frf arm.toml --from 0.1 --to 100 --points 301 -o frf.csv --plot"
+    )]
     Frf {
         #[command(flatten)]
         scenario: ScenarioArgs,
-        /// Lowest frequency, Hz.
+        /// Lowest frequency, Hz [default: 0.1].
         #[arg(long, value_name = "HZ")]
         from: Option<f64>,
-        /// Highest frequency, Hz.
+        /// Highest frequency, Hz [default: 1.5 x the highest mode's frequency].
         #[arg(long, value_name = "HZ")]
         to: Option<f64>,
-        /// Number of log-spaced points.
+        /// Number of log-spaced points [default: 500].
         #[arg(long, value_name = "N")]
         points: Option<usize>,
         /// Output file (default, or `-`: stdout).
@@ -194,6 +201,9 @@ pub enum Command {
         plot: bool,
     },
     /// Export the linear model's matrices for control design.
+    #[command(
+        after_help = "Examples:\n  flexlink statespace arm.toml -o arm.json\n  flexlink statespace arm.toml --format csv -o arm-matrices/"
+    )]
     Statespace {
         #[command(flatten)]
         scenario: ScenarioArgs,
@@ -205,8 +215,11 @@ pub enum Command {
         output: Option<PathBuf>,
     },
     /// Validate a scenario and print it resolved (defaults and --set applied) as TOML.
+    #[command(
+        after_help = "Examples:\n  flexlink check my-arm.toml --set joint.stiffness=4\n  flexlink init | flexlink check -"
+    )]
     Check {
-        /// Scenario file.
+        /// Scenario file (`-`: standard input).
         scenario: PathBuf,
         /// Override one key before validation. Repeatable.
         #[arg(long = "set", value_name = "KEY=VALUE")]

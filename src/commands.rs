@@ -216,6 +216,7 @@ pub fn run(cli: Cli) -> Result<()> {
 /// print the warnings (keys that do not apply) on stderr unless `--quiet`.
 pub fn load(args: &ScenarioArgs, overrides: &[Override]) -> Result<Scenario> {
     let source = match &args.scenario {
+        Some(p) if p == Path::new("-") => stdin_source()?,
         Some(p) => Source::read(p)?,
         None => Source::builtin(),
     };
@@ -227,6 +228,22 @@ pub fn load(args: &ScenarioArgs, overrides: &[Override]) -> Result<Scenario> {
         }
     }
     Ok(loaded.scenario)
+}
+
+/// The scenario file `-`: standard input, named `<stdin>` in errors; a relative `input.file`
+/// resolves against the working directory.
+fn stdin_source() -> Result<Source> {
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map_err(|source| {
+        ScenarioError::Read {
+            path: PathBuf::from("-"),
+            source,
+        }
+    })?;
+    Ok(Source {
+        text,
+        path: Some(PathBuf::from("<stdin>")),
+    })
 }
 
 /// `--quiet` of this invocation (set once by [`run`]): silences the scenario's warnings.
@@ -305,9 +322,21 @@ fn emit(output: Option<&Path>, text: &str) -> Result<()> {
     let bytes = |w: &mut dyn Write| w.write_all(text.as_bytes());
     match output {
         None => output::write_stdout(bytes)?,
-        Some(p) => output::write_atomic(p, bytes)?,
+        Some(p) => {
+            output::write_atomic(p, bytes)?;
+            wrote(&[p]);
+        }
     }
     Ok(())
+}
+
+/// Say on stderr which files a command wrote, `wrote A, B` (every command says it the same
+/// way; silent with `--quiet`).
+fn wrote(paths: &[&Path]) {
+    if !QUIET.load(std::sync::atomic::Ordering::Relaxed) && !paths.is_empty() {
+        let list: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+        eprintln!("wrote {}", list.join(", "));
+    }
 }
 
 /// `flexlink modes`: the mode basis (`modes.csv`'s columns); the table adds the modal mass,
@@ -357,6 +386,7 @@ fn modes_cmd(
     }
     if let Some(p) = shapes {
         records::shape_table(&set, 201).save(p)?;
+        wrote(&[p]);
     }
     emit(out, &Format::from(format).render(&listing)?)
 }
@@ -492,7 +522,10 @@ fn frf(
     let table = frf_table(&scn, from, to, points)?;
     let output = output.filter(|p| p != Path::new("-"));
     match output.as_deref() {
-        Some(p) => table.save(p)?,
+        Some(p) => {
+            table.save(p)?;
+            wrote(&[p]);
+        }
         None => emit(None, &table_string(&table))?,
     }
     if plot {
@@ -502,6 +535,7 @@ fn frf(
             .filter(|p| !std::fs::metadata(p).is_ok_and(|m| !m.is_file()))
             .map_or_else(|| PathBuf::from("frf.svg"), |p| p.with_extension("svg"));
         output::write_atomic(&path, |w| w.write_all(svg.as_bytes()))?;
+        wrote(&[&path]);
     }
     Ok(())
 }
@@ -592,12 +626,20 @@ fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>) -> Resul
     let out = out.filter(|p| *p != Path::new("-") || format == MatrixFormat::Csv);
     match (format, out) {
         (MatrixFormat::Json, None) => emit(None, &export.to_json()),
-        (MatrixFormat::Json, Some(p)) => Ok(export.save_json(p)?),
+        (MatrixFormat::Json, Some(p)) => {
+            export.save_json(p)?;
+            wrote(&[p]);
+            Ok(())
+        }
         (MatrixFormat::Csv, Some(dir)) if dir == Path::new("-") => usage(
             "--format csv writes one file per matrix: -o - cannot be stdout, give a directory"
                 .into(),
         ),
-        (MatrixFormat::Csv, Some(dir)) => Ok(export.save_csv(dir)?),
+        (MatrixFormat::Csv, Some(dir)) => {
+            export.save_csv(dir)?;
+            wrote(&[dir]);
+            Ok(())
+        }
         (MatrixFormat::Csv, None) => {
             usage("--format csv writes one file per matrix: give the directory with -o DIR".into())
         }
@@ -933,8 +975,13 @@ fn sweep(f: SweepFlags) -> Result<()> {
         output::write_atomic(&svg_path, |w| w.write_all(svg.as_bytes()))?;
     }
     if !f.quiet {
+        let svg = if f.plot {
+            format!(", {}", svg_path.display())
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{} runs ({} failed); wrote {}",
+            "{} runs ({} failed); wrote {}{svg}",
             finished.len(),
             failed,
             final_path.display()

@@ -232,20 +232,35 @@ pub fn shape_table(set: &ModeSet, samples: usize) -> Table {
     t
 }
 
-/// Log-spaced frequencies from `from` to `to` Hz inclusive, `points` of them.
+/// Log-spaced frequencies from `from` to `to` Hz inclusive, `points` of them:
+/// `f_k = 10^(e_k)`, `e_k = log10(from) + (log10(to) - log10(from)) k / (n - 1)`. The ends are
+/// `from` and `to` themselves, and an exponent that is a whole number (within 1e-12, rounding of
+/// `e_k`) gives the decade exactly (`0.1`, not `0.10000000000000002`).
 pub fn log_space(from: f64, to: f64, points: usize) -> Vec<f64> {
-    let (a, b) = (from.ln(), to.ln());
+    let (a, b) = (from.log10(), to.log10());
     let n = points.max(2);
     (0..n)
         .map(|k| {
-            if k == n - 1 {
+            let e = a + (b - a) * k as f64 / (n - 1) as f64;
+            if k == 0 {
+                from
+            } else if k == n - 1 {
                 to
+            } else if (e - e.round()).abs() <= 1e-12 && e.round().abs() <= 300.0 {
+                let d = e.round() as i32;
+                // 10^d exactly rounded: 1/10^|d| for negative d (10^|d| is exact up to 1e22)
+                if d >= 0 {
+                    10f64.powi(d)
+                } else {
+                    1.0 / 10f64.powi(-d)
+                }
             } else {
-                (a + (b - a) * k as f64 / (n - 1) as f64).exp()
+                10f64.powf(e)
             }
         })
         .collect()
 }
+
 
 /// `frf.csv`: `frequency_hz, magnitude_db, phase_deg` of a transfer function `h(j omega)`
 /// (tip position over motor torque, m/(N m)): `20 log10 |h|` and the phase in degrees, unwrapped
@@ -271,4 +286,23 @@ pub fn frf_table(freqs_hz: &[f64], h: impl Fn(f64) -> num_complex::Complex64) ->
         t.rows.push(vec![f, 20.0 * v.norm().log10(), ph]);
     }
     t
+}
+
+#[cfg(test)]
+mod log_space_tests {
+    use super::log_space;
+
+    /// 0.1 .. 1000 Hz in 41 points: ten per decade, the decades exact, every ratio 10^(1/10).
+    #[test]
+    fn decades_are_exact() {
+        let f = log_space(0.1, 1000.0, 41);
+        assert_eq!(
+            (f[0], f[10], f[20], f[30], f[40]),
+            (0.1, 1.0, 10.0, 100.0, 1000.0)
+        );
+        let r = 10f64.powf(0.1);
+        for w in f.windows(2) {
+            assert!((w[1] / w[0] / r - 1.0).abs() < 1e-13, "{w:?}");
+        }
+    }
 }

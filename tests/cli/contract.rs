@@ -106,3 +106,174 @@ fn help_and_version() {
     assert_eq!(code, Some(0));
     assert!(out.contains(env!("CARGO_PKG_VERSION")));
 }
+
+/// The long options of `flexlink CMD --help` (`-o, --output <DIR>` gives `output`), and its
+/// short-to-long map, without the global ones (`--help`, `--version`, `--quiet`).
+fn help_options(cmd: &str) -> (std::collections::BTreeSet<String>, Vec<(String, String)>) {
+    let (code, out, err) = run(&[cmd, "--help"]);
+    assert_eq!(code, Some(0), "{cmd}: {err}");
+    let mut long = std::collections::BTreeSet::new();
+    let mut short = Vec::new();
+    for line in out.lines() {
+        let l = line.trim_start();
+        let (s, rest) = match l.strip_prefix('-') {
+            Some(r) if !r.starts_with('-') && r.len() > 3 && &r[1..3] == ", " => {
+                (Some(r[..1].to_owned()), &r[3..])
+            }
+            _ => (None, l),
+        };
+        let Some(name) = rest.strip_prefix("--") else {
+            continue;
+        };
+        let name: String = name
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+            .collect();
+        if ["help", "version", "quiet"].contains(&name.as_str()) {
+            continue;
+        }
+        if let Some(s) = s {
+            short.push((s, name.clone()));
+        }
+        long.insert(name);
+    }
+    (long, short)
+}
+
+/// README "Commands": the synopsis lines of each command (`flexlink CMD ...` and the indented
+/// lines after it) name exactly the options of `flexlink CMD --help`, and the same commands.
+#[test]
+fn readme_commands_section_matches_help() {
+    let readme =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/README.md")).unwrap();
+    let section = readme
+        .split("\n## Commands\n")
+        .nth(1)
+        .expect("README has a Commands section");
+    let block = section
+        .split("```\n")
+        .nth(1)
+        .expect("a code block of synopses");
+    let mut synopses: Vec<(String, String)> = Vec::new();
+    for line in block.lines() {
+        if let Some(rest) = line.strip_prefix("flexlink ") {
+            let cmd: String = rest.split_whitespace().next().unwrap().to_owned();
+            synopses.push((cmd, rest.split('#').next().unwrap().to_owned()));
+        } else if let Some(last) = synopses.last_mut() {
+            last.1.push(' ');
+            last.1.push_str(line.split('#').next().unwrap());
+        }
+    }
+    let (_, top, _) = run(&["--help"]);
+    let commands: Vec<String> = top
+        .split("Commands:")
+        .nth(1)
+        .unwrap()
+        .split("Options:")
+        .next()
+        .unwrap()
+        .lines()
+        // a command at two spaces, wrapped descriptions further in
+        .filter(|l| l.starts_with("  ") && !l.starts_with("   "))
+        .filter_map(|l| l.split_whitespace().next().map(str::to_owned))
+        .filter(|c| c != "help")
+        .collect();
+    let named: Vec<String> = synopses.iter().map(|s| s.0.clone()).collect();
+    assert_eq!(named, commands, "README synopses vs flexlink --help");
+    for (cmd, text) in &synopses {
+        let (want, short) = help_options(cmd);
+        let mut got = std::collections::BTreeSet::new();
+        for word in text.split(|c: char| c.is_whitespace() || "[]|.".contains(c)) {
+            if let Some(name) = word.strip_prefix("--") {
+                let name = name.split('=').next().unwrap();
+                if name != "quiet" {
+                    got.insert(name.to_owned());
+                }
+            } else if let Some(s) = word.strip_prefix('-').filter(|s| s.len() == 1) {
+                let long = short.iter().find(|(k, _)| k == s);
+                let long = long.unwrap_or_else(|| panic!("{cmd}: README -{s} is not in --help"));
+                got.insert(long.1.clone());
+            }
+        }
+        assert_eq!(
+            got, want,
+            "README synopsis of `flexlink {cmd}` vs its --help"
+        );
+    }
+}
+
+/// `check -` reads the scenario from standard input; an error there names `<stdin>`.
+#[test]
+fn check_reads_stdin() {
+    let template = run(&["init"]).1;
+    let out = crate::common::bin::flexlink()
+        .args(["check", "-"])
+        .write_stdin(template)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stdout).contains("model = \"eb-fractional\""));
+    let out = crate::common::bin::flexlink()
+        .args(["check", "-"])
+        .write_stdin("version = 1\nmodel = \"eb-fractional\"\n[joint]\nstifness = 1\n")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("<stdin>:4") && err.contains("stiffness"),
+        "{err}"
+    );
+}
+
+/// Every command that writes a file says `wrote PATH` on stderr, and `--quiet` silences it.
+#[test]
+fn every_written_file_is_announced() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |n: &str| dir.path().join(n).to_str().unwrap().to_owned();
+    let cases: Vec<(Vec<String>, Vec<String>)> = vec![
+        (
+            vec![
+                "modes".into(),
+                "-o".into(),
+                p("m.csv"),
+                "--shapes".into(),
+                p("s.csv"),
+            ],
+            vec![p("m.csv"), p("s.csv")],
+        ),
+        (
+            vec![
+                "frf".into(),
+                "--points".into(),
+                "20".into(),
+                "-o".into(),
+                p("f.csv"),
+                "--plot".into(),
+            ],
+            vec![p("f.csv"), p("f.svg")],
+        ),
+        (
+            vec!["statespace".into(), "-o".into(), p("ss.json")],
+            vec![p("ss.json")],
+        ),
+        (vec!["init".into(), p("t.toml")], vec![p("t.toml")]),
+    ];
+    for (args, files) in cases {
+        let a: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, err) = run(&a);
+        assert_eq!(code, Some(0), "{a:?}: {err}");
+        for f in &files {
+            assert!(err.contains(&format!("wrote {f}")), "{a:?}: {err}");
+            std::fs::remove_file(f).unwrap();
+        }
+        let mut q = a.clone();
+        q.push("--quiet");
+        let (code, _, err) = run(&q);
+        assert_eq!(code, Some(0), "{q:?}: {err}");
+        assert!(!err.contains("wrote"), "{q:?}: {err}");
+        for f in &files {
+            std::fs::remove_file(f).unwrap();
+        }
+    }
+}
