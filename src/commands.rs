@@ -915,14 +915,7 @@ fn sweep(f: SweepFlags) -> Result<()> {
         "the rows of the finished runs are in {}; continue with the same command and --resume",
         partial_path.display()
     ));
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(todo.len() as u64),
-        if !f.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-            indicatif::ProgressDrawTarget::stderr()
-        } else {
-            indicatif::ProgressDrawTarget::hidden()
-        },
-    );
+    let bar = flexlink::progress::counter("sweep", "runs", todo.len() as u64, f.quiet);
     let appender = std::sync::Mutex::new((partial, None::<std::io::Error>));
     let on_row = |row: &flexlink::sweep::SweepRow| {
         bar.inc(1);

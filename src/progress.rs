@@ -9,6 +9,45 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use crate::integrate::Observer;
 
+/// An ETA is shown once the bar has run this long and done this fraction: before, the rate
+/// (and so the ETA) is dominated by start-up and reads hours for a run of seconds.
+const ETA_AFTER: Duration = Duration::from_secs(2);
+const ETA_FRACTION: f32 = 0.02;
+
+/// The style of every bar: `LABEL [=====>   ] COUNT elapsed 0:12 eta 0:30`, the ETA only once
+/// meaningful ([`ETA_AFTER`], [`ETA_FRACTION`]); `count` is the indicatif template of the
+/// count (`{percent:>3}%`, `{pos}/{len} runs`).
+fn style(count: &str) -> ProgressStyle {
+    ProgressStyle::with_template(&format!(
+        "{{prefix}} [{{bar:40}}] {count} elapsed {{elapsed}}{{eta_when}}"
+    ))
+    .unwrap_or_else(|_| ProgressStyle::default_bar())
+    .with_key(
+        "eta_when",
+        |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+            if s.elapsed() >= ETA_AFTER && s.fraction() >= ETA_FRACTION {
+                let eta = s.eta().as_secs();
+                let _ = write!(w, " eta {}:{:02}", eta / 60, eta % 60);
+            }
+        },
+    )
+    .progress_chars("=> ")
+}
+
+/// A bar counting `total` items (sweep runs), labelled `label`, drawn on stderr from the start
+/// when stderr is a terminal and not `quiet`, hidden otherwise.
+pub fn counter(label: &str, unit: &str, total: u64, quiet: bool) -> ProgressBar {
+    let target = if !quiet && std::io::stderr().is_terminal() {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    };
+    let bar = ProgressBar::with_draw_target(Some(total), target);
+    bar.set_style(style(&format!("{{pos}}/{{len}} {unit}")));
+    bar.set_prefix(label.to_owned());
+    bar
+}
+
 /// A progress bar that appears after `delay` if enabled.
 pub struct ProgressObserver {
     bar: ProgressBar,
@@ -22,13 +61,7 @@ impl ProgressObserver {
     /// A bar labelled `label`; `quiet` disables it, as does a stderr that is not a terminal.
     pub fn new(label: &str, quiet: bool) -> Self {
         let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
-        bar.set_style(
-            ProgressStyle::with_template(
-                "{prefix} [{bar:40}] {percent:>3}% {elapsed_precise} eta {eta}",
-            )
-            .unwrap_or_else(|_| ProgressStyle::default_bar())
-            .progress_chars("=> "),
-        );
+        bar.set_style(style("{percent:>3}%"));
         bar.set_prefix(label.to_owned());
         ProgressObserver {
             bar,

@@ -261,7 +261,6 @@ pub fn log_space(from: f64, to: f64, points: usize) -> Vec<f64> {
         .collect()
 }
 
-
 /// `frf.csv`: `frequency_hz, magnitude_db, phase_deg` of a transfer function `h(j omega)`
 /// (tip position over motor torque, m/(N m)): `20 log10 |h|` and the phase in degrees, unwrapped
 /// along the frequency axis so it is continuous, starting in `(-360, 0]` where the low-frequency
