@@ -415,6 +415,12 @@ fn spring_footer(scn: &Scenario, with: &ModeSet) -> String {
 /// mode (growth rate `sqrt(-omega^2)` 1/s), whose frequency columns are then empty.
 fn modes_spin(scn: &Scenario, spin: f64, format: ModesFormat, out: Option<&Path>) -> Result<()> {
     let mut link = scn.link();
+    if link.root == RootBoundary::Pinned && !QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "note: modes --spin uses the clamped-free modes of the link in the rotating frame, \
+             although the hub is pinned: mode 0 is the first flexible mode, there is no rigid mode"
+        );
+    }
     link.root = RootBoundary::Clamped;
     let set =
         modes::solve_exact(&link, scn.modes.count, 0.0).map_err(|source| CommandError::Modes {
@@ -811,7 +817,15 @@ fn sweep(f: SweepFlags) -> Result<()> {
     // A key or value that no combination accepts is a bad command line, not a failed run.
     let first_err = selected
         .iter()
-        .map(|&k| scenario::load(&source, &[f.set, &combos[k][..]].concat()).err())
+        .map(|&k| {
+            // each varied value named by its --vary in errors
+            let overrides: Vec<Override> = combos[k]
+                .iter()
+                .filter_map(|kv| kv.split_once('='))
+                .map(|(key, v)| Override::with_origin(key, v, format!("--vary {key}={v}")))
+                .collect();
+            scenario::load_with(&source, f.set, &overrides).err()
+        })
         .try_fold(None, |first: Option<ScenarioError>, e| match e {
             None => Err(()),
             Some(e) => Ok(first.or(Some(e))),

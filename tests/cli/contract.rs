@@ -347,3 +347,29 @@ fn progress_bar_is_labelled_under_a_pseudo_terminal() {
     let last = text.trim_end().rsplit(['\r', '\n']).next().unwrap();
     assert!(last.contains("3 runs (0 failed); wrote"), "{text:?}");
 }
+
+/// A varied value no combination accepts is named by its `--vary`, not as a `--set`; `modes
+/// --spin` on a pinned hub says that its mode 0 is not the rigid mode.
+#[test]
+fn sweep_errors_name_the_vary_and_spin_modes_say_how_they_are_numbered() {
+    let dir = tempfile::tempdir().unwrap();
+    let seed = scenarios().join("seed-eb-fractional.toml");
+    let o = dir.path().join("sw");
+    let (code, _, err) = run(&[
+        "sweep",
+        seed.to_str().unwrap(),
+        "--vary",
+        "joint.order=-1,-2",
+        "-o",
+        o.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--vary joint.order=-1") && !err.contains("--set"),
+        "{err}"
+    );
+    let (code, out, err) = run(&["modes", "--spin", "10"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("clamped-free"), "{out}");
+    assert!(err.contains("mode 0 is the first flexible mode"), "{err}");
+}
