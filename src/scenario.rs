@@ -240,7 +240,7 @@ impl InputKind {
             "duration" => matches!(self, Pulse | BangBang),
             "frequency" => self == Sine,
             "rate" | "ramp_time" => self == SpinUp,
-            "file" => self == Table,
+            "file" | "columns" => self == Table,
             _ => false,
         }
     }
@@ -265,6 +265,8 @@ pub struct InputSpec {
     pub ramp_time: Option<f64>,
     /// As written in the file.
     pub file: Option<String>,
+    /// `input.columns`: the table's time and value column names, as given.
+    pub columns: Option<Vec<String>>,
     /// The resolved signal (a table read once and validated).
     pub signal: Input,
 }

@@ -170,9 +170,15 @@ pub enum TableError {
         /// Its size, bytes.
         bytes: u64,
     },
-    /// The header is not `time_s,value`; a short escaped excerpt only when it looks like CSV.
-    #[error("the header must be `time_s,value`{}", .0.as_ref().map_or_else(|| ", and the first line is not a CSV row (not shown)".to_owned(), |e| format!(", found `{e}`")))]
-    Header(Option<String>),
+    /// The header does not name the time and value columns (`time_s,value`, or
+    /// `input.columns`); a short escaped excerpt only when it looks like CSV.
+    #[error("the header must name the columns `{expected}` (input.columns sets other names){}", .found.as_ref().map_or_else(|| ", and the first line is not a CSV row (not shown)".to_owned(), |e| format!(", found `{e}`")))]
+    Header {
+        /// The names looked for, comma-separated.
+        expected: String,
+        /// The header line, when it can be shown.
+        found: Option<String>,
+    },
     /// A cell is not a number.
     #[error("line {row}: `{text}` is not a number")]
     NotANumber {

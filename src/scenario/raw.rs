@@ -152,6 +152,7 @@ pub struct RawInput {
     pub rate: Option<f64>,
     pub ramp_time: Option<f64>,
     pub file: Option<String>,
+    pub columns: Option<Vec<String>>,
 }
 
 /// `[initial]`.
@@ -285,6 +286,20 @@ impl<'c, 'd> Reader<'c, 'd> {
         let v = item.as_str().map(str::to_owned);
         if v.is_none() {
             self.wrong(key, "a name in quotes", item);
+        }
+        v
+    }
+
+    /// A list of names in quotes.
+    fn strings(&self, key: &str) -> Option<Vec<String>> {
+        let item = self.get(key)?;
+        let v = item.as_array().and_then(|a| {
+            a.iter()
+                .map(|v| v.as_str().map(str::to_owned))
+                .collect::<Option<Vec<_>>>()
+        });
+        if v.is_none() {
+            self.wrong(key, "a list of names in quotes", item);
         }
         v
     }
@@ -472,6 +487,7 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
                     "rate",
                     "ramp_time",
                     "file",
+                    "columns",
                 ],
             )
             .map(|t| RawInput {
@@ -483,6 +499,7 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
                 rate: t.number("rate"),
                 ramp_time: t.number("ramp_time"),
                 file: t.string("file"),
+                columns: t.strings("columns"),
             }),
         initial: top
             .table(

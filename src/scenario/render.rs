@@ -142,6 +142,10 @@ pub fn render(s: &Scenario) -> String {
     if let (InputKind::Table, Some(f)) = (i.kind, &i.file) {
         let _ = writeln!(o, "file = {}", quote(f));
     }
+    if let (InputKind::Table, Some(c)) = (i.kind, &i.columns) {
+        let names: Vec<String> = c.iter().map(|n| quote(n)).collect();
+        let _ = writeln!(o, "columns = [{}]", names.join(", "));
+    }
     let ini = &s.initial;
     let _ = writeln!(o, "\n[initial]");
     if s.hub.boundary == RootBoundary::Pinned {

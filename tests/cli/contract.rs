@@ -373,3 +373,50 @@ fn sweep_errors_name_the_vary_and_spin_modes_say_how_they_are_numbered() {
     assert!(out.contains("clamped-free"), "{out}");
     assert!(err.contains("mode 0 is the first flexible mode"), "{err}");
 }
+
+/// Table inputs: `;` or tab separators, other header names through `input.columns` (extra
+/// columns ignored), and a bad cell named by its line of the file.
+#[test]
+fn table_inputs_take_other_separators_and_column_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let seed = std::fs::read_to_string(scenarios().join("seed-eb-fractional.toml")).unwrap();
+    let input = "[input]\nkind = \"step\"\namplitude = 0.1\nstart = 0.0\n";
+    assert!(seed.contains(input));
+    let write = |name: &str, table: &str, columns: &str| {
+        std::fs::write(dir.path().join(format!("{name}.csv")), table).unwrap();
+        let scn = seed.replace(
+            input,
+            &format!("[input]\nkind = \"table\"\nfile = \"{name}.csv\"\n{columns}"),
+        );
+        let p = dir.path().join(format!("{name}.toml"));
+        std::fs::write(&p, scn).unwrap();
+        p.to_str().unwrap().to_owned()
+    };
+    let semi = write("semi", "time_s;value\n0;0\n0.5;0.1\n", "");
+    let (code, out, err) = run(&["check", &semi]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("file = \"semi.csv\""), "{out}");
+    let tab = write(
+        "tab",
+        "t\tnote\ttau\n0\t1\t0\n0.5\t2\t0.1\n",
+        "columns = [\"t\", \"tau\"]\n",
+    );
+    let (code, out, err) = run(&["check", &tab]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("columns = [\"t\", \"tau\"]"), "{out}");
+    let bad = write(
+        "bad",
+        "t,tau\n0,0\n0.5,0.1\n0.7,oops\n",
+        "columns = [\"t\", \"tau\"]\n",
+    );
+    let (code, _, err) = run(&["check", &bad]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("line 4") && err.contains("oops"), "{err}");
+    let unnamed = write("unnamed", "t,tau\n0,0\n", "");
+    let (code, _, err) = run(&["check", &unnamed]);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("time_s,value") && err.contains("input.columns"),
+        "{err}"
+    );
+}

@@ -30,6 +30,7 @@ pub(super) fn input(
             rate: None,
             ramp_time: None,
             file: None,
+            columns: None,
             signal: Input::None,
         });
     };
@@ -58,6 +59,7 @@ pub(super) fn input(
         ("rate", ri.rate.is_some()),
         ("ramp_time", ri.ramp_time.is_some()),
         ("file", ri.file.is_some()),
+        ("columns", ri.columns.is_some()),
     ] {
         if given && !kind.uses(key) {
             ctx.warn(
@@ -151,7 +153,17 @@ pub(super) fn input(
                 .and_then(Path::parent)
                 .unwrap_or_else(|| Path::new("."));
             let path = base.join(file);
-            let (times, values) = read_table(&path).map_err(|source| {
+            let names = match ri.columns.as_deref() {
+                None => [TIME_COLUMN.to_owned(), VALUE_COLUMN.to_owned()],
+                Some([t, v]) if t != v => [t.clone(), v.clone()],
+                Some(_) => {
+                    return Err(ctx.err(
+                        "input.columns",
+                        "must name two different columns of the table: [time, value] (default [\"time_s\", \"value\"])",
+                    ))
+                }
+            };
+            let (times, values) = read_table(&path, &names).map_err(|source| {
                 ctx.report(
                     "input.file",
                     super::Part::Entry,
@@ -170,6 +182,7 @@ pub(super) fn input(
         rate,
         ramp_time,
         file: ri.file,
+        columns: ri.columns,
         signal,
     })
 }
@@ -250,19 +263,50 @@ fn read_capped(path: &Path) -> Result<Vec<u8>, TableError> {
     Ok(bytes)
 }
 
-/// Read an input table: a regular file of at most [`MAX_TABLE_BYTES`] ([`read_capped`]), header
-/// `time_s,value`, then rows of finite numbers with strictly increasing times. Error messages
-/// quote the file only through [`excerpt`].
-pub fn read_table(path: &Path) -> Result<(Vec<f64>, Vec<f64>), TableError> {
+/// The default column names of an input table (`input.columns` changes them).
+pub const TIME_COLUMN: &str = "time_s";
+/// See [`TIME_COLUMN`].
+pub const VALUE_COLUMN: &str = "value";
+
+/// The field separator of a table, from its first line: a tab if there is one, else `;` if
+/// there is one and no `,`, else `,`.
+fn separator(bytes: &[u8]) -> u8 {
+    let first = bytes.split(|b| *b == b'\n').next().unwrap_or(&[]);
+    if first.contains(&b'\t') {
+        b'\t'
+    } else if first.contains(&b';') && !first.contains(&b',') {
+        b';'
+    } else {
+        b','
+    }
+}
+
+/// Read an input table: a regular file of at most [`MAX_TABLE_BYTES`] ([`read_capped`]),
+/// fields separated by `,`, `;` or tabs ([`separator`]), a header naming the time and value
+/// columns `names` (other columns are ignored), then rows of finite numbers with strictly
+/// increasing times. Errors give the 1-based line of the file. Error messages quote the file
+/// only through [`excerpt`].
+pub fn read_table(path: &Path, names: &[String; 2]) -> Result<(Vec<f64>, Vec<f64>), TableError> {
     let bytes = read_capped(path)?;
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
+        .delimiter(separator(&bytes))
         .from_reader(bytes.as_slice());
-    let headers = rdr.headers().map_err(|_| TableError::Header(None))?.clone();
-    if headers.len() != 2 || &headers[0] != "time_s" || &headers[1] != "value" {
+    let headers = rdr
+        .headers()
+        .map_err(|_| TableError::Header {
+            expected: names.join(","),
+            found: None,
+        })?
+        .clone();
+    let find = |name: &str| headers.iter().position(|h| h == name);
+    let (Some(jt), Some(jv)) = (find(&names[0]), find(&names[1])) else {
         let line = headers.iter().collect::<Vec<_>>().join(",");
-        return Err(TableError::Header(excerpt(&line, false)));
-    }
+        return Err(TableError::Header {
+            expected: names.join(","),
+            found: excerpt(&line, false),
+        });
+    };
     let (mut times, mut values) = (Vec::new(), Vec::new());
     for (i, rec) in rdr.records().enumerate() {
         let row = i + 2;
@@ -278,7 +322,7 @@ pub fn read_table(path: &Path) -> Result<(Vec<f64>, Vec<f64>), TableError> {
                 Err(TableError::NotFinite { row, value: v })
             }
         };
-        let (t, v) = (num(0)?, num(1)?);
+        let (t, v) = (num(jt)?, num(jv)?);
         if let Some(&last) = times.last() {
             if t <= last {
                 return Err(TableError::NotIncreasing { row, time: t, last });
