@@ -167,9 +167,9 @@ pub enum Command {
         plot: bool,
         /// The metric --plot draws: a metric column of sweep.csv (peak_tip_deflection_m,
         /// rms_tip_deflection_m, settling_time_s, final_hub_angle_rad, dominant_frequency_hz,
-        /// min_damping_ratio, wall_s).
-        #[arg(long, value_name = "NAME", default_value = "peak_tip_deflection_m")]
-        metric: String,
+        /// min_damping_ratio, wall_s) [default: peak_tip_deflection_m].
+        #[arg(long, value_name = "NAME", requires = "plot")]
+        metric: Option<String>,
         /// Refuse a sweep of more runs than N (this shard's runs).
         #[arg(long, value_name = "N", default_value_t = 10_000)]
         max_runs: usize,

@@ -187,7 +187,9 @@ pub fn run(cli: Cli) -> Result<()> {
             shard: shard.as_deref(),
             no_series,
             plot,
-            metric: &metric,
+            metric: metric
+                .as_deref()
+                .unwrap_or(flexlink::output::columns::metric::PEAK_TIP_DEFLECTION.name),
             max_runs,
             resume,
             quiet,

@@ -67,12 +67,7 @@ pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
 
 /// Format a number in shortest round-trip form.
 pub fn fmt_num(x: f64) -> String {
-    // -0.0 (a product of a zero and a negative number) is written as 0.0: the same number
-    if x == 0.0 {
-        "0.0".to_owned()
-    } else {
-        format!("{x:?}")
-    }
+    format!("{x:?}")
 }
 
 /// A table of named columns of numbers (a time series, a shape table), written as CSV with a

@@ -304,16 +304,4 @@ mod log_space_tests {
             assert!((w[1] / w[0] / r - 1.0).abs() < 1e-13, "{w:?}");
         }
     }
-
-    /// `-0.0` is written as `0.0` (cosmetic: the same number); other numbers round-trip.
-    #[test]
-    fn negative_zero_is_written_as_zero() {
-        use crate::output::fmt_num;
-        assert_eq!(
-            (fmt_num(-0.0), fmt_num(0.0)),
-            ("0.0".to_owned(), "0.0".to_owned())
-        );
-        assert_eq!(fmt_num(-6.1e-17).parse::<f64>().unwrap(), -6.1e-17);
-        assert_eq!(fmt_num(4.874), "4.874");
-    }
 }

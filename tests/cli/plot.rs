@@ -681,3 +681,54 @@ fn animation_frames_end_at_the_tip_of_tip_csv() {
     let (code, _, err) = run(&["simulate", "-o", o, "--animate"]);
     assert_eq!(code, Some(2), "{err}");
 }
+
+/// `sweep --plot --metric NAME` over two keys: a heat map of that metric, axes and colour bar
+/// labelled with units; an unknown metric is refused before any run (exit 2, nearest name);
+/// `--metric` needs `--plot`.
+#[test]
+fn sweep_metric_heat_map_through_the_binary() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = crate::common::bin::seed();
+    let o = tmp.path().join("sw");
+    let base = [
+        "sweep",
+        seed.to_str().unwrap(),
+        "--vary",
+        "joint.stiffness=1,2",
+        "--vary",
+        "joint.damping=0.1,0.5",
+        "--set",
+        "simulation.duration=0.2",
+        "--set",
+        "simulation.step=1e-3",
+        "--no-series",
+        "-q",
+        "-o",
+        o.to_str().unwrap(),
+    ];
+    let mut args = base.to_vec();
+    args.extend(["--plot", "--metric", "rms_tip_deflection_m"]);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, Some(0), "{err}");
+    let svg = std::fs::read_to_string(o.join("sweep.svg")).unwrap();
+    keep("sweep_binary.svg", &svg);
+    let s = parse(&svg);
+    for label in [
+        "joint.stiffness (N m/rad)",
+        "joint.damping (N m s^alpha/rad)",
+        "rms tip deflection (m)",
+    ] {
+        assert!(has_text(&s, label), "missing {label:?}: {:?}", s.texts);
+    }
+    // four cells and the 64 bands of the colour bar
+    assert!(s.fills.len() >= 4 + 64, "{}", s.fills.len());
+    let mut args = base.to_vec();
+    args.extend(["--plot", "--metric", "rms_tip_deflection"]);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(err.contains("did you mean `rms_tip_deflection_m`"), "{err}");
+    let mut args = base.to_vec();
+    args.extend(["--metric", "wall_s"]);
+    let (code, _, err) = run(&args);
+    assert_eq!(code, Some(2), "{err}");
+}
