@@ -1,5 +1,7 @@
-//! `--plot` figures as SVG (SPEC.md "Output files", issue 6 item 4): `tip.svg`, `modes.svg`, the
-//! Bode plot of `frf` and the metric plot of `sweep`.
+//! `--plot` figures as SVG (SPEC.md "Output files", issues 6 and 16): `tip.svg`, `modes.svg`, the
+//! Bode plot of `frf`, the metric plot of `sweep` (a line plot, or a heat map for two varied
+//! keys) and the animated link of `simulate --plot --animate` ([`link_svg`], SMIL, written
+//! directly rather than through plotters).
 //!
 //! Every function takes the same [`Table`] that is written as CSV and returns the SVG document as
 //! a `String`; the caller writes it with [`crate::output::write_atomic`]. Drawing uses plotters'
