@@ -165,7 +165,8 @@ pub fn run(cli: Cli) -> Result<()> {
             scenario,
             output,
             plot,
-        } => simulate(&scenario, output, plot, quiet),
+            animate,
+        } => simulate(&scenario, output, (plot, animate), quiet),
         Command::Sweep {
             scenario,
             vary,
@@ -175,6 +176,7 @@ pub fn run(cli: Cli) -> Result<()> {
             shard,
             no_series,
             plot,
+            metric,
             max_runs,
             resume,
         } => sweep(SweepFlags {
@@ -186,6 +188,9 @@ pub fn run(cli: Cli) -> Result<()> {
             shard: shard.as_deref(),
             no_series,
             plot,
+            metric: metric
+                .as_deref()
+                .unwrap_or(flexlink::output::columns::metric::PEAK_TIP_DEFLECTION.name),
             max_runs,
             resume,
             quiet,
@@ -214,6 +219,7 @@ pub fn run(cli: Cli) -> Result<()> {
 /// print the warnings (keys that do not apply) on stderr unless `--quiet`.
 pub fn load(args: &ScenarioArgs, overrides: &[Override]) -> Result<Scenario> {
     let source = match &args.scenario {
+        Some(p) if p == Path::new("-") => stdin_source()?,
         Some(p) => Source::read(p)?,
         None => Source::builtin(),
     };
@@ -225,6 +231,22 @@ pub fn load(args: &ScenarioArgs, overrides: &[Override]) -> Result<Scenario> {
         }
     }
     Ok(loaded.scenario)
+}
+
+/// The scenario file `-`: standard input, named `<stdin>` in errors; a relative `input.file`
+/// resolves against the working directory.
+fn stdin_source() -> Result<Source> {
+    let mut text = String::new();
+    std::io::Read::read_to_string(&mut std::io::stdin(), &mut text).map_err(|source| {
+        ScenarioError::Read {
+            path: PathBuf::from("-"),
+            source,
+        }
+    })?;
+    Ok(Source {
+        text,
+        path: Some(PathBuf::from("<stdin>")),
+    })
 }
 
 /// `--quiet` of this invocation (set once by [`run`]): silences the scenario's warnings.
@@ -303,9 +325,21 @@ fn emit(output: Option<&Path>, text: &str) -> Result<()> {
     let bytes = |w: &mut dyn Write| w.write_all(text.as_bytes());
     match output {
         None => output::write_stdout(bytes)?,
-        Some(p) => output::write_atomic(p, bytes)?,
+        Some(p) => {
+            output::write_atomic(p, bytes)?;
+            wrote(&[p]);
+        }
     }
     Ok(())
+}
+
+/// Say on stderr which files a command wrote, `wrote A, B` (every command says it the same
+/// way; silent with `--quiet`).
+fn wrote(paths: &[&Path]) {
+    if !QUIET.load(std::sync::atomic::Ordering::Relaxed) && !paths.is_empty() {
+        let list: Vec<String> = paths.iter().map(|p| p.display().to_string()).collect();
+        eprintln!("wrote {}", list.join(", "));
+    }
 }
 
 /// `flexlink modes`: the mode basis (`modes.csv`'s columns); the table adds the modal mass,
@@ -355,6 +389,7 @@ fn modes_cmd(
     }
     if let Some(p) = shapes {
         records::shape_table(&set, 201).save(p)?;
+        wrote(&[p]);
     }
     emit(out, &Format::from(format).render(&listing)?)
 }
@@ -383,6 +418,12 @@ fn spring_footer(scn: &Scenario, with: &ModeSet) -> String {
 /// mode (growth rate `sqrt(-omega^2)` 1/s), whose frequency columns are then empty.
 fn modes_spin(scn: &Scenario, spin: f64, format: ModesFormat, out: Option<&Path>) -> Result<()> {
     let mut link = scn.link();
+    if link.root == RootBoundary::Pinned && !QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!(
+            "note: modes --spin uses the clamped-free modes of the link in the rotating frame, \
+             although the hub is pinned: mode 0 is the first flexible mode, there is no rigid mode"
+        );
+    }
     link.root = RootBoundary::Clamped;
     let set =
         modes::solve_exact(&link, scn.modes.count, 0.0).map_err(|source| CommandError::Modes {
@@ -490,7 +531,10 @@ fn frf(
     let table = frf_table(&scn, from, to, points)?;
     let output = output.filter(|p| p != Path::new("-"));
     match output.as_deref() {
-        Some(p) => table.save(p)?,
+        Some(p) => {
+            table.save(p)?;
+            wrote(&[p]);
+        }
         None => emit(None, &table_string(&table))?,
     }
     if plot {
@@ -500,6 +544,7 @@ fn frf(
             .filter(|p| !std::fs::metadata(p).is_ok_and(|m| !m.is_file()))
             .map_or_else(|| PathBuf::from("frf.svg"), |p| p.with_extension("svg"));
         output::write_atomic(&path, |w| w.write_all(svg.as_bytes()))?;
+        wrote(&[&path]);
     }
     Ok(())
 }
@@ -590,18 +635,33 @@ fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>) -> Resul
     let out = out.filter(|p| *p != Path::new("-") || format == MatrixFormat::Csv);
     match (format, out) {
         (MatrixFormat::Json, None) => emit(None, &export.to_json()),
-        (MatrixFormat::Json, Some(p)) => Ok(export.save_json(p)?),
+        (MatrixFormat::Json, Some(p)) => {
+            export.save_json(p)?;
+            wrote(&[p]);
+            Ok(())
+        }
         (MatrixFormat::Csv, Some(dir)) if dir == Path::new("-") => usage(
             "--format csv writes one file per matrix: -o - cannot be stdout, give a directory"
                 .into(),
         ),
-        (MatrixFormat::Csv, Some(dir)) => Ok(export.save_csv(dir)?),
+        (MatrixFormat::Csv, Some(dir)) => {
+            export.save_csv(dir)?;
+            wrote(&[dir]);
+            Ok(())
+        }
         (MatrixFormat::Csv, None) => {
             usage("--format csv writes one file per matrix: give the directory with -o DIR".into())
         }
     }
 }
-fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: bool) -> Result<()> {
+/// `flexlink simulate`: run, then write the set of files (with `plots.0`, the SVGs; with
+/// `plots.1`, also the animated `link.svg`).
+fn simulate(
+    args: &ScenarioArgs,
+    output: Option<PathBuf>,
+    plots: (bool, bool),
+    quiet: bool,
+) -> Result<()> {
     let scn = load(args, &[])?;
     let dir = output.unwrap_or_else(|| scn.output.directory.clone());
     refuse_input_in_output(args.scenario.as_deref(), &dir)?;
@@ -614,7 +674,7 @@ fn simulate(args: &ScenarioArgs, output: Option<PathBuf>, plot: bool, quiet: boo
     let mut progress = ProgressObserver::new("simulate", quiet);
     let result = run::run(&scn, &mut progress)?;
     progress.finish();
-    result.write(&dir, plot)?;
+    result.write_with(&dir, plots.0, plots.1)?;
     if !quiet {
         for w in &result.warnings {
             eprintln!("warning: {w}");
@@ -707,6 +767,7 @@ pub struct SweepFlags<'a> {
     shard: Option<&'a str>,
     no_series: bool,
     plot: bool,
+    metric: &'a str,
     max_runs: usize,
     resume: bool,
     quiet: bool,
@@ -739,6 +800,7 @@ fn sweep(f: SweepFlags) -> Result<()> {
     if f.jobs == Some(0) {
         return usage("-j 0: need at least one job".into());
     }
+    let metric = sweep_metric(f.metric)?;
     let shard = f.shard.map(Shard::parse).transpose()?;
     let total = count_combinations(&varies);
     let runs = runs_in_shard(total, shard);
@@ -761,7 +823,15 @@ fn sweep(f: SweepFlags) -> Result<()> {
     // A key or value that no combination accepts is a bad command line, not a failed run.
     let first_err = selected
         .iter()
-        .map(|&k| scenario::load(&source, &[f.set, &combos[k][..]].concat()).err())
+        .map(|&k| {
+            // each varied value named by its --vary in errors
+            let overrides: Vec<Override> = combos[k]
+                .iter()
+                .filter_map(|kv| kv.split_once('='))
+                .map(|(key, v)| Override::with_origin(key, v, format!("--vary {key}={v}")))
+                .collect();
+            scenario::load_with(&source, f.set, &overrides).err()
+        })
         .try_fold(None, |first: Option<ScenarioError>, e| match e {
             None => Err(()),
             Some(e) => Ok(first.or(Some(e))),
@@ -865,14 +935,7 @@ fn sweep(f: SweepFlags) -> Result<()> {
         "the rows of the finished runs are in {}; continue with the same command and --resume",
         partial_path.display()
     ));
-    let bar = indicatif::ProgressBar::with_draw_target(
-        Some(todo.len() as u64),
-        if !f.quiet && std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-            indicatif::ProgressDrawTarget::stderr()
-        } else {
-            indicatif::ProgressDrawTarget::hidden()
-        },
-    );
+    let bar = flexlink::progress::counter("sweep", "runs", todo.len() as u64, f.quiet);
     let appender = std::sync::Mutex::new((partial, None::<std::io::Error>));
     let on_row = |row: &flexlink::sweep::SweepRow| {
         bar.inc(1);
@@ -921,12 +984,17 @@ fn sweep(f: SweepFlags) -> Result<()> {
         });
     }
     if f.plot {
-        let svg = sweep_plot(&finished, &varies, &keys, &base.name)?;
+        let svg = sweep_plot(&finished, &varies, &keys, metric, &base.name)?;
         output::write_atomic(&svg_path, |w| w.write_all(svg.as_bytes()))?;
     }
     if !f.quiet {
+        let svg = if f.plot {
+            format!(", {}", svg_path.display())
+        } else {
+            String::new()
+        };
         eprintln!(
-            "{} runs ({} failed); wrote {}",
+            "{} runs ({} failed); wrote {}{svg}",
             finished.len(),
             failed,
             final_path.display()
@@ -975,12 +1043,48 @@ fn remove_stale_runs(
     }
 }
 
-/// `sweep --plot`: the peak tip deflection over the varied keys, numeric key values as they
-/// are, others (method names) by their position in the `--vary` list.
+/// The `--metric` of `sweep --plot`: one of sweep.csv's metric columns
+/// ([`flexlink::output::columns::SWEEP_METRICS`]), checked before any run.
+fn sweep_metric(name: &str) -> Result<&'static flexlink::output::columns::Column> {
+    use flexlink::output::columns::SWEEP_METRICS;
+    if let Some(c) = SWEEP_METRICS.iter().find(|c| c.name == name) {
+        return Ok(c);
+    }
+    let names: Vec<&str> = SWEEP_METRICS.iter().map(|c| c.name).collect();
+    let hint = scenario::diagnostic::nearest(name, &names)
+        .map_or(String::new(), |n| format!(" (did you mean `{n}`?)"));
+    usage(format!(
+        "--metric {name}: not a metric column of sweep.csv{hint}; one of {}",
+        names.join(", ")
+    ))
+}
+
+/// Axis label of a sweep.csv metric column: its name without the unit suffix, in words, and
+/// its unit (`peak tip deflection (m)`); a dimensionless one says so.
+fn metric_label(c: &flexlink::output::columns::Column) -> String {
+    let unit = c.unit.split(',').next().unwrap_or("").trim();
+    let mut words = c.name.to_owned();
+    for suffix in ["_rad_s", "_hz", "_rad", "_m", "_s"] {
+        if let Some(w) = words.strip_suffix(suffix) {
+            words = w.to_owned();
+            break;
+        }
+    }
+    let words = words.replace('_', " ");
+    match unit {
+        "1" | "" => format!("{words} (dimensionless)"),
+        u => format!("{words} ({u})"),
+    }
+}
+
+/// `sweep --plot`: `metric` over the varied keys, numeric key values as they are, others
+/// (method names) by their position in the `--vary` list; axes labelled with the keys' units
+/// ([`scenario::template::key_unit`]).
 fn sweep_plot(
     rows: &[&flexlink::sweep::FinishedRow],
     varies: &[flexlink::sweep::Vary],
     keys: &[String],
+    metric: &flexlink::output::columns::Column,
     title: &str,
 ) -> Result<String> {
     let values: Vec<Vec<f64>> = rows
@@ -997,12 +1101,10 @@ fn sweep_plot(
                 .collect()
         })
         .collect();
-    // the plotted metric, by its column of sweep.csv
-    let plotted = &flexlink::output::columns::metric::PEAK_TIP_DEFLECTION;
     let column = flexlink::output::columns::sweep_header(keys)
         .iter()
-        .position(|h| *h == plotted.name);
-    let metric: Vec<f64> = rows
+        .position(|h| *h == metric.name);
+    let metric_values: Vec<f64> = rows
         .iter()
         .map(|r| {
             column
@@ -1011,11 +1113,25 @@ fn sweep_plot(
                 .unwrap_or(f64::NAN)
         })
         .collect();
-    Ok(flexlink::plot::sweep_svg(
+    let key_labels: Vec<String> = keys
+        .iter()
+        .zip(varies)
+        .map(|(k, var)| {
+            let numeric = var.values.iter().all(|v| v.parse::<f64>().is_ok());
+            match scenario::template::key_unit(k) {
+                _ if !numeric => format!("{k} ({})", var.values.join(", ")),
+                Some(u) if u != "1" => format!("{k} ({u})"),
+                _ => k.clone(),
+            }
+        })
+        .collect();
+    let label = metric_label(metric);
+    Ok(flexlink::plot::sweep_svg(&flexlink::plot::Sweep {
         keys,
-        &values,
-        plotted.name,
-        &metric,
+        key_labels: &key_labels,
+        values: &values,
+        metric: &label,
+        metric_values: &metric_values,
         title,
-    )?)
+    })?)
 }
