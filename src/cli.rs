@@ -194,6 +194,41 @@ pub enum Command {
         #[arg(short = 'o', long = "output", value_name = "PATH")]
         output: Option<PathBuf>,
     },
+    /// Fit free scenario keys to measured data (a time-domain log or a frequency response) and
+    /// write fit.json, fitted.toml and fit.csv.
+    #[command(
+        after_help = "Examples:\n  flexlink fit scenarios/fit-seed-arm.toml --data scenarios/fit-seed-arm-log.csv \\\n      --free joint.stiffness --free joint.damping --free joint.order\n  flexlink fit arm.toml --data log.csv --free joint.damping=0.1:2 --column tip_deflection_m=defl --sigma tip_deflection_m=1e-5\n\nExit status: 0 converged, 1 not converged (the files are still written) or the model fails at the start, 2 bad data or arguments."
+    )]
+    Fit {
+        /// Scenario file: its input (and controller) drives the model; its values are the start.
+        scenario: PathBuf,
+        /// The measured data: CSV with time_s and tip.csv output columns, or frequency_hz with
+        /// magnitude_db, phase_deg (or real, imag).
+        #[arg(long, value_name = "FILE", required = true)]
+        data: PathBuf,
+        /// A key to fit, with optional bounds (default: the key's valid range). Repeatable.
+        #[arg(long, value_name = "KEY[=LO:HI]", required = true)]
+        free: Vec<String>,
+        /// Map a log's header THEIRS to our column OURS. Repeatable.
+        #[arg(long, value_name = "OURS=THEIRS")]
+        column: Vec<String>,
+        /// The noise level of a column, in its unit (default: estimated from the residual).
+        /// Repeatable.
+        #[arg(long, value_name = "COLUMN=VALUE")]
+        sigma: Vec<String>,
+        /// Override one key before fitting. Repeatable.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output directory (default: flexlink-out/<name>-fit), written as one set.
+        #[arg(short = 'o', long = "output", value_name = "DIR")]
+        output: Option<PathBuf>,
+        /// Most Levenberg-Marquardt iterations.
+        #[arg(long, value_name = "N", default_value_t = flexlink::fit::DEFAULT_MAX_ITERATIONS)]
+        max_iterations: usize,
+        /// Also write fit.svg (measured and fitted series).
+        #[arg(long)]
+        plot: bool,
+    },
     /// Validate a scenario and print it resolved (defaults and --set applied) as TOML.
     Check {
         /// Scenario file.

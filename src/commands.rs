@@ -68,6 +68,17 @@ pub enum CommandError {
     /// A run.
     #[error(transparent)]
     Run(#[from] RunError),
+    /// A fit (exit 2 for bad data or arguments, 1 for a model that fails at the start).
+    #[error(transparent)]
+    Fit(#[from] flexlink::fit::FitError),
+    /// A fit that did not converge (exit 1); its files are written.
+    #[error("the fit did not converge ({reason}); the files in {} hold the last iterate (\"converged\": false); raise --max-iterations or start closer with --set KEY=VALUE", dir.display())]
+    NotConverged {
+        /// Which test ended the optimiser.
+        reason: &'static str,
+        /// The output folder.
+        dir: PathBuf,
+    },
     /// A sweep that could not start.
     #[error(transparent)]
     Sweep(#[from] SweepError),
@@ -101,7 +112,7 @@ impl CommandError {
                 | CommandError::SweepArg(_)
                 | CommandError::Scenario(_)
                 | CommandError::NoValidCombination(_)
-        )
+        ) || matches!(self, CommandError::Fit(e) if e.is_usage())
     }
 }
 
@@ -197,6 +208,30 @@ pub fn run(cli: Cli) -> Result<()> {
             output,
             plot,
         } => frf(&scenario, (from, to, points), output, plot),
+        Command::Fit {
+            scenario,
+            data,
+            free,
+            column,
+            sigma,
+            set,
+            output,
+            max_iterations,
+            plot,
+        } => fit(
+            FitFlags {
+                scenario,
+                data,
+                free,
+                column,
+                sigma,
+                set,
+                max_iterations,
+            },
+            output,
+            plot,
+            quiet,
+        ),
         Command::Statespace {
             scenario,
             format,
@@ -1014,4 +1049,96 @@ fn sweep_plot(
         &metric,
         title,
     )?)
+}
+
+/// The arguments of `flexlink fit` that make the request.
+struct FitFlags {
+    scenario: PathBuf,
+    data: PathBuf,
+    free: Vec<String>,
+    column: Vec<String>,
+    sigma: Vec<String>,
+    set: Vec<String>,
+    max_iterations: usize,
+}
+
+/// `flexlink fit` (SPEC.md "Fitting"): parse the flags, fit, write `fit.json`, `fitted.toml`,
+/// `fit.csv` (and `fit.svg`) as one set; exit 1 (files written) when not converged.
+fn fit(f: FitFlags, output: Option<PathBuf>, plot: bool, quiet: bool) -> Result<()> {
+    use flexlink::fit;
+    let free = f
+        .free
+        .iter()
+        .map(|a| fit::parse_free(a))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let columns = f
+        .column
+        .iter()
+        .map(|a| fit::parse_pair("--column", a))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let sigmas = f
+        .sigma
+        .iter()
+        .map(|a| fit::parse_sigma(a))
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    if f.max_iterations == 0 {
+        return usage("--max-iterations 0: need at least 1".into());
+    }
+    let source = Source::read(&f.scenario)?;
+    // the scenario's own warnings and name check, as every command
+    let scn = load(
+        &ScenarioArgs {
+            scenario: Some(f.scenario.clone()),
+            set: f.set.clone(),
+        },
+        &[],
+    )?;
+    let dir =
+        output.unwrap_or_else(|| PathBuf::from("flexlink-out").join(format!("{}-fit", scn.name)));
+    refuse_input_in_output(Some(&f.scenario), &dir)?;
+    let req = fit::FitRequest {
+        source,
+        sets: f.set,
+        data: f.data,
+        free,
+        columns,
+        sigmas,
+        max_iterations: f.max_iterations,
+    };
+    // held until the set is in place: a second run into `dir` is refused meanwhile
+    let _lock = output::lock_dir(&dir)?;
+    let outcome = fit::fit(&req)?;
+    fit::report::write(&outcome, &dir, plot)?;
+    if !quiet {
+        for w in &outcome.warnings {
+            eprintln!("warning: {w}");
+        }
+        for p in &outcome.parameters {
+            eprintln!(
+                "{} = {:.6e} +- {:.2e} (start {:?})",
+                p.key, p.estimate, p.std_error, p.initial
+            );
+        }
+        eprintln!(
+            "{}: {} after {} iterations ({} model runs) in {:.3} s; wrote {}",
+            scn.name,
+            if outcome.converged {
+                "converged"
+            } else {
+                "not converged"
+            },
+            outcome.iterations,
+            outcome.evaluations,
+            outcome.wall_s,
+            dir.display()
+        );
+    }
+    if outcome.converged {
+        Ok(())
+    } else {
+        Err(CommandError::NotConverged {
+            reason: outcome.reason,
+            dir,
+        })
+    }
 }

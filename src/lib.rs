@@ -15,6 +15,7 @@
 //! | interface | [`arm`], [`build`] | the one model interface ([`arm::Arm`]: simulate, outputs, poles, transfer function, state space) and the only Scenario -> physics builder |
 //! | runs | [`run`], [`sweep`], [`metrics`] | one run of a scenario, parameter sweeps, metrics |
 //! | output | [`output`], [`plot`], [`progress`] | every column set defined once, one exporter per format, atomic files, SVG, progress as an observer |
+//! | fitting | [`fit`] | `flexlink fit`: measured data, bounded Levenberg-Marquardt over scenario keys, standard errors, its files |
 //!
 //! # Example
 //!
@@ -67,6 +68,7 @@ pub mod beam;
 pub mod build;
 pub mod control;
 pub mod fem;
+pub mod fit;
 pub mod fractional;
 pub mod input;
 pub mod integrate;
