@@ -7,6 +7,8 @@ mod common;
 
 #[path = "physics/control.rs"]
 mod control;
+#[path = "physics/fit.rs"]
+mod fit;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/history_soe.rs"]

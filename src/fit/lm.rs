@@ -26,7 +26,8 @@
 //! typ)`, error `O(eps^(2/3))`) gives the Jacobian at the optimum for the standard errors.
 //!
 //! **Convergence**: the relative step `max_j |delta_j| / max(|x_j|, typ_j) < x_tol`, or the
-//! actual and predicted relative decrease of `S` both below `f_tol`, or `S` zero to rounding,
+//! actual and predicted relative decrease of `S` both below `f_tol`, or `S` zero to rounding
+//! ([`Options::zero_cost`]),
 //! or, when no step lowers `S` any more, the projected scaled gradient `max_j |g_j| max(|x_j|,
 //! typ_j) / S` below `g_tol` or the gain of a Gauss-Newton step `g^T A^-1 g` at the rounding
 //! of `S`. Parameters at a bound that the gradient pushes outwards are held there and the step
@@ -58,6 +59,9 @@ pub struct Options {
     pub f_tol: f64,
     /// Scaled projected gradient below which a stalled iteration counts as converged.
     pub g_tol: f64,
+    /// `S` at or below which the residual counts as zero (the model reproduces the data to
+    /// rounding), set by the caller from its data's scale.
+    pub zero_cost: f64,
 }
 
 impl Default for Options {
@@ -67,6 +71,7 @@ impl Default for Options {
             x_tol: 1e-10,
             f_tol: 1e-14,
             g_tol: 1e-8,
+            zero_cost: 0.0,
         }
     }
 }
@@ -246,7 +251,7 @@ pub fn minimize<P: Residuals>(
         reason,
     };
     for iteration in 1..=opts.max_iterations {
-        if s <= f64::EPSILON * f64::EPSILON * r.len() as f64 * tiny {
+        if s <= opts.zero_cost.max(tiny) {
             return Ok(done(
                 x,
                 r,

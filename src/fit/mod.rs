@@ -11,8 +11,9 @@
 //! sigma_c)^2` over the box of the free keys' bounds, `c` the fitted columns, `k` the rows.
 //! `sigma_c` is the column's noise level: given by `--sigma COLUMN=VALUE`, or estimated from
 //! the residual (first pass weighted by the column's RMS size, then `sigma_c` = the column's RMS
-//! residual, refitted from there; repeated while any `sigma_c` moves by more than 10 %, at most
-//! three passes: iteratively reweighted least squares).
+//! residual, at least [`ROUNDING`] times the column's RMS, refitted from there; repeated while
+//! any `sigma_c` moves by more than 10 %, at most three passes: iteratively reweighted least
+//! squares).
 //!
 //! **The uncertainty** (the classic linearisation, e.g. Seber and Wild, "Nonlinear
 //! Regression", 1989, section 2.1): `Cov(x) = s^2 (J^T J)^-1` with `J` the Jacobian of the
@@ -56,6 +57,10 @@ pub const SCREEN_ITERATIONS: usize = 4;
 pub const DEFAULT_MAX_ITERATIONS: usize = 100;
 /// `|corr|` above which two parameters are reported as not separately identifiable.
 pub const CORRELATION_LIMIT: f64 = 0.99;
+/// Relative size below which a residual is rounding: a column reproduced to `1e-9` of its RMS
+/// (a long simulation's accumulated rounding is far above `eps`) counts as fitted exactly,
+/// and an estimated noise level is never taken below it.
+pub const ROUNDING: f64 = 1e-9;
 /// Condition number of the scaled `J^T J` above which it is reported near singular.
 pub const CONDITION_LIMIT: f64 = 1e10;
 
@@ -384,10 +389,28 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
     }
     let mut problem = Problem::new(&req.source, &req.sets, &keys, &data, &base);
     // first weights: the given sigma, else the column's RMS size
-    for (j, col) in data.columns.iter().enumerate() {
-        let rms = (col.values.iter().map(|v| v * v).sum::<f64>() / col.values.len() as f64).sqrt();
-        problem.sigma[j] = given[j].unwrap_or(if rms > 0.0 { rms } else { 1.0 });
+    let scale: Vec<f64> = data
+        .columns
+        .iter()
+        .map(|col| {
+            let rms =
+                (col.values.iter().map(|v| v * v).sum::<f64>() / col.values.len() as f64).sqrt();
+            if rms > 0.0 {
+                rms
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    for j in 0..data.columns.len() {
+        problem.sigma[j] = given[j].unwrap_or(scale[j]);
     }
+    // the residual counts as zero when every column is reproduced to ROUNDING of its size
+    let zero_cost = |sigma: &[f64]| -> f64 {
+        (0..sigma.len())
+            .map(|j| data.abscissa.len() as f64 * (ROUNDING * scale[j] / sigma[j]).powi(2))
+            .sum()
+    };
     let typical: Vec<f64> = (0..keys.len())
         .map(|j| {
             if x0[j] != 0.0 {
@@ -404,8 +427,9 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
         upper: upper.clone(),
         typical,
     };
-    let opts = lm::Options {
+    let mut opts = lm::Options {
         max_iterations: req.max_iterations,
+        zero_cost: zero_cost(&problem.sigma),
         ..lm::Options::default()
     };
     let start_err = |x: &[f64], e: EvalError| FitError::Start {
@@ -480,8 +504,7 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
                 }
                 let rms = (r.iter().map(|v| v * v).sum::<f64>() / r.len() as f64).sqrt();
                 // a floor for a model that reproduces its data to rounding
-                let floor = 1e-12 * problem.sigma[j].max(f64::MIN_POSITIVE);
-                let s = rms.max(floor);
+                let s = rms.max(ROUNDING * scale[j]);
                 if (s / problem.sigma[j] - 1.0).abs() > 0.1 {
                     moved = true;
                 }
@@ -491,6 +514,7 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
                 break;
             }
             let x = report.x.clone();
+            opts.zero_cost = zero_cost(&problem.sigma);
             report = lm::minimize(&problem, &x, &bounds, &opts).map_err(|e| start_err(&x, e))?;
             evaluations += report.evaluations;
         }

@@ -3,6 +3,7 @@
 //!
 //! * [`bin`]: running the `flexlink` binary, the shipped scenarios;
 //! * [`files`]: folder snapshots, temporaries, signals, device nodes (file-safety tests);
+//! * [`fit`]: synthetic logs of the seed arm and fit requests on them (the fit's tests);
 //! * [`data`]: CSV readers, the matrices of a `statespace` export;
 //! * [`arms`]: eb-fractional arms written out as modal data, the joint constructor;
 //! * [`links`]: the unit link of the mode-solver tests;
@@ -17,6 +18,7 @@ pub mod arms;
 pub mod bin;
 pub mod data;
 pub mod files;
+pub mod fit;
 pub mod links;
 pub mod oracle;
 pub mod orders;
