@@ -8,6 +8,8 @@ mod common;
 mod contract;
 #[path = "cli/control.rs"]
 mod control;
+#[path = "cli/fit.rs"]
+mod fit;
 #[path = "cli/golden.rs"]
 mod golden;
 #[path = "cli/layers.rs"]

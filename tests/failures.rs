@@ -9,6 +9,8 @@ mod bad_scenarios;
 mod fault_injection;
 #[path = "failures/files.rs"]
 mod files;
+#[path = "failures/fit.rs"]
+mod fit;
 #[path = "failures/runs.rs"]
 mod runs;
 #[path = "failures/safety.rs"]
