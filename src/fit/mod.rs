@@ -158,7 +158,8 @@ pub struct FitOutcome {
     pub converged: bool,
     /// Which test ended it ([`lm::Report::reason`]).
     pub reason: &'static str,
-    /// Iterations of the final pass.
+    /// Iterations (Jacobians) along the path to the estimate: the chosen start's, and those of
+    /// the reweighting passes.
     pub iterations: usize,
     /// Model evaluations, all passes and starts.
     pub evaluations: usize,
@@ -485,10 +486,14 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
         if best.converged {
             best
         } else {
-            lm::minimize(&problem, &best.x, &bounds, &opts).map_err(|e| start_err(&best.x, e))?
+            let mut cont = lm::minimize(&problem, &best.x, &bounds, &opts)
+                .map_err(|e| start_err(&best.x, e))?;
+            cont.iterations += best.iterations;
+            cont
         }
     };
     evaluations += report.evaluations;
+    let mut iterations = report.iterations;
     // reweighting passes (module docs)
     let estimate_sigma = given.iter().any(Option::is_none);
     if estimate_sigma {
@@ -517,6 +522,7 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
             opts.zero_cost = zero_cost(&problem.sigma);
             report = lm::minimize(&problem, &x, &bounds, &opts).map_err(|e| start_err(&x, e))?;
             evaluations += report.evaluations;
+            iterations += report.iterations;
         }
     }
     // the final residuals with the final weights, the Jacobian at the optimum
@@ -592,7 +598,7 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
     if !report.converged {
         warnings.push(format!(
             "the optimiser did not converge ({}) after {} iterations; raise --max-iterations or start closer (--set KEY=VALUE)",
-            report.reason, report.iterations
+            report.reason, iterations
         ));
     }
     let fitted = scenario::load_with(&req.source, &req.sets, &problem.overrides(&x))?.scenario;
@@ -609,7 +615,7 @@ pub fn fit(req: &FitRequest) -> Result<FitOutcome, FitError> {
     Ok(FitOutcome {
         converged: report.converged,
         reason: report.reason,
-        iterations: report.iterations,
+        iterations,
         evaluations,
         cost,
         columns,
