@@ -124,7 +124,13 @@ pub fn read(path: &Path, renames: &[(String, String)]) -> Result<Data, DataError
         .headers()
         .map_err(|e| err(None, format!("cannot read the header row: {e}")))?
         .clone();
-    let header_line = head.position().map_or(1, |p| p.line());
+    // the header's line: after the leading `#` comment lines (csv's own position skips them)
+    let header_line = std::fs::read_to_string(path).map_or(1, |t| {
+        1 + t
+            .lines()
+            .take_while(|l| l.trim_start().starts_with('#'))
+            .count() as u64
+    });
     let header: Vec<String> = head.iter().map(str::to_owned).collect();
     let listed = |v: &[String]| v.join(", ");
     for (ours, theirs) in renames {
@@ -352,5 +358,10 @@ mod tests {
         let e = read(&p, &[]).unwrap_err();
         assert!(e.message.contains("`strain`, `acc`"), "{e}");
         assert!(e.message.contains("tip_deflection_m"), "{e}");
+        // lines count the comment lines above the header
+        let (_d, p) = file("# a synthetic log\ntime_s,hub_angle_rad,x\n0,0,0\n");
+        assert_eq!(read(&p, &[]).unwrap_err().line, Some(2));
+        let (_d, p) = file("# a synthetic log\ntime_s,hub_angle_rad\n0,0\n0.1,inf\n");
+        assert_eq!(read(&p, &[]).unwrap_err().line, Some(4));
     }
 }

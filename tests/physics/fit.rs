@@ -145,3 +145,30 @@ fn a_frequency_response_gives_the_truth_to_1e_6() {
         );
     }
 }
+
+/// Data that never excite the joint (no input: the arm stays at rest) determine neither `c`
+/// nor `d`: the fit says so instead of reporting an estimate with a small error.
+#[test]
+fn data_that_never_excite_the_joint_are_reported_unidentifiable() {
+    let dir = tempfile::tempdir().unwrap();
+    let rest = seed_scenario(&quick_sets(&["input.amplitude=0.0"]));
+    let log = time_log(&rest, &COLUMNS, 0.0, 0).unwrap();
+    let data = write_log(dir.path(), "rest.csv", &log);
+    let o = joint_fit(quick_sets(&["input.amplitude=0.0"]), &data);
+    assert!(
+        o.warnings.iter().any(|w| w.contains("near singular")),
+        "{:?}",
+        o.warnings
+    );
+    for p in &o.parameters {
+        assert!(p.std_error.is_infinite(), "{p:?}");
+        assert!(
+            o.warnings
+                .iter()
+                .any(|w| w.starts_with(&p.key) && w.contains("not identifiable")),
+            "{}: {:?}",
+            p.key,
+            o.warnings
+        );
+    }
+}
