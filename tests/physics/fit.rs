@@ -172,3 +172,51 @@ fn data_that_never_excite_the_joint_are_reported_unidentifiable() {
         );
     }
 }
+
+/// Irregular sampling: rows at every 7th or 11th step of a 0.1 ms run, fitted with a 0.2 ms
+/// step, so that half the times fall between steps and are interpolated. The fit converges
+/// and its weighted residual is at most that of the truth (the coarse model at the truth,
+/// interpolated the same way: model error plus interpolation error), a candidate it can only
+/// improve on.
+#[test]
+fn irregularly_sampled_data_are_interpolated_and_fitted() {
+    use flexlink::fit::problem::interpolate;
+    let dir = tempfile::tempdir().unwrap();
+    let fine = time_log(
+        &seed_scenario(&quick_sets(&["simulation.step=1e-4"])),
+        &COLUMNS,
+        0.0,
+        0,
+    )
+    .unwrap();
+    let mut log = fine.clone();
+    log.rows = fine
+        .rows
+        .iter()
+        .enumerate()
+        .filter(|(k, _)| k % 7 == 0 || k % 11 == 0)
+        .map(|(_, r)| r.clone())
+        .collect();
+    let data = write_log(dir.path(), "irregular.csv", &log);
+    let coarse_sets = ["simulation.step=2e-4"];
+    let o = joint_fit(
+        quick_sets(&[START[0], START[1], START[2], coarse_sets[0]]),
+        &data,
+    );
+    assert!(o.converged, "{:?}", o.reason);
+    let coarse = time_log(&seed_scenario(&quick_sets(&coarse_sets)), &COLUMNS, 0.0, 0).unwrap();
+    let ct: Vec<f64> = coarse.rows.iter().map(|r| r[0]).collect();
+    let (mut at_fit, mut at_truth) = (0.0, 0.0);
+    for (j, c) in o.columns.iter().enumerate() {
+        let y: Vec<f64> = coarse.rows.iter().map(|r| r[j + 1]).collect();
+        let e2 = log
+            .rows
+            .iter()
+            .map(|r| (interpolate(&ct, &y, r[0], 2e-4) - r[j + 1]).powi(2))
+            .sum::<f64>()
+            / log.rows.len() as f64;
+        at_fit += (c.rms_residual / c.sigma).powi(2);
+        at_truth += e2 / c.sigma.powi(2);
+    }
+    assert!(at_fit <= at_truth * (1.0 + 1e-9), "{at_fit} > {at_truth}");
+}
