@@ -10,6 +10,8 @@ mod contract;
 mod control;
 #[path = "cli/fidelity.rs"]
 mod fidelity;
+#[path = "cli/fit.rs"]
+mod fit;
 #[path = "cli/golden.rs"]
 mod golden;
 #[path = "cli/layers.rs"]

@@ -11,6 +11,8 @@ mod control;
 mod energy_balance;
 #[path = "physics/exact_method.rs"]
 mod exact_method;
+#[path = "physics/fit.rs"]
+mod fit;
 #[path = "physics/fractional.rs"]
 mod fractional;
 #[path = "physics/history_soe.rs"]

@@ -103,12 +103,13 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> OutputError {
 }
 
 /// Whether `name` is one of the files flexlink writes into a run or sweep folder: the run's
-/// set (`tip.csv modal.csv modes.csv poles.csv scenario.toml summary.json tip.svg modes.svg`),
+/// set (`tip.csv modal.csv control.csv modes.csv poles.csv scenario.toml summary.json tip.svg
+/// modes.svg link.svg`), a fit's (`fit.json fitted.toml fit.csv fit.svg`),
 /// a sweep's (`sweep.csv`, `sweep.svg`, `sweep.partial.csv`, the shard forms
 /// `sweep-I-of-N.csv/.svg/.partial.csv`) and the series folders `run-NNNN`. A new output file
 /// is added here, so that an old one does not survive beside new results.
 pub fn is_own_name(name: &OsStr) -> bool {
-    const RUN: [&str; 10] = [
+    const RUN: [&str; 14] = [
         "tip.csv",
         "modal.csv",
         "control.csv",
@@ -119,6 +120,10 @@ pub fn is_own_name(name: &OsStr) -> bool {
         "tip.svg",
         "modes.svg",
         "link.svg",
+        "fit.json",
+        "fitted.toml",
+        "fit.csv",
+        "fit.svg",
     ];
     let Some(s) = name.to_str() else {
         return false;
