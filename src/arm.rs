@@ -21,6 +21,7 @@
 //! [`Arm::state_space`] (`None` for the rotating model; [`crate::build::linear_arm`] gives the
 //! linearisation about rest of a nonlinear pinned arm).
 
+use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use crate::beam::RootBoundary;
@@ -351,41 +352,16 @@ impl Arm {
         opts: &StepOptions,
         observer: &mut dyn Observer,
     ) -> Result<Series, SimulationError> {
-        let unsupported = |why: &str| {
-            SimulationError::Unsupported {
-            method: opts.method.name(),
-            reason: format!(
-                "a controller in the loop ([control]) is available for the linear models with a                  viscous joint (joint.order = 1, or joint.damping = 0) so far; {why}"
-            ),
-        }
-        };
-        let (a, b, joint, sigma) = match self {
-            Arm::TimoshenkoKv(m) if m.joint.is_viscous() || m.joint.damping == 0.0 => {
-                let mut m1 = m.clone();
-                m1.joint.order = 1.0;
-                let ss = m1.state_space();
-                (ss.a, ss.b, m1.joint, m.balancing_scale())
-            }
-            Arm::EbFractional(m) => {
-                let (a, b) = m
-                    .ode_state_space()
-                    .ok_or_else(|| unsupported("this joint has a fractional damper"))?;
-                let sigma = m
-                    .omega
-                    .iter()
-                    .map(|w| if *w > 0.0 { *w } else { 1.0 })
-                    .collect();
-                let mut joint = m.joint;
-                joint.order = 1.0;
-                (a, b, joint, sigma)
-            }
-            Arm::TimoshenkoKv(_) => return Err(unsupported("this joint has a fractional damper")),
-            Arm::Rotating(_) => {
-                return Err(unsupported(
-                    "nonlinear dynamics and a clamped hub are not linear",
-                ))
-            }
-        };
+        let (a, b, joint, sigma) =
+            self.ode_plant()
+                .map_err(|why| SimulationError::Unsupported {
+                    method: opts.method.name(),
+                    reason: format!(
+                        "a controller in the loop ([control]) is available for the linear \
+                         models with a viscous joint (joint.order = 1, or joint.damping = 0) \
+                         so far; {why}"
+                    ),
+                })?;
         let plant = Plant {
             a: &a,
             b: &b,
@@ -420,6 +396,118 @@ impl Arm {
         };
         series.control = Some(trace);
         Ok(series)
+    }
+
+    /// The arm with joint stiffness `c + extra` (a proportional hub loop folded into the
+    /// joint, [`LinearLoop::Joint`]).
+    pub fn with_joint_stiffness(&self, extra: f64) -> Arm {
+        let mut arm = self.clone();
+        match &mut arm {
+            Arm::EbFractional(m) => m.joint.stiffness += extra,
+            Arm::TimoshenkoKv(m) => m.joint.stiffness += extra,
+            Arm::Rotating(_) => {}
+        }
+        arm
+    }
+
+    /// The arm as the ODE plant of a closed loop: `dx/dt = A x + B tau` on `x = [q, q']` with a
+    /// viscous joint folded into `A` (timoshenko-kv linear; eb-fractional with `alpha = 1` or
+    /// no damper), the joint with `alpha = 1`, and the balancing scale of `q`.
+    ///
+    /// # Errors
+    /// Why the arm is not such an ODE (a fractional damper, the rotating model).
+    #[allow(clippy::type_complexity)]
+    fn ode_plant(
+        &self,
+    ) -> Result<(DMatrix<f64>, DVector<f64>, FractionalJoint, Vec<f64>), &'static str> {
+        match self {
+            Arm::TimoshenkoKv(m) if m.joint.is_viscous() || m.joint.damping == 0.0 => {
+                let mut m1 = m.clone();
+                m1.joint.order = 1.0;
+                let ss = m1.state_space();
+                Ok((ss.a, ss.b, m1.joint, m.balancing_scale()))
+            }
+            Arm::EbFractional(m) => {
+                let (a, b) = m
+                    .ode_state_space()
+                    .ok_or("this joint has a fractional damper")?;
+                let sigma = m
+                    .omega
+                    .iter()
+                    .map(|w| if *w > 0.0 { *w } else { 1.0 })
+                    .collect();
+                let mut joint = m.joint;
+                joint.order = 1.0;
+                Ok((a, b, joint, sigma))
+            }
+            Arm::TimoshenkoKv(_) => Err("this joint has a fractional damper"),
+            Arm::Rotating(_) => Err("nonlinear dynamics and a clamped hub are not linear"),
+        }
+    }
+
+    /// `C` of the outputs `[theta, w(L), w(L) - L theta]` on `x = [q, q']` (`None` for the
+    /// rotating model): `theta = b . q`, `w(L) = Phi(L) . q`.
+    fn output_matrix(&self) -> Option<DMatrix<f64>> {
+        let (b, tip, length) = match self {
+            Arm::EbFractional(m) => (&m.root_slope, &m.tip_displacement, m.length),
+            Arm::TimoshenkoKv(m) => (&m.root_rotation, &m.tip_displacement, m.length),
+            Arm::Rotating(_) => return None,
+        };
+        let n = b.len();
+        let mut c = DMatrix::zeros(3, 2 * n);
+        for j in 0..n {
+            c[(0, j)] = b[j];
+            c[(1, j)] = tip[j];
+            c[(2, j)] = tip[j] - length * b[j];
+        }
+        Some(c)
+    }
+
+    /// The closed loop of the arm and a continuous, unsaturated `controller` as one LTI
+    /// system from the hub-angle reference ([`ClosedLoop`], MODEL.md section 6):
+    /// `A_cl` of [`closed_loop::loop_matrices`] (with the integrator state where `k_i != 0`),
+    /// `B_r = k_r [B; 0] + [0; 1]`, `C_cl = [C, 0]`.
+    ///
+    /// # Errors
+    /// Why the loop is not such a system: a sampled or saturating controller (not LTI), or an
+    /// arm that is not an ODE (a fractional damper, the rotating model).
+    pub fn closed_loop(&self, controller: &Controller) -> Result<ClosedLoop, &'static str> {
+        if controller.sample_steps.is_some() {
+            return Err("a sampled controller (zero-order hold) is not a continuous LTI system");
+        }
+        if controller.limit.is_some() {
+            return Err("a saturating controller is not linear");
+        }
+        let (a, b, joint, sigma) = self.ode_plant()?;
+        let c = self.output_matrix().ok_or("the rotating model is not linear")?;
+        let plant = Plant {
+            a: &a,
+            b: &b,
+            joint,
+            sigma: &sigma,
+        };
+        let integrator = controller.integral_gain != 0.0;
+        let (a_cl, b_cl) = closed_loop::loop_matrices(plant, controller, integrator);
+        let size = a_cl.nrows();
+        let b_r = DVector::from_fn(size, |i, _| {
+            controller.reference_gain * b_cl[(i, 0)] + b_cl[(i, 1)]
+        });
+        let c_cl = DMatrix::from_fn(3, size, |i, j| if j < c.ncols() { c[(i, j)] } else { 0.0 });
+        let n = sigma.len();
+        let mut scale: Vec<f64> = sigma.clone();
+        scale.resize(size, 1.0);
+        let mut names: Vec<String> = (0..n).map(|i| format!("q{i}")).collect();
+        names.extend((0..n).map(|i| format!("dq{i}")));
+        if integrator {
+            names.push("z".into());
+        }
+        Ok(ClosedLoop {
+            a: a_cl,
+            b: b_r,
+            c: c_cl,
+            scale,
+            state_names: names,
+        })
     }
 
     /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the
@@ -573,4 +661,130 @@ pub fn merge_origin(poles: Vec<Pole>) -> Vec<Pole> {
             keep
         })
         .collect()
+}
+
+/// A closed loop as an LTI system from the hub-angle reference `r` ([`Arm::closed_loop`]):
+/// `dX/dt = A X + B r`, `y = C X` with `y = [theta, w(L), w(L) - L theta]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedLoop {
+    /// `A_cl`.
+    pub a: DMatrix<f64>,
+    /// `B_r`.
+    pub b: DVector<f64>,
+    /// `C_cl`, `3 x states`.
+    pub c: DMatrix<f64>,
+    /// The balancing scale of the states (`omega_i` on the displacement of mode `i`, else 1).
+    pub scale: Vec<f64>,
+    /// `q0..qn, dq0..dqn` and `z` (the error integral) where the loop has an integrator.
+    pub state_names: Vec<String>,
+}
+
+impl ClosedLoop {
+    /// The closed-loop poles (upper half plane and real axis, sorted by imaginary then real
+    /// part; the origin once): the eigenvalues of `A_cl`, computed on the balanced
+    /// `S A_cl S^-1` (`S = diag(scale)`, eigenvalues unchanged) by the real Schur form with at
+    /// most `100 n` iterations; values below `100 eps |S A S^-1|` are the origin. `None` if the
+    /// Schur iteration does not converge.
+    pub fn poles(&self) -> Option<Vec<Pole>> {
+        let s = &self.scale;
+        let n = self.a.nrows();
+        let a = DMatrix::from_fn(n, n, |i, j| self.a[(i, j)] * s[i] / s[j]);
+        let floor = 100.0 * f64::EPSILON * a.norm();
+        let schur = nalgebra::linalg::Schur::try_new(a, f64::EPSILON, 100 * n.max(1))?;
+        let mut poles: Vec<Pole> = schur
+            .complex_eigenvalues()
+            .iter()
+            .map(|s| {
+                if s.norm() < floor {
+                    Complex64::new(0.0, 0.0)
+                } else {
+                    *s
+                }
+            })
+            .filter(|s| s.im >= -1e-9 * s.norm().max(1.0))
+            .map(|s| Pole { s })
+            .collect();
+        poles.sort_by(|a, b| a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re)));
+        Some(merge_origin(poles))
+    }
+
+    /// The frequency response `C (s I - A)^-1 B` of the three outputs over the reference at
+    /// `s` (one complex LU).
+    pub fn frequency_response(&self, s: Complex64) -> [Complex64; 3] {
+        let n = self.a.nrows();
+        let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+            let v = Complex64::new(-self.a[(i, j)], 0.0);
+            if i == j {
+                v + s
+            } else {
+                v
+            }
+        });
+        let rhs = DVector::<Complex64>::from_fn(n, |i, _| Complex64::new(self.b[i], 0.0));
+        let nan = Complex64::new(f64::NAN, f64::NAN);
+        let x = m
+            .lu()
+            .solve(&rhs)
+            .unwrap_or_else(|| DVector::from_element(n, nan));
+        let mut y = [nan; 3];
+        for (k, yk) in y.iter_mut().enumerate() {
+            *yk = (0..n).map(|j| x[j] * self.c[(k, j)]).sum();
+        }
+        y
+    }
+}
+
+/// The closed loop of a linear arm and a continuous, unsaturated controller as an LTI system
+/// from the hub-angle reference ([`crate::build::closed_loop`]).
+#[derive(Clone, Debug)]
+pub enum LinearLoop {
+    /// An ODE plant: `A_cl = A - B K` (with the integrator where `k_i != 0`).
+    Ode(ClosedLoop),
+    /// A fractional joint damper with a proportional hub loop (`u = kp (r - theta)`): the
+    /// loop is the arm with joint stiffness `c + kp` driven by the torque `kp r`.
+    Joint {
+        /// The arm with `c + kp` in its joint.
+        arm: Box<Arm>,
+        /// `kp`.
+        gain: f64,
+    },
+}
+
+impl LinearLoop {
+    /// The closed-loop poles (upper half plane and real axis; the origin once).
+    ///
+    /// # Errors
+    /// The [`PoleError`] of the arm's pole finder, or of a Schur iteration that did not
+    /// converge.
+    pub fn try_poles(&self) -> Result<Vec<Pole>, PoleError> {
+        match self {
+            LinearLoop::Ode(l) => l.poles().ok_or_else(|| {
+                PoleError::RootFinding(
+                    "the Schur iteration on the closed-loop A did not converge".into(),
+                )
+            }),
+            LinearLoop::Joint { arm, .. } => arm.try_poles(),
+        }
+    }
+
+    /// How the poles are computed, in words.
+    pub fn pole_method(&self) -> String {
+        match self {
+            LinearLoop::Ode(_) => "closed loop: eigenvalues of A - B K".to_owned(),
+            LinearLoop::Joint { arm, .. } => format!(
+                "closed loop: the arm with joint.stiffness + kp; {}",
+                arm.pole_method().unwrap_or_default()
+            ),
+        }
+    }
+
+    /// `[theta, w(L), w(L) - L theta]` over the reference `r` at `s`.
+    pub fn frequency_response(&self, s: Complex64) -> [Complex64; 3] {
+        match self {
+            LinearLoop::Ode(l) => l.frequency_response(s),
+            LinearLoop::Joint { arm, gain } => arm
+                .transfer(s)
+                .map_or([Complex64::new(f64::NAN, f64::NAN); 3], |t| t.map(|v| v * gain)),
+        }
+    }
 }

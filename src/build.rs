@@ -21,7 +21,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::arm::{Arm, Sensors};
+use crate::arm::{Arm, LinearLoop, Sensors};
 use crate::beam::RootBoundary;
 use crate::control::Controller;
 use crate::input::Input;
@@ -53,6 +53,15 @@ pub enum BuildError {
         method: MethodChoice,
         /// The scenario's model.
         model: ModelKind,
+    },
+    /// The closed loop of a scenario is not a linear time-invariant system (a sampled or
+    /// saturating controller, a fractional damper with a derivative gain).
+    #[error("{key}: {reason}")]
+    NotRepresentable {
+        /// The key that makes it so.
+        key: &'static str,
+        /// Why, and what to change.
+        reason: String,
     },
     /// A linearisation was asked of a model that is not linear time-invariant.
     #[error("{reason}")]
@@ -148,6 +157,107 @@ impl Simulation {
             .map(|q| self.sensors.strain(q))
             .collect();
         Ok(series)
+    }
+
+    /// The closed-loop poles of a run with a controller: those of the continuous,
+    /// unsaturated loop ([`Arm::closed_loop`]); `None` for a sampled or saturating controller
+    /// (not LTI: no poles rather than the open loop's) or an arm that is not an ODE. Open
+    /// loop (no controller): `None` too; the arm's own poles are [`Arm::poles`].
+    pub fn closed_loop_poles(&self) -> Option<Vec<crate::model::Pole>> {
+        let ctl = self.control.as_ref()?;
+        self.arm.closed_loop(ctl).ok()?.poles()
+    }
+}
+
+/// The closed loop of a scenario as an LTI system from the hub-angle reference (MODEL.md
+/// section 6; `None` without `[control]`): the linear arm of [`linear_arm`] (the linearisation
+/// about rest of a nonlinear pinned arm) and the continuous controller of [`controller`]
+/// (in volts through [`Controller::with_motor`]), closed by [`Arm::closed_loop`]. A
+/// fractional joint damper under a proportional hub loop (`kd = ki = tip_gain =
+/// strain_gain = 0`) is the arm with joint stiffness `c + kp` driven by `kp r`
+/// ([`LinearLoop::Joint`]; with a motor the back-EMF makes the joint viscous).
+///
+/// # Errors
+/// [`BuildError::NotRepresentable`] naming the key of a loop that is not LTI:
+/// `control.sample_rate`, `control.torque_limit`, `motor.voltage_limit`, and for a
+/// fractional damper `control.kd` (or `control.ki`, `control.tip_gain`,
+/// `control.strain_gain`, `control.law` for state feedback); else as [`linear_arm`].
+pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<LinearLoop>, BuildError> {
+    let Some(c) = &scn.control else {
+        return Ok(None);
+    };
+    let refuse = |key: &'static str, why: &str| {
+        Err(BuildError::NotRepresentable {
+            key,
+            reason: format!(
+                "{why}, so the closed loop has no poles, frequency response or state space \
+                 (remove {key} for those of the continuous, unsaturated loop)"
+            ),
+        })
+    };
+    if let Some(rate) = c.sample_rate {
+        return refuse(
+            "control.sample_rate",
+            &format!("a controller sampled at {rate} Hz (zero-order hold) is not a continuous LTI system"),
+        );
+    }
+    if let Some(limit) = c.torque_limit {
+        return refuse(
+            "control.torque_limit",
+            &format!("a torque limited to {limit} N m saturates, which is not linear"),
+        );
+    }
+    if let Some(v) = scn.motor.and_then(|m| m.voltage_limit) {
+        return refuse(
+            "motor.voltage_limit",
+            &format!("a voltage limited to {v} V saturates, which is not linear"),
+        );
+    }
+    let arm = linear_arm(scn, set)?;
+    let sensors = sensors(scn, set);
+    let mut ctl = controller(c, set, &sensors, scn.simulation.step);
+    if let Some(m) = &scn.motor {
+        ctl = ctl.with_motor(m.torque_per_volt(), None);
+    }
+    match arm.closed_loop(&ctl) {
+        Ok(l) => Ok(Some(LinearLoop::Ode(l))),
+        Err(why) => match &c.law {
+            ControlLaw::Pid {
+                kp,
+                ki,
+                kd,
+                tip_gain,
+                strain_gain,
+            } => {
+                let nonzero = [
+                    ("control.kd", *kd),
+                    ("control.ki", *ki),
+                    ("control.tip_gain", *tip_gain),
+                    ("control.strain_gain", *strain_gain),
+                ];
+                match nonzero.iter().find(|(_, v)| *v != 0.0) {
+                    None => Ok(Some(LinearLoop::Joint {
+                        arm: Box::new(arm.with_joint_stiffness(*kp)),
+                        gain: *kp,
+                    })),
+                    Some((key, v)) => refuse(
+                        key,
+                        &format!(
+                            "{key} = {v} with a fractional joint damper (joint.order = {}): \
+                             {why}; only a proportional hub loop folds into the joint",
+                            scn.joint.order
+                        ),
+                    ),
+                }
+            }
+            ControlLaw::StateFeedback { .. } => refuse(
+                "control.law",
+                &format!(
+                    "state feedback with a fractional joint damper (joint.order = {}): {why}",
+                    scn.joint.order
+                ),
+            ),
+        },
     }
 }
 

@@ -193,6 +193,10 @@ pub enum Command {
         /// Output file (json; `-`: stdout) or directory (csv).
         #[arg(short = 'o', long = "output", value_name = "PATH")]
         output: Option<PathBuf>,
+        /// Export the closed loop of `[control]` (continuous, unsaturated), from the hub-angle
+        /// reference, instead of the open-loop arm.
+        #[arg(long)]
+        closed_loop: bool,
     },
     /// Validate a scenario and print it resolved (defaults and --set applied) as TOML.
     Check {

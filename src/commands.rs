@@ -201,9 +201,10 @@ pub fn run(cli: Cli) -> Result<()> {
             scenario,
             format,
             output,
+            closed_loop,
         } => {
             let scn = load(&scenario, &[])?;
-            statespace(&scn, format, output.as_deref())
+            statespace(&scn, format, output.as_deref(), closed_loop)
         }
     }
 }
@@ -426,6 +427,12 @@ struct ClosedLoopPoles {
 /// ([`flexlink::arm::Arm::poles`]): the linear timoshenko-kv model with its full damping
 /// matrix `H` (MODEL.md section 3), or the eb-fractional poles (MODEL.md section 2).
 fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
+    if let Some(lp) = linear_loop(scn, set, "modes --poles")? {
+        return Ok(ClosedLoopPoles {
+            poles: lp.try_poles(),
+            how: lp.pole_method(),
+        });
+    }
     let arm = match build::linear_arm(scn, set) {
         Err(BuildError::NotLti { .. }) => return usage(
             "modes --poles: a clamped hub has its angle prescribed, so the arm has no closed-loop poles; use modes --spin for the modes of a spinning link".into(),
@@ -436,6 +443,22 @@ fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
         poles: arm.try_poles(),
         how: arm.pole_method().unwrap_or_default(),
     })
+}
+
+/// The closed loop of a scenario with `[control]` as an LTI system ([`build::closed_loop`];
+/// `None` without a controller); a loop that is not LTI is a bad request naming the key
+/// (exit 2), never the open loop's answer in its place.
+fn linear_loop(
+    scn: &Scenario,
+    set: &ModeSet,
+    what: &str,
+) -> Result<Option<flexlink::arm::LinearLoop>> {
+    match build::closed_loop(scn, set) {
+        Ok(l) => Ok(l),
+        Err(e @ BuildError::NotRepresentable { .. }) => usage(format!("{what}: {e}")),
+        Err(BuildError::NotLti { reason }) => usage(format!("{what}: {reason}")),
+        Err(e) => Err(RunError::from(e).into()),
+    }
 }
 
 /// `modes --poles`: the closed-loop poles (`poles.csv`'s columns) and the stability verdict.
@@ -471,8 +494,13 @@ fn modes_poles(scn: &Scenario, format: ModesFormat, out: Option<&Path>) -> Resul
         .fact("method", how.clone())
         .fact("stable", stable)
         .fact("pole_at_origin", at_origin);
+    let with = if scn.control.is_some() {
+        "the controller ([control]) and the joint"
+    } else {
+        "the joint"
+    };
     listing.heading = format!(
-        "{}: closed-loop poles with the joint (c = {}, d = {}, alpha = {}; {how}): {}\n",
+        "{}: closed-loop poles with {with} (c = {}, d = {}, alpha = {}; {how}): {}\n",
         scn.name, scn.joint.stiffness, scn.joint.damping, scn.joint.order, verdict
     );
     emit(out, &Format::from(format).render(&listing)?)
@@ -553,6 +581,12 @@ fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Ta
     let jw = |f: f64| num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
     // a clamped hub (hub angle prescribed) or a nonlinear arm has no motor-torque FRF: a bad
     // request, not a failed run
+    if let Some(lp) = linear_loop(scn, set, "frf")? {
+        // with a controller: tip position over the hub-angle reference, rad
+        let table = records::frf_table(freqs, |f| lp.frequency_response(jw(f))[1]);
+        flexlink::sanity::finite_table(&table, "frf.csv").map_err(RunError::from)?;
+        return Ok(table);
+    }
     let arm = build::linear_arm(scn, set).map_err(|e| {
         CommandError::Usage(format!(
             "frf: {e}; the frequency response is of the motor torque of a pinned hub"
@@ -583,9 +617,43 @@ fn state_space_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport>
     }
 }
 
-fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>) -> Result<()> {
+/// `statespace --closed-loop`: the closed loop of `[control]` ([`build::closed_loop`]) as
+/// `A_cl, B_r, C, D`; a loop that is not LTI, or one without an ODE form (a fractional damper),
+/// is a bad request (exit 2).
+fn closed_loop_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport> {
+    const WHAT: &str = "statespace --closed-loop";
+    match linear_loop(scn, set, WHAT)? {
+        None => usage(format!(
+            "{WHAT}: the scenario has no [control] (control.law): there is no loop to close; \
+             statespace without --closed-loop exports the open-loop arm"
+        )),
+        Some(flexlink::arm::LinearLoop::Ode(l)) => Ok(StateSpaceExport::closed_loop(
+            &scn.name,
+            scn.model.name(),
+            1.0,
+            &l,
+        )),
+        Some(flexlink::arm::LinearLoop::Joint { .. }) => usage(format!(
+            "{WHAT}: joint.order = {}: with a fractional joint damper the closed loop has no ODE \
+             state space; its commensurate form is the open loop's with joint.stiffness + kp \
+             (statespace --set joint.stiffness=..., B times kp)",
+            scn.joint.order
+        )),
+    }
+}
+
+fn statespace(
+    scn: &Scenario,
+    format: MatrixFormat,
+    out: Option<&Path>,
+    closed_loop: bool,
+) -> Result<()> {
     let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
-    let export = state_space_export(scn, &set)?;
+    let export = if closed_loop {
+        closed_loop_export(scn, &set)?
+    } else {
+        state_space_export(scn, &set)?
+    };
     let out = out.filter(|p| *p != Path::new("-") || format == MatrixFormat::Csv);
     match (format, out) {
         (MatrixFormat::Json, None) => emit(None, &export.to_json()),

@@ -172,7 +172,11 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     let modal = modal_table(&series.modal);
     sanity::finite_table(&tip, "tip.csv")?;
     sanity::finite_table(&modal, "modal.csv")?;
-    let poles = poles_within(&sim.arm, POLE_BUDGET);
+    // a closed loop's poles are its own (none where it is sampled or saturates), never the arm's
+    let poles = match sim.control {
+        Some(_) => sim.closed_loop_poles(),
+        None => poles_within(&sim.arm, POLE_BUDGET),
+    };
     let metrics = run_metrics(scn, &tip, poles.as_deref());
     let finite_metrics = [
         ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),

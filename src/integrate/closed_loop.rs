@@ -99,6 +99,42 @@ pub struct Plant<'a> {
     pub sigma: &'a [f64],
 }
 
+/// The closed loop of `plant` and a continuous, unsaturated `ctl` as one LTI system
+/// (module docs): `X' = A_cl X + B_cl [k_r r + tau_d, r]` with
+/// ```text
+/// A_cl = [[A - B K, k_i B], [-c_theta, 0]],   B_cl = [[B, 0], [0, 1]]
+/// ```
+/// on `X = [x, z]`, or without the integrator state `z` (`integrator = false`, for a loop with
+/// `k_i = 0`: `z` then feeds nothing back and would only add an uncontrollable pole at 0):
+/// `A_cl = A - B K`, `B_cl = [B, 0]`.
+pub fn loop_matrices(
+    plant: Plant<'_>,
+    ctl: &Controller,
+    integrator: bool,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let dim = plant.a.nrows();
+    let nm = dim / 2;
+    let size = dim + usize::from(integrator);
+    let mut a = DMatrix::<f64>::zeros(size, size);
+    let mut b = DMatrix::<f64>::zeros(size, 2);
+    for i in 0..dim {
+        for j in 0..dim {
+            a[(i, j)] = plant.a[(i, j)] - plant.b[i] * ctl.state_gain[j];
+        }
+        b[(i, 0)] = plant.b[i];
+    }
+    if integrator {
+        for i in 0..dim {
+            a[(i, dim)] = ctl.integral_gain * plant.b[i];
+        }
+        for j in 0..nm {
+            a[(dim, j)] = -ctl.hub[j];
+        }
+        b[(dim, 1)] = 1.0;
+    }
+    (a, b)
+}
+
 /// Simulate the closed loop of `plant` and `controller` (module docs) from `initial`, the
 /// hub-angle `reference` and the disturbance torque `disturbance` (`[input]`). The
 /// trajectory's input is the total hub torque (controller after saturation plus disturbance).
@@ -177,20 +213,7 @@ fn run(
         method: "exact (closed loop)",
     };
     if ctl.is_lti() {
-        // X' = [[A - B K, k_i B], [-c_theta, 0]] X + [[B, 0], [0, 1]] [k_r r + tau_d, r]
-        let mut a = DMatrix::<f64>::zeros(dim + 1, dim + 1);
-        let mut b = DMatrix::<f64>::zeros(dim + 1, 2);
-        for i in 0..dim {
-            for j in 0..dim {
-                a[(i, j)] = plant.a[(i, j)] - plant.b[i] * ctl.state_gain[j];
-            }
-            a[(i, dim)] = ctl.integral_gain * plant.b[i];
-            b[(i, 0)] = plant.b[i];
-        }
-        for j in 0..nm {
-            a[(dim, j)] = -ctl.hub[j];
-        }
-        b[(dim, 1)] = 1.0;
+        let (a, b) = loop_matrices(plant, ctl, true);
         let prop = Propagator::new(&a, &b, &scale, h);
         let inputs = |t: f64, left: bool| {
             let (r, d) = if left {

@@ -256,6 +256,8 @@ pub mod statespace {
 
     /// The input: motor torque.
     pub const TAU: Column = Column::real("tau", "N m (motor torque)");
+    /// The input of a closed loop (`statespace --closed-loop`): the hub-angle reference.
+    pub const REFERENCE: Column = Column::real("reference", "rad (hub-angle reference)");
     /// The hub angle output.
     pub const HUB_ANGLE: Column = Column::real("hub_angle", "rad");
     /// The tip position output.

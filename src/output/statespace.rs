@@ -8,7 +8,8 @@ use nalgebra::{DMatrix, DVector};
 use serde::{Deserialize, Serialize};
 
 use super::columns::statespace::{
-    self as names, COMMENSURATE_OUTPUTS, MODAL_COORDINATE_UNIT, MODAL_RATE_UNIT, ODE_OUTPUTS, TAU,
+    self as names, COMMENSURATE_OUTPUTS, MODAL_COORDINATE_UNIT, MODAL_RATE_UNIT, ODE_OUTPUTS,
+    REFERENCE, TAU,
 };
 use super::{fmt_num, write_atomic, Column, OutputError};
 use crate::model::eb_fractional::CommensurateStateSpace;
@@ -201,6 +202,52 @@ impl StateSpaceExport {
             matrices,
             states: ss.state_names.clone(),
             inputs: owned_names(&[TAU]),
+            outputs: owned_names(&ODE_OUTPUTS),
+            units,
+        }
+    }
+
+    /// The closed loop of a continuous, unsaturated controller ([`crate::arm::ClosedLoop`],
+    /// `statespace --closed-loop`): `dX/dt = A X + B r`, `y = C X + D r`, `X = [q, dq]` (and
+    /// `z`, the hub-angle error integral, with an integrator), `r` the hub-angle reference.
+    pub fn closed_loop(scenario: &str, model: &str, order: f64, l: &crate::arm::ClosedLoop) -> Self {
+        let n = l.scale.len();
+        let nm = l.state_names.iter().filter(|s| s.starts_with('q')).count();
+        let mut units: Vec<(String, String)> = l
+            .state_names
+            .iter()
+            .enumerate()
+            .map(|(k, name)| {
+                let u = match k {
+                    k if k < nm => MODAL_COORDINATE_UNIT,
+                    k if k < 2 * nm => MODAL_RATE_UNIT,
+                    _ => "rad s (integral of the hub-angle error)",
+                };
+                (name.clone(), u.to_owned())
+            })
+            .collect();
+        units.extend(names::units(&[REFERENCE]));
+        units.extend(names::units(&ODE_OUTPUTS));
+        let integrator = if n > 2 * nm { ", z = integral of (r - hub_angle)" } else { "" };
+        StateSpaceExport {
+            scenario: scenario.to_owned(),
+            model: model.to_owned(),
+            form: format!(
+                "closed loop: dx/dt = A x + B u, y = C x + D u, x = [q, dq{}], u = [reference], \
+                 y = [hub_angle, tip_position, tip_deflection]; A = A_open - B_open K (the \
+                 controller's gains on the states{integrator}), B = reference_gain B_open",
+                if integrator.is_empty() { "" } else { ", z" }
+            ),
+            order,
+            base_order: 1.0,
+            matrices: vec![
+                NamedMatrix::from_matrix("A", &l.a),
+                NamedMatrix::column("B", &l.b),
+                NamedMatrix::from_matrix("C", &l.c),
+                NamedMatrix::column("D", &DVector::zeros(3)),
+            ],
+            states: l.state_names.clone(),
+            inputs: owned_names(&[REFERENCE]),
             outputs: owned_names(&ODE_OUTPUTS),
             units,
         }
