@@ -398,18 +398,6 @@ impl Arm {
         Ok(series)
     }
 
-    /// The arm with joint stiffness `c + extra` (a proportional hub loop folded into the
-    /// joint, [`LinearLoop::Joint`]).
-    pub fn with_joint_stiffness(&self, extra: f64) -> Arm {
-        let mut arm = self.clone();
-        match &mut arm {
-            Arm::EbFractional(m) => m.joint.stiffness += extra,
-            Arm::TimoshenkoKv(m) => m.joint.stiffness += extra,
-            Arm::Rotating(_) => {}
-        }
-        arm
-    }
-
     /// The arm as the ODE plant of a closed loop: `dx/dt = A x + B tau` on `x = [q, q']` with a
     /// viscous joint folded into `A` (timoshenko-kv linear; eb-fractional with `alpha = 1` or
     /// no damper), the joint with `alpha = 1`, and the balancing scale of `q`.
@@ -479,7 +467,9 @@ impl Arm {
             return Err("a saturating controller is not linear");
         }
         let (a, b, joint, sigma) = self.ode_plant()?;
-        let c = self.output_matrix().ok_or("the rotating model is not linear")?;
+        let c = self
+            .output_matrix()
+            .ok_or("the rotating model is not linear")?;
         let plant = Plant {
             a: &a,
             b: &b,
@@ -708,6 +698,23 @@ impl ClosedLoop {
         Some(merge_origin(poles))
     }
 
+    /// [`Self::poles`] as the result of a pole finder.
+    ///
+    /// # Errors
+    /// [`PoleError::RootFinding`] if the Schur iteration did not converge.
+    pub fn try_poles(&self) -> Result<Vec<Pole>, PoleError> {
+        self.poles().ok_or_else(|| {
+            PoleError::RootFinding(
+                "the Schur iteration on the closed-loop A did not converge".into(),
+            )
+        })
+    }
+
+    /// How the poles are computed, in words.
+    pub fn pole_method(&self) -> String {
+        "closed loop: eigenvalues of A - B K".to_owned()
+    }
+
     /// The frequency response `C (s I - A)^-1 B` of the three outputs over the reference at
     /// `s` (one complex LU).
     pub fn frequency_response(&self, s: Complex64) -> [Complex64; 3] {
@@ -731,60 +738,5 @@ impl ClosedLoop {
             *yk = (0..n).map(|j| x[j] * self.c[(k, j)]).sum();
         }
         y
-    }
-}
-
-/// The closed loop of a linear arm and a continuous, unsaturated controller as an LTI system
-/// from the hub-angle reference ([`crate::build::closed_loop`]).
-#[derive(Clone, Debug)]
-pub enum LinearLoop {
-    /// An ODE plant: `A_cl = A - B K` (with the integrator where `k_i != 0`).
-    Ode(ClosedLoop),
-    /// A fractional joint damper with a proportional hub loop (`u = kp (r - theta)`): the
-    /// loop is the arm with joint stiffness `c + kp` driven by the torque `kp r`.
-    Joint {
-        /// The arm with `c + kp` in its joint.
-        arm: Box<Arm>,
-        /// `kp`.
-        gain: f64,
-    },
-}
-
-impl LinearLoop {
-    /// The closed-loop poles (upper half plane and real axis; the origin once).
-    ///
-    /// # Errors
-    /// The [`PoleError`] of the arm's pole finder, or of a Schur iteration that did not
-    /// converge.
-    pub fn try_poles(&self) -> Result<Vec<Pole>, PoleError> {
-        match self {
-            LinearLoop::Ode(l) => l.poles().ok_or_else(|| {
-                PoleError::RootFinding(
-                    "the Schur iteration on the closed-loop A did not converge".into(),
-                )
-            }),
-            LinearLoop::Joint { arm, .. } => arm.try_poles(),
-        }
-    }
-
-    /// How the poles are computed, in words.
-    pub fn pole_method(&self) -> String {
-        match self {
-            LinearLoop::Ode(_) => "closed loop: eigenvalues of A - B K".to_owned(),
-            LinearLoop::Joint { arm, .. } => format!(
-                "closed loop: the arm with joint.stiffness + kp; {}",
-                arm.pole_method().unwrap_or_default()
-            ),
-        }
-    }
-
-    /// `[theta, w(L), w(L) - L theta]` over the reference `r` at `s`.
-    pub fn frequency_response(&self, s: Complex64) -> [Complex64; 3] {
-        match self {
-            LinearLoop::Ode(l) => l.frequency_response(s),
-            LinearLoop::Joint { arm, gain } => arm
-                .transfer(s)
-                .map_or([Complex64::new(f64::NAN, f64::NAN); 3], |t| t.map(|v| v * gain)),
-        }
     }
 }

@@ -21,7 +21,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::arm::{Arm, LinearLoop, Sensors};
+use crate::arm::{Arm, ClosedLoop, Sensors};
 use crate::beam::RootBoundary;
 use crate::control::Controller;
 use crate::input::Input;
@@ -172,17 +172,14 @@ impl Simulation {
 /// The closed loop of a scenario as an LTI system from the hub-angle reference (MODEL.md
 /// section 6; `None` without `[control]`): the linear arm of [`linear_arm`] (the linearisation
 /// about rest of a nonlinear pinned arm) and the continuous controller of [`controller`]
-/// (in volts through [`Controller::with_motor`]), closed by [`Arm::closed_loop`]. A
-/// fractional joint damper under a proportional hub loop (`kd = ki = tip_gain =
-/// strain_gain = 0`) is the arm with joint stiffness `c + kp` driven by `kp r`
-/// ([`LinearLoop::Joint`]; with a motor the back-EMF makes the joint viscous).
+/// (in volts through [`Controller::with_motor`]), closed by [`Arm::closed_loop`].
 ///
 /// # Errors
 /// [`BuildError::NotRepresentable`] naming the key of a loop that is not LTI:
-/// `control.sample_rate`, `control.torque_limit`, `motor.voltage_limit`, and for a
-/// fractional damper `control.kd` (or `control.ki`, `control.tip_gain`,
-/// `control.strain_gain`, `control.law` for state feedback); else as [`linear_arm`].
-pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<LinearLoop>, BuildError> {
+/// `control.sample_rate`, `control.torque_limit`, `motor.voltage_limit`, and `control.law`
+/// on an arm that is not an ODE (a fractional damper, which validation refuses with a
+/// controller already); else as [`linear_arm`].
+pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, BuildError> {
     let Some(c) = &scn.control else {
         return Ok(None);
     };
@@ -220,44 +217,11 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<LinearLoop>, 
         ctl = ctl.with_motor(m.torque_per_volt(), None);
     }
     match arm.closed_loop(&ctl) {
-        Ok(l) => Ok(Some(LinearLoop::Ode(l))),
-        Err(why) => match &c.law {
-            ControlLaw::Pid {
-                kp,
-                ki,
-                kd,
-                tip_gain,
-                strain_gain,
-            } => {
-                let nonzero = [
-                    ("control.kd", *kd),
-                    ("control.ki", *ki),
-                    ("control.tip_gain", *tip_gain),
-                    ("control.strain_gain", *strain_gain),
-                ];
-                match nonzero.iter().find(|(_, v)| *v != 0.0) {
-                    None => Ok(Some(LinearLoop::Joint {
-                        arm: Box::new(arm.with_joint_stiffness(*kp)),
-                        gain: *kp,
-                    })),
-                    Some((key, v)) => refuse(
-                        key,
-                        &format!(
-                            "{key} = {v} with a fractional joint damper (joint.order = {}): \
-                             {why}; only a proportional hub loop folds into the joint",
-                            scn.joint.order
-                        ),
-                    ),
-                }
-            }
-            ControlLaw::StateFeedback { .. } => refuse(
-                "control.law",
-                &format!(
-                    "state feedback with a fractional joint damper (joint.order = {}): {why}",
-                    scn.joint.order
-                ),
-            ),
-        },
+        Ok(l) => Ok(Some(l)),
+        Err(why) => refuse(
+            "control.law",
+            &format!("joint.order = {}: {why}", scn.joint.order),
+        ),
     }
 }
 

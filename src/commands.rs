@@ -452,7 +452,7 @@ fn linear_loop(
     scn: &Scenario,
     set: &ModeSet,
     what: &str,
-) -> Result<Option<flexlink::arm::LinearLoop>> {
+) -> Result<Option<flexlink::arm::ClosedLoop>> {
     match build::closed_loop(scn, set) {
         Ok(l) => Ok(l),
         Err(e @ BuildError::NotRepresentable { .. }) => usage(format!("{what}: {e}")),
@@ -618,8 +618,7 @@ fn state_space_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport>
 }
 
 /// `statespace --closed-loop`: the closed loop of `[control]` ([`build::closed_loop`]) as
-/// `A_cl, B_r, C, D`; a loop that is not LTI, or one without an ODE form (a fractional damper),
-/// is a bad request (exit 2).
+/// `A_cl, B_r, C, D`; a loop that is not LTI is a bad request (exit 2).
 fn closed_loop_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport> {
     const WHAT: &str = "statespace --closed-loop";
     match linear_loop(scn, set, WHAT)? {
@@ -627,17 +626,11 @@ fn closed_loop_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport>
             "{WHAT}: the scenario has no [control] (control.law): there is no loop to close; \
              statespace without --closed-loop exports the open-loop arm"
         )),
-        Some(flexlink::arm::LinearLoop::Ode(l)) => Ok(StateSpaceExport::closed_loop(
+        Some(l) => Ok(StateSpaceExport::closed_loop(
             &scn.name,
             scn.model.name(),
             1.0,
             &l,
-        )),
-        Some(flexlink::arm::LinearLoop::Joint { .. }) => usage(format!(
-            "{WHAT}: joint.order = {}: with a fractional joint damper the closed loop has no ODE \
-             state space; its commensurate form is the open loop's with joint.stiffness + kp \
-             (statespace --set joint.stiffness=..., B times kp)",
-            scn.joint.order
         )),
     }
 }

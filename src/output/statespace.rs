@@ -210,7 +210,12 @@ impl StateSpaceExport {
     /// The closed loop of a continuous, unsaturated controller ([`crate::arm::ClosedLoop`],
     /// `statespace --closed-loop`): `dX/dt = A X + B r`, `y = C X + D r`, `X = [q, dq]` (and
     /// `z`, the hub-angle error integral, with an integrator), `r` the hub-angle reference.
-    pub fn closed_loop(scenario: &str, model: &str, order: f64, l: &crate::arm::ClosedLoop) -> Self {
+    pub fn closed_loop(
+        scenario: &str,
+        model: &str,
+        order: f64,
+        l: &crate::arm::ClosedLoop,
+    ) -> Self {
         let n = l.scale.len();
         let nm = l.state_names.iter().filter(|s| s.starts_with('q')).count();
         let mut units: Vec<(String, String)> = l
@@ -228,7 +233,11 @@ impl StateSpaceExport {
             .collect();
         units.extend(names::units(&[REFERENCE]));
         units.extend(names::units(&ODE_OUTPUTS));
-        let integrator = if n > 2 * nm { ", z = integral of (r - hub_angle)" } else { "" };
+        let integrator = if n > 2 * nm {
+            ", z = integral of (r - hub_angle)"
+        } else {
+            ""
+        };
         StateSpaceExport {
             scenario: scenario.to_owned(),
             model: model.to_owned(),

@@ -139,3 +139,107 @@ fn bad_control_values_exit_2_naming_the_key() {
     assert_eq!(code, Some(2), "{stderr}");
     assert!(stderr.contains("reference.kind"), "{stderr}");
 }
+
+const CONTINUOUS: &str = "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\ntip_gain = 3.0\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+/// With a controller, `modes --poles`, `frf` and `statespace --closed-loop` answer for the
+/// closed loop; one that is not LTI (sampled, saturating) is exit 2 naming the key, and a
+/// sampled run's `poles.csv` is empty with `poles_computed: false`, never the open loop's.
+#[test]
+fn the_closed_loop_is_exported_where_lti_and_refused_naming_the_key_elsewhere() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = closed_loop_scenario(dir.path(), CONTINUOUS);
+    let p = path.to_str().unwrap();
+    let (code, stdout, stderr) = run(&["modes", "--poles", "--format", "csv", p]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (code, open, _) = run(&[
+        "modes",
+        "--poles",
+        "--format",
+        "csv",
+        p,
+        "--set",
+        "control.law=\"none\"",
+    ]);
+    assert_eq!(code, Some(0));
+    assert_ne!(stdout, open, "the closed loop's poles, not the open loop's");
+    // the exported closed loop is A - B K C of the exported open loop (K from kp, kd, tip_gain)
+    let ss = |extra: &[&str]| {
+        let mut args = vec!["statespace", p];
+        args.extend_from_slice(extra);
+        let (code, out, err) = run(&args);
+        assert_eq!(code, Some(0), "{err}");
+        serde_json::from_str::<flexlink::output::statespace::StateSpaceExport>(&out).unwrap()
+    };
+    let open = ss(&[]);
+    let closed = ss(&["--closed-loop"]);
+    let m =
+        |e: &flexlink::output::statespace::StateSpaceExport, n| crate::common::data::matrix(e, n);
+    let (a, b, c) = (m(&open, "A"), m(&open, "B"), m(&open, "C"));
+    let n = a.nrows();
+    let k = nalgebra::DMatrix::from_fn(1, n, |_, j| {
+        if j < n / 2 {
+            2.0 * c[(0, j)] + 3.0 * c[(2, j)]
+        } else {
+            0.05 * c[(0, j - n / 2)]
+        }
+    });
+    let a_cl = &a - &b * &k;
+    let da = (m(&closed, "A") - &a_cl).abs().max() / a_cl.abs().max();
+    let db = (m(&closed, "B") - &b * 2.0).abs().max() / b.abs().max();
+    assert!(da < 1e-12 && db < 1e-12, "{da:e} {db:e}");
+    assert_eq!(closed.inputs, ["reference"]);
+    // frf is tip position over the reference: at 0.01 Hz the loop holds theta = r, so the
+    // tip follows L r (|H| -> L to the loop's static error, tip_gain's static deflection 0)
+    let (code, frf, stderr) = run(&["frf", p, "--from", "0.001", "--to", "0.01", "--points", "2"]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (_, rows) = crate::common::data::parse_csv(&frf);
+    let length = 0.5_f64;
+    let low = 10f64.powf(rows[0][1] / 20.0);
+    assert!((low / length - 1.0).abs() < 1e-4, "{low} vs L = {length}");
+
+    for (set, key) in [
+        ("control.sample_rate=500.0", "control.sample_rate"),
+        ("control.torque_limit=0.3", "control.torque_limit"),
+    ] {
+        for cmd in [
+            &["modes", "--poles"][..],
+            &["frf"][..],
+            &["statespace", "--closed-loop"][..],
+        ] {
+            let mut args = cmd.to_vec();
+            args.extend_from_slice(&[p, "--set", set]);
+            let (code, _, stderr) = run(&args);
+            assert_eq!(code, Some(2), "{args:?}: {stderr}");
+            assert!(stderr.contains(key), "{args:?}: {stderr}");
+        }
+    }
+    let (code, _, stderr) = run(&[
+        "statespace",
+        "--closed-loop",
+        p,
+        "--set",
+        "control.law=\"none\"",
+    ]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("control.law"), "{stderr}");
+
+    let out = dir.path().join("sampled");
+    let (code, _, stderr) = run(&[
+        "simulate",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+        p,
+        "--set",
+        "control.sample_rate=500.0",
+        "--set",
+        "simulation.duration=0.05",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (_, poles) = read_csv(&out.join("poles.csv"));
+    assert!(poles.is_empty(), "{poles:?}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["poles_computed"], false);
+}

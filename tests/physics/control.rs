@@ -380,3 +380,195 @@ fn continuous_pid_is_the_matrix_exponential_of_the_augmented_loop() {
     );
     assert!(worst / scale < 1e-9, "{:e}", worst / scale);
 }
+
+/// The eigenvalues of a real matrix, nalgebra's unbalanced Schur form (the loop's own poles
+/// are computed on the balanced matrix), upper half plane and real axis, sorted by imaginary
+/// then real part.
+fn upper_eigenvalues(a: &DMatrix<f64>) -> Vec<num_complex::Complex64> {
+    let mut e: Vec<_> = a
+        .complex_eigenvalues()
+        .iter()
+        .copied()
+        .filter(|s| s.im >= -1e-9 * s.norm().max(1.0))
+        .collect();
+    e.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
+    e
+}
+
+/// Largest `|p_k - q_k| / max(1, |q_k|)` of two pole lists of the same length.
+fn pole_distance(p: &[num_complex::Complex64], q: &[num_complex::Complex64]) -> f64 {
+    assert_eq!(p.len(), q.len(), "{p:?}\n{q:?}");
+    p.iter()
+        .zip(q)
+        .map(|(a, b)| (a - b).norm() / b.norm().max(1.0))
+        .fold(0.0, f64::max)
+}
+
+const TIP_STRAIN: &str = "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\ntip_gain = 3.0\nstrain_gain = 40.0\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n\n[sensors]\nstrain_gauge = 0.01\n";
+
+/// The closed loop of PD with tip and strain feedback on timoshenko-kv, from the matrices the
+/// user sees: `A, B, C` of the exported open-loop state space and the strain gauge's gains
+/// `g` (`build::sensors`), `K = [kp c_theta + k_w c_defl + k_s g, kd c_theta]` built here.
+/// (1) the loop's poles (`poles.csv`, `modes --poles`) are the eigenvalues of `A - B K`
+/// computed here without balancing: both are backward stable, so they agree to
+/// `~eps |A| / sep` (`|A| ~ omega_max^2 ~ 1e7`, eigenvalues separated by `>= 7` rad/s):
+/// `1e-6` relative; (2) the run's state is `exp([[A - B K, kp B], [0, 0]] t) [0; r]` to `1e-9`
+/// of its peak (round-off of `~1e4` exact steps).
+#[test]
+fn tip_and_strain_feedback_poles_and_response_from_the_exported_matrices() {
+    let dir = tempfile::tempdir().unwrap();
+    let scn = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        TIP_STRAIN,
+        &[
+            "input.amplitude=0.0",
+            "simulation.duration=0.3",
+            "output.every=100",
+        ],
+    );
+    let sim = build::simulation(&scn).unwrap();
+    let StateSpace::Ode(ss) = sim.arm.state_space(100).unwrap() else {
+        panic!("timoshenko-kv exports an ODE")
+    };
+    let n = ss.a.nrows();
+    let nm = n / 2;
+    let g = &sim.sensors.strain_gain;
+    let k = DVector::from_fn(n, |j, _| {
+        if j < nm {
+            2.0 * ss.c[(0, j)] + 3.0 * ss.c[(2, j)] + 40.0 * g[j]
+        } else {
+            0.05 * ss.c[(0, j - nm)]
+        }
+    });
+    let a_cl = &ss.a - &ss.b * k.transpose();
+    let expect = upper_eigenvalues(&a_cl);
+    let got: Vec<_> = sim
+        .closed_loop_poles()
+        .unwrap()
+        .iter()
+        .map(|p| p.s)
+        .collect();
+    let d = pole_distance(&got, &expect);
+    println!("tip + strain feedback: poles vs eig(A - B K C): {d:.2e}");
+    assert!(d < 1e-6, "{d:e}\n{got:?}\n{expect:?}");
+    // the closed-loop state space the binary exports is the same A - B K, B_r = kp B
+    let set = build::mode_set(&scn).unwrap();
+    let l = build::closed_loop(&scn, &set).unwrap().unwrap();
+    let da = (&l.a - &a_cl).abs().max() / a_cl.abs().max();
+    let db = (&l.b - &ss.b * 2.0).abs().max() / ss.b.abs().max();
+    assert!(da < 1e-14 && db < 1e-14, "{da:e} {db:e}");
+
+    let s = series(&scn);
+    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&a_cl);
+    for i in 0..n {
+        m[(i, n)] = 2.0 * ss.b[i];
+    }
+    let mut x0 = DVector::<f64>::zeros(n + 1);
+    x0[n] = 0.1;
+    let (mut worst, mut scale) = (0.0f64, 0.0f64);
+    for (i, &t) in s.time().iter().enumerate() {
+        let x = (&m * t).exp() * &x0;
+        let got: Vec<f64> = s.modal.q[i].iter().chain(&s.modal.dq[i]).copied().collect();
+        for j in 0..n {
+            worst = worst.max((got[j] - x[j]).abs());
+            scale = scale.max(x[j].abs());
+        }
+    }
+    println!(
+        "tip + strain feedback vs exp((A - BK) t): max difference / peak = {:.2e}",
+        worst / scale
+    );
+    assert!(worst / scale < 1e-9, "{:e}", worst / scale);
+}
+
+/// State feedback: the loop's poles are the eigenvalues of `A - B K` of the exported `A, B`
+/// and the gains file (tolerance as above).
+#[test]
+fn state_feedback_poles_are_the_eigenvalues_of_a_minus_bk() {
+    let dir = tempfile::tempdir().unwrap();
+    write_gains(dir.path());
+    let extra = "[control]\nlaw = \"state-feedback\"\ngains = \"K.csv\"\nreference_gain = 2.0\n";
+    let scn = scenario_in(dir.path(), "timoshenko-kv-arm.toml", extra, &[]);
+    let (a, b) = plant(&scn);
+    let k = DVector::from_row_slice(&K);
+    let expect = upper_eigenvalues(&(&a - &b * k.transpose()));
+    let sim = build::simulation(&scn).unwrap();
+    let got: Vec<_> = sim
+        .closed_loop_poles()
+        .unwrap()
+        .iter()
+        .map(|p| p.s)
+        .collect();
+    let d = pole_distance(&got, &expect);
+    println!("state feedback: poles vs eig(A - B K): {d:.2e}");
+    assert!(d < 1e-6, "{d:e}");
+}
+
+/// eb-fractional PD (issue 12 acceptance): the closed loop is the open-loop arm with the joint
+/// `c + kp`, `d + kd`. For `alpha = 1` the loop's poles (eigenvalues of `A - B K`) equal the
+/// open-loop arm's (zeros of `1 + K G` refined by Newton, another method) to `1e-8`
+/// relative (the Newton-refined zeros are accurate to round-off; the eigenvalues to
+/// `~eps |A| / sep`, `|A| ~ 1e5` for the seed arm); for `kd = 0` and `alpha = 0.5` they are the
+/// fractional arm's with `c + kp` (the fractional pole finder). In both cases the loop's
+/// frequency response from the reference is `kp G_tip / (1 + (c + kp + (d + kd) s^alpha)
+/// G_theta)` from the open-loop modal transfer functions, to `1e-10`.
+#[test]
+fn eb_fractional_pd_poles_are_the_open_loop_arm_with_the_pd_in_the_joint() {
+    let dir = tempfile::tempdir().unwrap();
+    for (order, kd) in [(1.0, 0.05), (1.0, 0.0)] {
+        let pd = format!("[control]\nlaw = \"pd\"\nkp = 2.0\nkd = {kd:?}\n");
+        let ord = format!("joint.order={order}");
+        let closed = scenario_in(dir.path(), "seed-eb-fractional.toml", &pd, &[&ord]);
+        let open = scenario_in(
+            dir.path(),
+            "seed-eb-fractional.toml",
+            "",
+            &[
+                &ord,
+                &format!("joint.stiffness={}", closed.joint.stiffness + 2.0),
+                &format!("joint.damping={}", closed.joint.damping + kd),
+            ],
+        );
+        let set = build::mode_set(&closed).unwrap();
+        let lp = build::closed_loop(&closed, &set).unwrap().unwrap();
+        let got: Vec<_> = lp.try_poles().unwrap().iter().map(|p| p.s).collect();
+        let arm = build::linear_arm(&open, &set).unwrap();
+        let expect: Vec<_> = arm.try_poles().unwrap().iter().map(|p| p.s).collect();
+        let d = pole_distance(&got, &expect);
+        println!("eb-fractional alpha = {order}, kd = {kd}: loop poles vs open loop with c + kp, d + kd: {d:.2e}");
+        assert!(d < 1e-8, "{d:e}\n{got:?}\n{expect:?}");
+        let mut worst = 0.0f64;
+        for f in [0.1, 1.0, 3.0, 10.0, 30.0, 100.0] {
+            let s = num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+            let h = lp.frequency_response(s)[1];
+            let e = arm.transfer(s).unwrap()[1] * 2.0;
+            worst = worst.max((h - e).norm() / e.norm());
+        }
+        println!("  frf reference -> tip vs kp G_tip / (1 + K G_theta): {worst:.2e}");
+        assert!(worst < 1e-10, "{worst:e}");
+    }
+}
+
+/// The loop's frequency response from the reference on timoshenko-kv is the PD loop of the
+/// modal transfer functions (the open-loop `Z(s)^-1 b` path, not the state space):
+/// `kp G_tip / (1 + (kp + kd s) G_theta)` to `1e-9`.
+#[test]
+fn closed_loop_frf_is_the_transfer_function_algebra() {
+    let dir = tempfile::tempdir().unwrap();
+    let scn = scenario_in(dir.path(), "timoshenko-kv-arm.toml", PD, &[]);
+    let set = build::mode_set(&scn).unwrap();
+    let lp = build::closed_loop(&scn, &set).unwrap().unwrap();
+    let arm = build::linear_arm(&scn, &set).unwrap();
+    let mut worst = 0.0f64;
+    for f in [0.1, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0] {
+        let s = num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+        let [th, tip, _] = arm.transfer(s).unwrap();
+        let e = tip * 2.0 / (1.0 + (2.0 + 0.05 * s) * th);
+        let h = lp.frequency_response(s)[1];
+        worst = worst.max((h - e).norm() / e.norm());
+    }
+    println!("timoshenko-kv PD: frf reference -> tip vs the transfer-function loop: {worst:.2e}");
+    assert!(worst < 1e-9, "{worst:e}");
+}

@@ -33,7 +33,9 @@ pub(super) fn control(
             return Err(ctx.err(
                 "control.law",
                 format!(
-                    "a controller in the loop is available for the linear models with a viscous                      joint so far (timoshenko-kv with simulation.dynamics = \"linear\" and a                      pinned hub, or eb-fractional; joint.order = 1 or joint.damping = 0): {why}"
+                    "a controller in the loop is available for the linear models with a viscous \
+                     joint so far (timoshenko-kv with simulation.dynamics = \"linear\" and a \
+                     pinned hub, or eb-fractional; joint.order = 1 or joint.damping = 0): {why}"
                 ),
             ));
         }
