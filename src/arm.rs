@@ -25,6 +25,7 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use crate::beam::RootBoundary;
+use crate::control::metrics::{LoopAccumulator, LoopMetrics, LoopSample};
 use crate::control::{ControlTrace, Controller};
 use crate::input::Input;
 use crate::integrate::closed_loop::{self, Plant};
@@ -206,6 +207,31 @@ impl Series {
             tip_acceleration: rt.tip_acceleration,
             control: None,
         }
+    }
+}
+
+impl Series {
+    /// The closed-loop metrics of a run with `controller` whose reference ends at
+    /// `final_reference` rad ([`LoopAccumulator`], one push per kept sample); `None` for an
+    /// open-loop series.
+    pub fn loop_metrics(
+        &self,
+        controller: &Controller,
+        final_reference: f64,
+    ) -> Option<LoopMetrics> {
+        let trace = self.control.as_ref()?;
+        let motor = (controller.command_unit != 1.0).then_some(controller.command_unit);
+        let mut acc = LoopAccumulator::new(final_reference, controller.limit, motor);
+        for k in 0..trace.applied.len() {
+            acc.push(LoopSample {
+                time: self.modal.time[k],
+                hub_angle: self.hub_angle[k],
+                tip_deflection: self.tip_deflection[k],
+                command_nm: trace.command[k] / controller.command_unit,
+                applied_nm: trace.applied[k],
+            });
+        }
+        Some(acc.finish())
     }
 }
 

@@ -326,6 +326,7 @@ pub fn volts_to_torque(input: &Input, g: f64) -> Input {
         | Input::BangBang { amplitude, .. }
         | Input::Sine { amplitude, .. } => *amplitude *= g,
         Input::Table { values, .. } => values.iter_mut().for_each(|v| *v *= g),
+        Input::Shaped { base, .. } => **base = volts_to_torque(base, g),
     }
     out
 }

@@ -2,6 +2,7 @@
 
 use rustfft::{num_complex::Complex64, FftPlanner};
 
+use crate::control::metrics::LoopMetrics;
 use crate::output::columns::{metric, Column};
 
 /// The metrics of one run.
@@ -21,6 +22,8 @@ pub struct Metrics {
     /// Smallest damping ratio `-Re s/|s|` of the closed-loop poles (NaN where poles are not
     /// computed).
     pub min_damping_ratio: f64,
+    /// The closed-loop metrics of a run with a controller ([`Metrics::with_loop`]).
+    pub closed_loop: Option<LoopMetrics>,
 }
 
 impl Metrics {
@@ -34,8 +37,31 @@ impl Metrics {
             metric::FINAL_HUB_ANGLE => self.final_hub_angle_rad,
             metric::DOMINANT_FREQUENCY => self.dominant_frequency_hz,
             metric::MIN_DAMPING_RATIO => self.min_damping_ratio,
+            c if metric::CLOSED_LOOP.contains(&c) => {
+                let Some(l) = &self.closed_loop else {
+                    return Some(f64::NAN);
+                };
+                match c {
+                    metric::RISE_TIME => l.rise_time_s,
+                    metric::OVERSHOOT => l.overshoot,
+                    metric::RESIDUAL_TIP_VIBRATION => l.residual_tip_vibration_m,
+                    metric::PEAK_TORQUE => l.peak_torque_nm,
+                    metric::PEAK_VOLTAGE => l.peak_voltage_v,
+                    _ => l.saturated_fraction,
+                }
+            }
             _ => return None,
         })
+    }
+}
+
+impl Metrics {
+    /// The metrics of a closed-loop run: `loop_metrics` added, and the settling time the
+    /// loop's (2 % of the reference step, NaN when it never settles).
+    pub fn with_loop(mut self, loop_metrics: LoopMetrics) -> Self {
+        self.settling_time_s = loop_metrics.settling_time_s;
+        self.closed_loop = Some(loop_metrics);
+        self
     }
 }
 

@@ -177,7 +177,14 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         Some(_) => sim.closed_loop_poles(),
         None => poles_within(&sim.arm, POLE_BUDGET),
     };
-    let metrics = run_metrics(scn, &tip, poles.as_deref());
+    let mut metrics = run_metrics(scn, &tip, poles.as_deref());
+    if let Some(l) = sim
+        .control
+        .as_ref()
+        .and_then(|c| series.loop_metrics(c, sim.reference.value(scn.simulation.duration)))
+    {
+        metrics = metrics.with_loop(l);
+    }
     let finite_metrics = [
         ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),
         ("rms_tip_deflection_m", metrics.rms_tip_deflection_m),

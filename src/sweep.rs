@@ -295,13 +295,22 @@ mod tests {
             final_hub_angle_rad: 4.0,
             dominant_frequency_hz: 5.0,
             min_damping_ratio: 6.0,
+            closed_loop: Some(crate::control::metrics::LoopMetrics {
+                rise_time_s: 8.0,
+                overshoot: 9.0,
+                settling_time_s: 3.0,
+                residual_tip_vibration_m: 10.0,
+                peak_torque_nm: 11.0,
+                peak_voltage_v: 12.0,
+                saturated_fraction: 13.0,
+            }),
         };
         let o = SweepOutcome {
             metrics: m,
             wall_s: 7.0,
         };
         let values: Vec<Option<f64>> = columns::SWEEP_METRICS.iter().map(|c| o.value(c)).collect();
-        assert_eq!(values, (1..=7).map(|k| Some(k as f64)).collect::<Vec<_>>());
+        assert_eq!(values, (1..=13).map(|k| Some(k as f64)).collect::<Vec<_>>());
     }
 
     #[test]

@@ -12,6 +12,8 @@
 //! `k_r = kp`; state feedback is `u = -K x + k_r r` with `K` given. [`Controller`] holds that
 //! form; [`crate::integrate::closed_loop`] closes the loop.
 
+pub mod metrics;
+
 /// A controller `u = sat(-K x + k_r r + k_i z)` on the modal state `x = [q, q']`, with the
 /// integral `z = ∫ (r - theta)` of the hub-angle error (module docs).
 #[derive(Clone, Debug, PartialEq)]

@@ -213,6 +213,30 @@ pub mod metric {
     /// Smallest damping ratio of the closed-loop poles.
     pub const MIN_DAMPING_RATIO: Column =
         Column::real("min_damping_ratio", "1, empty where poles are not computed");
+    /// 10-90 % rise time of the hub angle of a closed loop ([`crate::control::metrics`]).
+    pub const RISE_TIME: Column = Column::real("rise_time_s", "s, empty if never or open loop");
+    /// Overshoot past the final reference, a fraction of the step.
+    pub const OVERSHOOT: Column = Column::real("overshoot", "1, empty for an open loop");
+    /// Peak tip deflection after the closed loop settles.
+    pub const RESIDUAL_TIP_VIBRATION: Column =
+        Column::real("residual_tip_vibration_m", "m, empty if it never settles");
+    /// Peak controller torque after saturation.
+    pub const PEAK_TORQUE: Column = Column::real("peak_torque_nm", "N m, empty for an open loop");
+    /// Peak applied motor voltage.
+    pub const PEAK_VOLTAGE: Column = Column::real("peak_voltage_v", "V, empty without a motor");
+    /// Fraction of the samples saturated.
+    pub const SATURATED_FRACTION: Column =
+        Column::real("saturated_fraction", "1, empty for an open loop");
+    /// The closed-loop metrics besides [`SETTLING_TIME`] (which a closed loop measures to its
+    /// final reference), in order.
+    pub const CLOSED_LOOP: [Column; 6] = [
+        RISE_TIME,
+        OVERSHOOT,
+        RESIDUAL_TIP_VIBRATION,
+        PEAK_TORQUE,
+        PEAK_VOLTAGE,
+        SATURATED_FRACTION,
+    ];
     /// The metrics, in order.
     pub const COLUMNS: [Column; 6] = [
         PEAK_TIP_DEFLECTION,
@@ -227,8 +251,10 @@ pub mod metric {
 /// The wall time of a run in `sweep.csv`.
 pub const WALL: Column = Column::real("wall_s", "s");
 
-/// The metric columns of `sweep.csv` ([`metric::COLUMNS`]) and the run's wall time ([`WALL`]).
-pub const SWEEP_METRICS: [Column; 7] = [
+/// The metric columns of `sweep.csv`: [`metric::COLUMNS`], the run's wall time ([`WALL`]),
+/// then [`metric::CLOSED_LOOP`] (after the wall time, so the columns of before keep their
+/// places; empty for an open-loop run).
+pub const SWEEP_METRICS: [Column; 13] = [
     metric::PEAK_TIP_DEFLECTION,
     metric::RMS_TIP_DEFLECTION,
     metric::SETTLING_TIME,
@@ -236,6 +262,12 @@ pub const SWEEP_METRICS: [Column; 7] = [
     metric::DOMINANT_FREQUENCY,
     metric::MIN_DAMPING_RATIO,
     WALL,
+    metric::RISE_TIME,
+    metric::OVERSHOOT,
+    metric::RESIDUAL_TIP_VIBRATION,
+    metric::PEAK_TORQUE,
+    metric::PEAK_VOLTAGE,
+    metric::SATURATED_FRACTION,
 ];
 
 /// The last column of `sweep.csv`: the error of a run that failed, empty otherwise.

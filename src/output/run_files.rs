@@ -99,6 +99,7 @@ pub fn run_metrics(scn: &Scenario, tip: &Table, poles: Option<&[Pole]>) -> Metri
                 .map(|p| p.damping_ratio())
                 .fold(f64::INFINITY, f64::min)
         }),
+        closed_loop: None,
     }
 }
 
@@ -107,8 +108,13 @@ impl RunResult {
     pub fn summary(&self) -> serde_json::Value {
         // each metric by its column; one that is not finite (a hub that never settles, no
         // poles) is null
+        let loop_columns = match self.metrics.closed_loop {
+            Some(_) => &metric::CLOSED_LOOP[..],
+            None => &[],
+        };
         let metrics: serde_json::Map<String, serde_json::Value> = metric::COLUMNS
             .iter()
+            .chain(loop_columns)
             .map(|c| (c.name.to_owned(), self.metrics.value(c).into()))
             .collect();
         serde_json::json!({

@@ -243,3 +243,46 @@ fn the_closed_loop_is_exported_where_lti_and_refused_naming_the_key_elsewhere() 
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["poles_computed"], false);
 }
+
+/// A gain map is one sweep: `--vary control.kp=...` fills the closed-loop metric columns of
+/// `sweep.csv`, each equal to that run's `summary.json` metric.
+#[test]
+fn a_sweep_of_gains_reports_the_closed_loop_metrics() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = closed_loop_scenario(dir.path(), CONTINUOUS);
+    let out = dir.path().join("map");
+    let (code, _, stderr) = run(&[
+        "sweep",
+        "-q",
+        path.to_str().unwrap(),
+        "--vary",
+        "control.kp=1.0,2.0",
+        "--set",
+        "simulation.duration=0.3",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (h, rows) = read_csv(&out.join("sweep.csv"));
+    let col = |name: &str| h.iter().position(|c| c == name).unwrap();
+    assert_eq!(rows.len(), 2);
+    for (k, row) in rows.iter().enumerate() {
+        let summary: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(format!("run-{:04}", k + 1)).join("summary.json"))
+                .unwrap(),
+        )
+        .unwrap();
+        for name in [
+            "rise_time_s",
+            "overshoot",
+            "peak_torque_nm",
+            "saturated_fraction",
+        ] {
+            let v: f64 = row[col(name)]
+                .parse()
+                .unwrap_or_else(|_| panic!("{name}: {row:?}"));
+            assert_eq!(summary["metrics"][name].as_f64(), Some(v), "{name}");
+        }
+        assert_eq!(row[col("peak_voltage_v")], "");
+    }
+}

@@ -572,3 +572,178 @@ fn closed_loop_frf_is_the_transfer_function_algebra() {
     println!("timoshenko-kv PD: frf reference -> tip vs the transfer-function loop: {worst:.2e}");
     assert!(worst < 1e-9, "{worst:e}");
 }
+
+/// Closed-loop metrics of a run (`summary.json`, sweep metrics) against the closed form of a
+/// second-order hub loop: a PD on an arm made rigid (`E`, `G` times `1e6`: the first flexible
+/// mode `omega_1 ~ 2e5` rad/s against the loop's `omega_n ~ 7` rad/s, so the flexible part
+/// changes the response by `~(omega_n / omega_1)^2 ~ 1e-9`) without damping elsewhere is
+/// `J theta'' + kd theta' + kp theta = kp r`, `omega_n = sqrt(kp / J)`, `zeta = kd / (2 sqrt(kp
+/// J))` with `J` the arm's inertia about the hub. Overshoot `exp(-zeta pi / sqrt(1 - zeta^2))`
+/// and the settling time (the last crossing of the 2 % band, bisection on the closed form)
+/// within the sampling errors of `control::metrics` (`dt^2 max|y''| / 8` and that over
+/// `|y'|`, `max|y''| <= omega_n^2 / sqrt(1 - zeta^2)`), plus `1e-6` for the flexible part.
+#[test]
+fn closed_loop_metrics_of_a_second_order_hub_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let probe = scenario_in(dir.path(), "timoshenko-kv-arm.toml", "", &[]);
+    let j = build::mode_set(&probe).unwrap().modal_mass;
+    let (kp, zeta): (f64, f64) = (2.0, 0.3);
+    let kd = 2.0 * zeta * (kp * j).sqrt();
+    let extra = format!(
+        "[control]\nlaw = \"pd\"\nkp = {kp:?}\nkd = {kd:?}\n\n[reference]\nkind = \"step\"\namplitude = 0.5\n"
+    );
+    let dt = 1e-3;
+    let scn = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        &extra,
+        &[
+            "beam.youngs_modulus=70.0e15",
+            "beam.shear_modulus=26.0e15",
+            "beam.kelvin_voigt=0.0",
+            "input.amplitude=0.0",
+            "simulation.duration=4.0",
+            "simulation.step=1e-3",
+            "output.every=1",
+        ],
+    );
+    let r = flexlink::run::run(&scn, &mut NoObserver).unwrap();
+    let m = r.metrics.closed_loop.expect("closed-loop metrics");
+    let wn = (kp / j).sqrt();
+    let wd = wn * (1.0 - zeta * zeta).sqrt();
+    let y =
+        |t: f64| 1.0 - (-zeta * wn * t).exp() * ((wd * t).cos() + zeta * wn / wd * (wd * t).sin());
+    let dy = |t: f64| wn * wn / wd * (-zeta * wn * t).exp() * (wd * t).sin();
+    let y2 = wn * wn / (1.0 - zeta * zeta).sqrt();
+    let os = (-zeta * std::f64::consts::PI / (1.0 - zeta * zeta).sqrt()).exp();
+    println!("overshoot {} vs closed form {os}", m.overshoot);
+    assert!((m.overshoot - os).abs() <= dt * dt * y2 / 8.0 + 1e-6);
+    let out = |t: f64| (y(t) - 1.0).abs() - 0.02;
+    let mut t = 4.0;
+    while out(t) < 0.0 {
+        t -= 1e-5;
+    }
+    let (mut a, mut b) = (t, t + 1e-5);
+    for _ in 0..100 {
+        let c = 0.5 * (a + b);
+        if out(c) > 0.0 {
+            a = c;
+        } else {
+            b = c;
+        }
+    }
+    let ts = 0.5 * (a + b);
+    println!("settling {} vs closed form {ts}", m.settling_time_s);
+    assert!((m.settling_time_s - ts).abs() <= dt * dt * y2 / (8.0 * dy(ts).abs()) + 1e-6);
+    assert_eq!(r.metrics.settling_time_s, m.settling_time_s);
+    // the peak torque is kp r at t = 0 (the derivative acts on the measurement)
+    assert!((m.peak_torque_nm - kp * 0.5).abs() <= 1e-12);
+    assert!(m.peak_voltage_v.is_nan());
+    assert_eq!(m.saturated_fraction, 0.0);
+    // summary.json carries them by name
+    let s = r.summary();
+    assert_eq!(s["metrics"]["overshoot"], m.overshoot);
+    assert!(s["metrics"]["peak_voltage_v"].is_null());
+    // a run too short to settle: null settling time
+    let short = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        &extra,
+        &["input.amplitude=0.0", "simulation.duration=0.2"],
+    );
+    let r = flexlink::run::run(&short, &mut NoObserver).unwrap();
+    assert!(r.summary()["metrics"]["settling_time_s"].is_null());
+}
+
+/// The amplitude of each mode of an undamped arm about the equilibrium of the constant torque
+/// `u` at the end of a run: with `A = [[0, I], [-W, 0]]`, `W = (diag omega^2 + c b b^T) / J`
+/// symmetric (the exported open-loop `A`), the modes are `W`'s orthonormal eigenvectors `v_k`,
+/// and mode `k`'s amplitude is `sqrt((v_k . (q - q_eq))^2 + (v_k . q' / omega_k)^2)`,
+/// `W q_eq = B_q u`. Returns `(omega_k, amplitude_k)` sorted by `omega`.
+fn modal_amplitudes(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    s: &flexlink::arm::Series,
+    u: f64,
+) -> Vec<(f64, f64)> {
+    let n = a.nrows() / 2;
+    let w = -a.view((n, 0), (n, n)).into_owned();
+    let w = 0.5 * (&w + w.transpose());
+    let bq = b.rows(n, n).into_owned();
+    let q_eq = w.clone().lu().solve(&(bq * u)).unwrap();
+    let q = DVector::from_row_slice(s.modal.q.last().unwrap());
+    let dq = DVector::from_row_slice(s.modal.dq.last().unwrap());
+    let eig = nalgebra::SymmetricEigen::new(w);
+    let mut out: Vec<(f64, f64)> = (0..n)
+        .map(|k| {
+            let v = eig.eigenvectors.column(k);
+            let om = eig.eigenvalues[k].sqrt();
+            let e = v.dot(&(&q - &q_eq));
+            let f = v.dot(&dq) / om;
+            (om, e.hypot(f))
+        })
+        .collect();
+    out.sort_by(|x, y| x.0.total_cmp(&y.0));
+    out
+}
+
+/// Input shaping (issue 12 acceptance) on an undamped arm (timoshenko-kv, no Kelvin-Voigt,
+/// a joint spring so the lowest mode is an oscillation at `omega ~ 13` rad/s), a torque step
+/// shaped for the lowest pole of the arm (`Arm::poles`): ZV leaves the shaped mode's residual
+/// vibration at least 1000x smaller than the unshaped step; ZVD designed at `omega / r`
+/// leaves `cos^2(pi r / 2)` of it (Singer and Seering 1990). The exact stepper sees a jump
+/// inside a step as a ramp over it, i.e. the impulse moved by up to `h/2`, which changes the
+/// residual by at most `omega h / 2` of the unshaped one: the tolerance (ZV's bound
+/// `6e-4 < 1e-3` at `h = 1e-4`).
+#[test]
+fn shaped_moves_cancel_the_shaped_mode() {
+    use flexlink::input::Shaper;
+    let dir = tempfile::tempdir().unwrap();
+    let scn = scenario_in(
+        dir.path(),
+        "timoshenko-kv-arm.toml",
+        "",
+        &[
+            "beam.kelvin_voigt=0.0",
+            "joint.stiffness=6.0",
+            "modes.count=2",
+            "input.kind=\"step\"",
+            "input.amplitude=0.1",
+            "simulation.duration=1.5",
+            "output.every=100",
+        ],
+    );
+    let mut sim = build::simulation(&scn).unwrap();
+    let (a, b) = plant(&scn);
+    let omega = sim
+        .arm
+        .poles()
+        .unwrap()
+        .iter()
+        .filter(|p| p.s.im > 0.0)
+        .map(|p| p.s.im)
+        .fold(f64::INFINITY, f64::min);
+    let h = scn.simulation.step;
+    let run = |sim: &build::Simulation| sim.run(&mut NoObserver).unwrap();
+    let unshaped = modal_amplitudes(&a, &b, &run(&sim), 0.1);
+    assert!((unshaped[0].0 - omega).abs() < 1e-9 * omega);
+    let base = sim.input.clone();
+    sim.input = Shaper::Zv.shape(&base, omega, 0.0);
+    let zv = modal_amplitudes(&a, &b, &run(&sim), 0.1);
+    let ratio = zv[0].1 / unshaped[0].1;
+    println!(
+        "ZV: residual of the shaped mode / unshaped = {ratio:.2e} (bound {:.2e})",
+        omega * h / 2.0
+    );
+    assert!(ratio <= omega * h / 2.0 && ratio < 1e-3, "{ratio:e}");
+    for r in [0.8, 0.9, 1.1, 1.2] {
+        sim.input = Shaper::Zvd.shape(&base, omega / r, 0.0);
+        let v = modal_amplitudes(&a, &b, &run(&sim), 0.1)[0].1 / unshaped[0].1;
+        let expect = (std::f64::consts::FRAC_PI_2 * r).cos().powi(2);
+        println!("ZVD at r = {r}: residual {v:.5} vs cos^2(pi r/2) = {expect:.5}");
+        assert!(
+            (v - expect).abs() <= omega * h / 2.0,
+            "{r}: {v} vs {expect}"
+        );
+    }
+}

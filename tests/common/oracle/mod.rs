@@ -298,6 +298,14 @@ fn as_steps(input: &Input) -> Result<Vec<(f64, f64)>, OracleError> {
         Input::Sine { .. } => return Err(OracleError::UnsupportedInput("sine")),
         Input::SpinUp { .. } => return Err(OracleError::UnsupportedInput("spin-up")),
         Input::Table { .. } => return Err(OracleError::UnsupportedInput("table")),
+        // a shaped input: each delayed, scaled copy of the base's steps
+        Input::Shaped { base, impulses } => {
+            let steps = as_steps(base)?;
+            impulses
+                .iter()
+                .flat_map(|(ti, ai)| steps.iter().map(move |(a, t)| (ai * a, t + ti)))
+                .collect()
+        }
     })
 }
 
