@@ -63,6 +63,13 @@ pub enum BuildError {
         /// Why, and what to change.
         reason: String,
     },
+    /// `control.shaper` without `shaper_frequency` on a system with no lightly damped
+    /// oscillatory pole to design it on.
+    #[error("control.shaper: {reason}")]
+    NoShaperMode {
+        /// Why, and what to change.
+        reason: String,
+    },
     /// A linearisation was asked of a model that is not linear time-invariant.
     #[error("{reason}")]
     NotLti {
@@ -253,6 +260,18 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
         input = volts_to_torque(&input, g);
         control = control.map(|c| c.with_motor(g, m.voltage_limit));
     }
+    let mut reference = scn.reference.clone();
+    if let Some(sh) = &scn.shaper {
+        let (omega, zeta) = match sh.frequency_hz {
+            Some(f) => (2.0 * std::f64::consts::PI * f, sh.damping),
+            None => shaper_mode(&arm, control.as_ref())?,
+        };
+        // the reference of a closed loop, else the open-loop input
+        match control {
+            Some(_) => reference = sh.kind.shape(&reference, omega, zeta),
+            None => input = sh.kind.shape(&input, omega, zeta),
+        }
+    }
     Ok(Simulation {
         modes: set,
         arm,
@@ -261,8 +280,49 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
         options,
         sensors,
         control,
-        reference: scn.reference.clone(),
+        reference,
     })
+}
+
+/// Largest damping ratio of a "lightly damped" pole a shaper is designed on: `1/sqrt(2)`,
+/// the damping below which a second-order mode has a resonant peak.
+pub const LIGHTLY_DAMPED: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// The design mode `(omega_n, zeta)` of `control.shaper` without `shaper_frequency`: the
+/// lowest (smallest `|s|`) pole with `Im s > 0` and damping ratio below [`LIGHTLY_DAMPED`] of
+/// the system the shaper drives: the closed loop of `controller` (continuous and unsaturated:
+/// sampling and saturation left out of the design) or, open loop, the arm ([`Arm::poles`]).
+///
+/// # Errors
+/// [`BuildError::NoShaperMode`] when there is no such pole, or no poles (a nonlinear arm).
+pub fn shaper_mode(arm: &Arm, controller: Option<&Controller>) -> Result<(f64, f64), BuildError> {
+    let poles = match controller {
+        Some(c) => {
+            let mut lti = c.clone();
+            lti.sample_steps = None;
+            lti.limit = None;
+            arm.closed_loop(&lti).ok().and_then(|l| l.poles())
+        }
+        None => arm.poles(),
+    };
+    let none = |why: &str| BuildError::NoShaperMode {
+        reason: format!(
+            "{why}; give control.shaper_frequency (and shaper_damping), or remove control.shaper"
+        ),
+    };
+    let poles = poles
+        .ok_or_else(|| none("the driven system has no linear poles to design the shaper on"))?;
+    poles
+        .iter()
+        .filter(|p| p.s.im > 0.0 && p.damping_ratio() < LIGHTLY_DAMPED)
+        .min_by(|a, b| a.s.norm().total_cmp(&b.s.norm()))
+        .map(|p| (p.s.norm(), p.damping_ratio()))
+        .ok_or_else(|| {
+            none(&format!(
+                "the driven system has no oscillatory pole with damping ratio below {LIGHTLY_DAMPED:.3} \
+                 (nothing to shape)"
+            ))
+        })
 }
 
 /// The controller of `[control]` on the mode basis `set` (MODEL.md section 6,

@@ -437,6 +437,18 @@ impl Motor {
     }
 }
 
+/// `control.shaper` and its design mode (SPEC.md "Closed loop, sensors, motor"): the input
+/// shaper of the reference, or of the open-loop `[input]` without a law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ShaperSpec {
+    /// `shaper`: zv, zvd, ei.
+    pub kind: crate::input::Shaper,
+    /// `shaper_frequency`, Hz (`None`: the lowest lightly damped pole of the driven system).
+    pub frequency_hz: Option<f64>,
+    /// `shaper_damping`, the damping ratio used with `shaper_frequency`.
+    pub damping: f64,
+}
+
 /// `[control]` (SPEC.md "Closed loop, sensors, motor"), present only with a law other than
 /// `none`.
 #[derive(Clone, Debug, PartialEq)]
@@ -480,6 +492,8 @@ pub struct Scenario {
     pub sensors: Sensors,
     /// `[control]` (`None`: open loop, or `law = "none"`).
     pub control: Option<Control>,
+    /// `control.shaper` (`None`: `"none"`).
+    pub shaper: Option<ShaperSpec>,
     /// `[reference]`: the hub-angle reference `r(t)`, rad ([`Input::None`] without it).
     pub reference: Input,
     /// `[motor]` (`None`: `[input]` and the controller give the hub torque directly).

@@ -185,7 +185,10 @@ pub fn render(s: &Scenario) -> String {
         s.output.every
     );
     if let Some(c) = &s.control {
-        render_control(&mut o, c, &s.reference);
+        render_control(&mut o, c, s.shaper.as_ref(), &s.reference);
+    } else if let Some(sh) = &s.shaper {
+        let _ = writeln!(o, "\n[control]\nlaw = \"none\"");
+        render_shaper(&mut o, sh);
     }
     if let Some(m) = &s.motor {
         let _ = writeln!(
@@ -216,7 +219,32 @@ pub fn render(s: &Scenario) -> String {
 }
 
 /// `[control]` and `[reference]` of a closed-loop scenario (absent from an open-loop one).
-fn render_control(o: &mut String, c: &crate::scenario::Control, r: &crate::input::Input) {
+/// The `control.shaper` keys.
+fn render_shaper(o: &mut String, sh: &crate::scenario::ShaperSpec) {
+    use crate::input::Shaper;
+    use std::fmt::Write as _;
+    let kind = match sh.kind {
+        Shaper::Zv => "zv",
+        Shaper::Zvd => "zvd",
+        Shaper::Ei => "ei",
+    };
+    let _ = writeln!(o, "shaper = \"{kind}\"");
+    if let Some(f) = sh.frequency_hz {
+        let _ = writeln!(
+            o,
+            "shaper_frequency = {}\nshaper_damping = {}",
+            num(f),
+            num(sh.damping)
+        );
+    }
+}
+
+fn render_control(
+    o: &mut String,
+    c: &crate::scenario::Control,
+    shaper: Option<&crate::scenario::ShaperSpec>,
+    r: &crate::input::Input,
+) {
     use crate::input::Input;
     use crate::scenario::ControlLaw;
     use std::fmt::Write as _;
@@ -259,6 +287,9 @@ fn render_control(o: &mut String, c: &crate::scenario::Control, r: &crate::input
     }
     if let Some(limit) = c.torque_limit {
         let _ = writeln!(o, "torque_limit = {}", num(limit));
+    }
+    if let Some(sh) = shaper {
+        render_shaper(o, sh);
     }
     let _ = writeln!(o, "\n[reference]");
     let _ = match r {

@@ -106,9 +106,9 @@ fn bad_control_values_exit_2_naming_the_key() {
             &["control.torque_limit", "positive"],
         ),
         (
-            "[control]\nlaw = \"pd\"\nshaper = \"zv\"\n",
+            "[control]\nlaw = \"pd\"\nshaper = \"zz\"\n",
             &[],
-            &["control.shaper", "not available yet"],
+            &["control.shaper", "zvd"],
         ),
         (
             "[control]\nlaw = \"pd\"\n",
@@ -284,5 +284,89 @@ fn a_sweep_of_gains_reports_the_closed_loop_metrics() {
             assert_eq!(summary["metrics"][name].as_f64(), Some(v), "{name}");
         }
         assert_eq!(row[col("peak_voltage_v")], "");
+    }
+}
+
+/// `control.shaper` through the binary: an open-loop input shaped (law none) and a closed
+/// loop's reference shaped, both re-run from their `scenario.toml`; a shaper on a system with
+/// no oscillatory pole, or with bad values, is exit 2 naming the key.
+#[test]
+fn shapers_run_and_bad_shapers_exit_2_naming_the_key() {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, extra) in [
+        ("open", "[control]\nlaw = \"none\"\nshaper = \"zvd\"\n"),
+        ("closed", &*format!("{CONTINUOUS}\n")),
+    ] {
+        let extra = if name == "closed" {
+            extra.replace("tip_gain = 3.0\n", "tip_gain = 3.0\nshaper = \"zv\"\n")
+        } else {
+            extra.to_owned()
+        };
+        let path = closed_loop_scenario(dir.path(), &extra);
+        let out = dir.path().join(name);
+        let (code, _, stderr) = run(&[
+            "simulate",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+            path.to_str().unwrap(),
+            "--set",
+            "simulation.duration=0.3",
+        ]);
+        assert_eq!(code, Some(0), "{name}: {stderr}");
+        let written = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
+        assert!(written.contains("shaper = "), "{written}");
+        let again = dir.path().join(format!("{name}-again"));
+        let (code, _, stderr) = run(&[
+            "simulate",
+            "-q",
+            "-o",
+            again.to_str().unwrap(),
+            out.join("scenario.toml").to_str().unwrap(),
+        ]);
+        assert_eq!(code, Some(0), "{stderr}");
+        assert_eq!(
+            std::fs::read_to_string(out.join("tip.csv")).unwrap(),
+            std::fs::read_to_string(again.join("tip.csv")).unwrap()
+        );
+    }
+    // an overdamped flexible mode and a free rigid one: nothing to shape
+    let path = closed_loop_scenario(dir.path(), "[control]\nlaw = \"none\"\nshaper = \"zv\"\n");
+    let (code, _, stderr) = run(&[
+        "simulate",
+        "-q",
+        "-o",
+        dir.path().join("none").to_str().unwrap(),
+        path.to_str().unwrap(),
+        "--set",
+        "modes.count=1",
+        "--set",
+        "beam.kelvin_voigt=7.15e8",
+        "--set",
+        "simulation.duration=0.1",
+    ]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("control.shaper") && stderr.contains("oscillatory"),
+        "{stderr}"
+    );
+    for (extra, key) in [
+        (
+            "shaper = \"zv\"\nshaper_frequency = -1.0\n",
+            "control.shaper_frequency",
+        ),
+        (
+            "shaper = \"zv\"\nshaper_frequency = 2.0\nshaper_damping = 1.0\n",
+            "control.shaper_damping",
+        ),
+        (
+            "shaper = \"zv\"\nshaper_damping = 0.1\n",
+            "control.shaper_damping",
+        ),
+    ] {
+        let path = closed_loop_scenario(dir.path(), &format!("[control]\nlaw = \"none\"\n{extra}"));
+        let (code, _, stderr) = run(&["check", path.to_str().unwrap()]);
+        assert_eq!(code, Some(2), "{extra}: {stderr}");
+        assert!(stderr.contains(key), "{extra}: {stderr}");
     }
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use super::{finite, non_negative, positive, Checked, Ctx};
 use crate::scenario::raw::RawControl;
-use crate::scenario::{Control, ControlLaw};
+use crate::scenario::{Control, ControlLaw, ShaperSpec};
 
 /// `[control]`: `law` one of `none | pd | pid | state-feedback`; the gains `kp, ki, kd` zero
 /// or positive (a negative one feeds the hub error back with the sign that destabilises; `ki`
@@ -15,8 +15,7 @@ use crate::scenario::{Control, ControlLaw};
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
 /// output over whole steps); `torque_limit` positive. A law on a model the closed loop does
 /// not cover yet (`linear_ode` says why: a fractional damper, nonlinear dynamics, a clamped
-/// hub) is refused on `control.law`. Input shaping (`shaper`) is not built
-/// yet: any value but `"none"` is refused.
+/// hub) is refused on `control.law`. The shaper keys are [`shaper`]'s.
 pub(super) fn control(
     ctx: &Ctx,
     raw: Option<RawControl>,
@@ -76,25 +75,6 @@ pub(super) fn control(
             }
             (r, _) => Ok(r),
         });
-    let shaper = match c.shaper.as_deref() {
-        None | Some("none") => Ok(()),
-        Some(s @ ("zv" | "zvd" | "ei")) => Err(ctx.err(
-            "control.shaper",
-            format!("input shaping (\"{s}\") is not available yet; use \"none\""),
-        )),
-        Some(s) => Err(ctx.err(
-            "control.shaper",
-            format!("must be one of none, zv, zvd, ei; got \"{s}\""),
-        )),
-    };
-    for (key, v) in [
-        ("control.shaper_frequency", c.shaper_frequency),
-        ("control.shaper_damping", c.shaper_damping),
-    ] {
-        if v.is_some() {
-            ctx.warn(key, "has no effect: input shaping is not available yet");
-        }
-    }
     let law = match law {
         "none" => Ok(None),
         "pd" | "pid" => {
@@ -138,12 +118,70 @@ pub(super) fn control(
         )),
     };
     let (law, sample_rate, torque_limit) = (law?, sample_rate?, torque_limit?);
-    shaper?;
     reference_gain?;
     Ok(law.map(|law| Control {
         law,
         sample_rate,
         torque_limit,
+    }))
+}
+
+/// `control.shaper`: `none | zv | zvd | ei`; `shaper_frequency` positive (Hz), `shaper_damping`
+/// in `[0, 1)` and only with a `shaper_frequency` (without one the design mode is a pole of the
+/// system, its damping included; checked when the system is built).
+pub(super) fn shaper(ctx: &Ctx, raw: Option<&RawControl>) -> Checked<Option<ShaperSpec>> {
+    use crate::input::Shaper;
+    let Some(c) = raw else {
+        return Ok(None);
+    };
+    let kind = match c.shaper.as_deref() {
+        None | Some("none") => None,
+        Some("zv") => Some(Shaper::Zv),
+        Some("zvd") => Some(Shaper::Zvd),
+        Some("ei") => Some(Shaper::Ei),
+        Some(s) => {
+            return Err(ctx.err(
+                "control.shaper",
+                format!("must be one of none, zv, zvd, ei; got \"{s}\""),
+            ))
+        }
+    };
+    let frequency_hz = positive(ctx, "control.shaper_frequency", c.shaper_frequency)?;
+    let damping = match c.shaper_damping {
+        None => 0.0,
+        Some(z) => {
+            let z = finite(ctx, "control.shaper_damping", z)?;
+            if !(0.0..1.0).contains(&z) {
+                return Err(ctx.err(
+                    "control.shaper_damping",
+                    format!("a damping ratio in [0, 1) (an oscillatory mode); got {z}"),
+                ));
+            }
+            if frequency_hz.is_none() {
+                return Err(ctx.err(
+                    "control.shaper_damping",
+                    "needs control.shaper_frequency (without one the shaper takes the pole's own \
+                     frequency and damping)",
+                ));
+            }
+            z
+        }
+    };
+    let Some(kind) = kind else {
+        for (key, v) in [
+            ("control.shaper_frequency", c.shaper_frequency),
+            ("control.shaper_damping", c.shaper_damping),
+        ] {
+            if v.is_some() {
+                ctx.warn(key, "has no effect without control.shaper");
+            }
+        }
+        return Ok(None);
+    };
+    Ok(Some(ShaperSpec {
+        kind,
+        frequency_hz,
+        damping,
     }))
 }
 

@@ -318,6 +318,7 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         }),
         _ => None,
     };
+    let shaper = control::shaper(ctx, raw.control.as_ref());
     let control = control::control(
         ctx,
         raw.control,
@@ -348,6 +349,7 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         output: output?,
         sensors: sensors?,
         control: control?,
+        shaper: shaper?,
         reference: reference?,
         motor: motor?,
     })
