@@ -63,10 +63,13 @@ pub enum BuildError {
         /// Why, and what to change.
         reason: String,
     },
-    /// `control.shaper` without `shaper_frequency` on a system with no lightly damped
-    /// oscillatory pole to design it on.
-    #[error("control.shaper: {reason}")]
-    NoShaperMode {
+    /// A `[control]` value that does not suit the system it is applied to (found when the
+    /// system is built: it needs the poles): a shaper with no oscillatory pole to design on, a
+    /// sample rate too slow for the loop. The user's input (exit 2).
+    #[error("{key}: {reason}")]
+    Design {
+        /// The key.
+        key: &'static str,
         /// Why, and what to change.
         reason: String,
     },
@@ -260,6 +263,9 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
         input = volts_to_torque(&input, g);
         control = control.map(|c| c.with_motor(g, m.voltage_limit));
     }
+    if let (Some(ctl), Some(rate)) = (&control, scn.control.as_ref().and_then(|c| c.sample_rate)) {
+        check_sample_rate(&arm, ctl, rate)?;
+    }
     let mut reference = scn.reference.clone();
     if let Some(sh) = &scn.shaper {
         let (omega, zeta) = match sh.frequency_hz {
@@ -284,6 +290,40 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
     })
 }
 
+/// The rule for `control.sample_rate` (Nyquist-Shannon): a sampled controller must sample at
+/// least twice the natural frequency `|s| / (2 pi)` of the slowest non-zero pole of the
+/// continuous, unsaturated loop it discretises, or it cannot even observe the dynamics it is
+/// meant to control (the zero-order hold alone adds a lag of half a period, 90 degrees at
+/// that frequency). A loop whose poles are not computed (not an ODE) is not checked here.
+///
+/// # Errors
+/// [`BuildError::Design`] on `control.sample_rate`.
+pub fn check_sample_rate(arm: &Arm, controller: &Controller, rate: f64) -> Result<(), BuildError> {
+    let mut lti = controller.clone();
+    lti.sample_steps = None;
+    lti.limit = None;
+    let Some(poles) = arm.closed_loop(&lti).ok().and_then(|l| l.poles()) else {
+        return Ok(());
+    };
+    let slowest = poles
+        .iter()
+        .map(|p| p.s.norm())
+        .filter(|w| *w > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let f = slowest / (2.0 * std::f64::consts::PI);
+    if slowest.is_finite() && rate < 2.0 * f {
+        return Err(BuildError::Design {
+            key: "control.sample_rate",
+            reason: format!(
+                "{rate} Hz is slower than twice the slowest pole of the continuous loop \
+                 ({f:.6} Hz, |s| = {slowest:.6} rad/s): sample at {:.6} Hz or more",
+                2.0 * f
+            ),
+        });
+    }
+    Ok(())
+}
+
 /// Largest damping ratio of a "lightly damped" pole a shaper is designed on: `1/sqrt(2)`,
 /// the damping below which a second-order mode has a resonant peak.
 pub const LIGHTLY_DAMPED: f64 = std::f64::consts::FRAC_1_SQRT_2;
@@ -294,7 +334,7 @@ pub const LIGHTLY_DAMPED: f64 = std::f64::consts::FRAC_1_SQRT_2;
 /// sampling and saturation left out of the design) or, open loop, the arm ([`Arm::poles`]).
 ///
 /// # Errors
-/// [`BuildError::NoShaperMode`] when there is no such pole, or no poles (a nonlinear arm).
+/// [`BuildError::Design`] on `control.shaper` when there is no such pole, or no poles (a nonlinear arm).
 pub fn shaper_mode(arm: &Arm, controller: Option<&Controller>) -> Result<(f64, f64), BuildError> {
     let poles = match controller {
         Some(c) => {
@@ -305,7 +345,8 @@ pub fn shaper_mode(arm: &Arm, controller: Option<&Controller>) -> Result<(f64, f
         }
         None => arm.poles(),
     };
-    let none = |why: &str| BuildError::NoShaperMode {
+    let none = |why: &str| BuildError::Design {
+        key: "control.shaper",
         reason: format!(
             "{why}; give control.shaper_frequency (and shaper_damping), or remove control.shaper"
         ),

@@ -101,7 +101,7 @@ impl CommandError {
                 | CommandError::SweepArg(_)
                 | CommandError::Scenario(_)
                 | CommandError::NoValidCombination(_)
-                | CommandError::Run(RunError::Build(BuildError::NoShaperMode { .. }))
+                | CommandError::Run(RunError::Build(BuildError::Design { .. }))
         )
     }
 }

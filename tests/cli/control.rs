@@ -370,3 +370,36 @@ fn shapers_run_and_bad_shapers_exit_2_naming_the_key() {
         assert!(stderr.contains(key), "{extra}: {stderr}");
     }
 }
+
+/// The sample-rate rule: at least twice the slowest pole of the continuous loop (here
+/// `|s| / 2 pi = 1.1494` Hz, `modes --poles`): 2 Hz is exit 2 naming `control.sample_rate` and the rate
+/// needed; 2.5 Hz runs.
+#[test]
+fn a_sample_rate_below_twice_the_slowest_pole_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = closed_loop_scenario(dir.path(), CONTINUOUS);
+    let p = path.to_str().unwrap();
+    let out = dir.path().join("slow");
+    let o = out.to_str().unwrap();
+    let args = |rate: &'static str| {
+        vec![
+            "simulate",
+            "-q",
+            "-o",
+            o,
+            p,
+            "--set",
+            rate,
+            "--set",
+            "simulation.duration=0.1",
+        ]
+    };
+    let (code, _, stderr) = run(&args("control.sample_rate=2.0"));
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("control.sample_rate") && stderr.contains("2.29886"),
+        "{stderr}"
+    );
+    let (code, _, stderr) = run(&args("control.sample_rate=2.5"));
+    assert_eq!(code, Some(0), "{stderr}");
+}
