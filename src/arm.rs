@@ -220,7 +220,7 @@ impl Series {
         final_reference: f64,
     ) -> Option<LoopMetrics> {
         let trace = self.control.as_ref()?;
-        let motor = (controller.command_unit != 1.0).then_some(controller.command_unit);
+        let motor = controller.motor.then_some(controller.command_unit);
         let mut acc = LoopAccumulator::new(final_reference, controller.limit, motor);
         for k in 0..trace.applied.len() {
             acc.push(LoopSample {

@@ -411,6 +411,7 @@ pub fn controller(c: &Control, set: &ModeSet, sensors: &Sensors, step: f64) -> C
             sample_steps,
             limit: c.torque_limit,
             command_unit: 1.0,
+            motor: false,
         },
     }
 }

@@ -34,6 +34,8 @@ pub struct Controller {
     /// The unit of the reported command per N m of hub torque: 1, or `1 / (eta K_g k_t /
     /// R_m)` V per N m with a motor, whose voltage the controller commands ([`Self::with_motor`]).
     pub command_unit: f64,
+    /// Whether the command is a motor voltage ([`Self::with_motor`]).
+    pub motor: bool,
 }
 
 impl Controller {
@@ -64,6 +66,7 @@ impl Controller {
             sample_steps,
             limit,
             command_unit: 1.0,
+            motor: false,
         }
     }
 
@@ -82,6 +85,7 @@ impl Controller {
             (a, b) => a.or(b),
         };
         self.command_unit = 1.0 / g;
+        self.motor = true;
         self
     }
 

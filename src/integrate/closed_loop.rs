@@ -71,8 +71,14 @@ impl Propagator {
         }
     }
 
-    fn step(&self, y: &DVector<f64>, u0: &DVector<f64>, du: &DVector<f64>) -> DVector<f64> {
-        &self.phi * y + &self.g0 * u0 + &self.g1 * du
+    /// `out = Phi y + G0 u0 + G1 du`, in place (no allocation per step: O(n^2) for `n`
+    /// states).
+    fn step_into(&self, y: &DVector<f64>, u0: &[f64], du: &[f64], out: &mut DVector<f64>) {
+        out.gemv(1.0, &self.phi, y, 0.0);
+        for j in 0..u0.len() {
+            out.axpy(u0[j], &self.g0.column(j), 1.0);
+            out.axpy(du[j], &self.g1.column(j), 1.0);
+        }
     }
 
     fn balance(&self, x: &[f64]) -> DVector<f64> {
@@ -221,18 +227,20 @@ fn run(
             } else {
                 (reference.value(t), disturbance.value(t))
             };
-            DVector::from_vec(vec![ctl.reference_gain * r + d, r])
+            [ctl.reference_gain * r + d, r]
         };
         let u_of = |x: &[f64], t: f64| ctl.command(&x[..dim], reference.value(t), x[dim]);
         let mut y = prop.balance(&x0);
         let u = u_of(&x0, 0.0);
         record(&mut rec, 0.0, &x0, u, u);
         let mut u0 = inputs(0.0, false);
+        let mut next = y.clone();
         for n in 0..steps {
             let n1 = n + 1;
             let t1 = n1 as f64 * h;
             let u1 = inputs(t1, true);
-            y = prop.step(&y, &u0, &(&u1 - &u0));
+            prop.step_into(&y, &u0, &[u1[0] - u0[0], u1[1] - u0[1]], &mut next);
+            std::mem::swap(&mut y, &mut next);
             u0 = inputs(t1, false);
             let wanted = rec.wants(n1);
             if (wanted || n1.is_multiple_of(OBSERVE_EVERY)) && !y.iter().all(|v| v.is_finite()) {
@@ -254,6 +262,7 @@ fn run(
         let every = ctl.sample_steps.unwrap_or(1);
         let period = every as f64 * h;
         let mut y = prop.balance(&x0[..dim]);
+        let mut next = y.clone();
         let mut z = 0.0;
         let (mut command, mut applied) = (0.0, 0.0);
         let mut d0 = disturbance.value(0.0);
@@ -280,9 +289,8 @@ fn run(
             }
             let t1 = t + h;
             let d1 = disturbance.left_value(t1);
-            let u0 = DVector::from_element(1, applied + d0);
-            let du = DVector::from_element(1, d1 - d0);
-            y = prop.step(&y, &u0, &du);
+            prop.step_into(&y, &[applied + d0], &[d1 - d0], &mut next);
+            std::mem::swap(&mut y, &mut next);
             d0 = disturbance.value(t1);
             let n1 = n + 1;
             if n1.is_multiple_of(OBSERVE_EVERY) {

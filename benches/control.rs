@@ -1,0 +1,55 @@
+//! A closed-loop run against the open-loop run of the same model and step (issue 12: at most
+//! 1.3x): the timoshenko-kv arm of `scenarios/timoshenko-kv-arm.toml` (rigid + 4 flexible
+//! modes, exact stepper, `h = 1e-4`, 2 s = 2e4 steps), open loop under its bang-bang torque;
+//! a continuous PD (the loop folded into the exact propagator); the PD sampled at 1 kHz with a
+//! torque limit (the open-loop propagator and the controller every 10 steps). Every case is
+//! O(N n^2) for N steps of n states (one matrix-vector product per step).
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use flexlink::build;
+use flexlink::integrate::NoObserver;
+use flexlink::scenario::{load, Source};
+use std::time::Duration;
+
+const PD: &str = "\n[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+fn simulation(extra: &str, sets: &[&str]) -> build::Simulation {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/timoshenko-kv-arm.toml");
+    let text = std::fs::read_to_string(&path).expect("the scenario") + extra;
+    let dir = std::env::temp_dir().join(format!("flexlink-bench-control-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("a temporary folder");
+    let file = dir.join("arm.toml");
+    std::fs::write(&file, text).expect("the scenario copy");
+    let sets: Vec<String> = sets.iter().map(|s| (*s).to_owned()).collect();
+    let scn = load(&Source::read(&file).expect("readable"), &sets).expect("valid");
+    let _ = std::fs::remove_dir_all(&dir);
+    build::simulation(&scn).expect("built")
+}
+
+fn bench(c: &mut Criterion) {
+    let cases = [
+        ("open loop", simulation("", &[])),
+        ("continuous PD", simulation(PD, &[])),
+        (
+            "PD sampled at 1 kHz, limited",
+            simulation(
+                PD,
+                &["control.sample_rate=1000.0", "control.torque_limit=0.3"],
+            ),
+        ),
+    ];
+    let mut g = c.benchmark_group("control");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for (name, sim) in &cases {
+        g.bench_function(*name, |b| {
+            b.iter(|| sim.run(&mut NoObserver).expect("runs"))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
