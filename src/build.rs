@@ -21,7 +21,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-use crate::arm::{Arm, Sensors};
+use crate::arm::{Arm, ClosedLoop, Sensors};
 use crate::beam::RootBoundary;
 use crate::control::Controller;
 use crate::input::Input;
@@ -53,6 +53,25 @@ pub enum BuildError {
         method: MethodChoice,
         /// The scenario's model.
         model: ModelKind,
+    },
+    /// The closed loop of a scenario is not a linear time-invariant system (a sampled or
+    /// saturating controller, a fractional damper with a derivative gain).
+    #[error("{key}: {reason}")]
+    NotRepresentable {
+        /// The key that makes it so.
+        key: &'static str,
+        /// Why, and what to change.
+        reason: String,
+    },
+    /// A `[control]` value that does not suit the system it is applied to (found when the
+    /// system is built: it needs the poles): a shaper with no oscillatory pole to design on, a
+    /// sample rate too slow for the loop. The user's input (exit 2).
+    #[error("{key}: {reason}")]
+    Design {
+        /// The key.
+        key: &'static str,
+        /// Why, and what to change.
+        reason: String,
     },
     /// A linearisation was asked of a model that is not linear time-invariant.
     #[error("{reason}")]
@@ -149,6 +168,71 @@ impl Simulation {
             .collect();
         Ok(series)
     }
+
+    /// The closed-loop poles of a run with a controller: those of the continuous,
+    /// unsaturated loop ([`Arm::closed_loop`]); `None` for a sampled or saturating controller
+    /// (not LTI: no poles rather than the open loop's) or an arm that is not an ODE. Open
+    /// loop (no controller): `None` too; the arm's own poles are [`Arm::poles`].
+    pub fn closed_loop_poles(&self) -> Option<Vec<crate::model::Pole>> {
+        let ctl = self.control.as_ref()?;
+        self.arm.closed_loop(ctl).ok()?.poles()
+    }
+}
+
+/// The closed loop of a scenario as an LTI system from the hub-angle reference (MODEL.md
+/// section 6; `None` without `[control]`): the linear arm of [`linear_arm`] (the linearisation
+/// about rest of a nonlinear pinned arm) and the continuous controller of [`controller`]
+/// (in volts through [`Controller::with_motor`]), closed by [`Arm::closed_loop`].
+///
+/// # Errors
+/// [`BuildError::NotRepresentable`] naming the key of a loop that is not LTI:
+/// `control.sample_rate`, `control.torque_limit`, `motor.voltage_limit`, and `control.law`
+/// on an arm that is not an ODE (a fractional damper, which validation refuses with a
+/// controller already); else as [`linear_arm`].
+pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, BuildError> {
+    let Some(c) = &scn.control else {
+        return Ok(None);
+    };
+    let refuse = |key: &'static str, why: &str| {
+        Err(BuildError::NotRepresentable {
+            key,
+            reason: format!(
+                "{why}, so the closed loop has no poles, frequency response or state space \
+                 (remove {key} for those of the continuous, unsaturated loop)"
+            ),
+        })
+    };
+    if let Some(rate) = c.sample_rate {
+        return refuse(
+            "control.sample_rate",
+            &format!("a controller sampled at {rate} Hz (zero-order hold) is not a continuous LTI system"),
+        );
+    }
+    if let Some(limit) = c.torque_limit {
+        return refuse(
+            "control.torque_limit",
+            &format!("a torque limited to {limit} N m saturates, which is not linear"),
+        );
+    }
+    if let Some(v) = scn.motor.and_then(|m| m.voltage_limit) {
+        return refuse(
+            "motor.voltage_limit",
+            &format!("a voltage limited to {v} V saturates, which is not linear"),
+        );
+    }
+    let arm = linear_arm(scn, set)?;
+    let sensors = sensors(scn, set);
+    let mut ctl = controller(c, set, &sensors, scn.simulation.step);
+    if let Some(m) = &scn.motor {
+        ctl = ctl.with_motor(m.torque_per_volt(), None);
+    }
+    match arm.closed_loop(&ctl) {
+        Ok(l) => Ok(Some(l)),
+        Err(why) => refuse(
+            "control.law",
+            &format!("joint.order = {}: {why}", scn.joint.order),
+        ),
+    }
 }
 
 /// The mode basis of a scenario: the free-joint modes (`c = 0`) of its link, `modes.count`
@@ -179,6 +263,21 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
         input = volts_to_torque(&input, g);
         control = control.map(|c| c.with_motor(g, m.voltage_limit));
     }
+    if let (Some(ctl), Some(rate)) = (&control, scn.control.as_ref().and_then(|c| c.sample_rate)) {
+        check_sample_rate(&arm, ctl, rate)?;
+    }
+    let mut reference = scn.reference.clone();
+    if let Some(sh) = &scn.shaper {
+        let (omega, zeta) = match sh.frequency_hz {
+            Some(f) => (2.0 * std::f64::consts::PI * f, sh.damping),
+            None => shaper_mode(&arm, control.as_ref())?,
+        };
+        // the reference of a closed loop, else the open-loop input
+        match control {
+            Some(_) => reference = sh.kind.shape(&reference, omega, zeta),
+            None => input = sh.kind.shape(&input, omega, zeta),
+        }
+    }
     Ok(Simulation {
         modes: set,
         arm,
@@ -187,8 +286,84 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
         options,
         sensors,
         control,
-        reference: scn.reference.clone(),
+        reference,
     })
+}
+
+/// The rule for `control.sample_rate` (Nyquist-Shannon): a sampled controller must sample at
+/// least twice the natural frequency `|s| / (2 pi)` of the slowest non-zero pole of the
+/// continuous, unsaturated loop it discretises, or it cannot even observe the dynamics it is
+/// meant to control (the zero-order hold alone adds a lag of half a period, 90 degrees at
+/// that frequency). A loop whose poles are not computed (not an ODE) is not checked here.
+///
+/// # Errors
+/// [`BuildError::Design`] on `control.sample_rate`.
+pub fn check_sample_rate(arm: &Arm, controller: &Controller, rate: f64) -> Result<(), BuildError> {
+    let mut lti = controller.clone();
+    lti.sample_steps = None;
+    lti.limit = None;
+    let Some(poles) = arm.closed_loop(&lti).ok().and_then(|l| l.poles()) else {
+        return Ok(());
+    };
+    let slowest = poles
+        .iter()
+        .map(|p| p.s.norm())
+        .filter(|w| *w > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    let f = slowest / (2.0 * std::f64::consts::PI);
+    if slowest.is_finite() && rate < 2.0 * f {
+        return Err(BuildError::Design {
+            key: "control.sample_rate",
+            reason: format!(
+                "{rate} Hz is slower than twice the slowest pole of the continuous loop \
+                 ({f:.6} Hz, |s| = {slowest:.6} rad/s): sample at {:.6} Hz or more",
+                2.0 * f
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Largest damping ratio of a "lightly damped" pole a shaper is designed on: `1/sqrt(2)`,
+/// the damping below which a second-order mode has a resonant peak.
+pub const LIGHTLY_DAMPED: f64 = std::f64::consts::FRAC_1_SQRT_2;
+
+/// The design mode `(omega_n, zeta)` of `control.shaper` without `shaper_frequency`: the
+/// lowest (smallest `|s|`) pole with `Im s > 0` and damping ratio below [`LIGHTLY_DAMPED`] of
+/// the system the shaper drives: the closed loop of `controller` (continuous and unsaturated:
+/// sampling and saturation left out of the design) or, open loop, the arm ([`Arm::poles`]).
+///
+/// # Errors
+/// [`BuildError::Design`] on `control.shaper` when there is no such pole, or no poles (a nonlinear arm).
+pub fn shaper_mode(arm: &Arm, controller: Option<&Controller>) -> Result<(f64, f64), BuildError> {
+    let poles = match controller {
+        Some(c) => {
+            let mut lti = c.clone();
+            lti.sample_steps = None;
+            lti.limit = None;
+            arm.closed_loop(&lti).ok().and_then(|l| l.poles())
+        }
+        None => arm.poles(),
+    };
+    let none = |why: &str| BuildError::Design {
+        key: "control.shaper",
+        reason: format!(
+            "{why}; give control.shaper_frequency (and shaper_damping), or remove control.shaper"
+        ),
+    };
+    let poles = poles
+        .ok_or_else(|| none("the driven system has no linear poles to design the shaper on"))?;
+    poles
+        .iter()
+        .filter(|p| p.s.im > 0.0 && p.damping_ratio() < LIGHTLY_DAMPED)
+        .min_by(|a, b| a.s.norm().total_cmp(&b.s.norm()))
+        .map(|p| (p.s.norm(), p.damping_ratio()))
+        .ok_or_else(|| {
+            none(&format!(
+                "the driven system has no oscillatory pole with damping ratio below {LIGHTLY_DAMPED:.3} \
+                 (nothing to shape)"
+            ))
+        })
 }
 
 /// The controller of `[control]` on the mode basis `set` (MODEL.md section 6,
@@ -236,6 +411,7 @@ pub fn controller(c: &Control, set: &ModeSet, sensors: &Sensors, step: f64) -> C
             sample_steps,
             limit: c.torque_limit,
             command_unit: 1.0,
+            motor: false,
         },
     }
 }
@@ -252,6 +428,7 @@ pub fn volts_to_torque(input: &Input, g: f64) -> Input {
         | Input::BangBang { amplitude, .. }
         | Input::Sine { amplitude, .. } => *amplitude *= g,
         Input::Table { values, .. } => values.iter_mut().for_each(|v| *v *= g),
+        Input::Shaped { base, .. } => **base = volts_to_torque(base, g),
     }
     out
 }

@@ -213,6 +213,10 @@ pub enum Command {
         /// Output file (json; `-`: stdout) or directory (csv).
         #[arg(short = 'o', long = "output", value_name = "PATH")]
         output: Option<PathBuf>,
+        /// Export the closed loop of `[control]` (continuous, unsaturated), from the hub-angle
+        /// reference, instead of the open-loop arm.
+        #[arg(long)]
+        closed_loop: bool,
     },
     /// Fit free scenario keys to measured data (a time-domain log or a frequency response) and
     /// write fit.json, fitted.toml and fit.csv.

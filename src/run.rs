@@ -334,10 +334,21 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     sanity::finite_table(&tip, "tip.csv")?;
     sanity::finite_table(&modal, "modal.csv")?;
     let steps = series.steps();
+    let loop_metrics = sim
+        .control
+        .as_ref()
+        .and_then(|c| series.loop_metrics(c, sim.reference.value(scn.simulation.duration)));
     // the series is copied into the tables: free it before the metrics' spectrum is allocated
     drop(series);
-    let poles = poles_within(&sim.arm, POLE_BUDGET);
-    let metrics = run_metrics(scn, &tip, poles.as_deref());
+    // a closed loop's poles are its own (none where it is sampled or saturates), never the arm's
+    let poles = match sim.control {
+        Some(_) => sim.closed_loop_poles(),
+        None => poles_within(&sim.arm, POLE_BUDGET),
+    };
+    let mut metrics = run_metrics(scn, &tip, poles.as_deref());
+    if let Some(l) = loop_metrics {
+        metrics = metrics.with_loop(l);
+    }
     let finite_metrics = [
         ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),
         ("rms_tip_deflection_m", metrics.rms_tip_deflection_m),

@@ -205,6 +205,8 @@ fn pieces(input: &Input) -> Result<Vec<Piece>, ExactError> {
             out
         }
         Input::SpinUp { .. } => return Err(ExactError::Input("spin-up")),
+        // (validation refuses `exact` with a [control] table, where shapers live)
+        Input::Shaped { .. } => return Err(ExactError::Input("shaped")),
     })
 }
 

@@ -71,8 +71,14 @@ impl Propagator {
         }
     }
 
-    fn step(&self, y: &DVector<f64>, u0: &DVector<f64>, du: &DVector<f64>) -> DVector<f64> {
-        &self.phi * y + &self.g0 * u0 + &self.g1 * du
+    /// `out = Phi y + G0 u0 + G1 du`, in place (no allocation per step: O(n^2) for `n`
+    /// states).
+    fn step_into(&self, y: &DVector<f64>, u0: &[f64], du: &[f64], out: &mut DVector<f64>) {
+        out.gemv(1.0, &self.phi, y, 0.0);
+        for j in 0..u0.len() {
+            out.axpy(u0[j], &self.g0.column(j), 1.0);
+            out.axpy(du[j], &self.g1.column(j), 1.0);
+        }
     }
 
     fn balance(&self, x: &[f64]) -> DVector<f64> {
@@ -97,6 +103,42 @@ pub struct Plant<'a> {
     pub joint: FractionalJoint,
     /// The balancing scale of `q` (`omega_i`, 1 for the rigid mode).
     pub sigma: &'a [f64],
+}
+
+/// The closed loop of `plant` and a continuous, unsaturated `ctl` as one LTI system
+/// (module docs): `X' = A_cl X + B_cl [k_r r + tau_d, r]` with
+/// ```text
+/// A_cl = [[A - B K, k_i B], [-c_theta, 0]],   B_cl = [[B, 0], [0, 1]]
+/// ```
+/// on `X = [x, z]`, or without the integrator state `z` (`integrator = false`, for a loop with
+/// `k_i = 0`: `z` then feeds nothing back and would only add an uncontrollable pole at 0):
+/// `A_cl = A - B K`, `B_cl = [B, 0]`.
+pub fn loop_matrices(
+    plant: Plant<'_>,
+    ctl: &Controller,
+    integrator: bool,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let dim = plant.a.nrows();
+    let nm = dim / 2;
+    let size = dim + usize::from(integrator);
+    let mut a = DMatrix::<f64>::zeros(size, size);
+    let mut b = DMatrix::<f64>::zeros(size, 2);
+    for i in 0..dim {
+        for j in 0..dim {
+            a[(i, j)] = plant.a[(i, j)] - plant.b[i] * ctl.state_gain[j];
+        }
+        b[(i, 0)] = plant.b[i];
+    }
+    if integrator {
+        for i in 0..dim {
+            a[(i, dim)] = ctl.integral_gain * plant.b[i];
+        }
+        for j in 0..nm {
+            a[(dim, j)] = -ctl.hub[j];
+        }
+        b[(dim, 1)] = 1.0;
+    }
+    (a, b)
 }
 
 /// Simulate the closed loop of `plant` and `controller` (module docs) from `initial`, the
@@ -177,20 +219,7 @@ fn run(
         method: "exact (closed loop)",
     };
     if ctl.is_lti() {
-        // X' = [[A - B K, k_i B], [-c_theta, 0]] X + [[B, 0], [0, 1]] [k_r r + tau_d, r]
-        let mut a = DMatrix::<f64>::zeros(dim + 1, dim + 1);
-        let mut b = DMatrix::<f64>::zeros(dim + 1, 2);
-        for i in 0..dim {
-            for j in 0..dim {
-                a[(i, j)] = plant.a[(i, j)] - plant.b[i] * ctl.state_gain[j];
-            }
-            a[(i, dim)] = ctl.integral_gain * plant.b[i];
-            b[(i, 0)] = plant.b[i];
-        }
-        for j in 0..nm {
-            a[(dim, j)] = -ctl.hub[j];
-        }
-        b[(dim, 1)] = 1.0;
+        let (a, b) = loop_matrices(plant, ctl, true);
         let prop = Propagator::new(&a, &b, &scale, h);
         let inputs = |t: f64, left: bool| {
             let (r, d) = if left {
@@ -198,18 +227,20 @@ fn run(
             } else {
                 (reference.value(t), disturbance.value(t))
             };
-            DVector::from_vec(vec![ctl.reference_gain * r + d, r])
+            [ctl.reference_gain * r + d, r]
         };
         let u_of = |x: &[f64], t: f64| ctl.command(&x[..dim], reference.value(t), x[dim]);
         let mut y = prop.balance(&x0);
         let u = u_of(&x0, 0.0);
         record(&mut rec, 0.0, &x0, u, u);
         let mut u0 = inputs(0.0, false);
+        let mut next = y.clone();
         for n in 0..steps {
             let n1 = n + 1;
             let t1 = n1 as f64 * h;
             let u1 = inputs(t1, true);
-            y = prop.step(&y, &u0, &(&u1 - &u0));
+            prop.step_into(&y, &u0, &[u1[0] - u0[0], u1[1] - u0[1]], &mut next);
+            std::mem::swap(&mut y, &mut next);
             u0 = inputs(t1, false);
             let wanted = rec.wants(n1);
             if (wanted || n1.is_multiple_of(OBSERVE_EVERY)) && !y.iter().all(|v| v.is_finite()) {
@@ -231,6 +262,7 @@ fn run(
         let every = ctl.sample_steps.unwrap_or(1);
         let period = every as f64 * h;
         let mut y = prop.balance(&x0[..dim]);
+        let mut next = y.clone();
         let mut z = 0.0;
         let (mut command, mut applied) = (0.0, 0.0);
         let mut d0 = disturbance.value(0.0);
@@ -257,9 +289,8 @@ fn run(
             }
             let t1 = t + h;
             let d1 = disturbance.left_value(t1);
-            let u0 = DVector::from_element(1, applied + d0);
-            let du = DVector::from_element(1, d1 - d0);
-            y = prop.step(&y, &u0, &du);
+            prop.step_into(&y, &[applied + d0], &[d1 - d0], &mut next);
+            std::mem::swap(&mut y, &mut next);
             d0 = disturbance.value(t1);
             let n1 = n + 1;
             if n1.is_multiple_of(OBSERVE_EVERY) {
