@@ -48,6 +48,10 @@ pub trait Residuals: Sync {
     fn residuals(&self, x: &[f64]) -> Result<Vec<f64>, Self::Error>;
 }
 
+/// A stalled iteration whose remaining Gauss-Newton step is below this many standard errors of
+/// the estimate counts as converged (see [`minimize`]).
+pub const NEGLIGIBLE_STEP: f64 = 1e-3;
+
 /// Options of [`minimize`].
 #[derive(Clone, Copy, Debug)]
 pub struct Options {
@@ -300,6 +304,13 @@ pub fn minimize<P: Residuals>(
                 .map_or(f64::INFINITY, |c| gf.dot(&c.solve(&gf)))
         };
         let rounding = opts.f_tol.max(64.0 * f64::EPSILON) * s;
+        // statistically negligible: with the covariance s^2 A^-1 of the estimate
+        // (s^2 = S / (m - n)), `gain / s^2 = g^T A^-1 g / s^2` is the squared length of the
+        // remaining Gauss-Newton step in standard errors; below (1e-3)^2 the step cannot move
+        // an estimate by a thousandth of its error bar, so a stall there is a converged fit
+        // (a forward-difference gradient is never exactly zero at the minimum)
+        let dof = r.len().saturating_sub(n).max(1) as f64;
+        let negligible = gain <= NEGLIGIBLE_STEP * NEGLIGIBLE_STEP * s / dof;
         loop {
             let k = free.len();
             let mut m = DMatrix::from_fn(k, k, |i, j| a[(free[i], free[j])]);
@@ -353,7 +364,9 @@ pub fn minimize<P: Residuals>(
                     } else {
                         if rel_step < opts.x_tol * 1e-3 {
                             // the step no longer moves the parameters: as far as S goes
-                            let conv = grad_scaled <= opts.g_tol * s.max(tiny) || gain <= rounding;
+                            let conv = grad_scaled <= opts.g_tol * s.max(tiny)
+                                || gain <= rounding
+                                || negligible;
                             return Ok(done(x, r, s, iteration, evaluations, conv, "stalled"));
                         }
                         false
@@ -367,7 +380,8 @@ pub fn minimize<P: Residuals>(
             lambda *= nu;
             nu *= 2.0;
             if lambda > 1e20 {
-                let conv = grad_scaled <= opts.g_tol * s.max(tiny) || gain <= rounding;
+                let conv =
+                    grad_scaled <= opts.g_tol * s.max(tiny) || gain <= rounding || negligible;
                 return Ok(done(x, r, s, iteration, evaluations, conv, "stalled"));
             }
         }

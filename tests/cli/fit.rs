@@ -148,3 +148,42 @@ fn the_default_folder_is_named_after_the_scenario() {
         .join("flexlink-out/seed-arm-fit/fit.json")
         .is_file());
 }
+
+/// One free key of a model that cannot reproduce the data (stiffness and order held at the
+/// scenario's values, 30-50 % off the log's truth): the fit has a minimum but a
+/// forward-difference gradient never vanishes there, so the iteration stalls. A stall whose
+/// remaining Gauss-Newton step is below 1e-3 standard errors is converged (exit 0), and two
+/// starts on either side reach the same estimate to a hundredth of its standard error.
+#[test]
+fn a_stalled_fit_at_its_minimum_is_converged() {
+    let dir = tempfile::tempdir().unwrap();
+    let sc = crate::common::bin::scenario("fit-seed-arm.toml");
+    let log = crate::common::bin::scenario("fit-seed-arm-log.csv");
+    let mut est = Vec::new();
+    for (i, start) in ["0.05", "0.6"].iter().enumerate() {
+        let out = dir.path().join(format!("o{i}"));
+        ok(&[
+            "fit",
+            sc.to_str().unwrap(),
+            "--data",
+            log.to_str().unwrap(),
+            "--free",
+            "joint.damping",
+            "--set",
+            &format!("joint.damping={start}"),
+            "-o",
+            out.to_str().unwrap(),
+            "--quiet",
+        ]);
+        let j: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("fit.json")).unwrap()).unwrap();
+        assert_eq!(j["converged"], true, "{j}");
+        let p = &j["parameters"][0];
+        est.push((
+            p["estimate"].as_f64().unwrap(),
+            p["std_error"].as_f64().unwrap(),
+        ));
+    }
+    let ((a, sa), (b, _)) = (est[0], est[1]);
+    assert!((a - b).abs() <= 0.01 * sa, "{est:?}");
+}
