@@ -67,6 +67,7 @@ pub mod arm;
 pub mod beam;
 pub mod build;
 pub mod control;
+pub mod estimate;
 pub mod exact;
 pub mod fem;
 pub mod fit;

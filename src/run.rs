@@ -285,6 +285,10 @@ pub struct RunResult {
     pub wall_s: f64,
     /// Warnings on the validity of the result (`summary.json` `warnings`, stderr).
     pub warnings: Vec<String>,
+    /// The a-posteriori estimate of the time-discretisation error relative to peak
+    /// ([`crate::estimate::estimated_error`]; `summary.json` `estimated_error`, `null` where
+    /// none can be taken).
+    pub estimated_error: Option<f64>,
 }
 
 /// Run a scenario. `observer` sees the stepping (progress). The builder makes the model
@@ -313,6 +317,9 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         sim.options.every = 1;
     }
     let series = sim.run(observer)?;
+    // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`]), while
+    // `sim.options.every` is the one the series was stepped with
+    let estimated_error = crate::estimate::estimated_error(&sim, &series);
     sim.options.every = every;
     if full || (open_loop && every == 1) {
         sanity::check_energy(
@@ -327,7 +334,12 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     } else {
         series
     };
-    let warnings = validity_warnings(&sim.arm, &series);
+    let mut warnings = validity_warnings(&sim.arm, &series);
+    warnings.extend(crate::estimate::warning(
+        estimated_error,
+        sim.options.step,
+        crate::estimate::order(&sim.arm, sim.options.method),
+    ));
     let tip = series_table(&series);
     let control = control_table(&series);
     let modal = modal_table(&series.modal);
@@ -376,6 +388,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         steps,
         wall_s: started.elapsed().as_secs_f64(),
         warnings,
+        estimated_error,
     })
 }
 

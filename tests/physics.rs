@@ -9,6 +9,8 @@ mod common;
 mod control;
 #[path = "physics/energy_balance.rs"]
 mod energy_balance;
+#[path = "physics/estimate.rs"]
+mod estimate;
 #[path = "physics/exact_method.rs"]
 mod exact_method;
 #[path = "physics/fit.rs"]

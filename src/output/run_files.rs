@@ -132,6 +132,7 @@ impl RunResult {
             "poles_computed": self.poles.is_some(),
             "metrics": metrics,
             "warnings": self.warnings,
+            "estimated_error": self.estimated_error,
         })
     }
 

@@ -1,0 +1,168 @@
+//! The a-posteriori error estimate of a fixed-step run (`summary.json` `estimated_error`,
+//! issue 17 item 4): Richardson extrapolation against a coarse run of the same scenario.
+//!
+//! **Method.** A stepper of order `p` has, for a step `h` in its asymptotic range, the global
+//! error `e_h(t) = y_h(t) - y(t) = C(t) h^p + O(h^(p+1))`. The same run at the step `r h`
+//! ([`COARSENING`] `r = 4`) has `e_rh = C r^p h^p`, so
+//!
+//! ```text
+//! y_h - y_rh = -(r^p - 1) C h^p   =>   e_h ~ |y_h - y_rh| / (r^p - 1)
+//! ```
+//!
+//! (Richardson 1911; Hairer, Norsett and Wanner, *Solving ODEs I*, section II.4). The estimate
+//! is taken at every sample both runs share, over the whole duration, for the hub angle and the
+//! tip deflection, each relative to its own peak `max_t |y_h|`, and the larger of the two is
+//! reported: `max_o max_t |y_h,o - y_rh,o| / ((r^p - 1) max_t |y_h,o|)`. The coarse run rather
+//! than a half-step run of the first part: it covers the whole run, so the growth of the error
+//! over a long run (the phase error of an undamped mode grows linearly in `t`) is in it, at
+//! `1 / r` of the steps (25 % extra for the `O(N)` steppers, less for the fractional ones
+//! whose history sums cost `O(N log N)` or more).
+//!
+//! **Orders** ([`order`]): `trapezoidal` 2 (eb-fractional and timoshenko-kv), `gl` and
+//! `gl-state-space` 1, `implicit-midpoint` (the rotating-frame model) 2; timoshenko-kv `exact`
+//! 2: its propagator is exact for the ODE, but the input is interpolated linearly over each
+//! step, an `O(h^2)` error for smooth inputs (sine) and none for piecewise-linear inputs with
+//! breakpoints on the grid, where the estimate is then the coarse run's own interpolation error
+//! over 15 if its breakpoints are off the coarse grid (an over-estimate, never an under-estimate),
+//! and 0 if they are on it. The Riemann-Liouville derivative with `theta(0) != 0` converges at
+//! order `2 - alpha` (issue 17 item 6), so `p = 2` under-states its error by up to
+//! `(r^2 - 1) / (r^(2 - alpha) - 1)`. The step-free eb-fractional `exact` has no step: it reports
+//! its stated accuracy, [`EXACT_ACCURACY`] of peak.
+//!
+//! **What it does not cover.** It assumes the step is in the asymptotic range at both `h` and
+//! `r h`: where the coarse step is too large for a mode (`|s| r h > 1`), the difference is not
+//! `C h^p (r^p - 1)` and the estimate can be off by more than the factor 3 the tests hold it
+//! to (it is then usually large, and the warning asks for a smaller step anyway). It is an
+//! estimate of the time-discretisation error only: not of the modal truncation
+//! (`modes.count`), nor of the history approximation (`simulation.history = "soe"`, whose
+//! error does not scale with `h`). No estimate (`null`) where there is none to take: runs of
+//! fewer than `2 r` steps, or a coarse run that fails (a sampled controller whose period is not
+//! a multiple of `r h`, a Newton iteration that does not converge at `r h`).
+
+use crate::arm::{Arm, Output, Series};
+use crate::build::Simulation;
+use crate::integrate::{Method, NoObserver, StepOptions};
+
+/// The coarse step is `COARSENING` times the run's step.
+pub const COARSENING: usize = 4;
+
+/// An estimate above this fraction of peak is warned about (stderr and `summary.json`).
+pub const WARN_ABOVE: f64 = 1e-3;
+
+/// The stated accuracy of the step-free eb-fractional `exact` method, relative to peak
+/// (issue 17 item 2; [`crate::exact`]).
+pub const EXACT_ACCURACY: f64 = 1e-10;
+
+/// The outputs the estimate is taken over.
+pub const OUTPUTS: [Output; 2] = [Output::HubAngle, Output::TipDeflection];
+
+/// The order `p` of `method` on `arm` (module docs); `None` for the step-free eb-fractional
+/// `exact`.
+pub fn order(arm: &Arm, method: Method) -> Option<i32> {
+    match (arm, method) {
+        (Arm::EbFractional(_), Method::Exact) => None,
+        (_, Method::Gl | Method::GlStateSpace) => Some(1),
+        _ => Some(2),
+    }
+}
+
+/// Whether the run of `arm` with `method` takes no steps (its estimate is
+/// [`EXACT_ACCURACY`]).
+pub fn step_free(arm: &Arm, method: Method) -> bool {
+    order(arm, method).is_none()
+}
+
+/// The estimated error of `series`, the run of `sim` stepped with `sim.options` (its
+/// `every` as stepped), relative to peak (module docs); `None` where none can be taken.
+/// Cost: one run of `N / r` steps, and one pass over the kept samples.
+pub fn estimated_error(sim: &Simulation, series: &Series) -> Option<f64> {
+    let Some(p) = order(&sim.arm, sim.options.method) else {
+        return Some(EXACT_ACCURACY);
+    };
+    let opts = &sim.options;
+    let h = opts.step;
+    let n = opts.steps();
+    let r = COARSENING;
+    let coarse_steps = n / r;
+    if coarse_steps < 2 {
+        return None;
+    }
+    let every = opts.every.max(1);
+    // the coarse samples at multiples of lcm(every, r) h, all of them kept by the run
+    let lcm = every / gcd(every, r) * r;
+    let coarse_opts = StepOptions {
+        step: r as f64 * h,
+        duration: (coarse_steps * r) as f64 * h,
+        method: opts.method,
+        history: opts.history,
+        every: lcm / r,
+    };
+    let coarse_sim = Simulation {
+        options: coarse_opts,
+        ..sim.clone()
+    };
+    let coarse = coarse_sim.run(&mut NoObserver).ok()?;
+    Some(compare(series, &coarse, h, every, n, p, r))
+}
+
+/// `max_o max_t |y_h - y_rh| / ((r^p - 1) peak_o)` over the samples of `coarse` whose step
+/// index `k = round(t / h)` the run kept (`k mod every = 0`, or `k = n`).
+fn compare(
+    fine: &Series,
+    coarse: &Series,
+    h: f64,
+    every: usize,
+    n: usize,
+    p: i32,
+    r: usize,
+) -> f64 {
+    let denominator = (r as f64).powi(p) - 1.0;
+    let index = |t: f64| {
+        let k = (t / h).round() as usize;
+        if k == n {
+            Some(fine.time().len() - 1)
+        } else if k.is_multiple_of(every) {
+            Some(k / every)
+        } else {
+            None
+        }
+    };
+    let mut worst = 0.0f64;
+    for o in OUTPUTS {
+        let (yf, yc) = (fine.output(o), coarse.output(o));
+        let peak = yf.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        if peak == 0.0 {
+            continue;
+        }
+        let diff = coarse
+            .time()
+            .iter()
+            .zip(yc)
+            .filter_map(|(&t, &c)| index(t).and_then(|j| yf.get(j)).map(|&f| (f - c).abs()))
+            .fold(0.0f64, f64::max);
+        worst = worst.max(diff / (denominator * peak));
+    }
+    worst
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// The warning of an estimate above [`WARN_ABOVE`] (`None` below it).
+pub fn warning(estimate: Option<f64>, step: f64, p: Option<i32>) -> Option<String> {
+    let e = estimate?;
+    if e <= WARN_ABOVE {
+        return None;
+    }
+    let p = p.unwrap_or(2);
+    // the step that brings e to WARN_ABOVE / 2 at order p
+    let suggested = step * (WARN_ABOVE / 2.0 / e).powf(1.0 / f64::from(p));
+    Some(format!(
+        "estimated error {e:.2e} of peak (Richardson against a run at {COARSENING} times the step, order {p}) exceeds {WARN_ABOVE:.0e}: use a smaller simulation.step (about {suggested:.2e} s for half of that)"
+    ))
+}
