@@ -44,6 +44,20 @@ fn true_error(a: &RunResult, b: &RunResult) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The estimate of `r`, checked within a factor 3 of `truth`, and warned about exactly when it
+/// exceeds `flexlink::estimate::WARN_ABOVE`.
+fn check(what: &str, r: &RunResult, truth: f64) {
+    let estimate = r.estimated_error.unwrap();
+    within_factor_3(what, estimate, truth);
+    let warned = r.warnings.iter().any(|w| w.contains("estimated error"));
+    assert_eq!(
+        warned,
+        estimate > flexlink::estimate::WARN_ABOVE,
+        "{what}: {:?}",
+        r.warnings
+    );
+}
+
 fn within_factor_3(what: &str, estimate: f64, truth: f64) {
     eprintln!(
         "{what}: estimate {estimate:.3e}, true {truth:.3e}, ratio {:.2}",
@@ -55,26 +69,60 @@ fn within_factor_3(what: &str, estimate: f64, truth: f64) {
     );
 }
 
-const SEED: [&str; 3] = [
-    "simulation.duration=0.4",
-    "simulation.step=1.0e-3",
-    "output.every=2",
-];
-
 fn with<'a>(base: &[&'a str], more: &[&'a str]) -> Vec<&'a str> {
     base.iter().chain(more).copied().collect()
 }
 
 #[test]
 fn eb_fractional_trapezoidal_and_gl_against_the_exact_method() {
-    let exact = scenario_run(None, &with(&SEED, &["simulation.method=exact"]));
-    assert_eq!(
-        exact.estimated_error,
-        Some(flexlink::estimate::EXACT_ACCURACY)
-    );
-    for method in ["trapezoidal", "gl"] {
-        let set = format!("simulation.method={method}");
-        let r = scenario_run(None, &with(&SEED, &[set.as_str()]));
-        within_factor_3(method, r.estimated_error.unwrap(), true_error(&r, &exact));
+    for (h, every) in [("1.0e-3", "2"), ("2.5e-4", "8")] {
+        let sets = [
+            "simulation.duration=0.4".to_owned(),
+            format!("simulation.step={h}"),
+            format!("output.every={every}"),
+        ];
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let exact = scenario_run(None, &with(&sets, &["simulation.method=exact"]));
+        assert_eq!(
+            exact.estimated_error,
+            Some(flexlink::estimate::EXACT_ACCURACY)
+        );
+        for method in ["trapezoidal", "gl"] {
+            let set = format!("simulation.method={method}");
+            let r = scenario_run(None, &with(&sets, &[set.as_str()]));
+            check(&format!("{method} h = {h}"), &r, true_error(&r, &exact));
+        }
+    }
+}
+
+#[test]
+fn timoshenko_kv_trapezoidal_against_the_exact_propagator() {
+    let file = Some("timoshenko-kv-arm.toml");
+    for (h, every) in [("1.0e-3", "4"), ("2.5e-4", "16")] {
+        let sets = [
+            "simulation.duration=0.6".to_owned(),
+            format!("simulation.step={h}"),
+            format!("output.every={every}"),
+        ];
+        let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+        let exact = scenario_run(file, &with(&sets, &["simulation.method=exact"]));
+        let r = scenario_run(file, &with(&sets, &["simulation.method=trapezoidal"]));
+        let what = format!("timoshenko-kv trapezoidal h = {h}");
+        check(&what, &r, true_error(&r, &exact));
+    }
+}
+
+#[test]
+fn nonlinear_against_a_run_at_an_eighth_of_the_step() {
+    let file = Some("timoshenko-kv-arm.toml");
+    let nl = ["simulation.dynamics=nonlinear", "simulation.duration=0.6"];
+    for (h, fine_h) in [("1.0e-3", "1.25e-4"), ("2.5e-4", "3.125e-5")] {
+        let (h, fine_h) = (
+            format!("simulation.step={h}"),
+            format!("simulation.step={fine_h}"),
+        );
+        let r = scenario_run(file, &with(&nl, &[h.as_str(), "output.every=8"]));
+        let fine = scenario_run(file, &with(&nl, &[fine_h.as_str(), "output.every=64"]));
+        check(&h, &r, true_error(&r, &fine));
     }
 }
