@@ -136,6 +136,9 @@ impl MemoryEstimate {
 ///   1e5 steps estimate 38 MB, RSS 33 MB; 1e6 66 MB, 59 MB; 1e7 513 MB, 433 MB.
 /// - check: the every-step series of the energy balance when it is stepped so (its values
 ///   times 8 and the same again for the tables of the thinned copy).
+///   The coarse run of the error estimate ([`crate::estimate`], `N / 4` steps) runs while the
+///   series is held: its samples (one every `lcm(every, 4)` steps, `every` as stepped) are
+///   added to the series; its history is at most the run's own, freed before it starts.
 pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
     use crate::fractional::{commensurate_order, history_bytes, HistoryMode};
     // (HistoryMode::resolved picks soe or the FFT for the GL weights)
@@ -179,10 +182,19 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
         } else {
             0
         };
+    // the coarse run of the error estimate ([`crate::estimate`]) while the series is held: its
+    // history is at most the run's own (freed before), its samples every lcm(every, 4) steps
+    let stepped = if check > 0 {
+        1
+    } else {
+        sim.options.every.max(1) as u64
+    };
+    let r = crate::estimate::COARSENING as u64;
+    let coarse = (steps / (stepped / gcd(stepped, r) * r) + 2) * series;
     MemoryEstimate {
         history,
         // the series is freed before the metrics are computed ([`run`])
-        samples: kept * tables + (kept * series).max(metrics),
+        samples: kept * tables + (kept * series + coarse).max(metrics),
         check,
         base: BASE_BYTES,
     }
@@ -225,6 +237,14 @@ pub fn check_fits(estimate: &MemoryEstimate, available: Option<u64>) -> Result<(
             available: avail,
         }),
         _ => Ok(()),
+    }
+}
+
+fn gcd(a: u64, b: u64) -> u64 {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
     }
 }
 
