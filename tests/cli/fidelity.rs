@@ -32,15 +32,14 @@ fn a_deflection_beyond_ten_percent_of_the_length_warns() {
         assert_eq!(code, Some(0), "{stderr}");
         let s = summary(&out);
         let w = s["warnings"].as_array().unwrap();
-        assert_eq!(!w.is_empty(), warns, "{w:?}");
+        // (at this step the run also warns of its estimated error, 2.9e-2: estimate.rs)
+        let validity = |x: &serde_json::Value| x.as_str().unwrap().contains("10 % of the length");
+        assert_eq!(w.iter().any(validity), warns, "{w:?}");
         assert_eq!(
             stderr.contains("warning: the tip deflection reaches"),
             warns,
             "{stderr}"
         );
-        if warns {
-            assert!(w[0].as_str().unwrap().contains("10 % of the length"));
-        }
     }
 }
 
