@@ -37,7 +37,13 @@
 //! (`modes.count`), nor of the history approximation (`simulation.history = "soe"`, whose
 //! error does not scale with `h`). No estimate (`null`) where there is none to take: runs of
 //! fewer than `2 r` steps, or a coarse run that fails (a sampled controller whose period is not
-//! a multiple of `r h`, a Newton iteration that does not converge at `r h`).
+//! a multiple of `2 h`, a Newton iteration that does not converge at `r h`).
+//!
+//! **Closed loop.** A sampled controller of `s` steps a period keeps its period in the coarse
+//! run (`s / r` coarse steps, `r = 4`, or 2 where 4 does not divide `s`; no estimate where
+//! neither does): the discrete loop is the same and the propagation exact, so the estimate is
+//! the disturbance's and reference's discretisation only. A saturating continuous controller is
+//! held over each step, order 1 ([`run_order`]).
 
 use crate::arm::{Arm, Output, Series};
 use crate::build::Simulation;
@@ -66,6 +72,26 @@ pub fn order(arm: &Arm, method: Method) -> Option<i32> {
     }
 }
 
+/// The order of the run of `sim`: [`order`], except a closed loop whose continuous controller
+/// saturates (`control.torque_limit`), sampled at every step (a zero-order hold at the step
+/// rate, first order in `h`: [`crate::integrate::closed_loop`]).
+pub fn run_order(sim: &Simulation) -> Option<i32> {
+    match &sim.control {
+        Some(c) if c.sample_steps.is_none() && c.limit.is_some() => Some(1),
+        _ => order(&sim.arm, sim.options.method),
+    }
+}
+
+/// The coarsening of the run of `sim`: [`COARSENING`], or for a sampled controller of `s`
+/// steps a period the coarse run can keep, 4 or 2 dividing `s` (`None` for neither: the
+/// coarse run would sample at another period, a different discrete loop).
+fn coarsening(sim: &Simulation) -> Option<usize> {
+    match sim.control.as_ref().and_then(|c| c.sample_steps) {
+        Some(s) => [COARSENING, 2].into_iter().find(|r| s.is_multiple_of(*r)),
+        None => Some(COARSENING),
+    }
+}
+
 /// Whether the run of `arm` with `method` takes no steps (its estimate is
 /// [`EXACT_ACCURACY`]).
 pub fn step_free(arm: &Arm, method: Method) -> bool {
@@ -76,13 +102,13 @@ pub fn step_free(arm: &Arm, method: Method) -> bool {
 /// `every` as stepped), relative to peak (module docs); `None` where none can be taken.
 /// Cost: one run of `N / r` steps, and one pass over the kept samples.
 pub fn estimated_error(sim: &Simulation, series: &Series) -> Option<f64> {
-    let Some(p) = order(&sim.arm, sim.options.method) else {
+    let Some(p) = run_order(sim) else {
         return Some(EXACT_ACCURACY);
     };
     let opts = &sim.options;
     let h = opts.step;
     let n = opts.steps();
-    let r = COARSENING;
+    let r = coarsening(sim)?;
     let coarse_steps = n / r;
     if coarse_steps < 2 {
         return None;
@@ -97,10 +123,14 @@ pub fn estimated_error(sim: &Simulation, series: &Series) -> Option<f64> {
         history: opts.history,
         every: lcm / r,
     };
-    let coarse_sim = Simulation {
+    let mut coarse_sim = Simulation {
         options: coarse_opts,
         ..sim.clone()
     };
+    if let Some(c) = coarse_sim.control.as_mut() {
+        // the same sample period in coarse steps
+        c.sample_steps = c.sample_steps.map(|s| s / r);
+    }
     let coarse = coarse_sim.run(&mut NoObserver).ok()?;
     Some(compare(series, &coarse, h, every, n, p, r))
 }
@@ -163,6 +193,6 @@ pub fn warning(estimate: Option<f64>, step: f64, p: Option<i32>) -> Option<Strin
     // the step that brings e to WARN_ABOVE / 2 at order p
     let suggested = step * (WARN_ABOVE / 2.0 / e).powf(1.0 / f64::from(p));
     Some(format!(
-        "estimated error {e:.2e} of peak (Richardson against a run at {COARSENING} times the step, order {p}) exceeds {WARN_ABOVE:.0e}: use a smaller simulation.step (about {suggested:.2e} s for half of that)"
+        "estimated error {e:.2e} of peak (Richardson against the same run at a coarser step, order {p}) exceeds {WARN_ABOVE:.0e}: use a smaller simulation.step (about {suggested:.2e} s for half of that)"
     ))
 }

@@ -358,7 +358,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     warnings.extend(crate::estimate::warning(
         estimated_error,
         sim.options.step,
-        crate::estimate::order(&sim.arm, sim.options.method),
+        crate::estimate::run_order(&sim),
     ));
     let tip = series_table(&series);
     let control = control_table(&series);

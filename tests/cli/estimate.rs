@@ -41,6 +41,20 @@ fn every_run_reports_its_estimated_error_and_warns_above_1e_3() {
         &[short, "simulation.method=\"exact\""],
     );
     assert_eq!(s["estimated_error"].as_f64(), Some(1e-10));
+    // a sampled controller (10 steps a period) is the exact discrete loop at 2 h too
+    let file = crate::common::bin::scenario("quanser-closed-loop.toml");
+    let (code, _, stderr) = run(&[
+        "simulate",
+        file.to_str().unwrap(),
+        "-o",
+        dir.path().join("loop").to_str().unwrap(),
+        "--set",
+        short,
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let text = std::fs::read_to_string(dir.path().join("loop/summary.json")).unwrap();
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert!(s["estimated_error"].as_f64().unwrap() < 1e-10, "{s}");
     // 5 steps: fewer than the 8 the coarse run at 4 h needs
     let (s, _) = simulate(&dir.path().join("few"), &["simulation.duration=5e-4"]);
     assert!(s["estimated_error"].is_null(), "{s}");
