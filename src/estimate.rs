@@ -196,3 +196,42 @@ pub fn warning(estimate: Option<f64>, step: f64, p: Option<i32>) -> Option<Strin
         "estimated error {e:.2e} of peak (Richardson against the same run at a coarser step, order {p}) exceeds {WARN_ABOVE:.0e}: use a smaller simulation.step (about {suggested:.2e} s for half of that)"
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::Trajectory;
+
+    fn series(steps: &[usize], h: f64, y: impl Fn(f64) -> f64) -> Series {
+        let time: Vec<f64> = steps.iter().map(|&k| k as f64 * h).collect();
+        let v: Vec<f64> = time.iter().map(|&t| y(t)).collect();
+        Series {
+            modal: Trajectory {
+                time,
+                ..Trajectory::default()
+            },
+            hub_angle: v.clone(),
+            tip_deflection: v.iter().map(|x| -2.0 * x).collect(),
+            ..Series::default()
+        }
+    }
+
+    /// A coarse answer off by `(r^p - 1) d` at the shared samples gives `d / peak`; samples
+    /// the run did not keep (step 8 of a run kept every 3 steps) are not compared.
+    #[test]
+    fn the_estimate_is_the_difference_over_r_to_the_p_minus_one() {
+        let h = 0.1;
+        let fine = series(&[0, 3, 6, 9, 12, 13], h, |t| t * t);
+        // coarse at 4 h, every 3: steps 0, 12, and its last 8 (not kept by the fine run)
+        let coarse = series(&[0, 12, 8], h, |t| {
+            t * t + if t > 1.0 { 15.0 * 0.01 } else { 1e3 * t }
+        });
+        let e = compare(&fine, &coarse, h, 3, 13, 2, 4);
+        let peak = 1.3f64 * 1.3;
+        assert!((e - 0.01 / peak).abs() < 1e-14, "{e}");
+        assert_eq!(gcd(12, 8), 4);
+        assert!(warning(Some(e), h, Some(2)).is_some());
+        assert!(warning(Some(WARN_ABOVE), h, Some(2)).is_none());
+        assert!(warning(None, h, Some(2)).is_none());
+    }
+}
