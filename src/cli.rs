@@ -27,7 +27,7 @@ pub struct ScenarioArgs {
     pub scenario: Option<PathBuf>,
     /// Override one key before validation: KEY is the dotted TOML path, VALUE a TOML value
     /// (a bare word is taken as a string). Repeatable.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", value_parser = KeyHint::with("="), hide_possible_values = true)]
     pub set: Vec<String>,
 }
 
@@ -144,10 +144,10 @@ pub enum Command {
         /// Scenario file.
         scenario: PathBuf,
         /// KEY=a,b,c or KEY=start:stop:step (inclusive). Repeatable.
-        #[arg(long, value_name = "KEY=LIST", required = true)]
+        #[arg(long, value_name = "KEY=LIST", required = true, value_parser = KeyHint::with("="), hide_possible_values = true)]
         vary: Vec<String>,
         /// Override one key of the base scenario before the varied keys are applied. Repeatable.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = KeyHint::with("="), hide_possible_values = true)]
         set: Vec<String>,
         /// Output directory (default: output.directory + "-sweep", else flexlink-out/<name>-sweep).
         #[arg(short = 'o', long = "output", value_name = "DIR")]
@@ -231,7 +231,7 @@ pub enum Command {
         #[arg(long, value_name = "FILE", required = true)]
         data: PathBuf,
         /// A key to fit, with optional bounds (default: the key's valid range). Repeatable.
-        #[arg(long, value_name = "KEY[=LO:HI]", required = true)]
+        #[arg(long, value_name = "KEY[=LO:HI]", required = true, value_parser = KeyHint::with(""), hide_possible_values = true)]
         free: Vec<String>,
         /// Map a log's header THEIRS to our column OURS. Repeatable.
         #[arg(long, value_name = "OURS=THEIRS")]
@@ -241,7 +241,7 @@ pub enum Command {
         #[arg(long, value_name = "COLUMN=VALUE")]
         sigma: Vec<String>,
         /// Override one key before fitting. Repeatable.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = KeyHint::with("="), hide_possible_values = true)]
         set: Vec<String>,
         /// Output directory (default: flexlink-out/<name>-fit), written as one set.
         #[arg(short = 'o', long = "output", value_name = "DIR")]
@@ -261,7 +261,7 @@ pub enum Command {
         /// Scenario file (`-`: standard input).
         scenario: PathBuf,
         /// Override one key before validation. Repeatable.
-        #[arg(long = "set", value_name = "KEY=VALUE")]
+        #[arg(long = "set", value_name = "KEY=VALUE", value_parser = KeyHint::with("="), hide_possible_values = true)]
         set: Vec<String>,
     },
     /// Write a commented scenario template.
@@ -281,4 +281,82 @@ pub enum Command {
         /// The shell.
         shell: clap_complete::Shell,
     },
+    /// Write man pages: flexlink.1 and flexlink-COMMAND.1 for each command.
+    #[command(
+        after_help = "Example:\n  flexlink man ~/.local/share/man/man1 && man flexlink-simulate"
+    )]
+    Man {
+        /// Folder to write the pages into (made if missing; pages of the same name are replaced).
+        #[arg(default_value = "man")]
+        dir: PathBuf,
+    },
+}
+
+/// Every scenario key, dotted (`joint.stiffness`), sorted: the keys of each model's `init`
+/// template, those set and those shown commented out (`# rate = 6.0`), under the table
+/// headers (`[beam.section]`) that precede them. Completions offer these for `--set`,
+/// `--vary` and `--free`.
+pub fn scenario_keys() -> Vec<String> {
+    use flexlink::scenario::{template::template, ModelKind};
+    let mut keys = std::collections::BTreeSet::new();
+    for kind in [ModelKind::EbFractional, ModelKind::TimoshenkoKv] {
+        let mut table = String::new();
+        for line in template(kind).lines() {
+            let line = line.trim_start_matches('#').trim_start();
+            if let Some(rest) = line.strip_prefix('[') {
+                if let Some(end) = rest.find(']') {
+                    table = rest[..end].trim().to_owned();
+                }
+                continue;
+            }
+            let Some((key, _)) = line.split_once('=') else {
+                continue;
+            };
+            let key = key.trim();
+            if !key.is_empty() && key.bytes().all(|b| b.is_ascii_lowercase() || b == b'_') {
+                keys.insert(if table.is_empty() {
+                    key.to_owned()
+                } else {
+                    format!("{table}.{key}")
+                });
+            }
+        }
+    }
+    keys.into_iter().collect()
+}
+
+/// A value parser that takes any string (the command checks it) but lists the scenario keys,
+/// each followed by `suffix`, as its possible values: the completion scripts offer them; help
+/// hides them (`hide_possible_values`).
+#[derive(Clone, Debug)]
+pub struct KeyHint {
+    suffix: &'static str,
+}
+
+impl KeyHint {
+    /// The keys completed as `KEY` + `suffix` (`"="` for `--set`, `""` for `--free`).
+    pub fn with(suffix: &'static str) -> Self {
+        KeyHint { suffix }
+    }
+}
+
+impl clap::builder::TypedValueParser for KeyHint {
+    type Value = String;
+
+    fn parse_ref(
+        &self,
+        cmd: &clap::Command,
+        arg: Option<&clap::Arg>,
+        value: &std::ffi::OsStr,
+    ) -> Result<String, clap::Error> {
+        clap::builder::StringValueParser::new().parse_ref(cmd, arg, value)
+    }
+
+    fn possible_values(
+        &self,
+    ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
+        Some(Box::new(scenario_keys().into_iter().map(|k| {
+            clap::builder::PossibleValue::new(format!("{k}{}", self.suffix))
+        })))
+    }
 }

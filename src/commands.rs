@@ -147,6 +147,7 @@ pub fn run(cli: Cli) -> Result<()> {
             clap_complete::generate(shell, &mut cmd, "flexlink", &mut script);
             Ok(output::write_stdout(|w| w.write_all(&script))?)
         }
+        Command::Man { dir } => man_pages(&dir),
         Command::Modes {
             scenario,
             count,
@@ -358,6 +359,36 @@ fn solve_modes(scn: &Scenario, method: ModeMethodArg, joint_stiffness: f64) -> R
 
 /// Write `text` to `-o FILE` (atomically, or into a device or FIFO directly; `-` is stdout) or
 /// to stdout (a closed stdout ends the process quietly, a full one is exit 1).
+/// `flexlink man DIR`: `flexlink.1` and one `flexlink-COMMAND.1` per command (clap_mangen,
+/// from the same clap definition as `--help`), each written atomically; says `wrote ...`.
+fn man_pages(dir: &Path) -> Result<()> {
+    let mut cmd = Cli::command();
+    cmd.build();
+    let mut pages = vec![("flexlink.1".to_owned(), cmd.clone())];
+    for sub in cmd.get_subcommands() {
+        if sub.get_name() == "help" {
+            continue;
+        }
+        let name = format!("flexlink-{}", sub.get_name());
+        pages.push((
+            format!("{name}.1"),
+            sub.clone()
+                .name(name)
+                .version(cmd.get_version().unwrap_or_default().to_owned()),
+        ));
+    }
+    output::create_dir(dir)?;
+    let mut paths = Vec::new();
+    for (file, page) in pages {
+        let path = dir.join(file);
+        output::write_atomic(&path, |w| clap_mangen::Man::new(page).render(w))?;
+        paths.push(path);
+    }
+    let refs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();
+    wrote(&refs);
+    Ok(())
+}
+
 fn emit(output: Option<&Path>, text: &str) -> Result<()> {
     let bytes = |w: &mut dyn Write| w.write_all(text.as_bytes());
     match output {

@@ -24,7 +24,11 @@ fn main() -> ExitCode {
     };
     // SIGINT / SIGTERM: remove the temporaries being written, say so, exit 1 (SPEC.md:
     // failure while running); every output holds its old or its new complete content.
-    let _ = ctrlc::set_handler(|| flexlink::output::interrupt_and_exit());
+    // The bars are cleared first: the message starts on its own line, not on a bar's.
+    let _ = ctrlc::set_handler(|| {
+        flexlink::progress::clear_all();
+        flexlink::output::interrupt_and_exit()
+    });
     // `ulimit -f`: without this SIGXFSZ kills the process with no message; ignored, the write
     // fails with EFBIG and the run ends as for a full disk (exit 1, the message, no temporary).
     // SAFETY: setting a signal's disposition to SIG_IGN, before any other thread starts.

@@ -3,9 +3,11 @@
 //! than half a second.
 
 use std::io::IsTerminal;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle, WeakProgressBar};
 
 use crate::integrate::Observer;
 
@@ -34,10 +36,39 @@ fn style(count: &str) -> ProgressStyle {
     .progress_chars("=> ")
 }
 
+/// Every live bar made here (weakly: a dropped bar leaves the list when the next is made), so
+/// that [`clear_all`] can take them off the terminal from the interrupt handler's thread.
+static BARS: Mutex<Vec<WeakProgressBar>> = Mutex::new(Vec::new());
+/// Set by [`clear_all`]: no bar draws afterwards.
+static CLEARED: AtomicBool = AtomicBool::new(false);
+
+fn register(bar: &ProgressBar) {
+    if let Ok(mut bars) = BARS.lock() {
+        bars.retain(|b| b.upgrade().is_some());
+        bars.push(bar.downgrade());
+    }
+}
+
+/// Clear every bar from the terminal and keep them off it (they draw to a hidden target from
+/// now on), so that a message written next starts on a clean line: called before the
+/// interrupt message (SIGINT / SIGTERM), from the signal handler's thread while the bars may
+/// still be advanced by the run.
+pub fn clear_all() {
+    CLEARED.store(true, Ordering::SeqCst);
+    if let Ok(bars) = BARS.lock() {
+        for bar in bars.iter().filter_map(WeakProgressBar::upgrade) {
+            // under the bar's own lock: a draw from the run's thread comes before the clear
+            // or finds the bar finished (drawn as nothing) and then hidden
+            bar.finish_and_clear();
+            bar.set_draw_target(ProgressDrawTarget::hidden());
+        }
+    }
+}
+
 /// A bar counting `total` items (sweep runs), labelled `label`, drawn on stderr from the start
 /// when stderr is a terminal and not `quiet`, hidden otherwise.
 pub fn counter(label: &str, unit: &str, total: u64, quiet: bool) -> ProgressBar {
-    let target = if !quiet && std::io::stderr().is_terminal() {
+    let target = if !quiet && !CLEARED.load(Ordering::SeqCst) && std::io::stderr().is_terminal() {
         ProgressDrawTarget::stderr()
     } else {
         ProgressDrawTarget::hidden()
@@ -45,6 +76,7 @@ pub fn counter(label: &str, unit: &str, total: u64, quiet: bool) -> ProgressBar 
     let bar = ProgressBar::with_draw_target(Some(total), target);
     bar.set_style(style(&format!("{{pos}}/{{len}} {unit}")));
     bar.set_prefix(label.to_owned());
+    register(&bar);
     bar
 }
 
@@ -63,6 +95,7 @@ impl ProgressObserver {
         let bar = ProgressBar::with_draw_target(Some(0), ProgressDrawTarget::hidden());
         bar.set_style(style("{percent:>3}%"));
         bar.set_prefix(label.to_owned());
+        register(&bar);
         ProgressObserver {
             bar,
             started: Instant::now(),
@@ -80,6 +113,9 @@ impl ProgressObserver {
     /// Advance to `pos` of the total.
     pub fn set(&mut self, pos: u64) {
         if self.enabled && !self.shown && self.started.elapsed() > self.delay {
+            if CLEARED.load(Ordering::SeqCst) {
+                return;
+            }
             self.bar.set_draw_target(ProgressDrawTarget::stderr());
             self.shown = true;
         }

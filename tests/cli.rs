@@ -26,3 +26,5 @@ mod shards;
 mod simulate;
 #[path = "cli/statespace.rs"]
 mod statespace;
+#[path = "cli/ux.rs"]
+mod ux;

@@ -9,6 +9,7 @@
 //! * [`links`]: the unit link of the mode-solver tests;
 //! * [`orders`]: observed orders of convergence;
 //! * [`props`]: the number of proptest cases;
+//! * [`pty`]: the binary on a pseudo-terminal and what its screen shows;
 //! * [`oracle`]: the exact step response of `eb-fractional` (MODEL.md section 4), test-only.
 //!
 //! Each crate uses a part of them, so unused items are allowed here.
@@ -23,3 +24,4 @@ pub mod links;
 pub mod oracle;
 pub mod orders;
 pub mod props;
+pub mod pty;

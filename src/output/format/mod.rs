@@ -226,4 +226,26 @@ mod tests {
         assert_eq!(j["modes"][0]["hidden"], true);
         assert!(j["modes"][1]["omega_rad_s"].is_null());
     }
+
+    /// Issue 16: `-0.0` and tiny values are kept, not flushed or cleaned: CSV and JSON write
+    /// the shortest text that reads back to the same bits, sign of zero included (a signed
+    /// zero is an IEEE value the computation produced; `0.1 + 0.2` stays `0.30000000000000004`).
+    #[test]
+    fn signed_zeros_and_tiny_numbers_round_trip_in_csv_and_json() {
+        let xs = [-0.0, 0.0, -6.1e-17, 5e-324, 0.1 + 0.2];
+        let fields = vec![Field::all(Column::real("x", ""), 8, 3)];
+        let rows = xs.iter().map(|&x| Row::from(vec![Cell::Num(x)])).collect();
+        let l = Listing::new(fields, rows, "rows");
+        let csv = Format::Csv.render(&l).unwrap();
+        let from_csv: Vec<f64> = csv.lines().skip(1).map(|v| v.parse().unwrap()).collect();
+        assert_eq!(csv.lines().nth(1), Some("-0.0"), "{csv}");
+        let j: serde_json::Value = serde_json::from_str(&Format::Json.render(&l).unwrap()).unwrap();
+        let from_json: Vec<f64> = (0..xs.len())
+            .map(|i| j["rows"][i]["x"].as_f64().unwrap())
+            .collect();
+        for (i, x) in xs.iter().enumerate() {
+            assert_eq!(from_csv[i].to_bits(), x.to_bits(), "csv {x:?}");
+            assert_eq!(from_json[i].to_bits(), x.to_bits(), "json {x:?}");
+        }
+    }
 }
