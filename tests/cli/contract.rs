@@ -282,62 +282,27 @@ fn every_written_file_is_announced() {
 /// `sweep`, counting runs, with the elapsed time, and cleared before the closing line.
 #[test]
 fn progress_bar_is_labelled_under_a_pseudo_terminal() {
-    use std::io::Read;
-    use std::os::fd::{FromRawFd, OwnedFd};
-    let (mut master, mut slave) = (0, 0);
-    // SAFETY: openpty writes two descriptors into the given integers; no name, termios or
-    // window size is passed.
-    let rc = unsafe {
-        libc::openpty(
-            &mut master,
-            &mut slave,
-            std::ptr::null_mut(),
-            std::ptr::null(),
-            std::ptr::null(),
-        )
-    };
-    assert_eq!(rc, 0, "openpty");
-    // SAFETY: both descriptors were just opened by openpty and are owned here only.
-    let (master, slave) = unsafe { (OwnedFd::from_raw_fd(master), OwnedFd::from_raw_fd(slave)) };
     let dir = tempfile::tempdir().unwrap();
     let seed = scenarios().join("seed-eb-fractional.toml");
     let out = dir.path().join("sw");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_flexlink"))
-        .args([
-            "sweep",
-            seed.to_str().unwrap(),
-            "--vary",
-            "joint.stiffness=1:3:1",
-            "--set",
-            "simulation.duration=0.2",
-            "--set",
-            "simulation.step=1e-3",
-            "--no-series",
-            "-j",
-            "1",
-            "-o",
-            out.to_str().unwrap(),
-        ])
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::from(slave))
-        .spawn()
-        .unwrap();
-    let reader = std::thread::spawn(move || {
-        let mut f = std::fs::File::from(master);
-        let mut text = Vec::new();
-        let mut buf = [0u8; 4096];
-        // EIO once the child (the last holder of the slave side) has exited
-        while let Ok(n) = f.read(&mut buf) {
-            if n == 0 {
-                break;
-            }
-            text.extend_from_slice(&buf[..n]);
-        }
-        String::from_utf8_lossy(&text).into_owned()
-    });
-    assert!(child.wait().unwrap().success());
-    let text = reader.join().unwrap();
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_flexlink"));
+    cmd.args([
+        "sweep",
+        seed.to_str().unwrap(),
+        "--vary",
+        "joint.stiffness=1:3:1",
+        "--set",
+        "simulation.duration=0.2",
+        "--set",
+        "simulation.step=1e-3",
+        "--no-series",
+        "-j",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let (code, text) = crate::common::pty::spawn_on_pty(cmd).finish();
+    assert_eq!(code, Some(0), "{text:?}");
     assert!(text.contains("sweep ["), "{text:?}");
     assert!(
         text.contains("/3 runs") && text.contains("elapsed"),

@@ -107,32 +107,15 @@ fn bash_completions_offer_scenario_keys() {
     }
 }
 
-/// Ctrl-C (SIGINT) during a sweep under a pseudo-terminal: the bar is cleared before the
-/// message, so the screen holds the message on a line of its own and no bar.
-#[test]
-fn interrupt_message_is_not_printed_on_the_bar() {
-    let dir = tempfile::tempdir().unwrap();
-    let seed = scenarios().join("seed-eb-fractional.toml");
-    let out = dir.path().join("sw");
+/// `args` under a pseudo-terminal, interrupted (SIGINT, as Ctrl-C) once its bar shows: exit 1,
+/// and the screen holds the message on a line of its own and no bar (the bar is cleared
+/// before the message).
+fn interrupted_on_a_terminal(args: &[&str]) {
     let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_flexlink"));
-    cmd.args([
-        "sweep",
-        seed.to_str().unwrap(),
-        "--vary",
-        "joint.stiffness=1:2000:1",
-        "--set",
-        "simulation.duration=0.2",
-        "--set",
-        "simulation.step=1e-3",
-        "--no-series",
-        "-j",
-        "1",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    cmd.args(args);
     let p = spawn_on_pty(cmd);
     assert!(
-        p.wait_for("runs elapsed", Duration::from_secs(60)),
+        p.wait_for("elapsed", Duration::from_secs(60)),
         "no bar: {:?}",
         p.text()
     );
@@ -152,4 +135,40 @@ fn interrupt_message_is_not_printed_on_the_bar() {
         shown.iter().all(|l| !l.contains("elapsed")),
         "a bar is left on the screen: {shown:?} from {text:?}"
     );
+}
+
+/// Ctrl-C during a sweep (its bar shows from the start) and during a simulation (its bar
+/// shows after half a second; 1e6 steps last longer).
+#[test]
+fn interrupt_message_is_not_printed_on_the_bar() {
+    let dir = tempfile::tempdir().unwrap();
+    let seed = scenarios().join("seed-eb-fractional.toml");
+    let seed = seed.to_str().unwrap();
+    let sweep = dir.path().join("sw");
+    interrupted_on_a_terminal(&[
+        "sweep",
+        seed,
+        "--vary",
+        "joint.stiffness=1:2000:1",
+        "--set",
+        "simulation.duration=0.2",
+        "--set",
+        "simulation.step=1e-3",
+        "--no-series",
+        "-j",
+        "1",
+        "-o",
+        sweep.to_str().unwrap(),
+    ]);
+    let sim = dir.path().join("sim");
+    interrupted_on_a_terminal(&[
+        "simulate",
+        seed,
+        "--set",
+        "simulation.duration=10",
+        "--set",
+        "simulation.step=1e-5",
+        "-o",
+        sim.to_str().unwrap(),
+    ]);
 }
