@@ -292,33 +292,42 @@ pub enum Command {
     },
 }
 
-/// Every scenario key, dotted (`joint.stiffness`), sorted: the keys of each model's `init`
-/// template, those set and those shown commented out (`# rate = 6.0`), under the table
-/// headers (`[beam.section]`) that precede them. Completions offer these for `--set`,
-/// `--vary` and `--free`.
+/// Every scenario key, dotted (`joint.stiffness`), sorted, as the scenario reader itself
+/// lists them: the built-in scenario is loaded with a probe key `PREFIX.zz_probe` set, and the
+/// reader's "unknown key" diagnostic for it gives the keys of that table; a key whose own
+/// probe is reported unknown is a table and is explored in turn, the others are leaves. So
+/// the list is never out of step with what the reader accepts (one load per key and table,
+/// about a hundred, done only when completions are generated).
 pub fn scenario_keys() -> Vec<String> {
-    use flexlink::scenario::{template::template, ModelKind};
-    let mut keys = std::collections::BTreeSet::new();
-    for kind in [ModelKind::EbFractional, ModelKind::TimoshenkoKv] {
-        let mut table = String::new();
-        for line in template(kind).lines() {
-            let line = line.trim_start_matches('#').trim_start();
-            if let Some(rest) = line.strip_prefix('[') {
-                if let Some(end) = rest.find(']') {
-                    table = rest[..end].trim().to_owned();
-                }
-                continue;
+    use flexlink::scenario::{self, Problem, Source};
+    const PROBE: &str = "zz_probe";
+    let join = |table: &str, key: &str| {
+        if table.is_empty() {
+            key.to_owned()
+        } else {
+            format!("{table}.{key}")
+        }
+    };
+    // the keys of `table`, or None if it is not a table
+    let keys_of = |table: &str| -> Option<Vec<&'static str>> {
+        let probe = join(table, PROBE);
+        let err = scenario::load(&Source::builtin(), &[format!("{probe}=0")]).err()?;
+        err.diagnostics().iter().find_map(|d| match &d.problem {
+            Problem::UnknownKey { expected, .. } if d.key.as_deref() == Some(probe.as_str()) => {
+                Some(expected.clone())
             }
-            let Some((key, _)) = line.split_once('=') else {
-                continue;
-            };
-            let key = key.trim();
-            if !key.is_empty() && key.bytes().all(|b| b.is_ascii_lowercase() || b == b'_') {
-                keys.insert(if table.is_empty() {
-                    key.to_owned()
-                } else {
-                    format!("{table}.{key}")
-                });
+            _ => None,
+        })
+    };
+    let mut keys = std::collections::BTreeSet::new();
+    let mut tables = vec![String::new()];
+    while let Some(table) = tables.pop() {
+        for key in keys_of(&table).unwrap_or_default() {
+            let full = join(&table, key);
+            if keys_of(&full).is_some() {
+                tables.push(full);
+            } else {
+                keys.insert(full);
             }
         }
     }
@@ -355,7 +364,10 @@ impl clap::builder::TypedValueParser for KeyHint {
     fn possible_values(
         &self,
     ) -> Option<Box<dyn Iterator<Item = clap::builder::PossibleValue> + '_>> {
-        Some(Box::new(scenario_keys().into_iter().map(|k| {
+        // computed once per process: clap asks once for each argument that uses it
+        static KEYS: std::sync::OnceLock<Vec<String>> = std::sync::OnceLock::new();
+        let keys = KEYS.get_or_init(scenario_keys);
+        Some(Box::new(keys.iter().map(|k| {
             clap::builder::PossibleValue::new(format!("{k}{}", self.suffix))
         })))
     }

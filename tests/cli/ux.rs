@@ -85,7 +85,7 @@ fn bash_completions_offer_scenario_keys() {
         .split_whitespace()
         .map(|k| k.trim_end_matches('='))
         .collect();
-    assert!(keys.len() >= 20, "{keys:?}");
+    assert!(keys.len() >= 60, "{keys:?}");
     assert!(
         script.split("compgen -W \"").any(|s| s
             .split('"')
