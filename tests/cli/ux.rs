@@ -95,6 +95,26 @@ fn bash_completions_offer_scenario_keys() {
             .any(|k| k == "joint.stiffness")),
         "--free offers no bare keys"
     );
+    // bash itself completes `flexlink simulate --set joint.sti` to the key
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("flexlink.bash");
+    std::fs::write(&file, &script).unwrap();
+    let probe = format!(
+        "source '{}'; COMP_WORDS=(flexlink simulate --set joint.sti); COMP_CWORD=3; \
+         COMP_LINE='flexlink simulate --set joint.sti'; COMP_POINT=${{#COMP_LINE}}; \
+         _flexlink flexlink joint.sti --set; echo \"${{COMPREPLY[@]}}\"",
+        file.display()
+    );
+    let out = std::process::Command::new("bash")
+        .args(["--norc", "--noprofile", "-c", &probe])
+        .output()
+        .unwrap();
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).trim(),
+        "joint.stiffness=",
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let seed = scenarios().join("seed-eb-fractional.toml");
     for key in keys {
         let (_, _, err) = run(&[
