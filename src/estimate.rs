@@ -192,8 +192,9 @@ pub fn warning(estimate: Option<f64>, step: f64, p: Option<i32>) -> Option<Strin
     let p = p.unwrap_or(2);
     // the step that brings e to WARN_ABOVE / 2 at order p
     let suggested = step * (WARN_ABOVE / 2.0 / e).powf(1.0 / f64::from(p));
+    let half = WARN_ABOVE / 2.0;
     Some(format!(
-        "estimated error {e:.2e} of peak (Richardson against the same run at a coarser step, order {p}) exceeds {WARN_ABOVE:.0e}: use a smaller simulation.step (about {suggested:.2e} s for half of that)"
+        "estimated error {e:.2e} of peak (Richardson against the same run at a coarser step, order {p}) exceeds {WARN_ABOVE:.0e}: use a smaller simulation.step (about {suggested:.2e} s for an estimated error of {half:.0e})"
     ))
 }
 
