@@ -30,10 +30,11 @@
 //! `ModeShape::Rigid { scale: 1 }`, so both solvers return the same rigid mode.
 
 use super::FemShape;
+use super::{lowest_modes, BandCholesky};
 use crate::beam::{Link, RootBoundary, Theory};
 use crate::modes::eb::{normalise, validate};
 use crate::modes::{Method, Mode, ModeError, ModeSet, ModeShape};
-use nalgebra::{DMatrix, SymmetricEigen};
+use nalgebra::DMatrix;
 
 /// Largest mesh accepted: the dense eigenproblem has about `2 N` unknowns (O(N^3) work, a few
 /// dense `2N x 2N` matrices: 32 MB each at this size).
@@ -278,30 +279,17 @@ pub fn solve(
     m[(ndof - 1, ndof - 1)] += link.tip_inertia / (mu * l.powi(3));
 
     // Shifted inverse form: K + sigma M = L L^T, then L^-1 M L^-T y = y / (beta^4 + sigma).
-    // The dense eigensolver's absolute error is eps times the largest eigenvalue, here
+    // The Lanczos solver's absolute error is eps times the largest eigenvalue, here
     // 1 / (beta_1^4 + sigma) <= 1 / sigma: the low modes (the ones that matter, and the ones
     // whose beta^4 can be tiny beside the 1/h^4 of the mesh) are resolved to relative accuracy.
     const SIGMA: f64 = 1.0;
-    let shifted = &k + &m * SIGMA;
-    let chol = shifted.cholesky().ok_or(ModeError::Factorisation(
-        "finite-element stiffness matrix is not positive definite",
-    ))?;
-    let lower = chol.l();
-    // C = L^-1 M L^-T = L^-1 (L^-1 M)^T (M symmetric).
-    let a = lower
-        .solve_lower_triangular(&m)
-        .ok_or(ModeError::Factorisation("singular Cholesky factor"))?;
-    let c = lower
-        .solve_lower_triangular(&a.transpose())
-        .ok_or(ModeError::Factorisation("singular Cholesky factor"))?;
-    let c = (&c + c.transpose()) * 0.5;
-    let eig = SymmetricEigen::new(c);
-    // Descending 1 / (beta^4 + sigma) = ascending beta^4.
-    let mut order: Vec<usize> = (0..ndof).collect();
-    order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
+    let chol = BandCholesky::new(|i, j| k[(i, j)] + SIGMA * m[(i, j)], ndof, BAND).ok_or(
+        ModeError::Factorisation("finite-element stiffness matrix is not positive definite"),
+    )?;
+    let (nus, starts) = lowest_modes(&chol, |i, j| m[(i, j)], wanted);
 
     let mut modes = Vec::with_capacity(wanted);
-    for (rank, &idx) in order.iter().take(wanted).enumerate() {
+    for (rank, (nu, v0)) in nus.iter().zip(&starts).enumerate() {
         if rank == 0 && rigid {
             modes.push(Mode {
                 omega: 0.0,
@@ -310,16 +298,11 @@ pub fn solve(
             });
             continue;
         }
-        let y = eig.eigenvectors.column(idx).into_owned();
-        let v0 = lower
-            .tr_solve_lower_triangular(&y)
-            .ok_or(ModeError::Factorisation("singular Cholesky factor"))?;
-        // nalgebra's SymmetricEigen can return the eigenvectors of a close pair mixed (its
-        // 2x2 deflation pairs them wrongly: dimforge/nalgebra#1109, residuals ~1e-5 seen here
-        // with a very heavy hub and tip), while its eigenvalues are right. So the eigenvector is
-        // recomputed by inverse iteration on the banded pencil at that eigenvalue.
-        let shift = 1.0 / eig.eigenvalues[idx] - SIGMA;
-        let v = inverse_iteration(&k, &m, shift, v0.as_slice());
+        // The eigenvector is refined by inverse iteration on the banded pencil at its
+        // eigenvalue (the Lanczos Ritz vector is accurate to eps / gap only, and a close
+        // pair's vectors can mix).
+        let shift = 1.0 / nu - SIGMA;
+        let v = inverse_iteration(&k, &m, shift, v0);
         // Nodal values with 1 m scale: Phi(x_i) = w_i, Phi'(x_i) = (dphi/dxi)_i / L.
         let full = |g: usize| if g < fixed { 0.0 } else { v[g - fixed] };
         let mut shape = FemShape {

@@ -91,3 +91,186 @@ pub fn solve(
         _ => timoshenko::solve(link, count, joint_stiffness, elements),
     }
 }
+
+/// Cholesky factor `A = L L^T` of a symmetric positive definite banded matrix of semi-bandwidth
+/// `b` (Golub & Van Loan, Matrix Computations, 4th ed., algorithm 4.3.5): `O(n b^2)` work, and
+/// `L` keeps the band, so solves with it are `O(n b)`. Row `i` of `L` holds columns
+/// `i - b ..= i` at `l[i (b + 1) + j + b - i]`.
+pub(crate) struct BandCholesky {
+    n: usize,
+    b: usize,
+    l: Vec<f64>,
+}
+
+impl BandCholesky {
+    /// Factor the matrix whose entries in the band are `a(i, j)` (`|i - j| <= b`); `None` if a
+    /// pivot is not positive and finite (the matrix is not positive definite).
+    pub(crate) fn new(a: impl Fn(usize, usize) -> f64, n: usize, b: usize) -> Option<Self> {
+        let mut f = BandCholesky {
+            n,
+            b,
+            l: vec![0.0; n * (b + 1)],
+        };
+        for i in 0..n {
+            for j in i.saturating_sub(b)..=i {
+                let mut s = a(i, j);
+                for k in i.saturating_sub(b)..j {
+                    s -= f.at(i, k) * f.at(j, k);
+                }
+                let v = if i == j {
+                    if !(s > 0.0 && s.is_finite()) {
+                        return None;
+                    }
+                    s.sqrt()
+                } else {
+                    s / f.at(j, j)
+                };
+                let idx = i * (b + 1) + j + b - i;
+                f.l[idx] = v;
+            }
+        }
+        Some(f)
+    }
+
+    fn at(&self, i: usize, j: usize) -> f64 {
+        self.l[i * (self.b + 1) + j + self.b - i]
+    }
+
+    /// `x <- L^-1 x` (forward substitution, `O(n b)`).
+    pub(crate) fn solve_lower(&self, x: &mut [f64]) {
+        for i in 0..self.n {
+            let mut s = x[i];
+            for k in i.saturating_sub(self.b)..i {
+                s -= self.at(i, k) * x[k];
+            }
+            x[i] = s / self.at(i, i);
+        }
+    }
+
+    /// `x <- L^-T x` (back substitution, `O(n b)`).
+    pub(crate) fn solve_upper(&self, x: &mut [f64]) {
+        for i in (0..self.n).rev() {
+            let mut s = x[i];
+            for k in (i + 1)..(i + 1 + self.b).min(self.n) {
+                s -= self.at(k, i) * x[k];
+            }
+            x[i] = s / self.at(i, i);
+        }
+    }
+}
+
+/// The largest `wanted` eigenvalues `nu_1 >= nu_2 >= ...` of `C = L^-1 M L^-T` (`K + sigma M =
+/// L L^T`, `M` banded of semi-bandwidth `b` with entries `m(i, j)`), i.e. the lowest modes of
+/// `K x = s M x` with `nu = 1 / (s + sigma)`, and their pencil eigenvectors `x = L^-T y`
+/// (`|y| = 1`, so `x^T M x = nu`).
+///
+/// Lanczos with full reorthogonalisation (Golub & Van Loan, section 10.1; Parlett, The Symmetric
+/// Eigenvalue Problem, chapter 13), `C` applied through the banded factor (`O(n b)` a step, no
+/// dense `n x n` matrix): `m` steps cost `O(n m^2)` (reorthogonalisation, twice) and the Ritz
+/// values of the `m x m` tridiagonal `T_m` are the eigenvalues of the dense reduction to the
+/// residual bound `|r_i| = beta_m |s_{m,i}|`. A Ritz pair is accepted when `|r_i| <= 8 eps
+/// nu_1` (the dense solver's own absolute accuracy, `eps |C|`); the basis grows until all
+/// `wanted` are accepted, at most to `m = n`, where `T_n` is similar to `C` and its eigenvalues
+/// are all of `C`'s (an invariant subspace found earlier is continued with a fresh vector
+/// orthogonal to it). Typically `m` is about `2 wanted + 60`.
+pub(crate) fn lowest_modes(
+    chol: &BandCholesky,
+    m: impl Fn(usize, usize) -> f64,
+    wanted: usize,
+) -> (Vec<f64>, Vec<Vec<f64>>) {
+    let (n, b) = (chol.n, chol.b);
+    let apply = |y: &[f64]| -> Vec<f64> {
+        let mut t = y.to_vec();
+        chol.solve_upper(&mut t);
+        let mut u: Vec<f64> = (0..n)
+            .map(|i| {
+                let (lo, hi) = (i.saturating_sub(b), (i + b).min(n - 1));
+                (lo..=hi).map(|j| m(i, j) * t[j]).sum()
+            })
+            .collect();
+        chol.solve_lower(&mut u);
+        u
+    };
+    let dot = |a: &[f64], c: &[f64]| -> f64 { a.iter().zip(c).map(|(x, y)| x * y).sum() };
+    // Remove the basis' components from `w` (classical Gram-Schmidt, twice: "twice is
+    // enough", Giraud et al. 2005), returning its norm.
+    let orthogonalise = |basis: &[Vec<f64>], w: &mut Vec<f64>| -> f64 {
+        for _ in 0..2 {
+            let c: Vec<f64> = basis.iter().map(|q| dot(q, w)).collect();
+            for (q, ci) in basis.iter().zip(&c) {
+                for (wi, qi) in w.iter_mut().zip(q) {
+                    *wi -= ci * qi;
+                }
+            }
+        }
+        dot(w, w).sqrt()
+    };
+    // A deterministic start with every mode present: smooth plus a non-periodic sequence.
+    let fresh = |seed: usize| -> Vec<f64> {
+        (0..n)
+            .map(|i| 1.0 + ((i * 7 + seed * 13 + 1) as f64 * 0.618_033_988_75).sin())
+            .collect()
+    };
+    let mut basis: Vec<Vec<f64>> = Vec::with_capacity(n.min(2 * wanted + 64));
+    let (mut alpha, mut beta) = (Vec::new(), Vec::new());
+    let mut q = fresh(0);
+    let norm = dot(&q, &q).sqrt();
+    q.iter_mut().for_each(|x| *x /= norm);
+    let mut seed = 1;
+    loop {
+        let mut w = apply(&q);
+        alpha.push(dot(&q, &w));
+        basis.push(q);
+        let norm = orthogonalise(&basis, &mut w);
+        let steps = basis.len();
+        let check = steps == n || (steps >= wanted && (steps - wanted) % 16 == 0);
+        if check {
+            let t = nalgebra::DMatrix::from_fn(steps, steps, |i, j| {
+                if i == j {
+                    alpha[i]
+                } else if i.abs_diff(j) == 1 {
+                    beta[i.min(j)]
+                } else {
+                    0.0
+                }
+            });
+            let eig = t.symmetric_eigen();
+            let mut order: Vec<usize> = (0..steps).collect();
+            order.sort_by(|&i, &j| eig.eigenvalues[j].total_cmp(&eig.eigenvalues[i]));
+            let top = eig.eigenvalues[order[0]].abs();
+            let tol = 8.0 * f64::EPSILON * top;
+            let done = steps == n
+                || order
+                    .iter()
+                    .take(wanted)
+                    .all(|&i| (norm * eig.eigenvectors[(steps - 1, i)]).abs() <= tol);
+            if done {
+                let values = order.iter().take(wanted).map(|&i| eig.eigenvalues[i]);
+                let vectors = order.iter().take(wanted).map(|&i| {
+                    let s = eig.eigenvectors.column(i);
+                    let mut y = vec![0.0; n];
+                    for (qk, sk) in basis.iter().zip(s.iter()) {
+                        for (yi, qi) in y.iter_mut().zip(qk) {
+                            *yi += sk * qi;
+                        }
+                    }
+                    chol.solve_upper(&mut y);
+                    y
+                });
+                return (values.collect(), vectors.collect());
+            }
+        }
+        // Continue the basis: the new Lanczos vector, or (an invariant subspace was found) a
+        // fresh vector orthogonal to it, with beta = 0 (T then splits into blocks).
+        if norm > 8.0 * f64::EPSILON * alpha[0].abs() {
+            beta.push(norm);
+            q = w.into_iter().map(|x| x / norm).collect();
+        } else {
+            beta.push(0.0);
+            let mut v = fresh(seed);
+            seed += 1;
+            let nv = orthogonalise(&basis, &mut v);
+            q = v.into_iter().map(|x| x / nv).collect();
+        }
+    }
+}

@@ -28,6 +28,7 @@
 //! The eigenvalue count below `omega` is the inertia of `K - omega^2 M` (Sylvester): the number
 //! of negative pivots of its banded `L D L^T` factorisation.
 
+use super::{lowest_modes, BandCholesky};
 use crate::beam::{Link, RootBoundary};
 use crate::modes::timoshenko::sign_convention;
 use crate::modes::{Method, Mode, ModeError, ModeSet, ModeShape, PiecewiseShape, ShapePoint};
@@ -128,6 +129,7 @@ impl Banded {
             self.band[i][j - i]
         }
     }
+    #[cfg(test)]
     fn to_dense(&self) -> DMatrix<f64> {
         let n = self.n();
         DMatrix::from_fn(n, n, |i, j| {
@@ -360,25 +362,19 @@ pub fn solve(
     // modes, which a dense symmetric solver then gets to round-off relative to nu_max, instead
     // of to eps omega_max^2 (the FE model's top eigenvalue grows as elements^4).
     let sigma = link.flexural_rigidity() / (link.mass_per_length() * link.length.powi(4));
-    let k = model.stiffness.to_dense();
-    let m = model.mass.to_dense();
-    let a = &k + &m * sigma;
-    let chol = a.cholesky().ok_or(ModeError::Factorisation(
+    let chol = BandCholesky::new(
+        |i, j| model.stiffness.get(i, j) + sigma * model.mass.get(i, j),
+        n,
+        BAND,
+    )
+    .ok_or(ModeError::Factorisation(
         "FE matrix K + sigma M is not positive definite",
     ))?;
-    let l = chol.l();
-    const SINGULAR: ModeError = ModeError::Factorisation("singular FE factor");
-    let x = l.solve_lower_triangular(&m).ok_or(SINGULAR)?;
-    let c = l.solve_lower_triangular(&x.transpose()).ok_or(SINGULAR)?;
-    let c = (&c + c.transpose()) * 0.5;
-    let eig = c.symmetric_eigen();
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
-    let lt = l.transpose();
+    let (nus, vectors) = lowest_modes(&chol, |i, j| model.mass.get(i, j), wanted);
     let modal_mass = link.modal_mass();
     let dofs = 2 * (model.elements + 1);
     let mut modes = Vec::with_capacity(wanted);
-    for (rank, &idx) in order.iter().take(wanted).enumerate() {
+    for (rank, (&nu, x)) in nus.iter().zip(&vectors).enumerate() {
         if rigid && rank == 0 {
             modes.push(Mode {
                 omega: 0.0,
@@ -387,10 +383,8 @@ pub fn solve(
             });
             continue;
         }
-        let nu = eig.eigenvalues[idx];
-        let y = eig.eigenvectors.column(idx).into_owned();
-        // v = L^-T y has v^T M v = y^T C y = nu: divide by sqrt(nu) for unit mass.
-        let v = lt.solve_upper_triangular(&y).ok_or(SINGULAR)? / nu.sqrt();
+        // x = L^-T y has x^T M x = y^T C y = nu: divide by sqrt(nu) for unit mass.
+        let v: Vec<f64> = x.iter().map(|xi| xi / nu.sqrt()).collect();
         let mut nodal = vec![0.0; dofs];
         for (i, &g) in model.free.iter().enumerate() {
             nodal[g] = v[i];
