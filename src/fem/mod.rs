@@ -139,10 +139,8 @@ impl BandCholesky {
     /// `x <- L^-1 x` (forward substitution, `O(n b)`).
     pub(crate) fn solve_lower(&self, x: &mut [f64]) {
         for i in 0..self.n {
-            let mut s = x[i];
-            for k in i.saturating_sub(self.b)..i {
-                s -= self.at(i, k) * x[k];
-            }
+            let lo = i.saturating_sub(self.b);
+            let s = (lo..i).fold(x[i], |s, k| s - self.at(i, k) * x[k]);
             x[i] = s / self.at(i, i);
         }
     }
@@ -150,10 +148,8 @@ impl BandCholesky {
     /// `x <- L^-T x` (back substitution, `O(n b)`).
     pub(crate) fn solve_upper(&self, x: &mut [f64]) {
         for i in (0..self.n).rev() {
-            let mut s = x[i];
-            for k in (i + 1)..(i + 1 + self.b).min(self.n) {
-                s -= self.at(k, i) * x[k];
-            }
+            let hi = (i + 1 + self.b).min(self.n);
+            let s = ((i + 1)..hi).fold(x[i], |s, k| s - self.at(k, i) * x[k]);
             x[i] = s / self.at(i, i);
         }
     }
@@ -223,7 +219,7 @@ pub(crate) fn lowest_modes(
         basis.push(q);
         let norm = orthogonalise(&basis, &mut w);
         let steps = basis.len();
-        let check = steps == n || (steps >= wanted && (steps - wanted) % 16 == 0);
+        let check = steps == n || (steps >= wanted && (steps - wanted).is_multiple_of(16));
         if check {
             let t = nalgebra::DMatrix::from_fn(steps, steps, |i, j| {
                 if i == j {
@@ -271,6 +267,93 @@ pub(crate) fn lowest_modes(
             seed += 1;
             let nv = orthogonalise(&basis, &mut v);
             q = v.into_iter().map(|x| x / nv).collect();
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    /// A banded pencil like the FE ones: a stiffness `K` (second differences squared, graded)
+    /// and a positive definite mass `M` with one very heavy end freedom (close eigenvalues).
+    fn pencil(n: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+        let k = DMatrix::from_fn(n, n, |i, j| match i.abs_diff(j) {
+            0 => 6.0 + (i as f64 * 0.3).sin(),
+            1 => -4.0,
+            2 => 1.0,
+            _ => 0.0,
+        });
+        let m = DMatrix::from_fn(n, n, |i, j| match i.abs_diff(j) {
+            0 if i == n - 1 => 1e4,
+            0 => 4.0 + (i as f64).cos(),
+            1 => 1.0,
+            3 => 0.1,
+            _ => 0.0,
+        });
+        (k, m)
+    }
+
+    #[test]
+    fn band_cholesky_solves_against_dense() {
+        let (k, m) = pencil(40);
+        let a = &k + &m;
+        let f = BandCholesky::new(|i, j| a[(i, j)], 40, 3).expect("positive definite");
+        let dense = a.clone().cholesky().expect("positive definite").l();
+        let b: Vec<f64> = (0..40).map(|i| (i as f64 * 0.7).cos()).collect();
+        let (mut x, mut y) = (b.clone(), b.clone());
+        f.solve_lower(&mut x);
+        f.solve_upper(&mut y);
+        let xd = dense.solve_lower_triangular(&DMatrix::from_vec(40, 1, b.clone()));
+        let yd = dense
+            .transpose()
+            .solve_upper_triangular(&DMatrix::from_vec(40, 1, b));
+        let (xd, yd) = (xd.expect("regular"), yd.expect("regular"));
+        for i in 0..40 {
+            assert!((x[i] - xd[i]).abs() <= 1e-13 * xd.amax(), "{i}");
+            assert!((y[i] - yd[i]).abs() <= 1e-13 * yd.amax(), "{i}");
+        }
+        assert!(BandCholesky::new(|i, j| -a[(i, j)], 40, 3).is_none());
+    }
+
+    /// The Lanczos eigenpairs against the dense reduction `L^-1 M L^-T` and nalgebra's
+    /// `SymmetricEigen` (the solver it replaced): eigenvalues to the dense solver's own
+    /// accuracy `8 eps nu_1` (both are backward stable to `eps |C|`, `|C| = nu_1`), and each
+    /// vector satisfies `K x = s M x` to the same relative residual.
+    #[test]
+    fn lanczos_matches_the_dense_reduction() {
+        let n = 150;
+        let (k, m) = pencil(n);
+        let a = &k + &m;
+        let f = BandCholesky::new(|i, j| a[(i, j)], n, 3).expect("positive definite");
+        for wanted in [1, 10, 60, n] {
+            let (nus, xs) = lowest_modes(&f, |i, j| m[(i, j)], wanted);
+            let l = a.clone().cholesky().expect("positive definite").l();
+            let c1 = l.solve_lower_triangular(&m).expect("regular");
+            let c = l.solve_lower_triangular(&c1.transpose()).expect("regular");
+            let mut dense: Vec<f64> = c.symmetric_eigenvalues().iter().copied().collect();
+            dense.sort_by(|x, y| y.total_cmp(x));
+            // The accepted Ritz residual 8 eps nu_1, plus the rounding of C as formed here by two
+            // triangular solves (a random walk of about sqrt(n) roundings of size eps nu_1 each).
+            let tol = (8.0 + 2.0 * (n as f64).sqrt()) * f64::EPSILON * dense[0];
+            assert_eq!(nus.len(), wanted);
+            for (i, (nu, x)) in nus.iter().zip(&xs).enumerate() {
+                assert!(
+                    (nu - dense[i]).abs() <= tol,
+                    "{wanted}: {i}: {nu} vs {}",
+                    dense[i]
+                );
+                // y = L^T x is a unit eigenvector of C: |C y - nu y| <= tol.
+                let y = l.transpose() * DMatrix::from_vec(n, 1, x.clone());
+                assert!(
+                    (y.norm() - 1.0).abs() <= 1e-12,
+                    "{wanted}: {i}: |y| = {}",
+                    y.norm()
+                );
+                let r = &c * &y - &y * *nu;
+                assert!(r.norm() <= tol, "{wanted}: {i}: {}", r.norm());
+            }
         }
     }
 }

@@ -33,7 +33,9 @@ use crate::beam::{Link, RootBoundary};
 use crate::modes::timoshenko::sign_convention;
 use crate::modes::{Method, Mode, ModeError, ModeSet, ModeShape, PiecewiseShape, ShapePoint};
 use crate::quadrature::gauss_legendre;
-use nalgebra::{DMatrix, Matrix4, RowVector4};
+#[cfg(test)]
+use nalgebra::DMatrix;
+use nalgebra::{Matrix4, RowVector4};
 
 /// Most elements of the dense eigen-solution ([`solve`]; memory grows as `elements^2`).
 pub const MAX_DENSE_ELEMENTS: usize = 2000;
