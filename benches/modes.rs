@@ -1,6 +1,8 @@
 //! Mode solver benchmarks: 100 exact Euler-Bernoulli and Timoshenko modes (issues 2 and 4
 //! target: well under 50 ms),
-//! against the finite-element model of the same link for scale.
+//! against the finite-element model of the same link for scale, and `modes --method fem` at its
+//! largest count (123 modes on 1000 elements, the `8 (count + 2)` rule; issue 15 item 4: 52 s
+//! and > 60 s with the dense reduction, a banded Lanczos now), both theories.
 
 use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use flexlink::beam::{Link, RootBoundary, Theory};
@@ -44,6 +46,13 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     g.bench_function("FE EB, 100 elements, 10 modes", |b| {
         b.iter(|| fem::solve(black_box(&link), 10, 0.0, 100).unwrap())
+    });
+    // The CLI's largest fem request: 123 modes, 8 (123 + 2) = 1000 elements.
+    g.bench_function("FE EB, 1000 elements, 123 modes", |b| {
+        b.iter(|| fem::solve(black_box(&link), 123, 0.0, 1000).unwrap())
+    });
+    g.bench_function("FE Timoshenko, 1000 elements, 123 modes", |b| {
+        b.iter(|| fem::solve(black_box(&timo), 123, 0.0, 1000).unwrap())
     });
     g.finish();
 }
