@@ -17,6 +17,8 @@ mod fit;
 mod fractional;
 #[path = "physics/history_soe.rs"]
 mod history_soe;
+#[path = "physics/limits_fem.rs"]
+mod limits_fem;
 #[path = "physics/modes_eb.rs"]
 mod modes_eb;
 #[path = "physics/modes_timoshenko.rs"]
