@@ -14,7 +14,8 @@
 //! rotation; `w(0) = 0` removed, and `w'(0) = 0` for a clamped root. The eigenvalues of
 //! `K v = beta^4 M v` are `beta^4 = (lambda L)^4`, solved in shifted inverse form through the
 //! Cholesky factor `K + sigma M = L L^T` (`sigma = 1`) as the symmetric problem
-//! `L^-1 M L^-T y = y / (beta^4 + sigma)` (nalgebra `SymmetricEigen`), which resolves the low
+//! `L^-1 M L^-T y = y / (beta^4 + sigma)` (banded Cholesky and Lanczos for the wanted modes only,
+//! `fem::lowest_modes`), which resolves the low
 //! modes to relative accuracy however fine the mesh or heavy the hub and tip. Each eigenvector
 //! is then recomputed by inverse iteration on the banded pencil at its eigenvalue (nalgebra's
 //! eigenvectors of close pairs can come out mixed, dimforge/nalgebra#1109), and each eigenvalue
@@ -36,8 +37,8 @@ use crate::modes::eb::{normalise, validate};
 use crate::modes::{Method, Mode, ModeError, ModeSet, ModeShape};
 use nalgebra::DMatrix;
 
-/// Largest mesh accepted: the dense eigenproblem has about `2 N` unknowns (O(N^3) work, a few
-/// dense `2N x 2N` matrices: 32 MB each at this size).
+/// Largest mesh accepted: about `2 N` unknowns; the assembly keeps two dense `2N x 2N` matrices
+/// (32 MB each at this size), the eigen-solution is banded (`O(N m^2)`, `m` Lanczos steps).
 pub const MAX_ELEMENTS: usize = 1000;
 
 /// Element stiffness (units `E I / L^3`) and consistent mass (units `mu L`) of length `h`.

@@ -37,7 +37,8 @@ use crate::quadrature::gauss_legendre;
 use nalgebra::DMatrix;
 use nalgebra::{Matrix4, RowVector4};
 
-/// Most elements of the dense eigen-solution ([`solve`]; memory grows as `elements^2`).
+/// Most elements of the eigen-solution ([`solve`]: banded Cholesky and Lanczos, `O(elements m^2)`
+/// for `m` Lanczos steps, memory `O(elements m)`).
 pub const MAX_DENSE_ELEMENTS: usize = 2000;
 /// Most elements of the banded count ([`count_below`]; memory and work grow as `elements`).
 pub const MAX_COUNT_ELEMENTS: usize = 2_000_000;
@@ -335,7 +336,7 @@ pub fn count_below(
 
 /// Solve `count` flexible modes with `elements` IIE elements (same layout as
 /// [`crate::modes::timoshenko::solve`]: pinned with a free joint gives the rigid mode first, a
-/// pinned root with a spring `count + 1` modes). Dense generalised symmetric eigenproblem
+/// pinned root with a spring `count + 1` modes). Generalised symmetric eigenproblem
 /// `K x = omega^2 M x` by shift-invert Cholesky reduction, shapes scaled to modal mass `J`.
 pub fn solve(
     link: &Link,
@@ -361,7 +362,7 @@ pub fn solve(
     }
     // Shift-invert: with sigma > 0, A = K + sigma M is positive definite; the eigenvalues
     // nu = 1 / (omega^2 + sigma) of C = L^-1 M L^-T (A = L L^T) are largest for the lowest
-    // modes, which a dense symmetric solver then gets to round-off relative to nu_max, instead
+    // modes, which Lanczos (`fem::lowest_modes`) gets to round-off relative to nu_max, instead
     // of to eps omega_max^2 (the FE model's top eigenvalue grows as elements^4).
     let sigma = link.flexural_rigidity() / (link.mass_per_length() * link.length.powi(4));
     let chol = BandCholesky::new(
