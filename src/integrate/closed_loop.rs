@@ -38,12 +38,14 @@ const OBSERVE_EVERY: usize = 1024;
 /// The exact propagator of `X' = A X + B u` over `h` for `u` linear over the step:
 /// `X_{n+1} = Phi X_n + G0 u_n + G1 (u_{n+1} - u_n)`, from `exp(M h)`,
 /// `M = [[A, B, 0], [0, 0, I/h], [0, 0, 0]]` (Van Loan 1978), in the balanced coordinates
-/// `Y = S X` (`S = diag(scale)`).
+/// `Y = S X` (`S = diag(scale)`). The step is one product of the `n x (n + 2m)` block
+/// `[Phi, G0, G1]` of `exp(M h)` with `w = [Y_n, u_n, u_{n+1} - u_n]` (column-major, four
+/// columns per pass), the same sum the three products make.
 struct Propagator {
     scale: Vec<f64>,
-    phi: DMatrix<f64>,
-    g0: DMatrix<f64>,
-    g1: DMatrix<f64>,
+    n: usize,
+    /// `[Phi, G0, G1]`, column-major.
+    cols: Vec<f64>,
 }
 
 impl Propagator {
@@ -63,30 +65,57 @@ impl Propagator {
             big[(n + j, n + m + j)] = 1.0 / h;
         }
         let e = (big * h).exp();
+        let mut cols = Vec::with_capacity(n * (n + 2 * m));
+        for j in 0..n + 2 * m {
+            cols.extend((0..n).map(|i| e[(i, j)]));
+        }
         Propagator {
             scale: scale.to_vec(),
-            phi: e.view((0, 0), (n, n)).into_owned(),
-            g0: e.view((0, n), (n, m)).into_owned(),
-            g1: e.view((0, n + m), (n, m)).into_owned(),
+            n,
+            cols,
         }
     }
 
-    /// `out = Phi y + G0 u0 + G1 du`, in place (no allocation per step: O(n^2) for `n`
-    /// states).
-    fn step_into(&self, y: &DVector<f64>, u0: &[f64], du: &[f64], out: &mut DVector<f64>) {
-        out.gemv(1.0, &self.phi, y, 0.0);
-        for j in 0..u0.len() {
-            out.axpy(u0[j], &self.g0.column(j), 1.0);
-            out.axpy(du[j], &self.g1.column(j), 1.0);
+    /// `out[..n] = [Phi, G0, G1] w` for `w = [y, u0, du]`, in place (no allocation per step:
+    /// O(n (n + 2m)) for `n` states and `m` inputs).
+    #[inline]
+    fn step_into(&self, w: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        let out = &mut out[..n];
+        out.fill(0.0);
+        let k = self.cols.len() / n;
+        let quads = k / 4;
+        let (head, tail) = self.cols.split_at(4 * quads * n);
+        for (cols, ws) in head.chunks_exact(4 * n).zip(w.chunks_exact(4)) {
+            let (c0, rest) = cols.split_at(n);
+            let (c1, rest) = rest.split_at(n);
+            let (c2, c3) = rest.split_at(n);
+            let (w0, w1, w2, w3) = (ws[0], ws[1], ws[2], ws[3]);
+            for ((((o, a), b), c), d) in out.iter_mut().zip(c0).zip(c1).zip(c2).zip(c3) {
+                *o += a * w0 + b * w1 + c * w2 + d * w3;
+            }
+        }
+        for (col, &wj) in tail.chunks_exact(n).zip(&w[4 * quads..k]) {
+            for (o, p) in out.iter_mut().zip(col) {
+                *o += p * wj;
+            }
         }
     }
 
-    fn balance(&self, x: &[f64]) -> DVector<f64> {
-        DVector::from_iterator(x.len(), x.iter().zip(&self.scale).map(|(x, s)| x * s))
+    /// `w = [S x, 0 ...]`: the balanced state followed by room for `2m` inputs.
+    fn balance(&self, x: &[f64]) -> Vec<f64> {
+        let mut w = vec![0.0; self.cols.len() / self.n];
+        for ((w, x), s) in w.iter_mut().zip(x).zip(&self.scale) {
+            *w = x * s;
+        }
+        w
     }
 
-    fn unbalance(&self, y: &DVector<f64>) -> Vec<f64> {
-        y.iter().zip(&self.scale).map(|(y, s)| y / s).collect()
+    /// `x = S^-1 y` into `x` (the first `n` entries of `y`).
+    fn unbalance(&self, y: &[f64], x: &mut [f64]) {
+        for ((x, y), s) in x.iter_mut().zip(y).zip(&self.scale) {
+            *x = y / s;
+        }
     }
 }
 
@@ -219,8 +248,16 @@ fn run(
         method: "exact (closed loop)",
     };
     if ctl.is_lti() {
-        let (a, b) = loop_matrices(plant, ctl, true);
-        let prop = Propagator::new(&a, &b, &scale, h);
+        // Without an integral gain `z` feeds nothing back and the reference enters only
+        // through `k_r r` (the second column of `B_cl` is zero): the loop is the `2 n_m`
+        // states of `x` with the one input `k_r r + tau_d` ([`loop_matrices`] without the
+        // integrator), the step an `n x (n + 2)` product as the open-loop `exact` stepper.
+        let integrator = ctl.integral_gain != 0.0;
+        let size = dim + usize::from(integrator);
+        let inputs_count = 1 + usize::from(integrator);
+        let (a, b) = loop_matrices(plant, ctl, integrator);
+        let b = b.columns(0, inputs_count).into_owned();
+        let prop = Propagator::new(&a, &b, &scale[..size], h);
         let inputs = |t: f64, left: bool| {
             let (r, d) = if left {
                 (reference.left_value(t), disturbance.left_value(t))
@@ -229,25 +266,34 @@ fn run(
             };
             [ctl.reference_gain * r + d, r]
         };
-        let u_of = |x: &[f64], t: f64| ctl.command(&x[..dim], reference.value(t), x[dim]);
-        let mut y = prop.balance(&x0);
-        let u = u_of(&x0, 0.0);
-        record(&mut rec, 0.0, &x0, u, u);
+        let z_of = |x: &[f64]| if integrator { x[dim] } else { 0.0 };
+        let u_of = |x: &[f64], t: f64| ctl.command(&x[..dim], reference.value(t), z_of(x));
+        let mut x = x0[..size].to_vec();
+        let mut w = prop.balance(&x);
+        let u = u_of(&x, 0.0);
+        record(&mut rec, 0.0, &x, u, u);
         let mut u0 = inputs(0.0, false);
-        let mut next = y.clone();
+        let mut next = w.clone();
+        // O(N n (n + 2m)) for N steps: one product per step, a record every `every` steps
         for n in 0..steps {
             let n1 = n + 1;
             let t1 = n1 as f64 * h;
             let u1 = inputs(t1, true);
-            prop.step_into(&y, &u0, &[u1[0] - u0[0], u1[1] - u0[1]], &mut next);
-            std::mem::swap(&mut y, &mut next);
+            for j in 0..inputs_count {
+                w[size + j] = u0[j];
+                w[size + inputs_count + j] = u1[j] - u0[j];
+            }
+            prop.step_into(&w, &mut next);
+            std::mem::swap(&mut w, &mut next);
             u0 = inputs(t1, false);
             let wanted = rec.wants(n1);
-            if (wanted || n1.is_multiple_of(OBSERVE_EVERY)) && !y.iter().all(|v| v.is_finite()) {
+            if (wanted || n1.is_multiple_of(OBSERVE_EVERY))
+                && !w[..size].iter().all(|v| v.is_finite())
+            {
                 return Err(non_finite(t1, n1));
             }
             if wanted {
-                let x = prop.unbalance(&y);
+                prop.unbalance(&w[..size], &mut x);
                 let u = u_of(&x, t1);
                 record(&mut rec, t1, &x, u, u);
             }
@@ -261,15 +307,17 @@ fn run(
         let prop = Propagator::new(&a, &b, &scale[..dim], h);
         let every = ctl.sample_steps.unwrap_or(1);
         let period = every as f64 * h;
-        let mut y = prop.balance(&x0[..dim]);
-        let mut next = y.clone();
+        let mut x = x0[..dim].to_vec();
+        let mut w = prop.balance(&x);
+        let mut next = w.clone();
         let mut z = 0.0;
         let (mut command, mut applied) = (0.0, 0.0);
         let mut d0 = disturbance.value(0.0);
+        // O(N n (n + 2)) for N steps: one product per step, the controller every `every`
         for n in 0..=steps {
             let t = n as f64 * h;
             if n % every == 0 || rec.wants(n) {
-                let x = prop.unbalance(&y);
+                prop.unbalance(&w[..dim], &mut x);
                 if n % every == 0 {
                     let r = reference.value(t);
                     command = ctl.command(&x, r, z);
@@ -289,18 +337,20 @@ fn run(
             }
             let t1 = t + h;
             let d1 = disturbance.left_value(t1);
-            prop.step_into(&y, &[applied + d0], &[d1 - d0], &mut next);
-            std::mem::swap(&mut y, &mut next);
+            w[dim] = applied + d0;
+            w[dim + 1] = d1 - d0;
+            prop.step_into(&w, &mut next);
+            std::mem::swap(&mut w, &mut next);
             d0 = disturbance.value(t1);
             let n1 = n + 1;
             if n1.is_multiple_of(OBSERVE_EVERY) {
-                if !y.iter().all(|v| v.is_finite()) {
+                if !w[..dim].iter().all(|v| v.is_finite()) {
                     return Err(non_finite(t1, n1));
                 }
                 obs.observe_step(n1);
             }
         }
-        if !y.iter().all(|v| v.is_finite()) {
+        if !w[..dim].iter().all(|v| v.is_finite()) {
             return Err(non_finite(steps as f64 * h, steps));
         }
     }
