@@ -238,6 +238,29 @@ impl Plant {
         (s, e)
     }
 
+    /// The factors of the argument principle ([`super::count_zeros`]) at `s = e^z`, pushed
+    /// onto `out`: `D_i(s)` of every mode, then `phi(s) = 1 + K(s) G(s)` with
+    /// `s^alpha = e^{alpha z}`, computed by the same operations as `psi` of
+    /// [`Self::eval_z`]`(z, None)` (so bitwise equal to it) without the derivatives, the
+    /// numerators and the rounding scale the contour does not use. O(N) for `N` modes.
+    pub fn factors_z(&self, z: Complex64, out: &mut Vec<Complex64>) {
+        let s = z.exp();
+        let sa = if self.alpha == 1.0 {
+            s
+        } else {
+            (self.alpha * z).exp()
+        };
+        let k = 1.0 * (self.c + self.d * sa);
+        let mut g = Complex64::default();
+        for i in 0..self.modes() {
+            let di = self.den(i, s);
+            out.push(di);
+            let inv = 1.0 / di;
+            g += self.beta[i] * inv;
+        }
+        out.push(1.0 + k * g);
+    }
+
     /// A radius beyond which `|K(s) G(s)| < 1/2` and no `D_i` vanishes, so `phi` has no zeros
     /// there: `|D_i(s)| >= |s|^2 - 2 xi omega |s| - omega^2` and `|K| <= |c| + |d| |s|^alpha`.
     pub fn outer_radius(&self) -> f64 {

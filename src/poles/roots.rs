@@ -507,9 +507,8 @@ pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize,
         Complex64::new(x0, PI),
     ];
     let factors = |z: Complex64| -> Vec<Complex64> {
-        let (s, e) = plant.eval_z(z, None);
-        let mut v: Vec<Complex64> = (0..plant.modes()).map(|i| plant.den(i, s)).collect();
-        v.push(e.psi);
+        let mut v = Vec::with_capacity(plant.modes() + 2);
+        plant.factors_z(z, &mut v);
         if free_spring {
             v.push((-alpha * z).exp());
         }
@@ -556,9 +555,11 @@ fn winding_piece(
     let small = |d: f64| d.is_finite() && d.abs() < std::f64::consts::FRAC_PI_4;
     let mut sum = 0.0;
     let mut fine = true;
+    // with |d1|, |d2| < pi/4 the turn over the piece, arg(y / x), is d1 + d2 itself (no
+    // wrap: |d1 + d2| < pi/2), so its test needs no third arg
     for ((x, y), w) in fa.iter().zip(fb).zip(&fm) {
-        let (d1, d2, d) = ((w / x).arg(), (y / w).arg(), (y / x).arg());
-        if !(small(d1) && small(d2) && small(d)) {
+        let (d1, d2) = ((w / x).arg(), (y / w).arg());
+        if !(small(d1) && small(d2) && small(d1 + d2)) {
             fine = false;
             break;
         }
@@ -581,6 +582,46 @@ fn winding_piece(
 mod tests {
     use super::*;
     use crate::model::eb_fractional::{Derivative, EbFractionalModel, FractionalJoint};
+
+    #[test]
+    fn contour_factors_are_those_of_the_full_evaluation() {
+        // factors_z (the argument principle's lean evaluation) against eval_z: the same
+        // operations, so the same bits, on and off the cut and on both sides of a mode
+        let m = EbFractionalModel {
+            omega: vec![0.0, 52.0, 310.0],
+            damping_ratio: vec![0.0, 0.01, 0.02],
+            root_slope: vec![1.0, 3.1, 5.2],
+            tip_displacement: vec![0.96, -0.5, 0.45],
+            modal_mass: 0.2,
+            length: 0.96,
+            joint: FractionalJoint {
+                stiffness: 7.0,
+                damping: 0.3,
+                order: 0.0699,
+            },
+            derivative: Derivative::Caputo,
+        };
+        for order in [0.0699, 0.5, 1.0] {
+            let mut m = m.clone();
+            m.joint.order = order;
+            let plant = Plant::new(&m).unwrap();
+            for z in [
+                Complex64::new(-3.0, 0.0),
+                Complex64::new(3.95, 1.5),
+                Complex64::new(5.7, -std::f64::consts::PI),
+                Complex64::new(8.0, 3.0),
+            ] {
+                let mut v = Vec::new();
+                plant.factors_z(z, &mut v);
+                let (s, e) = plant.eval_z(z, None);
+                assert_eq!(v.len(), 4);
+                for i in 0..3 {
+                    assert_eq!(v[i], plant.den(i, s));
+                }
+                assert_eq!(v[3], e.psi, "order {order}, z = {z}");
+            }
+        }
+    }
 
     #[test]
     fn argument_principle_counts_the_rigid_mode_pair() {
