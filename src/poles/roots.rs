@@ -615,8 +615,8 @@ mod tests {
                 plant.factors_z(z, &mut v);
                 let (s, e) = plant.eval_z(z, None);
                 assert_eq!(v.len(), 4);
-                for i in 0..3 {
-                    assert_eq!(v[i], plant.den(i, s));
+                for (i, d) in v.iter().take(3).enumerate() {
+                    assert_eq!(*d, plant.den(i, s));
                 }
                 assert_eq!(v[3], e.psi, "order {order}, z = {z}");
             }
