@@ -158,7 +158,8 @@ fn interrupted_on_a_terminal(args: &[&str]) {
 }
 
 /// Ctrl-C during a sweep (its bar shows from the start) and during a simulation (its bar
-/// shows after half a second; 1e6 steps last longer).
+/// shows after half a second; 1e6 steps with the O(N^2) direct history last minutes, so the
+/// run cannot end before its bar shows however fast the machine).
 #[test]
 fn interrupt_message_is_not_printed_on_the_bar() {
     let dir = tempfile::tempdir().unwrap();
@@ -188,6 +189,8 @@ fn interrupt_message_is_not_printed_on_the_bar() {
         "simulation.duration=10",
         "--set",
         "simulation.step=1e-5",
+        "--set",
+        "simulation.history=direct",
         "-o",
         sim.to_str().unwrap(),
     ]);
