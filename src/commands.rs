@@ -792,6 +792,7 @@ fn simulate(
 ) -> Result<()> {
     let scn = load(args, &[])?;
     let dir = output.unwrap_or_else(|| scn.output.directory.clone());
+    refuse_stdout_folder(&dir)?;
     refuse_input_in_output(args.scenario.as_deref(), &dir)?;
     // held until the set is in place: a second run into `dir` is refused meanwhile
     let _lock = output::lock_dir(&dir)?;
@@ -832,6 +833,19 @@ fn check_name(name: &str) -> Result<()> {
             "name = {name:?}: must be a single plain file name (no `/`, not `.` or `..`), since it names the default output folder flexlink-out/<name>"
         ))
     }
+}
+
+/// Refuse `-o -` for a command whose output is a folder of files (`simulate`, `sweep`, `fit`):
+/// for `modes`, `frf` and `statespace` `-` is stdout, but a set of files cannot go there, and
+/// a folder named `-` is never what was meant (`-o ./-` still names one).
+fn refuse_stdout_folder(dir: &Path) -> Result<()> {
+    if dir.as_os_str() == "-" {
+        return usage(
+            "-o -: this command writes a folder of files (tip.csv, summary.json, ...), which stdout cannot hold; give a folder (-o ./- for a folder named -)"
+                .to_owned(),
+        );
+    }
+    Ok(())
 }
 
 /// Refuse an output folder whose set would replace or remove the user's input scenario
@@ -970,6 +984,7 @@ fn sweep(f: SweepFlags) -> Result<()> {
     let dir = f
         .output
         .unwrap_or_else(|| PathBuf::from(format!("{}-sweep", base.output.directory.display())));
+    refuse_stdout_folder(&dir)?;
     refuse_input_in_output(Some(f.scenario), &dir)?;
     let jobs = cap_jobs(f.jobs, f.quiet);
     let stem = match shard {
@@ -1308,6 +1323,7 @@ fn fit(f: FitFlags, output: Option<PathBuf>, plot: bool, quiet: bool) -> Result<
     )?;
     let dir =
         output.unwrap_or_else(|| PathBuf::from("flexlink-out").join(format!("{}-fit", scn.name)));
+    refuse_stdout_folder(&dir)?;
     refuse_input_in_output(Some(&f.scenario), &dir)?;
     let req = fit::FitRequest {
         source,

@@ -47,6 +47,43 @@ fn dash_output_is_stdout() {
     );
 }
 
+/// `-o -` for a command that writes a folder of files (`simulate`, `sweep`, `fit`) is exit 2
+/// naming `-o -`, and no folder named `-` appears (the defect wrote one and said `wrote -`).
+#[test]
+fn dash_output_of_a_folder_command_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let seed = seed.to_str().unwrap();
+    for cmd in [
+        vec!["simulate", "-o", "-"],
+        vec!["sweep", seed, "--vary", "joint.stiffness=1,2", "-o", "-"],
+        vec![
+            "fit",
+            seed,
+            "--data",
+            "log.csv",
+            "--free",
+            "joint.damping",
+            "-o",
+            "-",
+        ],
+    ] {
+        let out = Command::cargo_bin("flexlink")
+            .unwrap()
+            .args(&cmd)
+            .current_dir(tmp.path())
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{cmd:?}: {err}");
+        assert!(err.contains("-o -"), "{cmd:?}: {err}");
+    }
+    assert!(
+        std::fs::read_dir(tmp.path()).unwrap().next().is_none(),
+        "no folder named -"
+    );
+}
+
 /// `completions bash | head -1`, `check ... | head -1`, `init | head -1`: the reader closes
 /// the pipe early; the defect panicked (exit 101).
 #[test]
