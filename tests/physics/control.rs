@@ -169,30 +169,41 @@ fn state_feedback_is_the_matrix_exponential_of_a_minus_bk() {
     let (a, b) = plant(&scn);
     let n = a.nrows();
     let k = DVector::from_row_slice(&K);
-    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
-    m.view_mut((0, 0), (n, n))
-        .copy_from(&(&a - &b * k.transpose()));
-    for i in 0..n {
-        m[(i, n)] = 2.0 * b[i];
-    }
-    let mut x0 = DVector::<f64>::zeros(n + 1);
+    let mut x0 = DVector::<f64>::zeros(n);
     x0[1] = 1e-4;
-    x0[n] = 0.1;
-    let mut worst = 0.0f64;
-    let mut scale = 0.0f64;
+    let err = step_response_error(&s, &(&a - &b * k.transpose()), &(&b * 2.0), &x0, 0.1);
+    println!("state feedback vs exp((A - BK) t): max difference / peak = {err:.2e}");
+    assert!(err < 1e-9, "{err:e}");
+}
+
+/// The largest difference of a run's modal state `[q, dq]` from the closed loop
+/// `dx/dt = A_cl x + b_r r` from `x0` under a constant reference `r`, at every kept sample, over
+/// the peak of the latter: `x(t)` is the top of `exp(M t) [x0; r]`, `M = [[A_cl, b_r], [0, 0]]`
+/// (nalgebra's matrix exponential).
+fn step_response_error(
+    s: &flexlink::arm::Series,
+    a_cl: &DMatrix<f64>,
+    b_r: &DVector<f64>,
+    x0: &DVector<f64>,
+    r: f64,
+) -> f64 {
+    let n = a_cl.nrows();
+    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(a_cl);
+    m.view_mut((0, n), (n, 1)).copy_from(b_r);
+    let mut z0 = DVector::<f64>::zeros(n + 1);
+    z0.rows_mut(0, n).copy_from(x0);
+    z0[n] = r;
+    let (mut worst, mut scale) = (0.0f64, 0.0f64);
     for (i, &t) in s.time().iter().enumerate() {
-        let x = (&m * t).exp() * &x0;
-        let got: Vec<f64> = s.modal.q[i].iter().chain(&s.modal.dq[i]).copied().collect();
-        for j in 0..n {
-            worst = worst.max((got[j] - x[j]).abs());
+        let x = (&m * t).exp() * &z0;
+        let got = s.modal.q[i].iter().chain(&s.modal.dq[i]);
+        for (j, g) in got.enumerate().take(n) {
+            worst = worst.max((g - x[j]).abs());
             scale = scale.max(x[j].abs());
         }
     }
-    println!(
-        "state feedback vs exp((A - BK) t): max difference / peak = {:.2e}",
-        worst / scale
-    );
-    assert!(worst / scale < 1e-9, "{:e}", worst / scale);
+    worst / scale
 }
 
 /// Sampled state feedback (`sample_rate = 200` Hz, 50 plant steps per sample) with a torque
@@ -460,27 +471,9 @@ fn tip_and_strain_feedback_poles_and_response_from_the_exported_matrices() {
     assert!(da < 1e-14 && db < 1e-14, "{da:e} {db:e}");
 
     let s = series(&scn);
-    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
-    m.view_mut((0, 0), (n, n)).copy_from(&a_cl);
-    for i in 0..n {
-        m[(i, n)] = 2.0 * ss.b[i];
-    }
-    let mut x0 = DVector::<f64>::zeros(n + 1);
-    x0[n] = 0.1;
-    let (mut worst, mut scale) = (0.0f64, 0.0f64);
-    for (i, &t) in s.time().iter().enumerate() {
-        let x = (&m * t).exp() * &x0;
-        let got: Vec<f64> = s.modal.q[i].iter().chain(&s.modal.dq[i]).copied().collect();
-        for j in 0..n {
-            worst = worst.max((got[j] - x[j]).abs());
-            scale = scale.max(x[j].abs());
-        }
-    }
-    println!(
-        "tip + strain feedback vs exp((A - BK) t): max difference / peak = {:.2e}",
-        worst / scale
-    );
-    assert!(worst / scale < 1e-9, "{:e}", worst / scale);
+    let err = step_response_error(&s, &a_cl, &(&ss.b * 2.0), &DVector::zeros(n), 0.1);
+    println!("tip + strain feedback vs exp((A - BK) t): max difference / peak = {err:.2e}");
+    assert!(err < 1e-9, "{err:e}");
 }
 
 /// State feedback: the loop's poles are the eigenvalues of `A - B K` of the exported `A, B`
