@@ -25,7 +25,16 @@ pub fn seed() -> PathBuf {
 
 /// Run the binary: exit code, stdout, stderr.
 pub fn run(args: &[&str]) -> (Option<i32>, String, String) {
-    let out = flexlink().args(args).output().unwrap();
+    outcome(flexlink().args(args).output().unwrap())
+}
+
+/// [`run`] with `dir` as the working directory (for default output folders and `-o` names
+/// relative to it).
+pub fn run_in(dir: &Path, args: &[&str]) -> (Option<i32>, String, String) {
+    outcome(flexlink().args(args).current_dir(dir).output().unwrap())
+}
+
+fn outcome(out: std::process::Output) -> (Option<i32>, String, String) {
     (
         out.status.code(),
         String::from_utf8_lossy(&out.stdout).into_owned(),

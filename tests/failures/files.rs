@@ -10,7 +10,7 @@ use std::time::Duration;
 
 use assert_cmd::cargo::CommandCargoExt;
 
-use crate::common::bin::{run, seed};
+use crate::common::bin::{run, run_in, seed};
 use crate::common::files::{finish, mknod, snapshot, spawn, temporaries};
 
 const SHORT: [&str; 4] = [
@@ -32,14 +32,9 @@ fn dash_output_is_stdout() {
         vec!["frf", "--points", "5", "-o", "-"],
         vec!["statespace", "--format", "json", "-o", "-"],
     ] {
-        let out = Command::cargo_bin("flexlink")
-            .unwrap()
-            .args(&cmd)
-            .current_dir(tmp.path())
-            .output()
-            .unwrap();
-        assert_eq!(out.status.code(), Some(0), "{cmd:?}");
-        assert!(!out.stdout.is_empty(), "{cmd:?}");
+        let (code, out, _) = run_in(tmp.path(), &cmd);
+        assert_eq!(code, Some(0), "{cmd:?}");
+        assert!(!out.is_empty(), "{cmd:?}");
     }
     assert!(
         std::fs::read_dir(tmp.path()).unwrap().next().is_none(),
@@ -68,14 +63,8 @@ fn dash_output_of_a_folder_command_is_refused() {
             "-",
         ],
     ] {
-        let out = Command::cargo_bin("flexlink")
-            .unwrap()
-            .args(&cmd)
-            .current_dir(tmp.path())
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{cmd:?}: {err}");
+        let (code, _, err) = run_in(tmp.path(), &cmd);
+        assert_eq!(code, Some(2), "{cmd:?}: {err}");
         assert!(err.contains("-o -"), "{cmd:?}: {err}");
     }
     assert!(
@@ -160,15 +149,8 @@ fn a_name_that_is_not_a_plain_component_is_refused() {
     for name in ["..", ".", "a/b", "../x", ""] {
         let tmp = tempfile::tempdir().unwrap();
         let set = format!("name={name:?}");
-        let out = Command::cargo_bin("flexlink")
-            .unwrap()
-            .args(["simulate", "--quiet", "--set", &set])
-            .args(SHORT)
-            .current_dir(tmp.path())
-            .output()
-            .unwrap();
-        let err = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{name:?}: {err}");
+        let (code, _, err) = run_in(tmp.path(), &args(&["simulate", "--quiet", "--set", &set]));
+        assert_eq!(code, Some(2), "{name:?}: {err}");
         assert!(err.contains("name"), "{name:?}: {err}");
         assert!(
             std::fs::read_dir(tmp.path()).unwrap().next().is_none(),
