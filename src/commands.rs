@@ -792,8 +792,7 @@ fn simulate(
 ) -> Result<()> {
     let scn = load(args, &[])?;
     let dir = output.unwrap_or_else(|| scn.output.directory.clone());
-    refuse_stdout_folder(&dir)?;
-    refuse_input_in_output(args.scenario.as_deref(), &dir)?;
+    check_output_folder(args.scenario.as_deref(), &dir)?;
     // held until the set is in place: a second run into `dir` is refused meanwhile
     let _lock = output::lock_dir(&dir)?;
     output::set_interrupt_note(format!(
@@ -833,6 +832,13 @@ fn check_name(name: &str) -> Result<()> {
             "name = {name:?}: must be a single plain file name (no `/`, not `.` or `..`), since it names the default output folder flexlink-out/<name>"
         ))
     }
+}
+
+/// The checks of a folder target (`simulate`, `sweep`, `fit`) before anything runs:
+/// [`refuse_stdout_folder`], [`refuse_input_in_output`].
+fn check_output_folder(input: Option<&Path>, dir: &Path) -> Result<()> {
+    refuse_stdout_folder(dir)?;
+    refuse_input_in_output(input, dir)
 }
 
 /// Refuse `-o -` for a command whose output is a folder of files (`simulate`, `sweep`, `fit`):
@@ -984,8 +990,7 @@ fn sweep(f: SweepFlags) -> Result<()> {
     let dir = f
         .output
         .unwrap_or_else(|| PathBuf::from(format!("{}-sweep", base.output.directory.display())));
-    refuse_stdout_folder(&dir)?;
-    refuse_input_in_output(Some(f.scenario), &dir)?;
+    check_output_folder(Some(f.scenario), &dir)?;
     let jobs = cap_jobs(f.jobs, f.quiet);
     let stem = match shard {
         Some(s) => format!("sweep-{}-of-{}", s.index, s.count),
@@ -1323,8 +1328,7 @@ fn fit(f: FitFlags, output: Option<PathBuf>, plot: bool, quiet: bool) -> Result<
     )?;
     let dir =
         output.unwrap_or_else(|| PathBuf::from("flexlink-out").join(format!("{}-fit", scn.name)));
-    refuse_stdout_folder(&dir)?;
-    refuse_input_in_output(Some(&f.scenario), &dir)?;
+    check_output_folder(Some(&f.scenario), &dir)?;
     let req = fit::FitRequest {
         source,
         sets: f.set,
