@@ -398,13 +398,16 @@ impl Arm {
     }
 
     /// Simulate the closed loop of the arm and `controller` ([`crate::integrate::closed_loop`]):
-    /// the hub-angle `reference`, the disturbance torque `disturbance` (`[input]`). Available
-    /// where the arm is an ODE (a viscous joint, `alpha = 1`, or no damper): timoshenko-kv
-    /// linear and eb-fractional, stepped exactly whatever `opts.method` (the closed loop has
-    /// one exact propagator).
+    /// the hub-angle `reference`, the disturbance torque `disturbance` (`[input]`). Where the
+    /// arm is an ODE (a viscous joint, `alpha = 1`, or no damper: timoshenko-kv linear and
+    /// eb-fractional) the loop is stepped exactly whatever `opts.method` (the closed loop has
+    /// one exact propagator); eb-fractional with a fractional damper closes the loop inside
+    /// its `trapezoidal` or `gl` stepper
+    /// ([`crate::integrate::eb_fractional::simulate_controlled`]).
     ///
     /// # Errors
-    /// [`SimulationError::Unsupported`] for a fractional damper or the rotating model; the
+    /// [`SimulationError::Unsupported`] for timoshenko-kv with a fractional damper, the rotating
+    /// model, and eb-fractional's `gl-state-space` and `exact` with a fractional damper; the
     /// stepper's errors.
     pub fn simulate_controlled(
         &self,
@@ -415,6 +418,23 @@ impl Arm {
         opts: &StepOptions,
         observer: &mut dyn Observer,
     ) -> Result<Series, SimulationError> {
+        if let Arm::EbFractional(m) = self {
+            if m.joint.order != 1.0 && m.joint.damping != 0.0 {
+                // a fractional damper: the loop closes inside the fractional stepper
+                let (traj, trace) = integrate::eb_fractional::simulate_controlled(
+                    m, controller, reference, disturbance, initial, opts, observer,
+                )?;
+                let mut series = Series::linear(
+                    traj,
+                    m.length,
+                    |q| m.hub_angle(q),
+                    |q| m.tip_position(q),
+                    |q, dq, tj| m.acceleration(q, dq, tj),
+                );
+                series.control = Some(trace);
+                return Ok(series);
+            }
+        }
         let (a, b, joint, sigma) =
             self.ode_plant()
                 .map_err(|why| SimulationError::Unsupported {

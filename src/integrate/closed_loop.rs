@@ -356,3 +356,243 @@ fn run(
     }
     Ok((rec.traj, trace))
 }
+
+/// How a one-step scheme advances the state, for [`StepController`]: over a step of `h` the
+/// displacement is `q' = q + c_v v + g v'` and the error integral `z' = z + g_e e_n + g e'`
+/// (`e = r - theta`). The trapezoidal rule: `c_v = g = g_e = h/2`; backward Euler: `c_v = 0`,
+/// `g = h`, `g_e = 0`. `left`: the scheme reads the reference's left limit at the step's end
+/// (the trapezoidal rule integrates over `(t_n, t_n+1]`); backward Euler reads its value.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Scheme {
+    /// The step `h`.
+    pub h: f64,
+    /// `c_v`.
+    pub c_v: f64,
+    /// `g`.
+    pub g: f64,
+    /// `g_e`.
+    pub g_e: f64,
+    /// Whether the reference is read as its left limit at the step's end.
+    pub left: bool,
+}
+
+impl Scheme {
+    /// The trapezoidal rule with step `h`.
+    pub fn trapezoidal(h: f64) -> Self {
+        Scheme {
+            h,
+            c_v: 0.5 * h,
+            g: 0.5 * h,
+            g_e: 0.5 * h,
+            left: true,
+        }
+    }
+    /// Backward Euler with step `h`.
+    pub fn backward_euler(h: f64) -> Self {
+        Scheme {
+            h,
+            c_v: 0.0,
+            g: h,
+            g_e: 0.0,
+            left: false,
+        }
+    }
+}
+
+/// What the controller adds to one implicit step of a modal stepper: the hub torque
+/// `u' = u0 - k . v'`, affine in the step's unknown velocities `v'` ([`StepController::predict`]).
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum StepTorque<'k> {
+    /// A continuous law, unsaturated: `u' = u0 - k . v'`.
+    Implicit {
+        /// `u0`.
+        u0: f64,
+        /// `k`.
+        k: &'k [f64],
+    },
+    /// A torque known over the step (the held sample of a sampled law).
+    Held(f64),
+}
+
+/// The controller inside the implicit step of a modal stepper (the fractional damper's
+/// `trapezoidal` and `gl`, [`super::eb_fractional::simulate_controlled`]; MODEL.md section 6).
+///
+/// **Continuous law.** `u = -K_q . q - K_v . q' + k_r r + k_i z` with `z' = r - theta` is
+/// evaluated at the step's end, inside the step's implicit equations, with the step's own
+/// formulas for `q'` and `z'` ([`Scheme`]): `q_{n+1} = q_n + c_v v_n + g v_{n+1}` and
+/// `z_{n+1} = z_n + g_e e_n + g (r_{n+1} - b . q_{n+1})`, so that
+/// ```text
+/// u_{n+1} = u0 - k . v_{n+1},   u0 = -K_q . (q + c_v v) + k_r r + k_i (z + g_e e_n + g (r - b . (q + c_v v))),
+///                               k  = g K_q + K_v + k_i g^2 b
+/// ```
+/// The torque enters the modal equations through `b` only, so the step stays a rank-one
+/// solve (O(n)) with the coupling vector `qq b + k` instead of `qq b`; the loop is the
+/// scheme applied to the closed-loop equations, with the scheme's order (2 for the
+/// trapezoidal rule: no splitting between plant and controller). A PD on the hub alone,
+/// `K = [kp b, kd b]`, is the joint's `c + kp` and a viscous `kd`: with `kd = 0` the step is
+/// that of the open-loop joint `c + kp` driven by `kp r`, to round-off.
+///
+/// **Saturation.** If `|u_{n+1}| > u_max` the step is solved again with `u_{n+1} = ±u_max`
+/// held (the saturated branch of `u = sat(...)`, still implicit in the plant). Anti-windup:
+/// `z` is held over a saturated step where the error drives the command further
+/// (`e u > 0`), as in the sampled loop.
+///
+/// **Sampled law** (`control.sample_rate`): `u_k = sat(-K x_k + k_r r(t_k) + k_i z_k)` from the
+/// state at `t_k = k T`, held over `[t_k, t_k + T)`, `z_{k+1} = z_k + T e_k` (held while
+/// winding up), as [`simulate`]'s sampled branch. Cost O(n) per step.
+pub(crate) struct StepController<'a> {
+    ctl: &'a Controller,
+    reference: &'a Input,
+    scheme: Scheme,
+    nm: usize,
+    /// `k` of the continuous law (module docs above).
+    k: Vec<f64>,
+    /// `z` at the current step's start.
+    z: f64,
+    /// `e` at the current step's start (right limit).
+    e: f64,
+    /// The applied torque from the current time on (right limit).
+    applied: f64,
+    /// The command before saturation, N m, from the current time on.
+    command: f64,
+    /// Whether the current step ran saturated.
+    saturated: bool,
+    /// The trace of the kept samples.
+    pub trace: ControlTrace,
+}
+
+impl<'a> StepController<'a> {
+    /// The controller `ctl` following `reference` in a stepper of `scheme`.
+    pub fn new(ctl: &'a Controller, reference: &'a Input, scheme: Scheme) -> Self {
+        let nm = ctl.hub.len();
+        let g = scheme.g;
+        let k = (0..nm)
+            .map(|i| {
+                g * ctl.state_gain[i]
+                    + ctl.state_gain[nm + i]
+                    + ctl.integral_gain * g * g * ctl.hub[i]
+            })
+            .collect();
+        StepController {
+            ctl,
+            reference,
+            scheme,
+            nm,
+            k,
+            z: 0.0,
+            e: 0.0,
+            applied: 0.0,
+            command: 0.0,
+            saturated: false,
+            trace: ControlTrace::default(),
+        }
+    }
+
+    fn state(q: &[f64], v: &[f64]) -> Vec<f64> {
+        q.iter().chain(v).copied().collect()
+    }
+
+    /// Whether the law is sampled at step `n` (`t_n = n h`).
+    fn samples_at(&self, n: usize) -> bool {
+        self.ctl.sample_steps.is_some_and(|s| n.is_multiple_of(s))
+    }
+
+    /// The sample of a sampled law at `t` from the state `(q, v)`: `u_k`, then `z` advanced.
+    fn sample(&mut self, t: f64, q: &[f64], v: &[f64]) {
+        let r = self.reference.value(t);
+        let period = self.ctl.sample_steps.unwrap_or(1) as f64 * self.scheme.h;
+        self.command = self.ctl.command(&Self::state(q, v), r, self.z);
+        self.applied = self.ctl.saturate(self.command);
+        let e = r - self.ctl.hub_angle(q);
+        self.e = e;
+        let winding = self.applied != self.command && e * self.command > 0.0;
+        if !winding {
+            self.z += period * e;
+        }
+    }
+
+    /// The applied torque at `t = 0` from the initial state (a sampled law takes its first
+    /// sample; a continuous one evaluates `sat(-K x_0 + k_r r(0))`).
+    pub fn start(&mut self, q: &[f64], v: &[f64]) -> f64 {
+        if self.ctl.sample_steps.is_some() {
+            self.sample(0.0, q, v);
+        } else {
+            let r = self.reference.value(0.0);
+            self.e = r - self.ctl.hub_angle(q);
+            self.command = self.ctl.command(&Self::state(q, v), r, 0.0);
+            self.applied = self.ctl.saturate(self.command);
+        }
+        self.applied
+    }
+
+    /// The torque of the step ending at `t1` from the state `(q, v)` at its start.
+    pub fn predict(&self, t1: f64, q: &[f64], v: &[f64]) -> StepTorque<'_> {
+        if self.ctl.sample_steps.is_some() {
+            return StepTorque::Held(self.applied);
+        }
+        let r = if self.scheme.left {
+            self.reference.left_value(t1)
+        } else {
+            self.reference.value(t1)
+        };
+        let (nm, cv, g) = (self.nm, self.scheme.c_v, self.scheme.g);
+        let mut kq = 0.0;
+        let mut theta_p = 0.0;
+        for i in 0..nm {
+            let qp = q[i] + cv * v[i];
+            kq += self.ctl.state_gain[i] * qp;
+            theta_p += self.ctl.hub[i] * qp;
+        }
+        let zp = self.z + self.scheme.g_e * self.e + g * (r - theta_p);
+        StepTorque::Implicit {
+            u0: -kq + self.ctl.reference_gain * r + self.ctl.integral_gain * zp,
+            k: &self.k,
+        }
+    }
+
+    /// The saturated torque of a continuous law whose implicit step gave `u` (`None`: within
+    /// the limit, the step stands).
+    pub fn clip(&mut self, u: f64) -> Option<f64> {
+        let sat = self.ctl.saturate(u);
+        self.saturated = sat != u;
+        self.command = u;
+        self.saturated.then_some(sat)
+    }
+
+    /// Close the step ending at `t1 = n1 h` with the new state `(q, v)`: advance `z` (held
+    /// while winding up), take the sample of a sampled law, and return the applied torque
+    /// from `t1` on (right limit: a jump of the reference or a new sample).
+    pub fn finish(&mut self, n1: usize, t1: f64, q: &[f64], v: &[f64]) -> f64 {
+        if self.ctl.sample_steps.is_some() {
+            if self.samples_at(n1) {
+                self.sample(t1, q, v);
+            }
+            return self.applied;
+        }
+        let theta = self.ctl.hub_angle(q);
+        let r_left = if self.scheme.left {
+            self.reference.left_value(t1)
+        } else {
+            self.reference.value(t1)
+        };
+        let winding = self.saturated && (r_left - theta) * self.command > 0.0;
+        if !winding {
+            self.z += self.scheme.g_e * self.e + self.scheme.g * (r_left - theta);
+        }
+        self.saturated = false;
+        let r = self.reference.value(t1);
+        self.e = r - theta;
+        self.command = self.ctl.command(&Self::state(q, v), r, self.z);
+        self.applied = self.ctl.saturate(self.command);
+        self.applied
+    }
+
+    /// Append the kept sample at `t` of the state `q` to the trace.
+    pub fn record(&mut self, t: f64, q: &[f64]) {
+        let r = self.reference.value(t);
+        self.trace.reference.push(r);
+        self.trace.error.push(r - self.ctl.hub_angle(q));
+        self.trace.command.push(self.command * self.ctl.command_unit);
+        self.trace.applied.push(self.applied);
+    }
+}

@@ -23,7 +23,9 @@
 // The modal loops run over parallel arrays (omega, xi, b, q, v): indices read best.
 #![allow(clippy::needless_range_loop)]
 
+use super::closed_loop::{Scheme, StepController, StepTorque};
 use super::cq::{CqJoint, RlTerm};
+use crate::control::{ControlTrace, Controller};
 use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptions, Trajectory};
 use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
 use crate::input::Input;
@@ -68,8 +70,10 @@ pub fn simulate(
     let steps = opts.steps();
     observer.observe_init(steps);
     let out = match opts.method {
-        Method::Gl => Gl::new(model, initial, opts, steps).run(input, observer),
-        Method::Trapezoidal => Trapezoidal::new(model, initial, opts, steps).run(input, observer),
+        Method::Gl => Gl::new(model, initial, opts, steps).run(input, observer, None),
+        Method::Trapezoidal => {
+            Trapezoidal::new(model, initial, opts, steps).run(input, observer, None)
+        }
         Method::GlStateSpace => {
             StateSpace::new(model, initial, opts, steps).and_then(|s| s.run(input, observer))
         }
@@ -77,6 +81,72 @@ pub fn simulate(
             "it is not a method of model eb-fractional; use \"gl\", \"gl-state-space\", \
              \"trapezoidal\" or \"exact\"",
         )),
+    };
+    observer.observe_final();
+    out
+}
+
+/// Simulate the closed loop of model `eb-fractional` (any joint order) and `controller`
+/// (MODEL.md section 6): the controller's torque, computed from the hub-angle `reference` and
+/// the state inside each implicit step ([`StepController`]: a continuous law evaluated at the
+/// step's end with the step's own formulas, a sampled law held over whole steps), plus the
+/// disturbance torque `disturbance` (`[input]`). The trajectory's input is the total hub
+/// torque. Methods `trapezoidal` (order 2 for a continuous law; the zero-order hold of a
+/// sampled law is exact over its steps) and `gl` (order 1). A Riemann-Liouville joint from
+/// `theta(0) != 0` keeps the stepper's own term (the exact open-loop superposition of
+/// [`simulate`] does not apply to the loop: order `2 - alpha` for `trapezoidal` there).
+///
+/// Cost: as [`simulate`] (O(n) per step more for the controller).
+///
+/// # Errors
+/// [`SimulationError::Unsupported`] for `gl-state-space` (its states include the fractional
+/// `A_r` slots, which the loop would have to be rebuilt on) and `exact` (the step-free
+/// response of the open loop); else as [`simulate`].
+pub fn simulate_controlled(
+    model: &EbFractionalModel,
+    controller: &Controller,
+    reference: &Input,
+    disturbance: &Input,
+    initial: &InitialState,
+    opts: &StepOptions,
+    observer: &mut dyn Observer,
+) -> Result<(Trajectory, ControlTrace), SimulationError> {
+    validate(model, initial, opts)?;
+    if controller.state_gain.len() != 2 * model.mode_count() {
+        return Err(super::invalid(
+            "control.gains",
+            format!(
+                "the controller has {} state gains, the model {} modal coordinates (needs {})",
+                controller.state_gain.len(),
+                model.mode_count(),
+                2 * model.mode_count()
+            ),
+        ));
+    }
+    let steps = opts.steps();
+    let out = match opts.method {
+        Method::Gl => {
+            let mut c = StepController::new(controller, reference, Scheme::backward_euler(opts.step));
+            observer.observe_init(steps);
+            Gl::new(model, initial, opts, steps)
+                .run(disturbance, observer, Some(&mut c))
+                .map(|t| (t, c.trace))
+        }
+        Method::Trapezoidal => {
+            let mut c = StepController::new(controller, reference, Scheme::trapezoidal(opts.step));
+            observer.observe_init(steps);
+            Trapezoidal::new(model, initial, opts, steps)
+                .run(disturbance, observer, Some(&mut c))
+                .map(|t| (t, c.trace))
+        }
+        m @ (Method::GlStateSpace | Method::Exact | Method::ImplicitMidpoint) => {
+            return Err(m.unsupported(
+                "a controller in the loop of a fractional damper closes inside the modal \
+                 steppers; use simulation.method = \"trapezoidal\" (order 2) or \"gl\" (order 1) \
+                 (gl-state-space steps the fractional A_r states, exact is the step-free response \
+                 of the open loop)",
+            ))
+        }
     };
     observer.observe_final();
     out
@@ -208,6 +278,68 @@ impl<'a> Modal<'a> {
         s
     }
 
+    /// The implicit solve with the controller in the step: `D_i v_i' = r_i + g (b_i / J) (F -
+    /// w . v')` (a general coupling vector `w`, [`StepController`]); with `w . v' = sigma`,
+    /// `sigma = (w . D^-1 r + g (w . D^-1 b) F / J) / (1 + g (w . D^-1 b) / J)`. Writes `v'`
+    /// into `out`. O(n); with `w = Q b` it is [`Self::solve`].
+    fn solve_coupled(&self, diag: &[f64], rhs: &[f64], g: f64, f: f64, w: &[f64], out: &mut [f64]) {
+        let b = &self.model.root_slope;
+        let jm = self.model.modal_mass;
+        let (mut a, mut beta) = (0.0, 0.0);
+        for i in 0..b.len() {
+            a += w[i] * rhs[i] / diag[i];
+            beta += w[i] * b[i] / diag[i];
+        }
+        let sigma = (a + g * beta * f / jm) / (1.0 + g * beta / jm);
+        let t = f - sigma;
+        for i in 0..b.len() {
+            out[i] = (rhs[i] + g * b[i] / jm * t) / diag[i];
+        }
+    }
+
+    /// One step's solve with the controller `ctl` (or without, `None`: [`Self::solve`]): the
+    /// joint's `T' = f - qq s` plus the controller's torque ([`StepTorque`]), saturated where
+    /// the law's limit is reached ([`StepController::clip`]). Writes `v'` into `out` and
+    /// returns the controller's torque over the step (its left limit at the step's end).
+    #[allow(clippy::too_many_arguments)]
+    fn solve_loop(
+        &self,
+        ctl: Option<&mut StepController<'_>>,
+        t1: f64,
+        diag: &[f64],
+        rhs: &[f64],
+        g: f64,
+        (f, qq): (f64, f64),
+        w: &mut [f64],
+        out: &mut [f64],
+    ) -> f64 {
+        let Some(c) = ctl else {
+            self.solve(diag, rhs, g, f, qq, out);
+            return 0.0;
+        };
+        let b = &self.model.root_slope;
+        let u = match c.predict(t1, &self.q, &self.v) {
+            StepTorque::Held(u) => {
+                self.solve(diag, rhs, g, f + u, qq, out);
+                return u;
+            }
+            StepTorque::Implicit { u0, k } => {
+                for i in 0..b.len() {
+                    w[i] = qq * b[i] + k[i];
+                }
+                self.solve_coupled(diag, rhs, g, f + u0, w, out);
+                u0 - k.iter().zip(out.iter()).map(|(k, v)| k * v).sum::<f64>()
+            }
+        };
+        match c.clip(u) {
+            None => u,
+            Some(sat) => {
+                self.solve(diag, rhs, g, f + sat, qq, out);
+                sat
+            }
+        }
+    }
+
     fn check(&self, n: usize, method: Method) -> Result<(), SimulationError> {
         if all_finite(&self.q) && all_finite(&self.v) {
             Ok(())
@@ -246,8 +378,14 @@ impl<'a> Gl<'a> {
         }
     }
 
-    /// O(N) steps of O(n) + the history (module docs of [`crate::fractional::history`]).
-    fn run(mut self, input: &Input, obs: &mut dyn Observer) -> Result<Trajectory, SimulationError> {
+    /// O(N) steps of O(n) + the history (module docs of [`crate::fractional::history`]);
+    /// `ctl`: the controller in the loop (its torque added to `input`, [`StepController`]).
+    fn run(
+        mut self,
+        input: &Input,
+        obs: &mut dyn Observer,
+        mut ctl: Option<&mut StepController<'_>>,
+    ) -> Result<Trajectory, SimulationError> {
         let model = self.m.model;
         let h = self.m.h;
         let j = model.joint;
@@ -271,10 +409,16 @@ impl<'a> Gl<'a> {
         } else {
             0.0
         };
-        let tau0 = input.value(0.0);
+        let u_start = ctl.as_deref_mut().map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
+        let tau0 = input.value(0.0) + u_start;
         let torque0 = j.torque(tau0, theta0, d0);
         self.m.rec.record(0.0, &self.m.q, &self.m.v, tau0, torque0);
+        if let Some(c) = ctl.as_deref_mut() {
+            c.record(0.0, &self.m.q);
+        }
         self.hist.push(&[0.0]);
+        let mut v_new = vec![0.0; nm];
+        let mut w = vec![0.0; nm];
         let mut theta = theta0;
         for n in 0..self.m.steps {
             let t1 = (n + 1) as f64 * h;
@@ -291,18 +435,34 @@ impl<'a> Gl<'a> {
                 rhs[i] = self.m.v[i] - h * w * w * self.m.q[i];
             }
             // theta' = theta + h s  =>  T' = F - P h s
-            let mut v_new = std::mem::take(&mut self.m.v);
-            self.m.solve(&diag, &rhs, h, f, p * h, &mut v_new);
-            self.m.v = v_new;
+            let applied = self.m.solve_loop(
+                ctl.as_deref_mut(),
+                t1,
+                &diag,
+                &rhs,
+                h,
+                (f, p * h),
+                &mut w,
+                &mut v_new,
+            );
+            std::mem::swap(&mut self.m.v, &mut v_new);
             for i in 0..nm {
                 self.m.q[i] += h * self.m.v[i];
             }
             theta = model.hub_angle(&self.m.q);
             self.m.check(n + 1, Method::Gl)?;
             self.hist.push(&[theta - theta0]);
+            // the controller's torque from t1 on (a new sample, a jump of the reference)
+            let right = match ctl.as_deref_mut() {
+                Some(c) => c.finish(n + 1, t1, &self.m.q, &self.m.v),
+                None => applied,
+            };
             if self.m.rec.wants(n + 1) {
-                let torque = t0 - p * theta + d * (e - self.m.rl.value(t1));
-                self.m.rec.record(t1, &self.m.q, &self.m.v, tau, torque);
+                let torque = t0 - p * theta + d * (e - self.m.rl.value(t1)) + right;
+                self.m.rec.record(t1, &self.m.q, &self.m.v, tau + right, torque);
+                if let Some(c) = ctl.as_deref_mut() {
+                    c.record(t1, &self.m.q);
+                }
             }
             if (n + 1).is_multiple_of(OBSERVE_EVERY) {
                 obs.observe_step(n + 1);
@@ -370,8 +530,14 @@ impl<'a> Trapezoidal<'a> {
         }
     }
 
-    /// O(N) steps of O(n) + the history.
-    fn run(mut self, input: &Input, obs: &mut dyn Observer) -> Result<Trajectory, SimulationError> {
+    /// O(N) steps of O(n) + the history; `ctl`: the controller in the loop (its torque added
+    /// to `input`, [`StepController`]).
+    fn run(
+        mut self,
+        input: &Input,
+        obs: &mut dyn Observer,
+        mut ctl: Option<&mut StepController<'_>>,
+    ) -> Result<Trajectory, SimulationError> {
         let model = self.m.model;
         let (h, jm) = (self.m.h, model.modal_mass);
         let j = model.joint;
@@ -399,11 +565,16 @@ impl<'a> Trapezoidal<'a> {
         } else {
             0.0
         };
-        let tau0 = input.value(0.0);
+        let u0 = ctl.as_deref_mut().map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
+        let tau0 = input.value(0.0) + u0;
         let torque0 = j.torque(tau0, theta0, d0);
         let mut a = vec![0.0; nm];
         accel(&self.m.q, &self.m.v, torque0, &mut a);
         self.m.rec.record(0.0, &self.m.q, &self.m.v, tau0, torque0);
+        if let Some(c) = ctl.as_deref_mut() {
+            c.record(0.0, &self.m.q);
+        }
+        let mut w = vec![0.0; nm];
         self.hist.push(&[0.0, 0.0]);
         let s_count = self.start.as_ref().map_or(0, |s| s.count());
         let mut u_start = vec![0.0; s_count + 1];
@@ -443,13 +614,31 @@ impl<'a> Trapezoidal<'a> {
                     theta_p,
                 )
             };
-            self.m.solve(&diag, &rhs, 0.5 * h, f, qq, &mut v_new);
+            let applied = self.m.solve_loop(
+                ctl.as_deref_mut(),
+                t1,
+                &diag,
+                &rhs,
+                0.5 * h,
+                (f, qq),
+                &mut w,
+                &mut v_new,
+            );
             // the next step starts from the right limit: add the input's jump at t1, if any
-            let torque = f - qq * model.hub_angle(&v_new) + (input.value(t1) - tau);
+            let mut torque = f - qq * model.hub_angle(&v_new) + (input.value(t1) - tau);
             for i in 0..nm {
                 self.m.q[i] += 0.5 * h * (self.m.v[i] + v_new[i]);
             }
             std::mem::swap(&mut self.m.v, &mut v_new);
+            // and the controller's torque from t1 on (its left limit was in the step)
+            let right = match ctl.as_deref_mut() {
+                Some(c) => {
+                    let right = c.finish(n1, t1, &self.m.q, &self.m.v);
+                    torque += right;
+                    right
+                }
+                None => applied,
+            };
             accel(&self.m.q, &self.m.v, torque, &mut a);
             theta = model.hub_angle(&self.m.q);
             self.m.check(n1, Method::Trapezoidal)?;
@@ -464,9 +653,16 @@ impl<'a> Trapezoidal<'a> {
             }
             if self.m.rec.wants(n1) {
                 let e = self.m.rl.value(t1);
-                self.m
-                    .rec
-                    .record(t1, &self.m.q, &self.m.v, input.value(t1), torque - d * e);
+                self.m.rec.record(
+                    t1,
+                    &self.m.q,
+                    &self.m.v,
+                    input.value(t1) + right,
+                    torque - d * e,
+                );
+                if let Some(c) = ctl.as_deref_mut() {
+                    c.record(t1, &self.m.q);
+                }
             }
             if n1.is_multiple_of(OBSERVE_EVERY) {
                 obs.observe_step(n1);

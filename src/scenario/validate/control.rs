@@ -5,7 +5,37 @@ use std::path::Path;
 
 use super::{finite, non_negative, positive, Checked, Ctx};
 use crate::scenario::raw::RawControl;
-use crate::scenario::{Control, ControlLaw, ShaperSpec};
+use crate::scenario::{Control, ControlLaw, MethodChoice, ModelKind, ShaperSpec, Simulation};
+
+/// Whether a controller can close the loop on the scenario's model (`None`: not known, a key
+/// it depends on is in error): `linear_ode` (the linear ODE models), or eb-fractional with a
+/// fractional damper (`joint.order < 1`, `joint.damping > 0`), whose loop closes inside the
+/// `trapezoidal` and `gl` steppers (MODEL.md section 6) but not in `gl-state-space` (it steps
+/// the fractional `A_r` states) or `exact` (the step-free response of the open loop).
+/// Timoshenko-kv with a fractional damper, nonlinear dynamics and a clamped hub stay
+/// refused with `linear_ode`'s reason.
+pub(super) fn loop_fits<'a>(
+    model: ModelKind,
+    linear_ode: Option<Result<(), &'a str>>,
+    simulation: Option<&Simulation>,
+) -> Option<Result<(), &'a str>> {
+    let fractional = matches!(linear_ode, Some(Err(why)) if why.contains("fractional damper"));
+    if !(fractional && model == ModelKind::EbFractional) {
+        return linear_ode;
+    }
+    Some(match simulation.map(|s| s.method) {
+        Some(MethodChoice::GlStateSpace) => Err(
+            "simulation.method = \"gl-state-space\" steps the fractional A_r states of the \
+             commensurate state space, which no sensor measures and the loop does not close on; \
+             use \"trapezoidal\" (order 2) or \"gl\" (order 1)",
+        ),
+        Some(MethodChoice::Exact) => Err(
+            "simulation.method = \"exact\" is the step-free response of the open loop; use \
+             \"trapezoidal\" (order 2) or \"gl\" (order 1)",
+        ),
+        _ => Ok(()),
+    })
+}
 
 /// `[control]`: `law` one of `none | pd | pid | state-feedback`; the gains `kp, ki, kd` zero
 /// or positive (a negative one feeds the hub error back with the sign that destabilises; `ki`
@@ -14,8 +44,9 @@ use crate::scenario::{Control, ControlLaw, ShaperSpec};
 /// `reference_gain` finite; `sample_rate` positive with a sample period that is a whole
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
 /// output over whole steps); `torque_limit` positive. A law on a model the closed loop does
-/// not cover yet (`linear_ode` says why: a fractional damper, nonlinear dynamics, a clamped
-/// hub) is refused on `control.law`. The shaper keys are [`shaper`]'s.
+/// not cover (`linear_ode`, from [`loop_fits`], says why: timoshenko-kv's fractional damper,
+/// nonlinear dynamics, a method the fractional loop has not) is refused on `control.law`; on
+/// a clamped hub for good (its angle is prescribed: there is no torque to command). The shaper keys are [`shaper`]'s.
 pub(super) fn control(
     ctx: &Ctx,
     raw: Option<RawControl>,
@@ -29,14 +60,27 @@ pub(super) fn control(
     };
     if let (Some(Err(why)), Some(l)) = (linear_ode, c.law.as_deref()) {
         if l != "none" {
-            return Err(ctx.err(
-                "control.law",
+            let reason = if why.contains("clamped") {
+                // MODEL.md section 6: a controller commands the hub torque (or motor voltage);
+                // the clamped model has no torque input, its [input] is the hub angle itself
                 format!(
-                    "a controller in the loop is available for the linear models with a viscous \
-                     joint so far (timoshenko-kv with simulation.dynamics = \"linear\" and a \
-                     pinned hub, or eb-fractional; joint.order = 1 or joint.damping = 0): {why}"
-                ),
-            ));
+                    "{why} by [input]: the clamped model imposes theta(t) exactly, whatever torque \
+                     that takes, so there is no motor torque for a controller to command (the \
+                     ideal servo that tracks its reference perfectly is the clamped model itself: \
+                     give the hub-angle trajectory as [input]); to close a loop on the torque use \
+                     hub.boundary = \"pinned\""
+                )
+            } else if why.contains("simulation.method") {
+                format!("a controller on a fractional joint damper: {why}")
+            } else {
+                format!(
+                    "a controller in the loop is available for eb-fractional (any joint.order, \
+                     simulation.method = \"trapezoidal\" or \"gl\") and for timoshenko-kv with \
+                     simulation.dynamics = \"linear\", a pinned hub and a viscous joint \
+                     (joint.order = 1 or joint.damping = 0) so far: {why}"
+                )
+            };
+            return Err(ctx.err("control.law", reason));
         }
     }
     let law = c.law.as_deref().unwrap_or("none");

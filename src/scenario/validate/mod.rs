@@ -307,10 +307,10 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
     let sensors = sensors::sensors(ctx, raw.sensors, length);
     let step = simulation.as_ref().ok().map(|s| s.step);
     let linear_ode = match (&joint, boundary, &simulation) {
-        (Ok(j), Some(b), Ok(s)) => Some(if j.order != 1.0 && j.damping != 0.0 {
-            Err("the joint has a fractional damper (joint.order < 1)")
-        } else if b == RootBoundary::Clamped {
+        (Ok(j), Some(b), Ok(s)) => Some(if b == RootBoundary::Clamped {
             Err("a clamped hub's angle is prescribed")
+        } else if j.order != 1.0 && j.damping != 0.0 {
+            Err("the joint has a fractional damper (joint.order < 1)")
         } else if s.dynamics == super::Dynamics::Nonlinear {
             Err("simulation.dynamics = \"nonlinear\"")
         } else {
@@ -319,13 +319,14 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         _ => None,
     };
     let shaper = control::shaper(ctx, raw.control.as_ref());
+    let loop_fits = control::loop_fits(model, linear_ode, simulation.as_ref().ok());
     let control = control::control(
         ctx,
         raw.control,
         coordinates,
         step,
         ctx.source.path.as_deref(),
-        linear_ode,
+        loop_fits,
     );
     let reference = reference::reference(ctx, raw.reference);
     let motor = motor::motor(
