@@ -422,7 +422,13 @@ impl Arm {
             if m.joint.order != 1.0 && m.joint.damping != 0.0 {
                 // a fractional damper: the loop closes inside the fractional stepper
                 let (traj, trace) = integrate::eb_fractional::simulate_controlled(
-                    m, controller, reference, disturbance, initial, opts, observer,
+                    m,
+                    controller,
+                    reference,
+                    disturbance,
+                    initial,
+                    opts,
+                    observer,
                 )?;
                 let mut series = Series::linear(
                     traj,
@@ -581,6 +587,55 @@ impl Arm {
             scale,
             state_names: names,
         })
+    }
+
+    /// The poles of the closed loop of the arm and a continuous, unsaturated `controller`:
+    /// the eigenvalues of `A_cl` where the arm is an ODE ([`Self::closed_loop`]); on
+    /// eb-fractional with a fractional damper, for a PD on the hub angle alone (`K = [kp b,
+    /// 0]`, no integral: the loop is the arm with the joint spring `c + kp`), the zeros of
+    /// `1 + (c + kp + d s^alpha) G(s)` ([`eb_try_poles`]).
+    ///
+    /// # Errors
+    /// Why they are not computed: a sampled or saturating controller; on a fractional damper a
+    /// law with a derivative, integral, tip, strain or state gain (the characteristic function
+    /// `1 + (c + kp + kd s + d s^alpha) G(s)` and its relatives are not in the pole finder,
+    /// which takes `(c, d, alpha)`); the pole finder's failure.
+    pub fn loop_poles(&self, controller: &Controller) -> Result<Vec<Pole>, String> {
+        match self {
+            Arm::EbFractional(m) if m.joint.order != 1.0 && m.joint.damping != 0.0 => {
+                if controller.sample_steps.is_some() {
+                    return Err(
+                        "a sampled controller (zero-order hold) is not a continuous LTI system"
+                            .into(),
+                    );
+                }
+                if controller.limit.is_some() {
+                    return Err("a saturating controller is not linear".into());
+                }
+                let n = m.mode_count();
+                let kp = controller.reference_gain;
+                let hub_pd = controller.integral_gain == 0.0
+                    && controller.state_gain[n..].iter().all(|k| *k == 0.0)
+                    && (0..n).all(|i| controller.state_gain[i] == kp * m.root_slope[i]);
+                if !hub_pd {
+                    return Err(format!(
+                        "the poles of a loop on a fractional damper (joint.order = {}) are \
+                         computed for a PD on the hub angle without kd (the arm with the joint \
+                         spring c + kp); a derivative, integral, tip, strain or state gain \
+                         makes the characteristic function 1 + (c + kp + kd s + d s^alpha) G(s) \
+                         or a relative, which the pole finder does not take",
+                        m.joint.order
+                    ));
+                }
+                let mut spring = m.clone();
+                spring.joint.stiffness += kp;
+                eb_try_poles(&spring).map_err(|e| e.to_string())
+            }
+            _ => {
+                let l = self.closed_loop(controller)?;
+                l.try_poles().map_err(|e| e.to_string())
+            }
+        }
     }
 
     /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the

@@ -170,12 +170,13 @@ impl Simulation {
     }
 
     /// The closed-loop poles of a run with a controller: those of the continuous,
-    /// unsaturated loop ([`Arm::closed_loop`]); `None` for a sampled or saturating controller
-    /// (not LTI: no poles rather than the open loop's) or an arm that is not an ODE. Open
+    /// unsaturated loop ([`Arm::loop_poles`]); `None` for a sampled or saturating controller
+    /// (not LTI: no poles rather than the open loop's), the rotating model, and a loop on a
+    /// fractional damper other than a hub PD without kd (the reason: [`Arm::loop_poles`]). Open
     /// loop (no controller): `None` too; the arm's own poles are [`Arm::poles`].
     pub fn closed_loop_poles(&self) -> Option<Vec<crate::model::Pole>> {
         let ctl = self.control.as_ref()?;
-        self.arm.closed_loop(ctl).ok()?.poles()
+        self.arm.loop_poles(ctl).ok()
     }
 }
 
@@ -302,7 +303,7 @@ pub fn check_sample_rate(arm: &Arm, controller: &Controller, rate: f64) -> Resul
     let mut lti = controller.clone();
     lti.sample_steps = None;
     lti.limit = None;
-    let Some(poles) = arm.closed_loop(&lti).ok().and_then(|l| l.poles()) else {
+    let Ok(poles) = arm.loop_poles(&lti) else {
         return Ok(());
     };
     let slowest = poles
@@ -341,7 +342,7 @@ pub fn shaper_mode(arm: &Arm, controller: Option<&Controller>) -> Result<(f64, f
             let mut lti = c.clone();
             lti.sample_steps = None;
             lti.limit = None;
-            arm.closed_loop(&lti).ok().and_then(|l| l.poles())
+            arm.loop_poles(&lti).ok()
         }
         None => arm.poles(),
     };

@@ -7,6 +7,8 @@ mod common;
 
 #[path = "physics/control.rs"]
 mod control;
+#[path = "physics/control_fractional.rs"]
+mod control_fractional;
 #[path = "physics/energy_balance.rs"]
 mod energy_balance;
 #[path = "physics/estimate.rs"]

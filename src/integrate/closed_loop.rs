@@ -592,7 +592,9 @@ impl<'a> StepController<'a> {
         let r = self.reference.value(t);
         self.trace.reference.push(r);
         self.trace.error.push(r - self.ctl.hub_angle(q));
-        self.trace.command.push(self.command * self.ctl.command_unit);
+        self.trace
+            .command
+            .push(self.command * self.ctl.command_unit);
         self.trace.applied.push(self.applied);
     }
 }

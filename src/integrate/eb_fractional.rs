@@ -25,8 +25,8 @@
 
 use super::closed_loop::{Scheme, StepController, StepTorque};
 use super::cq::{CqJoint, RlTerm};
-use crate::control::{ControlTrace, Controller};
 use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptions, Trajectory};
+use crate::control::{ControlTrace, Controller};
 use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
 use crate::input::Input;
 use crate::model::commensurate::CommensurateStateSpace;
@@ -126,7 +126,8 @@ pub fn simulate_controlled(
     let steps = opts.steps();
     let out = match opts.method {
         Method::Gl => {
-            let mut c = StepController::new(controller, reference, Scheme::backward_euler(opts.step));
+            let mut c =
+                StepController::new(controller, reference, Scheme::backward_euler(opts.step));
             observer.observe_init(steps);
             Gl::new(model, initial, opts, steps)
                 .run(disturbance, observer, Some(&mut c))
@@ -409,7 +410,9 @@ impl<'a> Gl<'a> {
         } else {
             0.0
         };
-        let u_start = ctl.as_deref_mut().map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
+        let u_start = ctl
+            .as_deref_mut()
+            .map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
         let tau0 = input.value(0.0) + u_start;
         let torque0 = j.torque(tau0, theta0, d0);
         self.m.rec.record(0.0, &self.m.q, &self.m.v, tau0, torque0);
@@ -459,7 +462,9 @@ impl<'a> Gl<'a> {
             };
             if self.m.rec.wants(n + 1) {
                 let torque = t0 - p * theta + d * (e - self.m.rl.value(t1)) + right;
-                self.m.rec.record(t1, &self.m.q, &self.m.v, tau + right, torque);
+                self.m
+                    .rec
+                    .record(t1, &self.m.q, &self.m.v, tau + right, torque);
                 if let Some(c) = ctl.as_deref_mut() {
                     c.record(t1, &self.m.q);
                 }
@@ -565,7 +570,9 @@ impl<'a> Trapezoidal<'a> {
         } else {
             0.0
         };
-        let u0 = ctl.as_deref_mut().map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
+        let u0 = ctl
+            .as_deref_mut()
+            .map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
         let tau0 = input.value(0.0) + u0;
         let torque0 = j.torque(tau0, theta0, d0);
         let mut a = vec![0.0; nm];
