@@ -615,6 +615,7 @@ impl Arm {
                 let n = m.mode_count();
                 let kp = controller.reference_gain;
                 let hub_pd = controller.integral_gain == 0.0
+                    && controller.hub_damping == 0.0
                     && controller.state_gain[n..].iter().all(|k| *k == 0.0)
                     && (0..n).all(|i| controller.state_gain[i] == kp * m.root_slope[i]);
                 if !hub_pd {
@@ -622,7 +623,7 @@ impl Arm {
                         "the poles of a loop on a fractional damper (joint.order = {}) are \
                          computed for a PD on the hub angle without kd (the arm with the joint \
                          spring c + kp); a derivative, integral, tip, strain or state gain \
-                         makes the characteristic function 1 + (c + kp + kd s + d s^alpha) G(s) \
+                         (or a motor's back-EMF) makes the characteristic function 1 + (c + kp + kd s + d s^alpha) G(s) \
                          or a relative, which the pole finder does not take",
                         m.joint.order
                     ));

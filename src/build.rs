@@ -262,12 +262,18 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
     if let Some(m) = &scn.motor {
         let g = m.torque_per_volt();
         input = volts_to_torque(&input, g);
-        control = control.map(|c| c.with_motor(g, m.voltage_limit));
+        control = control.map(|c| {
+            let mut c = c.with_motor(g, m.voltage_limit);
+            if fractional_damper(scn) {
+                c.hub_damping = m.back_emf_damping();
+            }
+            c
+        });
     }
     if let (Some(ctl), Some(rate)) = (&control, scn.control.as_ref().and_then(|c| c.sample_rate)) {
         check_sample_rate(&arm, ctl, rate)?;
     }
-    let mut reference = scn.reference.clone();
+    let mut reference = scn.reference.signal.clone();
     if let Some(sh) = &scn.shaper {
         let (omega, zeta) = match sh.frequency_hz {
             Some(f) => (2.0 * std::f64::consts::PI * f, sh.damping),
@@ -413,6 +419,7 @@ pub fn controller(c: &Control, set: &ModeSet, sensors: &Sensors, step: f64) -> C
             limit: c.torque_limit,
             command_unit: 1.0,
             motor: false,
+            hub_damping: 0.0,
         },
     }
 }
@@ -538,12 +545,27 @@ pub fn step_options(scn: &Scenario, method: Method) -> StepOptions {
 /// in parallel, `eta K_g^2 k_t k_m / R_m` (MODEL.md section 6; validation refuses a motor on a
 /// fractional damper, so the two dampers add with `alpha = 1`, or the joint had none).
 pub fn joint(scn: &Scenario) -> FractionalJoint {
+    if fractional_damper(scn) {
+        // the back-EMF goes to the loop's `Controller::hub_damping` ([`simulation`])
+        return FractionalJoint {
+            stiffness: scn.joint.stiffness,
+            damping: scn.joint.damping,
+            order: scn.joint.order,
+        };
+    }
     let emf = scn.motor.map_or(0.0, |m| m.back_emf_damping());
     FractionalJoint {
         stiffness: scn.joint.stiffness,
         damping: scn.joint.damping + emf,
         order: if emf > 0.0 { 1.0 } else { scn.joint.order },
     }
+}
+
+/// Whether the scenario's joint has a fractional damper (`joint.order < 1`, `joint.damping >
+/// 0`), with which a motor's back-EMF cannot be folded into the joint (validation allows the
+/// pair in a closed loop of eb-fractional only, whose stepper adds the back-EMF).
+fn fractional_damper(scn: &Scenario) -> bool {
+    scn.joint.order != 1.0 && scn.joint.damping != 0.0
 }
 
 /// The eb-fractional modal model of a scenario and its mode set (MODEL.md section 2):

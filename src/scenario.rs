@@ -496,8 +496,9 @@ pub struct Scenario {
     pub control: Option<Control>,
     /// `control.shaper` (`None`: `"none"`).
     pub shaper: Option<ShaperSpec>,
-    /// `[reference]`: the hub-angle reference `r(t)`, rad ([`Input::None`] without it).
-    pub reference: Input,
+    /// `[reference]`: the hub-angle reference `r(t)`, rad, with the kinds and keys of
+    /// `[input]` (its `signal` is [`Input::None`] without it).
+    pub reference: InputSpec,
     /// `[motor]` (`None`: `[input]` and the controller give the hub torque directly).
     pub motor: Option<Motor>,
 }

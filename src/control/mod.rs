@@ -36,6 +36,12 @@ pub struct Controller {
     pub command_unit: f64,
     /// Whether the command is a motor voltage ([`Self::with_motor`]).
     pub motor: bool,
+    /// A viscous damping at the hub, N m s/rad, that the plant has and its joint does not
+    /// carry: the motor's back-EMF `eta k_t k_m K_g^2 / R_m` on a fractional joint damper
+    /// (MODEL.md section 6; on a viscous joint it is in the joint's `d`, and this is 0).
+    /// Part of the plant, not of the command: the fractional stepper adds `-b_e theta'` to
+    /// the hub torque inside its implicit step ([`crate::integrate::eb_fractional::simulate_controlled`]).
+    pub hub_damping: f64,
 }
 
 impl Controller {
@@ -67,6 +73,7 @@ impl Controller {
             limit,
             command_unit: 1.0,
             motor: false,
+            hub_damping: 0.0,
         }
     }
 

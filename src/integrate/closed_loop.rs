@@ -492,6 +492,11 @@ impl<'a> StepController<'a> {
         q.iter().chain(v).copied().collect()
     }
 
+    /// The plant's viscous hub damping beyond its joint ([`Controller::hub_damping`]).
+    pub fn hub_damping(&self) -> f64 {
+        self.ctl.hub_damping
+    }
+
     /// Whether the law is sampled at step `n` (`t_n = n h`).
     fn samples_at(&self, n: usize) -> bool {
         self.ctl.sample_steps.is_some_and(|s| n.is_multiple_of(s))

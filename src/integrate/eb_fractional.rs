@@ -413,8 +413,10 @@ impl<'a> Gl<'a> {
         let u_start = ctl
             .as_deref_mut()
             .map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
+        // a motor's back-EMF on the fractional joint: -b_e theta', implicit in the step
+        let emf = ctl.as_deref().map_or(0.0, |c| c.hub_damping());
         let tau0 = input.value(0.0) + u_start;
-        let torque0 = j.torque(tau0, theta0, d0);
+        let torque0 = j.torque(tau0, theta0, d0) - emf * model.hub_angle(&self.m.v);
         self.m.rec.record(0.0, &self.m.q, &self.m.v, tau0, torque0);
         if let Some(c) = ctl.as_deref_mut() {
             c.record(0.0, &self.m.q);
@@ -444,7 +446,7 @@ impl<'a> Gl<'a> {
                 &diag,
                 &rhs,
                 h,
-                (f, p * h),
+                (f, p * h + emf),
                 &mut w,
                 &mut v_new,
             );
@@ -461,7 +463,8 @@ impl<'a> Gl<'a> {
                 None => applied,
             };
             if self.m.rec.wants(n + 1) {
-                let torque = t0 - p * theta + d * (e - self.m.rl.value(t1)) + right;
+                let torque = t0 - p * theta + d * (e - self.m.rl.value(t1)) + right
+                    - emf * model.hub_angle(&self.m.v);
                 self.m
                     .rec
                     .record(t1, &self.m.q, &self.m.v, tau + right, torque);
@@ -573,8 +576,10 @@ impl<'a> Trapezoidal<'a> {
         let u0 = ctl
             .as_deref_mut()
             .map_or(0.0, |c| c.start(&self.m.q, &self.m.v));
+        // a motor's back-EMF on the fractional joint: -b_e theta', implicit in the step
+        let emf = ctl.as_deref().map_or(0.0, |c| c.hub_damping());
         let tau0 = input.value(0.0) + u0;
-        let torque0 = j.torque(tau0, theta0, d0);
+        let torque0 = j.torque(tau0, theta0, d0) - emf * model.hub_angle(&self.m.v);
         let mut a = vec![0.0; nm];
         accel(&self.m.q, &self.m.v, torque0, &mut a);
         self.m.rec.record(0.0, &self.m.q, &self.m.v, tau0, torque0);
@@ -606,7 +611,8 @@ impl<'a> Trapezoidal<'a> {
                     - 0.5 * h * w * w * (self.m.q[i] + 0.5 * h * self.m.v[i])
                     - d * b[i] / jm * rl_int;
             }
-            // T' = F - Q s with s = b . v', theta' = theta_p + h/2 s
+            // T' = F - Q s with s = b . v', theta' = theta_p + h/2 s (and the back-EMF
+            // -b_e s: Q + b_e)
             let sign = if n1.is_multiple_of(2) { 1.0 } else { -1.0 };
             let (f, qq) = if alpha1 {
                 joint.viscous(tau, theta_p)
@@ -621,6 +627,7 @@ impl<'a> Trapezoidal<'a> {
                     theta_p,
                 )
             };
+            let qq = qq + emf;
             let applied = self.m.solve_loop(
                 ctl.as_deref_mut(),
                 t1,

@@ -27,7 +27,7 @@ pub struct RawScenario {
     pub output: Option<RawOutput>,
     pub sensors: Option<RawSensors>,
     pub control: Option<RawControl>,
-    pub reference: Option<RawReference>,
+    pub reference: Option<RawInput>,
     pub motor: Option<RawMotor>,
 }
 
@@ -59,16 +59,6 @@ pub struct RawControl {
     pub shaper: Option<String>,
     pub shaper_frequency: Option<f64>,
     pub shaper_damping: Option<f64>,
-}
-
-/// `[reference]`.
-#[derive(Debug, Default)]
-pub struct RawReference {
-    pub kind: Option<String>,
-    pub amplitude: Option<f64>,
-    pub start: Option<f64>,
-    pub duration: Option<f64>,
-    pub frequency: Option<f64>,
 }
 
 /// `[sensors]`.
@@ -579,14 +569,28 @@ pub(super) fn read(ctx: &Ctx, root: &Item) -> RawScenario {
         reference: top
             .table(
                 "reference",
-                &["kind", "amplitude", "start", "duration", "frequency"],
+                &[
+                    "kind",
+                    "amplitude",
+                    "start",
+                    "duration",
+                    "frequency",
+                    "rate",
+                    "ramp_time",
+                    "file",
+                    "columns",
+                ],
             )
-            .map(|t| RawReference {
+            .map(|t| RawInput {
                 kind: t.string("kind"),
                 amplitude: t.number("amplitude"),
                 start: t.number("start"),
                 duration: t.number("duration"),
                 frequency: t.number("frequency"),
+                rate: t.number("rate"),
+                ramp_time: t.number("ramp_time"),
+                file: t.string("file"),
+                columns: t.strings("columns"),
             }),
         motor: top
             .table(

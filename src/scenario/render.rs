@@ -4,7 +4,7 @@
 
 use std::fmt::Write;
 
-use super::{DampingRatio, Geometry, InputKind, ModelKind, Scenario};
+use super::{DampingRatio, Geometry, InputKind, InputSpec, ModelKind, Scenario};
 use crate::beam::{RootBoundary, Section};
 
 fn num(x: f64) -> String {
@@ -122,30 +122,7 @@ pub fn render(s: &Scenario) -> String {
             }
         }
     }
-    let i = &s.input;
-    let _ = writeln!(o, "\n[input]\nkind = {}", quote(i.kind.name()));
-    let uses = |k: &str| i.kind.uses(k);
-    if i.kind != InputKind::None && i.kind != InputKind::Table {
-        let _ = writeln!(o, "start = {}", num(i.start));
-    }
-    for (k, v) in [
-        ("amplitude", i.amplitude),
-        ("duration", i.duration),
-        ("frequency", i.frequency),
-        ("rate", i.rate),
-        ("ramp_time", i.ramp_time),
-    ] {
-        if let (true, Some(v)) = (uses(k), v) {
-            let _ = writeln!(o, "{k} = {}", num(v));
-        }
-    }
-    if let (InputKind::Table, Some(f)) = (i.kind, &i.file) {
-        let _ = writeln!(o, "file = {}", quote(f));
-    }
-    if let (InputKind::Table, Some(c)) = (i.kind, &i.columns) {
-        let names: Vec<String> = c.iter().map(|n| quote(n)).collect();
-        let _ = writeln!(o, "columns = [{}]", names.join(", "));
-    }
+    render_signal(&mut o, "input", &s.input);
     let ini = &s.initial;
     let _ = writeln!(o, "\n[initial]");
     if s.hub.boundary == RootBoundary::Pinned {
@@ -247,9 +224,8 @@ fn render_control(
     o: &mut String,
     c: &crate::scenario::Control,
     shaper: Option<&crate::scenario::ShaperSpec>,
-    r: &crate::input::Input,
+    r: &InputSpec,
 ) {
-    use crate::input::Input;
     use crate::scenario::ControlLaw;
     use std::fmt::Write as _;
     let _ = writeln!(o, "\n[control]");
@@ -295,36 +271,33 @@ fn render_control(
     if let Some(sh) = shaper {
         render_shaper(o, sh);
     }
-    let _ = writeln!(o, "\n[reference]");
-    let _ = match r {
-        Input::Step { amplitude, start } => writeln!(
-            o,
-            "kind = \"step\"\namplitude = {}\nstart = {}",
-            num(*amplitude),
-            num(*start)
-        ),
-        Input::Pulse {
-            amplitude,
-            start,
-            duration,
-        } => writeln!(
-            o,
-            "kind = \"pulse\"\namplitude = {}\nstart = {}\nduration = {}",
-            num(*amplitude),
-            num(*start),
-            num(*duration)
-        ),
-        Input::Sine {
-            amplitude,
-            start,
-            frequency,
-        } => writeln!(
-            o,
-            "kind = \"sine\"\namplitude = {}\nstart = {}\nfrequency = {}",
-            num(*amplitude),
-            num(*start),
-            num(*frequency)
-        ),
-        _ => writeln!(o, "kind = \"none\""),
-    };
+    render_signal(o, "reference", r);
+}
+
+/// A signal table, `[input]` or `[reference]` (the same kinds and keys): the kind, the keys
+/// it uses as given, the table's file and columns.
+fn render_signal(o: &mut String, section: &str, i: &InputSpec) {
+    let _ = writeln!(o, "\n[{section}]\nkind = {}", quote(i.kind.name()));
+    let uses = |k: &str| i.kind.uses(k);
+    if i.kind != InputKind::None && i.kind != InputKind::Table {
+        let _ = writeln!(o, "start = {}", num(i.start));
+    }
+    for (k, v) in [
+        ("amplitude", i.amplitude),
+        ("duration", i.duration),
+        ("frequency", i.frequency),
+        ("rate", i.rate),
+        ("ramp_time", i.ramp_time),
+    ] {
+        if let (true, Some(v)) = (uses(k), v) {
+            let _ = writeln!(o, "{k} = {}", num(v));
+        }
+    }
+    if let (InputKind::Table, Some(f)) = (i.kind, &i.file) {
+        let _ = writeln!(o, "file = {}", quote(f));
+    }
+    if let (InputKind::Table, Some(c)) = (i.kind, &i.columns) {
+        let names: Vec<String> = c.iter().map(|n| quote(n)).collect();
+        let _ = writeln!(o, "columns = [{}]", names.join(", "));
+    }
 }

@@ -265,3 +265,40 @@ fn loop_poles_of_a_hub_pd_are_the_arm_with_c_plus_kp() {
         .unwrap_err();
     assert!(why.contains("kd"), "{why}");
 }
+
+/// A motor's back-EMF on a fractional joint is the viscous hub damper `b_e = eta k_t k_m
+/// K_g^2 / R_m` in parallel with it (MODEL.md section 6), added inside the step
+/// ([`Controller::hub_damping`]): a PD with the back-EMF `b_e` is the same linear system as the
+/// PD with `kd + b_e` and no back-EMF (`-kd theta' - b_e theta'`), so the two runs agree to
+/// round-off (`1e-10`, as for `c + kp` above), for both methods. The joint torque carries the
+/// back-EMF (it acts at the hub, as the viscous joint of `alpha = 1` does), so it equals the
+/// folded run's, whose applied torque carries it instead: the applied torques differ by
+/// `b_e theta'`.
+#[test]
+fn the_back_emf_on_a_fractional_joint_is_a_viscous_hub_damper() {
+    let m = arm(0.5);
+    let b_e = 0.15;
+    for method in [Method::Trapezoidal, Method::Gl] {
+        let o = opts(method, 2e-4, 1.0, 5);
+        let mut motor = pid(&m, 3.0, 0.0, 0.1);
+        motor.hub_damping = b_e;
+        let with_emf = closed(&m, &motor, &step(0.1), &o);
+        let folded = closed(&m, &pid(&m, 3.0, 0.0, 0.1 + b_e), &step(0.1), &o);
+        let ((a, _), (b, _)) = (outputs(&m, &with_emf), outputs(&m, &folded));
+        let e = max_diff(&a, &b) / peak(&b);
+        println!("{method:?}: back-EMF vs kd + b_e: hub {e:.1e}");
+        assert!(e < 1e-10, "{e}");
+        let ej =
+            max_diff(&with_emf.joint_torque, &folded.joint_torque) / peak(&folded.joint_torque);
+        let emf: Vec<f64> = with_emf.dq.iter().map(|v| b_e * m.hub_angle(v)).collect();
+        let du: Vec<f64> = with_emf
+            .input
+            .iter()
+            .zip(&folded.input)
+            .map(|(a, b)| a - b)
+            .collect();
+        let eu = max_diff(&du, &emf) / peak(&folded.input);
+        println!("{method:?}: joint torque {ej:.1e}, applied - folded - b_e theta' {eu:.1e}");
+        assert!(ej < 1e-10 && eu < 1e-10, "{ej} {eu}");
+    }
+}

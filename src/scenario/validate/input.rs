@@ -20,6 +20,20 @@ pub(super) fn input(
     boundary: Option<RootBoundary>,
     scenario_path: Option<&Path>,
 ) -> Checked<InputSpec> {
+    signal(ctx, "input", raw, boundary, scenario_path)
+}
+
+/// A signal table `[section]` (`[input]`, or `[reference]`: the same kinds and keys, errors
+/// naming `section.key`): as [`input`]. `boundary`: the hub's, for the spin-up's refusal on a
+/// pinned hub (`None`: not checked; a hub-angle reference may take the spin-up's profile).
+pub(super) fn signal(
+    ctx: &Ctx,
+    section: &str,
+    raw: Option<RawInput>,
+    boundary: Option<RootBoundary>,
+    scenario_path: Option<&Path>,
+) -> Checked<InputSpec> {
+    let key = |k: &str| format!("{section}.{k}");
     let Some(ri) = raw else {
         return Ok(InputSpec {
             kind: InputKind::None,
@@ -36,20 +50,20 @@ pub(super) fn input(
     };
     let kind = choice(
         ctx,
-        "input.kind",
+        &key("kind"),
         ri.kind.as_deref(),
         &InputKind::ALL,
         InputKind::None,
     );
-    let start = non_negative(ctx, "input.start", ri.start, 0.0);
+    let start = non_negative(ctx, &key("start"), ri.start, 0.0);
     let amplitude = ri
         .amplitude
-        .map(|a| finite(ctx, "input.amplitude", a))
+        .map(|a| finite(ctx, &key("amplitude"), a))
         .transpose();
-    let duration = positive(ctx, "input.duration", ri.duration);
-    let frequency = positive(ctx, "input.frequency", ri.frequency);
-    let rate = ri.rate.map(|r| finite(ctx, "input.rate", r)).transpose();
-    let ramp_time = positive(ctx, "input.ramp_time", ri.ramp_time);
+    let duration = positive(ctx, &key("duration"), ri.duration);
+    let frequency = positive(ctx, &key("frequency"), ri.frequency);
+    let rate = ri.rate.map(|r| finite(ctx, &key("rate"), r)).transpose();
+    let ramp_time = positive(ctx, &key("ramp_time"), ri.ramp_time);
     let kind = kind?;
     for (key, given) in [
         ("amplitude", ri.amplitude.is_some()),
@@ -63,9 +77,9 @@ pub(super) fn input(
     ] {
         if given && !kind.uses(key) {
             ctx.warn(
-                &format!("input.{key}"),
+                &format!("{section}.{key}"),
                 format!(
-                    "does not apply to input.kind = \"{}\" and is ignored",
+                    "does not apply to {section}.kind = \"{}\" and is ignored",
                     kind.name()
                 ),
             );
@@ -76,18 +90,21 @@ pub(super) fn input(
     let need_amp = || {
         amplitude.ok_or_else(|| {
             ctx.err_because(
-                "input.amplitude",
-                "input.kind",
-                format!("is required for input.kind = \"{}\"", kind.name()),
+                &key("amplitude"),
+                &key("kind"),
+                format!("is required for {section}.kind = \"{}\"", kind.name()),
             )
         })
     };
-    let need = |key: &str, v: Option<f64>, what: &str| {
+    let need = |name: &str, v: Option<f64>, what: &str| {
         v.ok_or_else(|| {
             ctx.err_because(
-                key,
-                "input.kind",
-                format!("is required for input.kind = \"{}\" ({what})", kind.name()),
+                name,
+                &key("kind"),
+                format!(
+                    "is required for {section}.kind = \"{}\" ({what})",
+                    kind.name()
+                ),
             )
         })
     };
@@ -100,7 +117,7 @@ pub(super) fn input(
         InputKind::Pulse => {
             let (amplitude, duration) = (
                 need_amp(),
-                need("input.duration", duration, "pulse length in s"),
+                need(&key("duration"), duration, "pulse length in s"),
             );
             Input::Pulse {
                 amplitude: amplitude?,
@@ -111,7 +128,7 @@ pub(super) fn input(
         InputKind::BangBang => {
             let (amplitude, duration) = (
                 need_amp(),
-                need("input.duration", duration, "total length in s"),
+                need(&key("duration"), duration, "total length in s"),
             );
             Input::BangBang {
                 amplitude: amplitude?,
@@ -120,7 +137,7 @@ pub(super) fn input(
             }
         }
         InputKind::Sine => {
-            let (amplitude, frequency) = (need_amp(), need("input.frequency", frequency, "Hz"));
+            let (amplitude, frequency) = (need_amp(), need(&key("frequency"), frequency, "Hz"));
             Input::Sine {
                 amplitude: amplitude?,
                 start,
@@ -129,11 +146,11 @@ pub(super) fn input(
         }
         InputKind::SpinUp => {
             if boundary.is_some_and(|b| b != RootBoundary::Clamped) {
-                return Err(ctx.err("input.kind", "\"spin-up\" prescribes the hub angle: it needs hub.boundary = \"clamped\" (model timoshenko-kv)"));
+                return Err(ctx.err(&key("kind"), "\"spin-up\" prescribes the hub angle: it needs hub.boundary = \"clamped\" (model timoshenko-kv)"));
             }
             let (rate, ramp_time) = (
-                need("input.rate", rate, "final spin rate in rad/s"),
-                need("input.ramp_time", ramp_time, "s"),
+                need(&key("rate"), rate, "final spin rate in rad/s"),
+                need(&key("ramp_time"), ramp_time, "s"),
             );
             Input::SpinUp {
                 rate: rate?,
@@ -144,9 +161,9 @@ pub(super) fn input(
         InputKind::Table => {
             let file = ri.file.as_deref().ok_or_else(|| {
                 ctx.err_because(
-                    "input.file",
-                    "input.kind",
-                    "is required for input.kind = \"table\" (a CSV with columns time_s,value)",
+                    &key("file"),
+                    &key("kind"),
+                    format!("is required for {section}.kind = \"table\" (a CSV with columns time_s,value)"),
                 )
             })?;
             let base = scenario_path
@@ -158,14 +175,14 @@ pub(super) fn input(
                 Some([t, v]) if t != v => [t.clone(), v.clone()],
                 Some(_) => {
                     return Err(ctx.err(
-                        "input.columns",
+                        &key("columns"),
                         "must name two different columns of the table: [time, value] (default [\"time_s\", \"value\"])",
                     ))
                 }
             };
             let (times, values) = read_table(&path, &names).map_err(|source| {
                 ctx.report(
-                    "input.file",
+                    &key("file"),
                     super::Part::Entry,
                     Problem::Table { path, source },
                 )

@@ -320,6 +320,13 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
     };
     let shaper = control::shaper(ctx, raw.control.as_ref());
     let loop_fits = control::loop_fits(model, linear_ode, simulation.as_ref().ok());
+    let has_law = raw
+        .control
+        .as_ref()
+        .and_then(|c| c.law.as_deref())
+        .is_some_and(|l| l != "none");
+    let fractional_loop =
+        has_law && model == ModelKind::EbFractional && matches!(loop_fits, Some(Ok(())));
     let control = control::control(
         ctx,
         raw.control,
@@ -328,12 +335,13 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         ctx.source.path.as_deref(),
         loop_fits,
     );
-    let reference = reference::reference(ctx, raw.reference);
+    let reference = reference::reference(ctx, raw.reference, ctx.source.path.as_deref());
     let motor = motor::motor(
         ctx,
         raw.motor,
         linear_ode,
         order.zip(joint.as_ref().ok().map(|j| j.damping)),
+        fractional_loop,
     );
     let scenario = Scenario {
         version: 1,

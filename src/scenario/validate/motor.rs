@@ -7,13 +7,15 @@ use crate::scenario::Motor;
 /// `[motor]`: `resistance`, `torque_constant`, `back_emf_constant`, `gear_ratio` positive and
 /// required; `efficiency` in (0, 1] (default 1); `rotor_inertia` zero or positive (default
 /// 0); `voltage_limit` positive (absent: none). The back-EMF is a viscous damper at the hub:
-/// refused on a joint with a fractional damper (`joint` = `(order, damping)`), and where the
+/// refused on a joint with a fractional damper (`joint` = `(order, damping)`) unless the
+/// controller closes the loop inside the fractional stepper (`fractional_loop`), and where the
 /// hub torque is not the input (`linear_ode` names why: a clamped hub).
 pub(super) fn motor(
     ctx: &Ctx,
     raw: Option<RawMotor>,
     linear_ode: Option<Result<(), &str>>,
     joint: Option<(f64, f64)>,
+    fractional_loop: bool,
 ) -> Checked<Option<Motor>> {
     let Some(m) = raw else {
         return Ok(None);
@@ -34,11 +36,13 @@ pub(super) fn motor(
     let rotor_inertia = non_negative(ctx, "motor.rotor_inertia", m.rotor_inertia, 0.0);
     let voltage_limit = positive(ctx, "motor.voltage_limit", m.voltage_limit);
     if let Some((order, damping)) = joint {
-        if order != 1.0 && damping != 0.0 {
+        if order != 1.0 && damping != 0.0 && !fractional_loop {
             return Err(ctx.err(
                 "motor.resistance",
-                "the motor's back-EMF is a viscous damper at the hub: not available with a \
-                 fractional joint damper (joint.order < 1 with joint.damping > 0) so far",
+                "the motor's back-EMF is a viscous damper at the hub in parallel with the \
+                 fractional joint damper (joint.order < 1 with joint.damping > 0): available in \
+                 the closed loop of eb-fractional ([control] with a law), whose stepper adds it; \
+                 not in an open-loop run, whose joint carries c, d and alpha only",
             ));
         }
     }

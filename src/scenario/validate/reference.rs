@@ -1,51 +1,29 @@
 //! `[reference]`: the hub-angle reference `r(t)` of a closed loop, rad.
 
-use super::{finite, non_negative, positive, Checked, Ctx};
-use crate::input::Input;
-use crate::scenario::raw::RawReference;
+use std::path::Path;
 
-/// `[reference]`: `kind` one of `none | step | pulse | sine` with the keys of `[input]`
-/// (`amplitude` finite, default 0; `start` zero or positive; `duration` of a pulse and
-/// `frequency` of a sine positive and required). Absent: `r = 0`.
-pub(super) fn reference(ctx: &Ctx, raw: Option<RawReference>) -> Checked<Input> {
-    let Some(r) = raw else {
-        return Ok(Input::None);
-    };
-    let amplitude = match r.amplitude {
-        None => Ok(0.0),
-        Some(a) => finite(ctx, "reference.amplitude", a),
-    };
-    let start = non_negative(ctx, "reference.start", r.start, 0.0);
-    let duration = positive(ctx, "reference.duration", r.duration);
-    let frequency = positive(ctx, "reference.frequency", r.frequency);
-    let need = |key: &str, v: Checked<Option<f64>>, what: &str| -> Checked<f64> {
-        v?.ok_or_else(|| ctx.err(key, format!("is required by this reference.kind ({what})")))
-    };
-    match r.kind.as_deref().unwrap_or("step") {
-        "none" => Ok(Input::None),
-        "step" => Ok(Input::Step {
-            amplitude: amplitude?,
-            start: start?,
-        }),
-        "pulse" => {
-            let d = need("reference.duration", duration, "pulse length in s");
-            Ok(Input::Pulse {
-                amplitude: amplitude?,
-                start: start?,
-                duration: d?,
-            })
+use super::{Checked, Ctx};
+use crate::scenario::raw::RawInput;
+use crate::scenario::InputSpec;
+
+/// `[reference]`: the kinds and keys of `[input]` (SPEC.md "Closed loop, sensors, motor"):
+/// `none | step | pulse | bang-bang | sine | spin-up | table`, validated as `[input]` is
+/// ([`super::input::signal`], every error naming `reference.KEY`; `file` relative to the
+/// scenario's folder). Two defaults of its own, kept from the first version of the section:
+/// `kind` defaults to `step` and `amplitude` to 0. A `spin-up` is allowed on any hub: as a
+/// reference it is only the smooth profile `theta(t)` to follow. Absent: `r = 0`.
+pub(super) fn reference(
+    ctx: &Ctx,
+    raw: Option<RawInput>,
+    scenario_path: Option<&Path>,
+) -> Checked<InputSpec> {
+    let raw = raw.map(|mut r| {
+        let kind = r.kind.get_or_insert_with(|| "step".to_owned());
+        let amplitude_kind = matches!(kind.as_str(), "step" | "pulse" | "bang-bang" | "sine");
+        if amplitude_kind && r.amplitude.is_none() {
+            r.amplitude = Some(0.0);
         }
-        "sine" => {
-            let f = need("reference.frequency", frequency, "Hz");
-            Ok(Input::Sine {
-                amplitude: amplitude?,
-                start: start?,
-                frequency: f?,
-            })
-        }
-        other => Err(ctx.err(
-            "reference.kind",
-            format!("must be one of none, step, pulse, sine; got \"{other}\""),
-        )),
-    }
+        r
+    });
+    super::input::signal(ctx, "reference", raw, None, scenario_path)
 }
