@@ -229,11 +229,59 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, 
     }
     match arm.closed_loop(&ctl) {
         Ok(l) => Ok(Some(l)),
+        Err(_) if fractional_damper(scn) => Err(BuildError::NotRepresentable {
+            key: "control.law",
+            reason: format!(
+                "joint.order = {}: a loop on the fractional damper has no finite state space, so \
+                 no statespace --closed-loop and no frf; modes --poles and poles.csv give the \
+                 poles of a hub PD without kd (the arm with the joint spring c + kp)",
+                scn.joint.order
+            ),
+        }),
         Err(why) => refuse(
             "control.law",
             &format!("joint.order = {}: {why}", scn.joint.order),
         ),
     }
+}
+
+/// The closed-loop poles of a scenario whose continuous, unsaturated controller acts on
+/// eb-fractional with a fractional damper ([`Arm::loop_poles`]: a hub PD without kd is the arm
+/// with `c + kp`); `None` for any other scenario (then [`closed_loop`] answers).
+///
+/// # Errors
+/// [`BuildError::NotRepresentable`] on `control.law` with [`Arm::loop_poles`]'s reason where
+/// they are not computed; the refusals of [`closed_loop`] for a sampled or saturating loop.
+pub fn fractional_loop_poles(
+    scn: &Scenario,
+    set: &ModeSet,
+) -> Result<Option<Vec<crate::model::Pole>>, BuildError> {
+    let (Some(c), true) = (&scn.control, fractional_damper(scn)) else {
+        return Ok(None);
+    };
+    let arm = arm(scn, set)?;
+    if !matches!(arm, Arm::EbFractional(_)) {
+        return Ok(None);
+    }
+    if c.sample_rate.is_some() || c.torque_limit.is_some() {
+        // the refusal naming the key
+        return closed_loop(scn, set).map(|_| None);
+    }
+    let sensors = sensors(scn, set);
+    let mut ctl = controller(c, set, &sensors, scn.simulation.step);
+    if let Some(m) = &scn.motor {
+        if m.voltage_limit.is_some() {
+            return closed_loop(scn, set).map(|_| None);
+        }
+        ctl = ctl.with_motor(m.torque_per_volt(), None);
+        ctl.hub_damping = m.back_emf_damping();
+    }
+    arm.loop_poles(&ctl)
+        .map(Some)
+        .map_err(|reason| BuildError::NotRepresentable {
+            key: "control.law",
+            reason,
+        })
 }
 
 /// The mode basis of a scenario: the free-joint modes (`c = 0`) of its link, `modes.count`

@@ -536,6 +536,19 @@ struct ClosedLoopPoles {
 /// ([`flexlink::arm::Arm::poles`]): the linear timoshenko-kv model with its full damping
 /// matrix `H` (MODEL.md section 3), or the eb-fractional poles (MODEL.md section 2).
 fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
+    match build::fractional_loop_poles(scn, set) {
+        Ok(Some(poles)) => {
+            return Ok(ClosedLoopPoles {
+                poles: Ok(poles),
+                how: "closed loop of a hub PD on the fractional damper: the arm with c + kp".into(),
+            })
+        }
+        Ok(None) => {}
+        Err(e @ BuildError::NotRepresentable { .. }) => {
+            return usage(format!("modes --poles: {e}"))
+        }
+        Err(e) => return Err(RunError::from(e).into()),
+    }
     if let Some(lp) = linear_loop(scn, set, "modes --poles")? {
         return Ok(ClosedLoopPoles {
             poles: lp.try_poles(),

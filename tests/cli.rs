@@ -8,6 +8,8 @@ mod common;
 mod contract;
 #[path = "cli/control.rs"]
 mod control;
+#[path = "cli/control_fractional.rs"]
+mod control_fractional;
 #[path = "cli/estimate.rs"]
 mod estimate;
 #[path = "cli/fidelity.rs"]
