@@ -4,6 +4,12 @@
 //! a continuous PD (the loop folded into the exact propagator); the PD sampled at 1 kHz with a
 //! torque limit (the open-loop propagator and the controller every 10 steps). Every case is
 //! O(N n^2) for N steps of n states (one matrix-vector product per step).
+//!
+//! The fractional loop: the seed arm of `scenarios/seed-eb-fractional.toml` (`alpha = 1/2`,
+//! rigid + 3 modes, trapezoidal CQ, `h = 1e-4`, 1 s = 1e4 steps), open loop under its torque
+//! step; a continuous PD (the controller inside each implicit step, O(n) more per step); the
+//! PD sampled at 1 kHz with a torque limit. Each is O(N n) for the steps plus the history
+//! sums, O(N log^2 N) with the default history.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexlink::build;
@@ -14,8 +20,13 @@ use std::time::Duration;
 const PD: &str = "\n[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
 
 fn simulation(extra: &str, sets: &[&str]) -> build::Simulation {
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/timoshenko-kv-arm.toml");
+    simulation_of("timoshenko-kv-arm.toml", extra, sets)
+}
+
+fn simulation_of(scenario: &str, extra: &str, sets: &[&str]) -> build::Simulation {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenarios")
+        .join(scenario);
     let text = std::fs::read_to_string(&path).expect("the scenario") + extra;
     let dir = std::env::temp_dir().join(format!("flexlink-bench-control-{}", std::process::id()));
     std::fs::create_dir_all(&dir).expect("a temporary folder");
@@ -36,6 +47,31 @@ fn bench(c: &mut Criterion) {
             simulation(
                 PD,
                 &["control.sample_rate=1000.0", "control.torque_limit=0.3"],
+            ),
+        ),
+        (
+            "fractional open loop",
+            simulation_of("seed-eb-fractional.toml", "", &["simulation.duration=1.0"]),
+        ),
+        (
+            "fractional continuous PD",
+            simulation_of(
+                "seed-eb-fractional.toml",
+                PD,
+                &["simulation.duration=1.0", "input.amplitude=0.0"],
+            ),
+        ),
+        (
+            "fractional PD sampled at 1 kHz, limited",
+            simulation_of(
+                "seed-eb-fractional.toml",
+                PD,
+                &[
+                    "simulation.duration=1.0",
+                    "input.amplitude=0.0",
+                    "control.sample_rate=1000.0",
+                    "control.torque_limit=0.15",
+                ],
             ),
         ),
     ];
