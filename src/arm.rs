@@ -639,6 +639,42 @@ impl Arm {
         }
     }
 
+    /// The frequency response of the continuous, unsaturated loop of eb-fractional (any
+    /// joint order) and `controller` at `s`: `[theta, w(L), w(L) - L theta]` over the hub-angle
+    /// reference (MODEL.md sections 2 and 6), by transfer-function algebra on the modes. With
+    /// the joint `Z(s) = c + d s^alpha` (and a back-EMF `b_e s`, [`Controller::hub_damping`]),
+    /// the modal responses to the motor torque are
+    /// `P_i(s) = b_i / (J D_i(s)) / (1 + Z(s) G_theta(s))`, `D_i = s^2 + 2 xi_i omega_i s + omega_i^2`;
+    /// the law `u = -K_q q - K_v q' + k_r r + k_i (r - theta) / s` closes to
+    /// ```text
+    /// u / r = (k_r + k_i / s) / (1 + sum_i (K_q,i + s K_v,i) P_i(s) + (k_i / s) P_theta(s)),
+    /// y / r = P_y(s) u / r,   P_theta = sum_i b_i P_i,  P_tip = sum_i Phi_i(L) P_i
+    /// ```
+    /// O(n) per frequency. `None` for the other models (their loop is [`Self::closed_loop`]).
+    pub fn loop_response(&self, controller: &Controller, s: Complex64) -> Option<[Complex64; 3]> {
+        let Arm::EbFractional(m) = self else {
+            return None;
+        };
+        let (g_theta, _) = m.open_loop(s);
+        let z = m.joint.impedance(s) + controller.hub_damping * s;
+        let k = 1.0 + z * g_theta;
+        let n = m.mode_count();
+        let mut loop_gain = Complex64::new(0.0, 0.0);
+        let (mut p_theta, mut p_tip) = (Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
+        for i in 0..n {
+            let w = m.omega[i];
+            let den = (s * s + 2.0 * m.damping_ratio[i] * w * s + w * w) * m.modal_mass;
+            let p = m.root_slope[i] / den / k;
+            loop_gain += (controller.state_gain[i] + s * controller.state_gain[n + i]) * p;
+            p_theta += m.root_slope[i] * p;
+            p_tip += m.tip_displacement[i] * p;
+        }
+        let ki = controller.integral_gain / s;
+        let u = (controller.reference_gain + ki) / (1.0 + loop_gain + ki * p_theta);
+        let (th, tip) = (p_theta * u, p_tip * u);
+        Some([th, tip, tip - th * m.length])
+    }
+
     /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the
     /// arm is not LTI or they cannot be verified ([`Self::try_poles`] says why).
     pub fn poles(&self) -> Option<Vec<Pole>> {

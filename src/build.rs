@@ -233,8 +233,9 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, 
             key: "control.law",
             reason: format!(
                 "joint.order = {}: a loop on the fractional damper has no finite state space, so \
-                 no statespace --closed-loop and no frf; modes --poles and poles.csv give the \
-                 poles of a hub PD without kd (the arm with the joint spring c + kp)",
+                 no statespace --closed-loop (frf answers by transfer-function algebra; modes \
+                 --poles and poles.csv give the poles of a hub PD without kd: the arm with the \
+                 joint spring c + kp)",
                 scn.joint.order
             ),
         }),
@@ -243,6 +244,37 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, 
             &format!("joint.order = {}: {why}", scn.joint.order),
         ),
     }
+}
+
+/// The arm and the continuous, unsaturated controller of a scenario whose loop acts on
+/// eb-fractional with a fractional damper (for [`Arm::loop_response`], the loop's `frf`);
+/// `None` for any other scenario (then [`closed_loop`] answers).
+///
+/// # Errors
+/// The refusals of [`closed_loop`] for a sampled or saturating loop (naming the key).
+pub fn fractional_loop(
+    scn: &Scenario,
+    set: &ModeSet,
+) -> Result<Option<(Arm, Controller)>, BuildError> {
+    let (Some(c), true) = (&scn.control, fractional_damper(scn)) else {
+        return Ok(None);
+    };
+    let arm = arm(scn, set)?;
+    if !matches!(arm, Arm::EbFractional(_)) {
+        return Ok(None);
+    }
+    let limited = scn.motor.is_some_and(|m| m.voltage_limit.is_some());
+    if c.sample_rate.is_some() || c.torque_limit.is_some() || limited {
+        // the refusal naming the key
+        return closed_loop(scn, set).map(|_| None);
+    }
+    let sensors = sensors(scn, set);
+    let mut ctl = controller(c, set, &sensors, scn.simulation.step);
+    if let Some(m) = &scn.motor {
+        ctl = ctl.with_motor(m.torque_per_volt(), None);
+        ctl.hub_damping = m.back_emf_damping();
+    }
+    Ok(Some((arm, ctl)))
 }
 
 /// The closed-loop poles of a scenario whose continuous, unsaturated controller acts on
@@ -256,26 +288,9 @@ pub fn fractional_loop_poles(
     scn: &Scenario,
     set: &ModeSet,
 ) -> Result<Option<Vec<crate::model::Pole>>, BuildError> {
-    let (Some(c), true) = (&scn.control, fractional_damper(scn)) else {
+    let Some((arm, ctl)) = fractional_loop(scn, set)? else {
         return Ok(None);
     };
-    let arm = arm(scn, set)?;
-    if !matches!(arm, Arm::EbFractional(_)) {
-        return Ok(None);
-    }
-    if c.sample_rate.is_some() || c.torque_limit.is_some() {
-        // the refusal naming the key
-        return closed_loop(scn, set).map(|_| None);
-    }
-    let sensors = sensors(scn, set);
-    let mut ctl = controller(c, set, &sensors, scn.simulation.step);
-    if let Some(m) = &scn.motor {
-        if m.voltage_limit.is_some() {
-            return closed_loop(scn, set).map(|_| None);
-        }
-        ctl = ctl.with_motor(m.torque_per_volt(), None);
-        ctl.hub_damping = m.back_emf_damping();
-    }
     arm.loop_poles(&ctl)
         .map(Some)
         .map_err(|reason| BuildError::NotRepresentable {

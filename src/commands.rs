@@ -707,6 +707,20 @@ fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Ta
     let jw = |f: f64| num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
     // a clamped hub (hub angle prescribed) or a nonlinear arm has no motor-torque FRF: a bad
     // request, not a failed run
+    match build::fractional_loop(scn, set) {
+        Ok(Some((arm, ctl))) => {
+            // the loop on a fractional damper: tip position over the reference by algebra
+            let table = records::frf_table(freqs, |f| {
+                arm.loop_response(&ctl, jw(f))
+                    .map_or(f64::NAN.into(), |y| y[1])
+            });
+            flexlink::sanity::finite_table(&table, "frf.csv").map_err(RunError::from)?;
+            return Ok(table);
+        }
+        Ok(None) => {}
+        Err(e @ BuildError::NotRepresentable { .. }) => return usage(format!("frf: {e}")),
+        Err(e) => return Err(RunError::from(e).into()),
+    }
     if let Some(lp) = linear_loop(scn, set, "frf")? {
         // with a controller: tip position over the hub-angle reference, rad
         let table = records::frf_table(freqs, |f| lp.frequency_response(jw(f))[1]);

@@ -190,7 +190,8 @@ fn unavailable_loops_exit_2_saying_why() {
 /// `modes --poles` of a hub PD without kd on the fractional damper lists the poles of the arm
 /// with the joint spring `c + kp` (the same characteristic function `1 + (c + kp + d s^alpha)
 /// G(s)`, the same pole finder: the same CSV); with a kd it is exit 2 naming `control.law` and
-/// saying why (the pole finder takes `(c, d, alpha)`).
+/// saying why (the pole finder takes `(c, d, alpha)`). `frf` answers (its static limit), and
+/// `statespace --closed-loop` is exit 2 (no finite state space).
 #[test]
 fn modes_poles_of_a_hub_pd_on_the_fractional_damper() {
     let dir = tempfile::tempdir().unwrap();
@@ -220,6 +221,28 @@ fn modes_poles_of_a_hub_pd_on_the_fractional_damper() {
     assert!(
         stderr.contains("control.law") && stderr.contains("kd"),
         "{stderr}"
+    );
+    // frf: tip over the reference; at 0.001 Hz the loop is static, theta = kp r / (c + kp), and
+    // the tip follows L theta, up to the damper's |d s^alpha| / (c + kp) = 0.8 % there
+    let (code, frf, stderr) = run(&[
+        "frf",
+        p,
+        "--from",
+        "0.001",
+        "--to",
+        "0.01",
+        "--points",
+        "2",
+        "--set",
+        "control.kd=0.1",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (_, rows) = crate::common::data::parse_csv(&frf);
+    let low = 10f64.powf(rows[0][1] / 20.0);
+    let static_tip = 0.96 * 3.0 / (2.0 + 3.0);
+    assert!(
+        (low / static_tip - 1.0).abs() < 1e-2,
+        "{low} vs {static_tip}"
     );
     let (code, _, stderr) = run(&["statespace", "--closed-loop", p]);
     assert_eq!(code, Some(2), "{stderr}");

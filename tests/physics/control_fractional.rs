@@ -302,3 +302,45 @@ fn the_back_emf_on_a_fractional_joint_is_a_viscous_hub_damper() {
         assert!(ej < 1e-10 && eu < 1e-10, "{ej} {eu}");
     }
 }
+
+/// The frequency response of the loop on the modes ([`Arm::loop_response`], transfer-function
+/// algebra) against two other computations: at `alpha = 1` the resolvent `C (sI - A_cl)^-1 B_r`
+/// of the loop's state space ([`Arm::closed_loop`], a PID with kd and a tip gain: every term of
+/// the law), to `1e-9` relative (both exact; an LU of a balanced 9 x 9 system loses at most
+/// `~1e-12`); at `alpha = 0.5` a hub PD without kd against `kp` times the tip response of the
+/// arm with the joint spring `c + kp` ([`EbFractionalModel::closed_loop`]), where only `Z(s)`
+/// differs, to `1e-12`.
+#[test]
+fn the_loop_frf_is_the_state_space_resolvent_and_the_spring_arm() {
+    use num_complex::Complex64;
+    let freqs = [0.05, 1.0, 4.3, 16.0, 40.0];
+    let m1 = arm(1.0);
+    let mut ctl = pid(&m1, 3.0, 2.0, 0.2);
+    let n = m1.mode_count();
+    for i in 0..n {
+        ctl.state_gain[i] += 1.5 * (m1.tip_displacement[i] - m1.length * m1.root_slope[i]);
+    }
+    let a1 = Arm::EbFractional(m1.clone());
+    let ss = a1.closed_loop(&ctl).unwrap();
+    for f in freqs {
+        let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+        let y = a1.loop_response(&ctl, s).unwrap();
+        let r = ss.frequency_response(s);
+        for k in 0..3 {
+            let e = (y[k] - r[k]).norm() / r[k].norm();
+            assert!(e < 1e-9, "{f} Hz, output {k}: {e:e}");
+        }
+    }
+    let m = arm(0.5);
+    let kp = 3.0;
+    let mut spring = m.clone();
+    spring.joint.stiffness += kp;
+    let a = Arm::EbFractional(m.clone());
+    for f in freqs {
+        let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+        let y = a.loop_response(&pid(&m, kp, 0.0, 0.0), s).unwrap();
+        let (_, tip) = spring.closed_loop(s);
+        let e = (y[1] - kp * tip).norm() / (kp * tip).norm();
+        assert!(e < 1e-12, "{f} Hz: {e:e}");
+    }
+}
