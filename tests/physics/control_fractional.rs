@@ -344,3 +344,43 @@ fn the_loop_frf_is_the_state_space_resolvent_and_the_spring_arm() {
         assert!(e < 1e-12, "{f} Hz: {e:e}");
     }
 }
+
+/// The sampled, saturated PID inside the modal stepper against an independent implementation:
+/// at `alpha = 1` the arm's closed loop ([`Arm::simulate_controlled`]) is the exact
+/// discrete-time loop (the plant propagated exactly over each step, the controller on the
+/// samples with the same hold, rectangle-rule integral and conditional anti-windup), while
+/// [`simulate_controlled`] of the stepper runs the same loop through the trapezoidal rule.
+/// With the sample period fixed (`T = 2 ms`) the difference is the trapezoidal error of the
+/// plant between samples: order 2 as the step halves (`2 +- 0.2`; the held torque has no
+/// jumps inside a step, so nothing lowers it), while the saturation and the integral are the
+/// same decisions on the same samples.
+#[test]
+fn the_sampled_saturated_pid_is_the_exact_discrete_loop() {
+    let m = seed_arm([0.0, 0.01, 0.01, 0.01], joint(2.0, 0.5, 1.0));
+    let mut ctl = pid(&m, 3.0, 2.0, 0.2);
+    ctl.limit = Some(0.2);
+    let rest = InitialState::at_rest(m.mode_count());
+    let mut errs = Vec::new();
+    for h in [2e-4, 1e-4, 5e-5] {
+        let o = opts(Method::Trapezoidal, h, 0.6, (2e-3_f64 / h).round() as usize);
+        let mut c = ctl.clone();
+        c.sample_steps = Some((2e-3_f64 / h).round() as usize);
+        let exact = Arm::EbFractional(m.clone())
+            .simulate_controlled(&c, &step(0.1), &Input::None, &rest, &o, &mut NoObserver)
+            .unwrap();
+        let (stepped, trace) =
+            simulate_controlled(&m, &c, &step(0.1), &Input::None, &rest, &o, &mut NoObserver)
+                .unwrap();
+        assert!(
+            trace.applied.iter().any(|u| u.abs() == 0.2),
+            "the limit is reached"
+        );
+        let (th, _) = outputs(&m, &stepped);
+        errs.push(max_diff(&th, &exact.hub_angle) / peak(&exact.hub_angle));
+    }
+    let orders = observed_orders(&errs);
+    println!("sampled PID, stepper vs exact discrete loop: {errs:?}, orders {orders:.3?}");
+    for p in orders {
+        assert!((p - 2.0).abs() < 0.2, "{p}: {errs:?}");
+    }
+}
