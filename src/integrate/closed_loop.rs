@@ -24,6 +24,10 @@
 //! saturated and the error would drive it further (conditional integration, anti-windup). A
 //! continuous controller with a `torque_limit` is sampled at every step: the saturated loop
 //! is not linear, and that zero-order hold at the step rate is first order in `h`.
+//!
+//! **On the fractional damper** (no finite state space) the loop closes inside the modal
+//! steppers of eb-fractional instead: `StepController` gives each implicit step the
+//! controller's torque, affine in the step's unknowns (module docs there).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -357,7 +361,7 @@ fn run(
     Ok((rec.traj, trace))
 }
 
-/// How a one-step scheme advances the state, for [`StepController`]: over a step of `h` the
+/// How a one-step scheme advances the state, for `StepController`: over a step of `h` the
 /// displacement is `q' = q + c_v v + g v'` and the error integral `z' = z + g_e e_n + g e'`
 /// (`e = r - theta`). The trapezoidal rule: `c_v = g = g_e = h/2`; backward Euler: `c_v = 0`,
 /// `g = h`, `g_e = 0`. `left`: the scheme reads the reference's left limit at the step's end
@@ -419,7 +423,7 @@ pub(crate) enum StepTorque<'k> {
 ///
 /// **Continuous law.** `u = -K_q . q - K_v . q' + k_r r + k_i z` with `z' = r - theta` is
 /// evaluated at the step's end, inside the step's implicit equations, with the step's own
-/// formulas for `q'` and `z'` ([`Scheme`]): `q_{n+1} = q_n + c_v v_n + g v_{n+1}` and
+/// formulas for `q'` and `z'` (`Scheme`): `q_{n+1} = q_n + c_v v_n + g v_{n+1}` and
 /// `z_{n+1} = z_n + g_e e_n + g (r_{n+1} - b . q_{n+1})`, so that
 /// ```text
 /// u_{n+1} = u0 - k . v_{n+1},   u0 = -K_q . (q + c_v v) + k_r r + k_i (z + g_e e_n + g (r - b . (q + c_v v))),

@@ -19,6 +19,11 @@
 //! `D_i v_i' = r_i + (h b_i / J)(F - Q s)`, `s = b . v'`, so `s` follows from one scalar equation
 //! and every `v_i'` from it: O(n) per step, no matrix (the state-space stepper alone uses a
 //! dense LU, factored once).
+//!
+//! **The closed loop** ([`simulate_controlled`], MODEL.md section 6): the controller's torque
+//! enters through `b` too, affine in `v'` (`u' = u0 - k . v'`,
+//! `closed_loop::StepController`), so the step stays the same rank-one solve with the
+//! coupling `Q b + k` (`Modal::solve_coupled`).
 
 // The modal loops run over parallel arrays (omega, xi, b, q, v): indices read best.
 #![allow(clippy::needless_range_loop)]
@@ -88,7 +93,7 @@ pub fn simulate(
 
 /// Simulate the closed loop of model `eb-fractional` (any joint order) and `controller`
 /// (MODEL.md section 6): the controller's torque, computed from the hub-angle `reference` and
-/// the state inside each implicit step ([`StepController`]: a continuous law evaluated at the
+/// the state inside each implicit step (`StepController`: a continuous law evaluated at the
 /// step's end with the step's own formulas, a sampled law held over whole steps), plus the
 /// disturbance torque `disturbance` (`[input]`). The trajectory's input is the total hub
 /// torque. Methods `trapezoidal` (order 2 for a continuous law; the zero-order hold of a
@@ -280,7 +285,7 @@ impl<'a> Modal<'a> {
     }
 
     /// The implicit solve with the controller in the step: `D_i v_i' = r_i + g (b_i / J) (F -
-    /// w . v')` (a general coupling vector `w`, [`StepController`]); with `w . v' = sigma`,
+    /// w . v')` (a general coupling vector `w`, `StepController`); with `w . v' = sigma`,
     /// `sigma = (w . D^-1 r + g (w . D^-1 b) F / J) / (1 + g (w . D^-1 b) / J)`. Writes `v'`
     /// into `out`. O(n); with `w = Q b` it is [`Self::solve`].
     fn solve_coupled(&self, diag: &[f64], rhs: &[f64], g: f64, f: f64, w: &[f64], out: &mut [f64]) {
@@ -299,8 +304,8 @@ impl<'a> Modal<'a> {
     }
 
     /// One step's solve with the controller `ctl` (or without, `None`: [`Self::solve`]): the
-    /// joint's `T' = f - qq s` plus the controller's torque ([`StepTorque`]), saturated where
-    /// the law's limit is reached ([`StepController::clip`]). Writes `v'` into `out` and
+    /// joint's `T' = f - qq s` plus the controller's torque (`StepTorque`), saturated where
+    /// the law's limit is reached (`StepController::clip`). Writes `v'` into `out` and
     /// returns the controller's torque over the step (its left limit at the step's end).
     #[allow(clippy::too_many_arguments)]
     fn solve_loop(
@@ -380,7 +385,7 @@ impl<'a> Gl<'a> {
     }
 
     /// O(N) steps of O(n) + the history (module docs of [`crate::fractional::history`]);
-    /// `ctl`: the controller in the loop (its torque added to `input`, [`StepController`]).
+    /// `ctl`: the controller in the loop (its torque added to `input`, `StepController`).
     fn run(
         mut self,
         input: &Input,
@@ -539,7 +544,7 @@ impl<'a> Trapezoidal<'a> {
     }
 
     /// O(N) steps of O(n) + the history; `ctl`: the controller in the loop (its torque added
-    /// to `input`, [`StepController`]).
+    /// to `input`, `StepController`).
     fn run(
         mut self,
         input: &Input,
