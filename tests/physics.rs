@@ -27,6 +27,8 @@ mod modes_eb;
 mod modes_timoshenko;
 #[path = "physics/oracle.rs"]
 mod oracle;
+#[path = "physics/pde.rs"]
+mod pde;
 #[path = "physics/poles.rs"]
 mod poles;
 #[path = "physics/rotating.rs"]

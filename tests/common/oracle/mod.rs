@@ -41,6 +41,7 @@
 
 pub mod branch;
 mod ode;
+pub mod pde;
 
 // used by the physics crate only
 #[allow(unused_imports)]
