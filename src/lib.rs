@@ -13,7 +13,7 @@
 //! | models | [`model`], [`poles`] | the assembled modal system of each model (MODEL.md sections 2, 3); closed-loop poles as zeros of the characteristic function |
 //! | numerics | [`fractional`], [`integrate`], [`exact`] | Grunwald-Letnikov / trapezoidal weights, history convolution; the steppers; eb-fractional's step-free exact response |
 //! | interface | [`arm`], [`build`] | the one model interface ([`arm::Arm`]: simulate, outputs, poles, transfer function, state space) and the only Scenario -> physics builder |
-//! | runs | [`run`], [`estimate`], [`sweep`], [`metrics`] | one run of a scenario, its error estimate, parameter sweeps, metrics |
+//! | runs | [`run`], [`estimate`], [`convergence`], [`sweep`], [`metrics`] | one run of a scenario, its error estimate and modal-truncation note, parameter sweeps, metrics |
 //! | output | [`output`], [`plot`], [`progress`] | every column set defined once, one exporter per format, atomic files, SVG, progress as an observer |
 //! | fitting | [`fit`] | `flexlink fit`: measured data, bounded Levenberg-Marquardt over scenario keys, standard errors, its files |
 //!
@@ -67,6 +67,7 @@ pub mod arm;
 pub mod beam;
 pub mod build;
 pub mod control;
+pub mod convergence;
 pub mod estimate;
 pub mod exact;
 pub mod fem;

@@ -309,6 +309,9 @@ pub struct RunResult {
     /// ([`crate::estimate::estimated_error`]; `summary.json` `estimated_error`, `null` where
     /// none can be taken).
     pub estimated_error: Option<f64>,
+    /// The highest mode's share of the peak tip deflection ([`crate::convergence`];
+    /// `summary.json` `highest_mode_share`, `null` where there is none).
+    pub highest_mode_share: Option<f64>,
 }
 
 /// Run a scenario. `observer` sees the stepping (progress). The builder makes the model
@@ -354,6 +357,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     } else {
         series
     };
+    let highest_mode_share = crate::convergence::highest_mode_share(&sim.arm, &series);
     let mut warnings = validity_warnings(&sim.arm, &series);
     warnings.extend(crate::estimate::warning(
         estimated_error,
@@ -409,6 +413,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         wall_s: started.elapsed().as_secs_f64(),
         warnings,
         estimated_error,
+        highest_mode_share,
     })
 }
 

@@ -308,9 +308,10 @@ mod tests {
         let o = SweepOutcome {
             metrics: m,
             wall_s: 7.0,
+            estimated_error: Some(14.0),
         };
         let values: Vec<Option<f64>> = columns::SWEEP_METRICS.iter().map(|c| o.value(c)).collect();
-        assert_eq!(values, (1..=13).map(|k| Some(k as f64)).collect::<Vec<_>>());
+        assert_eq!(values, (1..=14).map(|k| Some(k as f64)).collect::<Vec<_>>());
     }
 
     #[test]
@@ -384,6 +385,8 @@ pub struct SweepOutcome {
     pub metrics: Metrics,
     /// Its wall time, s.
     pub wall_s: f64,
+    /// Its `estimated_error` ([`crate::run::RunResult::estimated_error`]).
+    pub estimated_error: Option<f64>,
 }
 
 impl SweepOutcome {
@@ -391,6 +394,8 @@ impl SweepOutcome {
     pub fn value(&self, column: &Column) -> Option<f64> {
         if *column == columns::WALL {
             Some(self.wall_s)
+        } else if *column == columns::ESTIMATED_ERROR {
+            self.estimated_error
         } else {
             self.metrics.value(column)
         }
@@ -458,6 +463,7 @@ pub fn run_sweep(
             Ok(SweepOutcome {
                 metrics: result.metrics,
                 wall_s: result.wall_s,
+                estimated_error: result.estimated_error,
             })
         })();
         let row = SweepRow {

@@ -256,10 +256,16 @@ pub mod metric {
 /// The wall time of a run in `sweep.csv`.
 pub const WALL: Column = Column::real("wall_s", "s");
 
+/// The run's a-posteriori error estimate in `sweep.csv`, as `summary.json`'s `estimated_error`
+/// ([`crate::estimate::estimated_error`]: Richardson against the run at `4 h`, relative to
+/// peak).
+pub const ESTIMATED_ERROR: Column =
+    Column::real("estimated_error", "1 (of peak), empty where none is taken");
+
 /// The metric columns of `sweep.csv`: [`metric::COLUMNS`], the run's wall time ([`WALL`]),
 /// then [`metric::CLOSED_LOOP`] (after the wall time, so the columns of before keep their
-/// places; empty for an open-loop run).
-pub const SWEEP_METRICS: [Column; 13] = [
+/// places; empty for an open-loop run), then [`ESTIMATED_ERROR`] (last, for the same reason).
+pub const SWEEP_METRICS: [Column; 14] = [
     metric::PEAK_TIP_DEFLECTION,
     metric::RMS_TIP_DEFLECTION,
     metric::SETTLING_TIME,
@@ -273,6 +279,7 @@ pub const SWEEP_METRICS: [Column; 13] = [
     metric::PEAK_TORQUE,
     metric::PEAK_VOLTAGE,
     metric::SATURATED_FRACTION,
+    ESTIMATED_ERROR,
 ];
 
 /// The last column of `sweep.csv`: the error of a run that failed, empty otherwise.

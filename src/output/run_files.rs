@@ -133,6 +133,7 @@ impl RunResult {
             "metrics": metrics,
             "warnings": self.warnings,
             "estimated_error": self.estimated_error,
+            "highest_mode_share": self.highest_mode_share,
         })
     }
 

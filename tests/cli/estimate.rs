@@ -59,3 +59,40 @@ fn every_run_reports_its_estimated_error_and_warns_above_1e_3() {
     let (s, _) = simulate(&dir.path().join("few"), &["simulation.duration=5e-4"]);
     assert!(s["estimated_error"].is_null(), "{s}");
 }
+
+/// `sweep.csv`'s `estimated_error` column (after the SPEC columns) is each run's
+/// `summary.json` `estimated_error`, and empty where that is `null` (a run too short).
+#[test]
+fn sweep_csv_carries_each_runs_estimated_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep");
+    let (code, _, stderr) = run(&[
+        "sweep",
+        crate::common::bin::seed().to_str().unwrap(),
+        "--vary",
+        "simulation.duration=5e-4,0.1",
+        "--vary",
+        "simulation.method=trapezoidal,gl",
+        "-j",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let (header, rows) = crate::common::data::read_csv(&out.join("sweep.csv"));
+    let col = header.iter().position(|h| h == "estimated_error").unwrap();
+    let wall = header.iter().position(|h| h == "wall_s").unwrap();
+    assert!(col > wall, "{header:?}");
+    assert_eq!(header.last().map(String::as_str), Some("error"));
+    for row in &rows {
+        let run: usize = row[0].parse().unwrap();
+        let text = std::fs::read_to_string(out.join(format!("run-{run:04}/summary.json"))).unwrap();
+        let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+        match s["estimated_error"].as_f64() {
+            Some(e) => assert_eq!(row[col].parse::<f64>().unwrap(), e, "run {run}"),
+            None => assert_eq!(row[col], "", "run {run}"),
+        }
+    }
+    assert!(rows.iter().any(|r| r[col].is_empty()));
+    assert!(rows.iter().any(|r| !r[col].is_empty()));
+}

@@ -126,3 +126,37 @@ fn nonlinear_against_a_run_at_an_eighth_of_the_step() {
         check(&h, &r, true_error(&r, &fine));
     }
 }
+
+/// `summary.json`'s `highest_mode_share` (`flexlink::convergence`) against its definition,
+/// `max_t |c_N q_N| / max_t |w(L) - L theta|` with `c_N = Phi_N(L) - L Phi_N'(0)` from the mode
+/// solver and `q_N`, the tip deflection from the run's tables (the same kept samples: equal to
+/// round-off), and falling as `modes.count` grows (the seed arm, 2 -> 4 -> 8 modes).
+#[test]
+fn highest_mode_share_is_its_definition_and_falls_with_the_count() {
+    let mut shares = Vec::new();
+    for count in ["2", "4", "8"] {
+        let set = format!("modes.count={count}");
+        let r = scenario_run(None, &["simulation.duration=0.5", set.as_str()]);
+        let share = r.highest_mode_share.unwrap();
+        let modes = flexlink::build::mode_set(&r.scenario).unwrap();
+        let last = modes.modes.last().unwrap();
+        let l = modes.link.length;
+        let c_n = last.shape.eval(l).phi - l * last.root_rotation();
+        let n = modes.modes.len() - 1;
+        let q_n = r.modal.position(&format!("q{n}")).unwrap();
+        let defl = r.tip.position("tip_deflection_m").unwrap();
+        let peak = |t: &flexlink::output::Table, j: usize, c: f64| {
+            t.rows
+                .iter()
+                .fold(0.0f64, |m, row| m.max((c * row[j]).abs()))
+        };
+        let expected = peak(&r.modal, q_n, c_n) / peak(&r.tip, defl, 1.0);
+        eprintln!("modes.count = {count}: highest_mode_share {share:.3e}");
+        assert!(
+            (share - expected).abs() <= 1e-12 * expected,
+            "{share} vs {expected}"
+        );
+        shares.push(share);
+    }
+    assert!(shares[1] < shares[0] && shares[2] < shares[1], "{shares:?}");
+}

@@ -13,6 +13,10 @@
 //! inertia the root moment is carried by `J_h theta''`, and the error falls much faster
 //! (measured `N^-7` at `J_h = 0.002 kg m^2`). README "How the numbers are checked" has the table.
 
+
+// Outputs `o` index parallel arrays of errors; index loops read better here.
+#![allow(clippy::needless_range_loop)]
+
 use crate::common::oracle::pde::{fourier_inverse, PdeArm, SemiInfinite, BETA_SWITCH};
 use crate::common::oracle::StepOracle;
 use flexlink::model::eb_fractional::EbFractionalModel;
