@@ -40,8 +40,8 @@
 //! a multiple of `2 h`, a Newton iteration that does not converge at `r h`).
 //!
 //! **Closed loop.** A sampled controller of `s` steps a period keeps its period in the coarse
-//! run (`s / r` coarse steps, `r = 4`, or 2 where 4 does not divide `s`; no estimate where
-//! neither does): the discrete loop is the same and the propagation exact, so the estimate is
+//! run (`s / r` coarse steps, `r = 4`, or the first of 5, 3, 2 that divides `s`; no estimate
+//! where none does): the discrete loop is the same and the propagation exact, so the estimate is
 //! the disturbance's and reference's discretisation only. A saturating continuous controller is
 //! held over each step, order 1 ([`run_order`]).
 
@@ -83,11 +83,15 @@ pub fn run_order(sim: &Simulation) -> Option<i32> {
 }
 
 /// The coarsening of the run of `sim`: [`COARSENING`], or for a sampled controller of `s`
-/// steps a period the coarse run can keep, 4 or 2 dividing `s` (`None` for neither: the
-/// coarse run would sample at another period, a different discrete loop).
+/// steps a period the coarse run can keep, the first of 4, 5, 3, 2 dividing `s` (`None` for
+/// none: the coarse run would sample at another period, a different discrete loop). 5 before
+/// 3 and 2: the cost is `1 / r` of the run's steps (a period of 10 steps, the shipped
+/// `quanser-closed-loop.toml`, was at `r = 2`, 50 % of the steps again).
 fn coarsening(sim: &Simulation) -> Option<usize> {
     match sim.control.as_ref().and_then(|c| c.sample_steps) {
-        Some(s) => [COARSENING, 2].into_iter().find(|r| s.is_multiple_of(*r)),
+        Some(s) => [COARSENING, 5, 3, 2]
+            .into_iter()
+            .find(|r| s.is_multiple_of(*r)),
         None => Some(COARSENING),
     }
 }
@@ -102,6 +106,16 @@ pub fn step_free(arm: &Arm, method: Method) -> bool {
 /// `every` as stepped), relative to peak (module docs); `None` where none can be taken.
 /// Cost: one run of `N / r` steps, and one pass over the kept samples.
 pub fn estimated_error(sim: &Simulation, series: &Series) -> Option<f64> {
+    estimated_error_kept(sim, series, sim.options.every)
+}
+
+/// [`estimated_error`] taken at the samples of a run thinned to every `kept` steps (the
+/// user's `output.every`; a multiple of the `every` `series` was stepped with, which
+/// [`crate::run::run`] sets to 1 for its energy check): the coarse run records only the samples
+/// it is compared at, every `lcm(kept, r)` fine steps, so its recording costs `N / lcm(kept, r)`
+/// samples instead of `N / r`. The estimate is then of the error of the samples the user gets.
+/// Cost: one run of `N / r` steps, `N / lcm(kept, r)` recorded samples, one pass over them.
+pub fn estimated_error_kept(sim: &Simulation, series: &Series, kept: usize) -> Option<f64> {
     let Some(p) = run_order(sim) else {
         return Some(EXACT_ACCURACY);
     };
@@ -114,8 +128,10 @@ pub fn estimated_error(sim: &Simulation, series: &Series) -> Option<f64> {
         return None;
     }
     let every = opts.every.max(1);
-    // the coarse samples at multiples of lcm(every, r) h, all of them kept by the run
-    let lcm = every / gcd(every, r) * r;
+    // the compared samples: kept by the thinned run, a multiple of the stepped every
+    let kept = kept.max(1) / gcd(kept.max(1), every) * every;
+    // the coarse samples at multiples of lcm(kept, r) h, all of them kept by the run
+    let lcm = kept / gcd(kept, r) * r;
     let coarse_opts = StepOptions {
         step: r as f64 * h,
         duration: (coarse_steps * r) as f64 * h,

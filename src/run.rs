@@ -342,7 +342,8 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     let series = sim.run(observer)?;
     // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`]), while
     // `sim.options.every` is the one the series was stepped with
-    let estimated_error = crate::estimate::estimated_error(&sim, &series);
+    // (at the samples the user keeps: the coarse run records only those)
+    let estimated_error = crate::estimate::estimated_error_kept(&sim, &series, every);
     sim.options.every = every;
     if full || (open_loop && every == 1) {
         sanity::check_energy(

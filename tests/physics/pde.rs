@@ -13,7 +13,6 @@
 //! inertia the root moment is carried by `J_h theta''`, and the error falls much faster
 //! (measured `N^-7` at `J_h = 0.002 kg m^2`). README "How the numbers are checked" has the table.
 
-
 // Outputs `o` index parallel arrays of errors; index loops read better here.
 #![allow(clippy::needless_range_loop)]
 
