@@ -253,3 +253,58 @@ fn the_modal_truncation_error_against_the_pde() {
         assert!(r > 4.0, "hub output {o}: rate {r}");
     }
 }
+
+/// timoshenko-kv (Timoshenko theory, Kelvin-Voigt damping, hub and tip payload): the Laplace-
+/// domain Timoshenko oracle tends to the Euler-Bernoulli one (with `E I + K_D I s`) in the
+/// slender limit (`kGA = 1e11 N`, no rotary inertia: the shear correction is `EI / (kGA L^2) =
+/// 5.8e-10` times `O(|lambda L|^2) <= 11` on this band, so 1e-8), and the modal model's FRF
+/// (0.1-2000 Hz, relative to its peak) converges to it: hub angle 9.8e-5 at 1 mode, 5.6e-7 at
+/// 2, 4.1e-9 at 4, where it meets a floor of about 1e-8 (on 0.1-200 Hz, 4, 8 and 16 modes all
+/// give 8e-9; not resolved: the oracle's or the modal integrals' round-off, far below any
+/// figure the README states). With the hub inertia of the shipped arm the error falls at least
+/// 50-fold from 1 to 2 modes (measured 83 and 175).
+#[test]
+fn timoshenko_kv_against_its_pde() {
+    use crate::common::oracle::pde::TimoshenkoPde;
+    let scn = scenario("timoshenko-kv-arm.toml", &[]);
+    let pde = TimoshenkoPde::of(&scn);
+    let slender = TimoshenkoPde {
+        rotary_inertia: 0.0,
+        shear_rigidity: 1e11,
+        ..pde
+    };
+    for f in [0.5, 5.0, 50.0] {
+        let s = Complex64::new(0.3, 2.0 * std::f64::consts::PI * f);
+        let (a, b) = (slender.response(s), pde.beam.response(s));
+        assert!(rel(a[0], b[0]) < 1e-8 && rel(a[1], b[1]) < 1e-8, "{f} Hz");
+    }
+    let s_of = |f: f64| Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+    let freqs: Vec<f64> = (0..300)
+        .map(|k| 0.1 * 2e4f64.powf(k as f64 / 299.0))
+        .collect();
+    let exact: Vec<[Complex64; 2]> = freqs.iter().map(|&f| pde.response(s_of(f))).collect();
+    let peaks = [0, 1].map(|o| exact.iter().fold(0.0f64, |m, p| m.max(p[o].norm())));
+    let mut errors = Vec::new();
+    for n in [1usize, 2, 4] {
+        let mut sc = scn.clone();
+        sc.modes.count = n;
+        let set = flexlink::build::mode_set(&sc).unwrap();
+        let m = flexlink::build::timoshenko_model(&sc, &set).unwrap();
+        let mut e = [0.0f64; 2];
+        for (p, &f) in exact.iter().zip(&freqs) {
+            let y = m.transfer(s_of(f));
+            for o in 0..2 {
+                e[o] = e[o].max((y[o] - p[o]).norm() / peaks[o]);
+            }
+        }
+        eprintln!(
+            "timoshenko-kv arm N = {n}: frf theta {:.2e} tip {:.2e}",
+            e[0], e[1]
+        );
+        errors.push(e);
+    }
+    for o in 0..2 {
+        assert!(errors[1][o] < errors[0][o] / 50.0, "{errors:?}");
+        assert!(errors[2][o] < 2e-8, "{errors:?}");
+    }
+}

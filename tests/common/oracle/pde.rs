@@ -5,7 +5,8 @@
 //!
 //! # The boundary-value problem at a complex `s` (zero initial state)
 //!
-//! `E I w'''' + rho A s^2 w = 0` on `0 < x < L`, with the hub and the tip (MODEL.md sections 1-2;
+//! `E I w'''' + rho A s^2 w = 0` on `0 < x < L` (timoshenko-kv with the Euler-Bernoulli theory:
+//! `E I -> E I + K_D I s`, `rho A s^2 -> rho A s^2 + c_a s`, MODEL.md section 3), with the hub and the tip (MODEL.md sections 1-2;
 //! `theta = w'(0)`, the joint impedance `K(s) = c + d s^alpha`, principal branch):
 //! ```text
 //! w(0) = 0
@@ -79,6 +80,11 @@ pub struct PdeArm {
     pub damping: f64,
     /// `alpha`.
     pub order: f64,
+    /// `K_D I`, N m^2 s: Kelvin-Voigt damping, `E I -> E I + K_D I s` (timoshenko-kv, 0 for
+    /// eb-fractional).
+    pub kelvin_voigt: f64,
+    /// `c_a`, N s/m^2: air damping, `rho A s^2 -> rho A s^2 + c_a s` (timoshenko-kv).
+    pub air_damping: f64,
 }
 
 impl PdeArm {
@@ -96,7 +102,22 @@ impl PdeArm {
             stiffness: joint.stiffness,
             damping: joint.damping,
             order: joint.order,
+            kelvin_voigt: if scn.model.name() == "timoshenko-kv" {
+                scn.beam.kelvin_voigt * link.second_moment
+            } else {
+                0.0
+            },
+            air_damping: if scn.model.name() == "timoshenko-kv" {
+                scn.beam.air_damping
+            } else {
+                0.0
+            },
         }
+    }
+
+    /// `E I + K_D I s`, the bending rigidity in the Laplace domain.
+    fn rigidity(&self, s: Complex64) -> Complex64 {
+        self.flexural_rigidity + self.kelvin_voigt * s
     }
 
     /// `K_h(s) = J_h s^2 + c + d s^alpha`, the hub's impedance without the beam.
@@ -104,9 +125,10 @@ impl PdeArm {
         self.hub_inertia * s * s + self.stiffness + self.damping * s.powf(self.order)
     }
 
-    /// `q = beta^4 = -rho A s^2 L^4 / (E I)`.
+    /// `q = beta^4 = -(rho A s^2 + c_a s) L^4 / (E I + K_D I s)`.
     fn q(&self, s: Complex64) -> Complex64 {
-        -s * s * (self.mass_per_length * self.length.powi(4) / self.flexural_rigidity)
+        -(self.mass_per_length * s * s + self.air_damping * s) * self.length.powi(4)
+            / self.rigidity(s)
     }
 
     /// `[theta(s), w(L, s)]` per unit motor torque `tau(s) = 1` (module docs), choosing the
@@ -121,7 +143,7 @@ impl PdeArm {
 
     /// [`PdeArm::response`] in the scaled exponential basis.
     pub fn response_exponential(&self, s: Complex64) -> [Complex64; 2] {
-        let (l, ei) = (self.length, self.flexural_rigidity);
+        let (l, ei) = (self.length, self.rigidity(s));
         let q = self.q(s);
         // the fourth root in the closed first quadrant
         let mut beta = q.powf(0.25);
@@ -145,7 +167,7 @@ impl PdeArm {
             m[(2, k)] = (r[k] * r[k] + jp * r[k]) * at1[k];
             m[(3, k)] = (r[k] * r[k] * r[k] - mp) * at1[k];
         }
-        rhs[1] = Complex64::new(-l * l / ei, 0.0);
+        rhs[1] = -l * l / ei;
         for row in 0..4 {
             let scale = (0..4).map(|k| m[(row, k)].norm()).fold(0.0f64, f64::max);
             for k in 0..4 {
@@ -164,7 +186,7 @@ impl PdeArm {
 
     /// [`PdeArm::response`] by the Krylov power series (module docs).
     pub fn response_series(&self, s: Complex64) -> [Complex64; 2] {
-        let (l, ei) = (self.length, self.flexural_rigidity);
+        let (l, ei) = (self.length, self.rigidity(s));
         let q = self.q(s);
         // the d-th derivative at xi = 1 of sum_n q^n xi^(4n+m)/(4n+m)! (m = 1, 2, 3 for T, U, V)
         let krylov = |offset: usize, d: usize| -> Complex64 {
@@ -184,7 +206,7 @@ impl PdeArm {
         let kh = self.hub_impedance(s) * l / ei;
         let jp = self.tip_inertia * s * s * l / ei;
         let mp = self.tip_mass * s * s * l.powi(3) / ei;
-        let c_tau = Complex64::new(-l * l / ei, 0.0);
+        let c_tau = -l * l / ei;
         // w = theta_L T + C U + D V with C = kh theta_L + c_tau (hub row)
         let moment = |f: usize| krylov(f, 2) + jp * krylov(f, 1);
         let shear = |f: usize| krylov(f, 3) - mp * krylov(f, 0);
@@ -340,4 +362,120 @@ pub fn fourier_inverse<const N: usize>(
         .zip(sums)
         .map(|(&t, s)| s.map(|v| v * (sigma * t).exp() / big_t))
         .collect()
+}
+
+/// The Timoshenko link of model `timoshenko-kv` (MODEL.md sections 1 and 3) in the Laplace
+/// domain. With `E = E I + K_D I s`, `m = rho A s^2 + c_a s`, `j = rho I s^2`, the field
+/// equations `kGA (w'' - psi') = m w`, `E psi'' + kGA (w' - psi) = j psi` have the solutions
+/// `[w, psi] = [kGA r, kGA r^2 - m] e^{r x}` for the roots of
+/// `kGA E z^2 - (kGA j + m E) z + m (kGA + j) = 0`, `z = r^2` (MODEL.md's dispersion relation
+/// with `omega^2 = -s^2`). Of each pair `+-sqrt(z)` the root `r` with `Re r >= 0` is written
+/// `e^{r (x - L)}` and its negative `e^{-r x}`, so no basis function exceeds 1 on `[0, L]`
+/// however large the shear root (`|r| L ~ sqrt(kGA / EI) L`, 195 for the shipped arm, where a
+/// transfer matrix `e^{AL}` would overflow). The rows, each divided by its largest entry:
+/// ```text
+/// w(0) = 0
+/// E psi'(0) - K_h psi(0) = -tau                (hub, K_h = J_h s^2 + c + d s^alpha)
+/// E psi'(L) + J_p s^2 psi(L) = 0               (tip moment)
+/// kGA (w'(L) - psi(L)) + M_p s^2 w(L) = 0      (tip shear)
+/// ```
+/// It is used off `s = 0` (where `m = 0` and a root pair merges); checked against the
+/// Euler-Bernoulli oracle in the slender limit and against the mode solver's frequencies.
+#[derive(Clone, Copy, Debug)]
+pub struct TimoshenkoPde {
+    /// The Euler-Bernoulli data (length, `rho A`, `E I`, hub, tip, joint, `K_D I`, `c_a`).
+    pub beam: PdeArm,
+    /// `rho I`, kg m.
+    pub rotary_inertia: f64,
+    /// `k G A`, N.
+    pub shear_rigidity: f64,
+}
+
+impl TimoshenkoPde {
+    /// The link of a timoshenko-kv scenario with shear (`rho I = 0` without rotary inertia).
+    pub fn of(scn: &Scenario) -> TimoshenkoPde {
+        let link = scn.link();
+        TimoshenkoPde {
+            beam: PdeArm::of(scn),
+            rotary_inertia: if link.theory.has_rotary_inertia() {
+                link.rotary_inertia_per_length()
+            } else {
+                0.0
+            },
+            shear_rigidity: link.shear_rigidity(),
+        }
+    }
+
+    /// `[theta(s), w(L, s)]` per unit motor torque.
+    pub fn response(&self, s: Complex64) -> [Complex64; 2] {
+        let b = &self.beam;
+        let l = b.length;
+        let e = b.rigidity(s);
+        let m = b.mass_per_length * s * s + b.air_damping * s;
+        let j = self.rotary_inertia * s * s;
+        let kga = self.shear_rigidity;
+        // z^2 - (b/a) z + c/a = 0, a = kGA E
+        let (bq, cq) = ((kga * j + m * e) / (kga * e), m * (kga + j) / (kga * e));
+        let disc = (bq * bq - 4.0 * cq).sqrt();
+        // the larger root without cancellation, the smaller from the product
+        let z1 = if (bq + disc).norm() >= (bq - disc).norm() {
+            (bq + disc) / 2.0
+        } else {
+            (bq - disc) / 2.0
+        };
+        let z2 = cq / z1;
+        let root = |z: Complex64| {
+            let r = z.sqrt();
+            if r.re < 0.0 {
+                -r
+            } else {
+                r
+            }
+        };
+        let (r1, r2) = (root(z1), root(z2));
+        let one = Complex64::new(1.0, 0.0);
+        // (rho, value at 0, value at L) of the four basis functions
+        let basis = [
+            (r1, (-r1 * l).exp(), one),
+            (-r1, one, (-r1 * l).exp()),
+            (r2, (-r2 * l).exp(), one),
+            (-r2, one, (-r2 * l).exp()),
+        ];
+        let kh = b.hub_impedance(s);
+        let ms = b.tip_mass * s * s;
+        let jps = b.tip_inertia * s * s;
+        let mut mat = Matrix4::<Complex64>::zeros();
+        let mut w_at = [Complex64::new(0.0, 0.0); 4];
+        let mut psi_at = [Complex64::new(0.0, 0.0); 4];
+        for (k, &(rho, f0, fl)) in basis.iter().enumerate() {
+            let (w, psi) = (kga * rho, kga * rho * rho - m);
+            // each column scaled by its eigenvector's size
+            let scale = w.norm().max(psi.norm());
+            let (w, psi) = (w / scale, psi / scale);
+            mat[(0, k)] = w * f0;
+            mat[(1, k)] = (e * rho - kh) * psi * f0;
+            mat[(2, k)] = (e * rho + jps) * psi * fl;
+            // kGA (rho W - P) = kGA m exactly for [W, P] = [kGA rho, kGA rho^2 - m]: written so,
+            // not as the difference (which loses kGA rho^2 / m digits)
+            mat[(3, k)] = (kga * m / scale + ms * w) * fl;
+            w_at[k] = w * fl;
+            psi_at[k] = psi * f0;
+        }
+        let mut rhs = Vector4::<Complex64>::zeros();
+        rhs[1] = -one;
+        for row in 0..4 {
+            let scale = (0..4).map(|k| mat[(row, k)].norm()).fold(0.0f64, f64::max);
+            for k in 0..4 {
+                mat[(row, k)] /= scale;
+            }
+            rhs[row] /= scale;
+        }
+        let c = mat
+            .lu()
+            .solve(&rhs)
+            .expect("the boundary system is regular off the poles");
+        let theta: Complex64 = (0..4).map(|k| c[k] * psi_at[k]).sum();
+        let tip: Complex64 = (0..4).map(|k| c[k] * w_at[k]).sum();
+        [theta, tip]
+    }
 }
