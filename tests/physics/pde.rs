@@ -308,3 +308,120 @@ fn timoshenko_kv_against_its_pde() {
         assert!(errors[2][o] < 2e-8, "{errors:?}");
     }
 }
+
+/// `max_t |y_N - y_PDE| / max_t |y_PDE|` (hub angle, tip position, tip deflection) of a
+/// timoshenko-kv scenario's bang-bang response over `(0, t_max]`: the PDE's by the inverter
+/// (`U(s) = a (1 - 2 e^{-s D/2} + e^{-s D}) / s` from rest at `start = 0`), the modal model's
+/// by the run with `simulation.method = "exact"` (the matrix exponential, exact for this input
+/// with its breakpoints on the grid).
+fn timoshenko_time_errors(
+    name: &str,
+    t_max: f64,
+    counts: &[usize],
+    response: impl Fn(Complex64) -> [Complex64; 2],
+) -> Vec<[f64; 3]> {
+    let scn = scenario(name, &[]);
+    let flexlink::model::input::Input::BangBang {
+        amplitude,
+        start,
+        duration,
+    } = scn.input.signal
+    else {
+        panic!("{name}: a bang-bang input")
+    };
+    assert_eq!(start, 0.0);
+    let length = scn.beam.length;
+    let samples = 100;
+    let every = (t_max / scn.simulation.step / samples as f64).round() as usize;
+    let runs: Vec<_> = counts
+        .iter()
+        .map(|n| {
+            let sets = [
+                format!("modes.count={n}"),
+                format!("simulation.duration={t_max}"),
+                format!("output.every={every}"),
+                "simulation.method=exact".to_owned(),
+            ];
+            let sets: Vec<&str> = sets.iter().map(String::as_str).collect();
+            let scn = scenario(name, &sets);
+            flexlink::run::run(&scn, &mut flexlink::integrate::NoObserver).unwrap()
+        })
+        .collect();
+    let tip = &runs[0].tip;
+    let (jt, jh, jw) = (
+        tip.position("time_s").unwrap(),
+        tip.position("hub_angle_rad").unwrap(),
+        tip.position("tip_position_m").unwrap(),
+    );
+    let times: Vec<f64> = tip.rows.iter().skip(1).map(|r| r[jt]).collect();
+    let pde: Vec<[f64; 3]> = fourier_inverse(
+        |s| {
+            let u =
+                amplitude * (1.0 - 2.0 * (-s * duration / 2.0).exp() + (-s * duration).exp()) / s;
+            let y = response(s);
+            [y[0] * u, y[1] * u]
+        },
+        &times,
+        t_max,
+        1 << 16,
+    )
+    .into_iter()
+    .map(|v| [v[0], v[1], v[1] - length * v[0]])
+    .collect();
+    let peaks: Vec<f64> = (0..3)
+        .map(|o| peak(&pde.iter().map(|v| v[o]).collect::<Vec<_>>()))
+        .collect();
+    runs.iter()
+        .map(|r| {
+            let mut e = [0.0f64; 3];
+            for (row, p) in r.tip.rows.iter().skip(1).zip(&pde) {
+                let y = [row[jh], row[jw], row[jw] - length * row[jh]];
+                for o in 0..3 {
+                    e[o] = e[o].max((y[o] - p[o]).abs() / peaks[o]);
+                }
+            }
+            e
+        })
+        .collect()
+}
+
+/// The shipped timoshenko-kv arms (both with a hub) in time: `timoshenko-kv-arm.toml`
+/// (Timoshenko theory, Kelvin-Voigt) against the Timoshenko oracle, `quanser-flexgage.toml`
+/// (Euler-Bernoulli theory) against the EB oracle with `E I + K_D I s`; the inverter at `2^16`
+/// terms (converged: `2^14` terms give the same figures to 2 digits down to 1e-8). With a hub
+/// the error falls fast (module docs); asserted: monotone, and the tip deflection at least
+/// like `N^-4` from 2 to 4 modes (measured `N^-7.1` and `N^-5.6`).
+#[test]
+fn timoshenko_kv_step_responses_against_the_pde() {
+    use crate::common::oracle::pde::TimoshenkoPde;
+    let counts = [1, 2, 4, 8];
+    let arm = TimoshenkoPde::of(&scenario("timoshenko-kv-arm.toml", &[]));
+    let quanser = PdeArm::of(&scenario("quanser-flexgage.toml", &[]));
+    let cases = [
+        (
+            "timoshenko-kv-arm.toml",
+            0.6,
+            timoshenko_time_errors("timoshenko-kv-arm.toml", 0.6, &counts, |s| arm.response(s)),
+        ),
+        (
+            "quanser-flexgage.toml",
+            1.0,
+            timoshenko_time_errors("quanser-flexgage.toml", 1.0, &counts, |s| {
+                quanser.response(s)
+            }),
+        ),
+    ];
+    for (name, t_max, errors) in &cases {
+        for (n, e) in counts.iter().zip(errors) {
+            eprintln!(
+                "{name} over {t_max} s, N = {n}: theta {:.2e} tip {:.2e} deflection {:.2e}",
+                e[0], e[1], e[2]
+            );
+        }
+        for o in 0..3 {
+            assert!(errors.windows(2).all(|w| w[1][o] < w[0][o]), "{name} {o}");
+        }
+        let r = rate(errors[1][2], errors[2][2], 2, 4);
+        assert!(r > 4.0, "{name}: rate {r}");
+    }
+}
