@@ -93,3 +93,25 @@ pub fn highest_mode_share(arm: &Arm, series: &Series) -> Option<f64> {
     }
     share.share()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The running maxima: `|c_N q_N|` and `|deflection|` at different samples, each of its own
+    /// peak; a coordinate vector shorter than `N + 1` leaves the mode's maximum alone.
+    #[test]
+    fn the_share_is_the_ratio_of_the_two_running_maxima() {
+        let mut m = ModeShare {
+            index: 2,
+            coefficient: -0.5,
+            peak_mode: 0.0,
+            peak_deflection: 0.0,
+        };
+        assert_eq!(m.share(), None);
+        m.observe(&[1.0, 2.0, 0.02], -0.4);
+        m.observe(&[1.0, 2.0, -0.06], 0.1);
+        m.observe(&[1.0], 0.2);
+        assert_eq!(m.share(), Some(0.5 * 0.06 / 0.4));
+    }
+}

@@ -25,6 +25,9 @@ fn every_run_reports_its_estimated_error_and_warns_above_1e_3() {
     let e = s["estimated_error"].as_f64().unwrap();
     assert!(e > 0.0 && e < 1e-3, "{e}");
     assert!(!stderr.contains("estimated error"), "{stderr}");
+    // the modes.count note beside it (its definition: tests/physics/estimate.rs)
+    let share = s["highest_mode_share"].as_f64().unwrap();
+    assert!(share > 0.0 && share < 1.0, "{share}");
     let (s, stderr) = simulate(&dir.path().join("gl"), &[short, "simulation.method=\"gl\""]);
     let e = s["estimated_error"].as_f64().unwrap();
     assert!(e > 1e-3, "{e}");
