@@ -322,7 +322,8 @@ impl SemiInfinite {
 /// order `K^{-p}` at `t` away from 0 (the terms oscillate with `e^{i k pi t / T}`). The truncation
 /// is not bounded a priori: [`fourier_inverse`] is validated against closed forms (the
 /// semi-infinite beam, the modal model's exact response) at the `K` it is used with, and its
-/// convergence in `K` is measured (tests/physics/pde.rs).
+/// convergence in `K` is measured (tests/physics/pde.rs). Cost: `K + 1` evaluations of `f`
+/// and `K` multiply-adds per time and output (`O(K M)` for `M` times; no loop over time steps).
 pub fn fourier_inverse<const N: usize>(
     f: impl Fn(Complex64) -> [Complex64; N],
     times: &[f64],
