@@ -309,6 +309,9 @@ pub struct RunResult {
     /// ([`crate::estimate::estimated_error`]; `summary.json` `estimated_error`, `null` where
     /// none can be taken).
     pub estimated_error: Option<f64>,
+    /// The highest mode's share of the peak tip deflection ([`crate::convergence`];
+    /// `summary.json` `highest_mode_share`, `null` where there is none).
+    pub highest_mode_share: Option<f64>,
 }
 
 /// Run a scenario. `observer` sees the stepping (progress). The builder makes the model
@@ -339,7 +342,8 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     let series = sim.run(observer)?;
     // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`]), while
     // `sim.options.every` is the one the series was stepped with
-    let estimated_error = crate::estimate::estimated_error(&sim, &series);
+    // (at the samples the user keeps: the coarse run records only those)
+    let estimated_error = crate::estimate::estimated_error_kept(&sim, &series, every);
     sim.options.every = every;
     if full || (open_loop && every == 1) {
         sanity::check_energy(
@@ -354,6 +358,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     } else {
         series
     };
+    let highest_mode_share = crate::convergence::highest_mode_share(&sim.arm, &series);
     let mut warnings = validity_warnings(&sim.arm, &series);
     warnings.extend(crate::estimate::warning(
         estimated_error,
@@ -409,6 +414,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         wall_s: started.elapsed().as_secs_f64(),
         warnings,
         estimated_error,
+        highest_mode_share,
     })
 }
 
