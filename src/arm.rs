@@ -123,6 +123,54 @@ impl Sensors {
     }
 }
 
+/// The outputs of a linear arm at one sample ([`Arm::sample_outputs`]): what [`Series`] holds
+/// per kept sample besides the modal state, computed by the same expressions, so a streamed
+/// run ([`crate::run::run_into`]) writes the numbers of the in-memory one.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SampleOutputs {
+    /// [`Output::HubAngle`].
+    pub hub_angle: f64,
+    /// [`Output::HubRate`].
+    pub hub_rate: f64,
+    /// [`Output::TipPosition`].
+    pub tip_position: f64,
+    /// [`Output::TipDeflection`].
+    pub tip_deflection: f64,
+    /// [`Output::TipX`].
+    pub tip_x: f64,
+    /// [`Output::TipY`].
+    pub tip_y: f64,
+    /// [`Output::TipAcceleration`].
+    pub tip_acceleration: f64,
+}
+
+impl SampleOutputs {
+    /// `theta = theta(q)`, hub rate `theta(q')`, `w(L) = tip(q)`, deflection `w(L) - L theta`,
+    /// [`tip_xy`], and `w(L)'' = tip(q'')` with `q'' = accel(q, q', T_j)` ([`Series::linear`]).
+    fn linear(
+        q: &[f64],
+        dq: &[f64],
+        joint_torque: f64,
+        length: f64,
+        theta: impl Fn(&[f64]) -> f64,
+        tip: impl Fn(&[f64]) -> f64,
+        accel: impl Fn(&[f64], &[f64], f64) -> Vec<f64>,
+    ) -> Self {
+        let th = theta(q);
+        let w = tip(q);
+        let (tip_x, tip_y) = tip_xy(length, th, w - length * th);
+        SampleOutputs {
+            hub_angle: th,
+            hub_rate: theta(dq),
+            tip_position: w,
+            tip_deflection: w - length * th,
+            tip_x,
+            tip_y,
+            tip_acceleration: tip(&accel(q, dq, joint_torque)),
+        }
+    }
+}
+
 /// The kept samples of a run: the outputs by name and the modal coordinates.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Series {
@@ -204,16 +252,14 @@ impl Series {
             ..Series::default()
         };
         for ((q, dq), tj) in traj.q.iter().zip(&traj.dq).zip(&traj.joint_torque) {
-            let th = theta(q);
-            let w = tip(q);
-            s.hub_angle.push(th);
-            s.hub_rate.push(theta(dq));
-            s.tip_position.push(w);
-            s.tip_deflection.push(w - length * th);
-            let (x, y) = tip_xy(length, th, w - length * th);
-            s.tip_x.push(x);
-            s.tip_y.push(y);
-            s.tip_acceleration.push(tip(&accel(q, dq, *tj)));
+            let o = SampleOutputs::linear(q, dq, *tj, length, &theta, &tip, &accel);
+            s.hub_angle.push(o.hub_angle);
+            s.hub_rate.push(o.hub_rate);
+            s.tip_position.push(o.tip_position);
+            s.tip_deflection.push(o.tip_deflection);
+            s.tip_x.push(o.tip_x);
+            s.tip_y.push(o.tip_y);
+            s.tip_acceleration.push(o.tip_acceleration);
         }
         s.modal = traj;
         s
@@ -345,6 +391,57 @@ impl Arm {
     /// The state at rest, `q = q' = 0`.
     pub fn at_rest(&self) -> InitialState {
         InitialState::at_rest(self.coordinates())
+    }
+
+    /// The outputs at one sample `q, q', T_j` of a linear arm (`None` for the rotating model,
+    /// whose outputs come from its own state).
+    pub fn sample_outputs(
+        &self,
+        q: &[f64],
+        dq: &[f64],
+        joint_torque: f64,
+    ) -> Option<SampleOutputs> {
+        Some(match self {
+            Arm::EbFractional(m) => SampleOutputs::linear(
+                q,
+                dq,
+                joint_torque,
+                m.length,
+                |q| m.hub_angle(q),
+                |q| m.tip_position(q),
+                |q, dq, tj| m.acceleration(q, dq, tj),
+            ),
+            Arm::TimoshenkoKv(m) => SampleOutputs::linear(
+                q,
+                dq,
+                joint_torque,
+                m.length,
+                |q| m.hub_angle(q),
+                |q| m.tip_position(q),
+                |q, dq, tj| m.acceleration(q, dq, tj),
+            ),
+            Arm::Rotating(_) => return None,
+        })
+    }
+
+    /// Whether an open-loop run of the arm from `initial` with `method` hands every sample to
+    /// the recorder's sink as it is stepped ([`crate::integrate::with_sink`]), so its outputs
+    /// can be streamed: the linear arms, except eb-fractional's step-free `exact` (evaluated at
+    /// the output times) and its Riemann-Liouville run from `theta(0) != 0` (a Caputo run
+    /// corrected afterwards by superposition). The others are run in memory.
+    pub fn streams(&self, initial: &InitialState, method: integrate::Method) -> bool {
+        match self {
+            Arm::EbFractional(m) => {
+                let j = m.joint;
+                let superposed = m.derivative == crate::joint::Derivative::RiemannLiouville
+                    && j.order < 1.0
+                    && j.damping != 0.0
+                    && m.hub_angle(&initial.q) != 0.0;
+                method != integrate::Method::Exact && !superposed
+            }
+            Arm::TimoshenkoKv(_) => true,
+            Arm::Rotating(_) => false,
+        }
     }
 
     /// Simulate from `initial` (modal coordinates in the layout of the linear models, hub

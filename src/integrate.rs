@@ -220,17 +220,92 @@ pub enum SimulationError {
     },
 }
 
-/// Collects the kept steps (every `every`-th, plus `t = 0` and the last).
+/// One stepped sample handed to a [`SampleSink`]: step `n`, `t_n = n h`, the modal state and
+/// the input and joint torque at it (as in [`Trajectory`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Sample<'a> {
+    /// The step index `n` (0 for the initial state).
+    pub step: usize,
+    /// `t_n`, s.
+    pub time: f64,
+    /// `q_0..q_n`.
+    pub q: &'a [f64],
+    /// `q_0'..q_n'`, 1/s.
+    pub dq: &'a [f64],
+    /// Motor torque (or prescribed hub angle), as [`Trajectory::input`].
+    pub input: f64,
+    /// Joint torque, as [`Trajectory::joint_torque`].
+    pub joint_torque: f64,
+}
+
+/// A receiver of a run's samples as they are stepped ([`with_sink`]): the energy balance
+/// ([`crate::sanity::EnergyAccumulator`], every step) and the streaming output of `simulate`
+/// (the kept samples written as the run goes, [`crate::run::run_into`]).
+pub trait SampleSink {
+    /// Whether it wants every step (`true`: the energy balance) or only the kept samples.
+    fn every_step(&self) -> bool;
+    /// Whether the stepper should still keep the kept samples in its [`Trajectory`]
+    /// (`false`: the sink takes them, and the trajectory holds only `steps`).
+    fn keeps_in_memory(&self) -> bool;
+    /// A sample, in step order; `kept` whether it is one of the kept samples (`n mod every = 0`
+    /// or the last step).
+    fn sample(&mut self, sample: &Sample<'_>, kept: bool);
+}
+
+thread_local! {
+    /// The sink of the run being stepped on this thread ([`with_sink`]); `None` outside.
+    static SINK: std::cell::Cell<Option<*mut (dyn SampleSink + 'static)>> =
+        const { std::cell::Cell::new(None) };
+}
+
+/// Run `f` (a stepper) with `sink` receiving the samples of every [`Recorder`] created inside
+/// it on this thread. The steppers keep their call shape (`Recorder::new`, `wants`,
+/// `record`); the sink is found by the recorder, so a stepper needs no parameter for it. The
+/// sink is installed for the duration of `f` only (restored when `f` returns or unwinds), and
+/// a recorder never outlives the stepper that made it.
+pub fn with_sink<R>(sink: &mut dyn SampleSink, f: impl FnOnce() -> R) -> R {
+    struct Restore(Option<*mut (dyn SampleSink + 'static)>);
+    impl Drop for Restore {
+        fn drop(&mut self) {
+            SINK.with(|s| s.set(self.0));
+        }
+    }
+    let ptr: *mut (dyn SampleSink + '_) = sink;
+    // SAFETY: only the lifetime is erased; the pointer is removed from the slot (by `Restore`)
+    // before `with_sink` returns, while `sink` is still mutably borrowed by this call, and it
+    // is dereferenced only by the recorders of `f` on this thread, one access at a time.
+    let ptr: *mut (dyn SampleSink + 'static) = unsafe { std::mem::transmute(ptr) };
+    let _restore = Restore(SINK.with(|s| s.replace(Some(ptr))));
+    f()
+}
+
+/// Collects the kept steps (every `every`-th, plus `t = 0` and the last) into its
+/// [`Trajectory`], and hands the samples to the sink of [`with_sink`] where there is one
+/// (every step where the sink asks for it: [`Self::wants`] is then true at every step).
+/// Memory: `O(kept)` in memory, `O(1)` with a sink that takes the samples.
 #[derive(Debug)]
 struct Recorder {
     every: usize,
     last: usize,
     traj: Trajectory,
+    /// A sink is installed ([`with_sink`]).
+    sink: bool,
+    /// The sink wants every step.
+    all: bool,
+    /// The kept samples go into `traj`.
+    memory: bool,
+    /// The step of the next [`Self::record`] (the last asked by [`Self::wants`]).
+    pending: usize,
 }
 
 impl Recorder {
     fn new(every: usize, last: usize) -> Self {
-        let kept = last / every + 2;
+        let installed = SINK.with(|s| s.get());
+        // SAFETY: a pointer in the slot is live for the whole stepper ([`with_sink`])
+        let (all, memory) = installed.map_or((false, true), |p| unsafe {
+            ((*p).every_step(), (*p).keeps_in_memory())
+        });
+        let kept = if memory { last / every + 2 } else { 0 };
         Recorder {
             every,
             last,
@@ -242,19 +317,48 @@ impl Recorder {
                 joint_torque: Vec::with_capacity(kept),
                 steps: last,
             },
+            sink: installed.is_some(),
+            all,
+            memory,
+            pending: 0,
         }
     }
 
-    fn wants(&self, n: usize) -> bool {
+    fn kept(&self, n: usize) -> bool {
         n.is_multiple_of(self.every) || n == self.last
     }
 
+    fn wants(&mut self, n: usize) -> bool {
+        self.pending = n;
+        self.all || self.kept(n)
+    }
+
     fn record(&mut self, t: f64, q: &[f64], dq: &[f64], input: f64, torque: f64) {
-        self.traj.time.push(t);
-        self.traj.q.push(q.to_vec());
-        self.traj.dq.push(dq.to_vec());
-        self.traj.input.push(input);
-        self.traj.joint_torque.push(torque);
+        let n = self.pending;
+        let kept = self.kept(n);
+        if self.sink {
+            let sample = Sample {
+                step: n,
+                time: t,
+                q,
+                dq,
+                input,
+                joint_torque: torque,
+            };
+            // SAFETY: as in `new`; no other reference to the sink is live during the call
+            SINK.with(|s| {
+                if let Some(p) = s.get() {
+                    unsafe { (*p).sample(&sample, kept) }
+                }
+            });
+        }
+        if kept && self.memory {
+            self.traj.time.push(t);
+            self.traj.q.push(q.to_vec());
+            self.traj.dq.push(dq.to_vec());
+            self.traj.input.push(input);
+            self.traj.joint_torque.push(torque);
+        }
     }
 }
 

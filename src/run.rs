@@ -4,9 +4,8 @@
 
 use std::time::Instant;
 
-use crate::arm::{Arm, Series};
+use crate::arm::{Arm, SampleOutputs, Series};
 use crate::build::{self, BuildError};
-use crate::control::ControlTrace;
 use crate::integrate::Trajectory;
 use crate::integrate::{self, Observer};
 use crate::metrics::Metrics;
@@ -22,49 +21,89 @@ use crate::scenario::Scenario;
 /// is reported without poles (`summary.json`'s `poles_computed: false`).
 pub const POLE_BUDGET: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// Largest trajectory stepped with every step kept for the energy balance, bytes (64 MiB: a
-/// sweep runs one per core);
-/// a larger run keeps only every `output.every`-th step and its balance is not checked (the
-/// samples would alias the high modes).
-pub const CHECK_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
+/// Largest run, in the values of an every-step trajectory (`(N + 1) (2 n + 6)` of 8 bytes),
+/// whose error estimate ([`crate::estimate`]) compares the coarse run at every step it shares
+/// (64 MiB; the rule under which such runs were stepped with every step kept before the energy
+/// check became an accumulator, so their estimates are unchanged). Such a run keeps an
+/// every-step copy of its time, hub angle and tip deflection, `24 (N + 1)` bytes (at most
+/// 24 MiB); a larger one compares at the samples it keeps (`lcm(every, 4)` steps apart).
+pub const ESTIMATE_GRID_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
 
-/// The samples `0, every, 2 every, ...` and the last of a series stepped with every step
-/// kept: exactly the samples the stepper keeps with `output.every = every`
-/// ([`crate::integrate`]'s recorder: `n mod every = 0` or the last step).
-fn keep_every(s: Series, every: usize) -> Series {
-    let n = s.modal.time.len();
-    let keep = |k: usize| k.is_multiple_of(every) || k + 1 == n;
-    fn pick<T: Clone>(v: &[T], keep: &dyn Fn(usize) -> bool) -> Vec<T> {
-        v.iter()
-            .enumerate()
-            .filter(|(k, _)| keep(*k))
-            .map(|(_, x)| x.clone())
-            .collect()
+/// Whether the error estimate of `sim` (open loop, stepped) takes every step
+/// ([`ESTIMATE_GRID_BYTES`]).
+fn estimate_on_grid(sim: &build::Simulation) -> bool {
+    let values = (sim.options.steps() as f64 + 1.0) * (2 * sim.arm.coordinates() + 6) as f64;
+    sim.options.every > 1 && values * 8.0 <= ESTIMATE_GRID_BYTES
+}
+
+/// The every-step time, hub angle and tip deflection of a run, for its error estimate.
+#[derive(Debug, Default)]
+struct Grid {
+    time: Vec<f64>,
+    hub_angle: Vec<f64>,
+    tip_deflection: Vec<f64>,
+}
+
+impl Grid {
+    /// As a series stepped with `every = 1` ([`crate::estimate::estimated_error`] reads these
+    /// outputs only).
+    fn into_series(self, steps: usize) -> Series {
+        Series {
+            modal: Trajectory {
+                time: self.time,
+                steps,
+                ..Trajectory::default()
+            },
+            hub_angle: self.hub_angle,
+            tip_deflection: self.tip_deflection,
+            ..Series::default()
+        }
     }
-    let m = &s.modal;
-    Series {
-        modal: Trajectory {
-            time: pick(&m.time, &keep),
-            q: pick(&m.q, &keep),
-            dq: pick(&m.dq, &keep),
-            input: pick(&m.input, &keep),
-            joint_torque: pick(&m.joint_torque, &keep),
-            steps: m.steps,
-        },
-        hub_angle: pick(&s.hub_angle, &keep),
-        hub_rate: pick(&s.hub_rate, &keep),
-        tip_position: pick(&s.tip_position, &keep),
-        tip_deflection: pick(&s.tip_deflection, &keep),
-        root_strain: pick(&s.root_strain, &keep),
-        tip_acceleration: pick(&s.tip_acceleration, &keep),
-        tip_x: pick(&s.tip_x, &keep),
-        tip_y: pick(&s.tip_y, &keep),
-        control: s.control.as_ref().map(|c| ControlTrace {
-            reference: pick(&c.reference, &keep),
-            error: pick(&c.error, &keep),
-            command: pick(&c.command, &keep),
-            applied: pick(&c.applied, &keep),
-        }),
+}
+
+/// Receives the kept samples of a streamed run with their outputs ([`run_into`]).
+pub trait KeptSink {
+    /// A kept sample, in order, with the arm's outputs at it.
+    fn kept(&mut self, sample: &integrate::Sample<'_>, outputs: &SampleOutputs);
+}
+
+/// The sink of a run ([`integrate::with_sink`]): the energy balance fed at every step, the
+/// estimate's every-step copy, and the streamed output of the kept samples.
+struct RunSink<'a> {
+    arm: &'a Arm,
+    energy: Option<sanity::EnergyAccumulator<'a>>,
+    grid: Option<Grid>,
+    stream: Option<&'a mut dyn KeptSink>,
+}
+
+impl integrate::SampleSink for RunSink<'_> {
+    fn every_step(&self) -> bool {
+        self.energy.is_some() || self.grid.is_some()
+    }
+
+    fn keeps_in_memory(&self) -> bool {
+        self.stream.is_none()
+    }
+
+    fn sample(&mut self, s: &integrate::Sample<'_>, kept: bool) {
+        if let Some(e) = &mut self.energy {
+            e.push(s.time, s.q, s.dq, s.input, s.joint_torque);
+        }
+        let stream = kept && self.stream.is_some();
+        if self.grid.is_none() && !stream {
+            return;
+        }
+        let Some(o) = self.arm.sample_outputs(s.q, s.dq, s.joint_torque) else {
+            return;
+        };
+        if let Some(g) = &mut self.grid {
+            g.time.push(s.time);
+            g.hub_angle.push(o.hub_angle);
+            g.tip_deflection.push(o.tip_deflection);
+        }
+        if let (true, Some(out)) = (kept, self.stream.as_deref_mut()) {
+            out.kept(s, &o);
+        }
     }
 }
 
@@ -107,7 +146,8 @@ pub struct MemoryEstimate {
     pub history: u64,
     /// The kept samples: the series, and the tip/modal tables built from them.
     pub samples: u64,
-    /// The every-step copy of the energy check (at most [`CHECK_BYTES`] and its thinning).
+    /// The every-step copy of the error estimate ([`ESTIMATE_GRID_BYTES`]; the energy check
+    /// is an accumulator and holds no copy).
     pub check: u64,
     /// [`BASE_BYTES`].
     pub base: u64,
@@ -174,17 +214,15 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
     // 8-byte magnitudes of half, and the FFT plan's twiddles, about 16 size)
     let size = (4 * kept).next_power_of_two();
     let metrics = 3 * 8 * kept + 16 * size + 4 * size + 16 * size;
-    let values = (steps + 1) * (2 * n + 6);
-    let check =
-        if sim.control.is_none() && sim.options.every > 1 && values as f64 * 8.0 <= CHECK_BYTES {
-            // the every-step series (values and two Vec headers a step) before it is thinned
-            8 * values + 48 * (steps + 1)
-        } else {
-            0
-        };
+    let checked = sim.control.is_none()
+        && !(sim.options.method == Method::Exact && matches!(sim.arm, Arm::EbFractional(_)));
+    // the estimate's every-step copy of time, hub angle and tip deflection (3 growing Vecs:
+    // up to 2x their length while they grow)
+    let grid = checked && estimate_on_grid(sim);
+    let check = if grid { 2 * 24 * (steps + 1) } else { 0 };
     // the coarse run of the error estimate ([`crate::estimate`]) while the series is held: its
     // history is at most the run's own (freed before), its samples every lcm(every, 4) steps
-    let stepped = if check > 0 {
+    let stepped = if grid {
         1
     } else {
         sim.options.every.max(1) as u64
@@ -271,7 +309,7 @@ pub enum RunError {
     #[error(transparent)]
     Sanity(#[from] crate::sanity::SanityError),
     /// The run would not fit in the available memory (refused before it starts: exit 2).
-    #[error("the run needs about {:.1} MB (history {:.1} MB, kept samples {:.1} MB, energy-check copy {:.1} MB, base {:.1} MB) and {:.1} MB are available; use a larger output.every (fewer kept samples), a larger simulation.step or a shorter simulation.duration, or simulation.history = \"fast\" or \"soe\" (bounded memory) instead of \"direct\" or \"fft\"", mb(estimate.total()), mb(estimate.history), mb(estimate.samples), mb(estimate.check), mb(estimate.base), mb(*available))]
+    #[error("the run needs about {:.1} MB (history {:.1} MB, kept samples {:.1} MB, error-estimate copy {:.1} MB, base {:.1} MB) and {:.1} MB are available; use a larger output.every (fewer kept samples), a larger simulation.step or a shorter simulation.duration, or simulation.history = \"fast\" or \"soe\" (bounded memory) instead of \"direct\" or \"fft\"", mb(estimate.total()), mb(estimate.history), mb(estimate.samples), mb(estimate.check), mb(estimate.base), mb(*available))]
     TooLarge {
         /// The estimate.
         estimate: MemoryEstimate,
@@ -321,27 +359,48 @@ pub struct RunResult {
 /// poles get at most [`POLE_BUDGET`] ([`poles_within`]).
 pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, RunError> {
     let started = Instant::now();
-    let mut sim = build::simulation(scn)?;
+    let sim = build::simulation(scn)?;
     check_fits(&memory_estimate(scn, &sim), available_memory())?;
-    // the energy balance needs every step (kept samples alias the high modes): step with
-    // every = 1 when the whole trajectory fits in CHECK_BYTES, check, then keep every k-th
-    let every = sim.options.every;
-    let values = (sim.options.steps() as f64 + 1.0) * (2 * sim.arm.coordinates() + 6) as f64;
-    // (open loop only: the balance of a closed loop needs the controller's work, not built yet)
+    // the energy balance needs every step (kept samples alias the high modes): an accumulator
+    // fed at every step ([`sanity::EnergyAccumulator`]; open loop only: the balance of a closed
+    // loop needs the controller's work)
     let open_loop = sim.control.is_none();
-    // (not for eb-fractional's step-free `exact`: its cost is the output times only)
+    // (not for eb-fractional's step-free `exact`: its samples are the output times only)
     let step_free =
         sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_));
-    let full = open_loop && every > 1 && values * 8.0 <= CHECK_BYTES && !step_free;
-    if full {
-        sim.options.every = 1;
-    }
-    let series = sim.run(observer)?;
-    // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`]), while
-    // `sim.options.every` is the one the series was stepped with
-    let estimated_error = crate::estimate::estimated_error(&sim, &series);
-    sim.options.every = every;
-    if full || (open_loop && every == 1) {
+    let checked = open_loop && !step_free;
+    let samples = sim.options.steps() + 1;
+    let grid = checked && estimate_on_grid(&sim);
+    let mut sink = RunSink {
+        arm: &sim.arm,
+        energy: checked
+            .then(|| {
+                sanity::EnergyAccumulator::of(
+                    &sim.arm,
+                    sim.options.method,
+                    scn.simulation.step,
+                    samples,
+                )
+            })
+            .flatten(),
+        grid: grid.then(Grid::default),
+        stream: None,
+    };
+    let series = integrate::with_sink(&mut sink, || sim.run(observer))?;
+    let RunSink { energy, grid, .. } = sink;
+    // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`])
+    let estimated_error = match grid {
+        Some(g) => {
+            let mut every_step = sim.clone();
+            every_step.options.every = 1;
+            crate::estimate::estimated_error(&every_step, &g.into_series(series.steps()))
+        }
+        None => crate::estimate::estimated_error(&sim, &series),
+    };
+    if let Some(e) = energy {
+        e.finish()?;
+    } else if open_loop && sim.options.every == 1 {
+        // (step-free `exact` kept at every step: its trajectory is the balance's input)
         sanity::check_energy(
             &sim.arm,
             &series.modal,
@@ -349,11 +408,6 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
             scn.simulation.step,
         )?;
     }
-    let series = if full {
-        keep_every(series, every)
-    } else {
-        series
-    };
     let mut warnings = validity_warnings(&sim.arm, &series);
     warnings.extend(crate::estimate::warning(
         estimated_error,

@@ -22,8 +22,8 @@
 //! is checked).
 //!
 //! **Quadrature and tolerance.** The integrals are cumulative trapezoid sums over every step
-//! (`H = h`: [`crate::run::run`] steps with every step kept for the check, as kept samples
-//! `every * h` apart would alias the high modes). For the exact trajectory `r` would then be the trapezoid
+//! (`H = h`: [`crate::run::run`] feeds every step to an [`EnergyAccumulator`] as it is
+//! stepped, `O(1)` memory, as kept samples `every * h` apart would alias the high modes). For the exact trajectory `r` would then be the trapezoid
 //! error, second order in `H` where the powers are smooth and first order across a jump of the
 //! input; the same residual with every second sample, `r_2H`, gives the Richardson estimate
 //! `|r_H - r_2H| / 3` of that error (second order; `|r_H - r_2H|` for first order). The
@@ -205,7 +205,18 @@ impl<'a> ModalSystem<'a> {
 
 /// Powers and energy at sample `k` of `traj`: `(E, P_in, P_d, P_m)`.
 fn powers(m: &ModalSystem, traj: &Trajectory, k: usize) -> [f64; 4] {
-    let (q, dq) = (&traj.q[k], &traj.dq[k]);
+    powers_at(
+        m,
+        &traj.q[k],
+        &traj.dq[k],
+        traj.input[k],
+        traj.joint_torque[k],
+    )
+}
+
+/// `(E, P_in, P_d, P_m)` of the state `q, q'` with motor torque `tau` and joint torque `T_j`
+/// (module docs).
+fn powers_at(m: &ModalSystem, q: &[f64], dq: &[f64], tau: f64, joint_torque: f64) -> [f64; 4] {
     let c = m.stiffness;
     let j = m.modal_mass;
     let theta = m.hub_angle(q);
@@ -222,8 +233,7 @@ fn powers(m: &ModalSystem, traj: &Trajectory, k: usize) -> [f64; 4] {
             }
         };
     }
-    let tau = traj.input[k];
-    let pd = (tau - c * theta - traj.joint_torque[k]) * rate;
+    let pd = (tau - c * theta - joint_torque) * rate;
     [e, tau * rate, pd, pm]
 }
 
@@ -335,17 +345,19 @@ pub fn check_energy(
     method: Method,
     step: f64,
 ) -> Result<(), SanityError> {
-    let first_order = matches!(method, Method::Gl | Method::GlStateSpace);
-    match arm {
-        Arm::EbFractional(m) => {
-            check_eb(m, traj, m.derivative, step, first_order)?;
-        }
-        Arm::TimoshenkoKv(m) => {
-            check_modal(&ModalSystem::timoshenko(m), traj, m.derivative, step, false)?;
-        }
-        Arm::Rotating(_) => {}
+    let Some(mut acc) = EnergyAccumulator::of(arm, method, step, traj.time.len()) else {
+        return Ok(());
+    };
+    for k in 0..traj.time.len() {
+        acc.push(
+            traj.time[k],
+            &traj.q[k],
+            &traj.dq[k],
+            traj.input[k],
+            traj.joint_torque[k],
+        );
     }
-    Ok(())
+    acc.finish()
 }
 
 /// Check the energy balance of an eb-fractional run; `passive` whether the damper must be
@@ -417,4 +429,300 @@ pub fn check_modal(
         }
     }
     Ok(b)
+}
+
+/// Largest number of samples [`EnergyAccumulator`] holds as candidates of a failure (of each
+/// kind), 65 536 (2 MB). A valid run has none (module docs: its residual stays far below the
+/// tolerance); a failing one keeps its worst ones.
+pub const MAX_CANDIDATES: usize = 1 << 16;
+
+/// A sample that fails the balance (or the passivity) with the tolerance known so far.
+#[derive(Clone, Copy, Debug)]
+struct Candidate {
+    time: f64,
+    /// `r` (or `W_d`), J.
+    value: f64,
+    /// `3 max_(j <= k) |r_H - r_2H| + 2 W_num`: the tolerance without round-off and floor.
+    allowance: f64,
+}
+
+/// The energy balance of [`modal_balance`] and the decision of [`check_modal`], computed on
+/// the fly from the samples of every step in order ([`Self::push`], `O(n)` per step for
+/// eb-fractional, `O(n^2)` with a dense damping matrix; memory `O(n)` plus at most
+/// [`MAX_CANDIDATES`] failing samples): the same cumulative trapezoid sums at `H` and `2H`
+/// (one sample of delay for the odd samples, whose estimate takes the next even one), the
+/// same backward-Euler allowance, the same tolerance. The round-off term and the floor need
+/// the run's largest energy `S`, known only at its end: a sample that passes with the `S` so
+/// far passes with the final one (both terms grow with `S`), so only the samples failing so
+/// far are held, and decided in [`Self::finish`]. The numbers are those of [`check_modal`]
+/// (the same operations in the same order; test `accumulator_matches_the_vector_balance`).
+/// The sink of [`crate::run::run`], which thus needs no copy of the run.
+#[derive(Debug)]
+pub struct EnergyAccumulator<'a> {
+    m: ModalSystem<'a>,
+    derivative: Derivative,
+    step: f64,
+    first_order: bool,
+    /// `N + 1` samples of the run (for the round-off term).
+    samples: usize,
+    k: usize,
+    p0: [f64; 4],
+    prev: (f64, [f64; 4]),
+    prev_q: Vec<f64>,
+    prev_dq: Vec<f64>,
+    /// `W_in, W_d, W_m` at `H`, and at `2H` (the even samples).
+    w1: [f64; 3],
+    w2: [f64; 3],
+    prev_even: (f64, [f64; 4]),
+    scale: f64,
+    numerical: f64,
+    worst: f64,
+    /// `|r_H - r_2H|` at the last even sample.
+    at_even: f64,
+    /// An odd sample waiting for the next even one: `(t, r, W_d, W_num)`.
+    odd: Option<(f64, f64, f64, f64)>,
+    theta0: f64,
+    balance: Vec<Candidate>,
+    active: Vec<Candidate>,
+}
+
+impl<'a> EnergyAccumulator<'a> {
+    /// The accumulator of a run of `arm` with `method` (the first-order allowance of
+    /// `gl`, `gl-state-space`), step `step` (for the hint) and `samples = N + 1` samples;
+    /// `None` for a model without a balance (the rotating model, [`check_energy`]).
+    pub fn of(arm: &'a Arm, method: Method, step: f64, samples: usize) -> Option<Self> {
+        let first_order = matches!(method, Method::Gl | Method::GlStateSpace);
+        let (m, derivative, order1) = match arm {
+            Arm::EbFractional(m) => (ModalSystem::eb(m), m.derivative, first_order),
+            Arm::TimoshenkoKv(m) => (ModalSystem::timoshenko(m), m.derivative, false),
+            Arm::Rotating(_) => return None,
+        };
+        Some(Self::new(m, derivative, step, order1, samples))
+    }
+
+    /// The accumulator of the modal system `m` ([`check_modal`]'s arguments) for `samples`
+    /// samples.
+    pub fn new(
+        m: ModalSystem<'a>,
+        derivative: Derivative,
+        step: f64,
+        first_order: bool,
+        samples: usize,
+    ) -> Self {
+        EnergyAccumulator {
+            m,
+            derivative,
+            step,
+            first_order,
+            samples,
+            k: 0,
+            p0: [0.0; 4],
+            prev: (0.0, [0.0; 4]),
+            prev_q: Vec::new(),
+            prev_dq: Vec::new(),
+            w1: [0.0; 3],
+            w2: [0.0; 3],
+            prev_even: (0.0, [0.0; 4]),
+            scale: 0.0,
+            numerical: 0.0,
+            worst: 0.0,
+            at_even: 0.0,
+            odd: None,
+            theta0: 0.0,
+            balance: Vec::new(),
+            active: Vec::new(),
+        }
+    }
+
+    /// The next sample (every step, in order).
+    pub fn push(&mut self, t: f64, q: &[f64], dq: &[f64], tau: f64, joint_torque: f64) {
+        let p = powers_at(&self.m, q, dq, tau, joint_torque);
+        let k = self.k;
+        self.k += 1;
+        if k == 0 {
+            self.p0 = p;
+            self.prev = (t, p);
+            self.prev_even = (t, p);
+            self.scale = p[0].abs();
+            self.theta0 = self.m.hub_angle(q);
+            self.prev_q = q.to_vec();
+            self.prev_dq = dq.to_vec();
+            self.at_even = 0.0;
+            self.settle(t, 0.0, 0.0, 0.0, 0.0);
+            return;
+        }
+        let trapezoid = |w: &mut [f64; 3], dt: f64, a: &[f64; 4], b: &[f64; 4]| {
+            w[0] += 0.5 * dt * (a[1] + b[1]);
+            w[1] += 0.5 * dt * (a[2] + b[2]);
+            w[2] += 0.5 * dt * (a[3] + b[3]);
+        };
+        let residual = |w: &[f64; 3], p0: &[f64; 4]| p[0] - p0[0] + w[1] + w[2] - w[0];
+        let (t_prev, p_prev) = self.prev;
+        trapezoid(&mut self.w1, t - t_prev, &p, &p_prev);
+        let r = residual(&self.w1, &self.p0);
+        let wd = self.w1[1];
+        self.scale = self
+            .scale
+            .max(p[0].abs())
+            .max(self.w1[0].abs())
+            .max(self.w1[1].abs())
+            .max(self.w1[2].abs());
+        if self.first_order {
+            for i in 0..self.m.mode_count() {
+                let dv = dq[i] - self.prev_dq[i];
+                let dx = q[i] - self.prev_q[i];
+                self.numerical += 0.5
+                    * self.m.modal_mass
+                    * (dv * dv + self.m.omega[i] * self.m.omega[i] * dx * dx);
+            }
+            self.prev_q.copy_from_slice(q);
+            self.prev_dq.copy_from_slice(dq);
+        }
+        self.prev = (t, p);
+        if k.is_multiple_of(2) {
+            let (t_e, p_e) = self.prev_even;
+            trapezoid(&mut self.w2, t - t_e, &p, &p_e);
+            let r2 = residual(&self.w2, &self.p0);
+            self.prev_even = (t, p);
+            let at = (r - r2).abs();
+            if let Some((to, ro, wdo, no)) = self.odd.take() {
+                let d = self.at_even.max(at);
+                self.settle(to, ro, wdo, no, d);
+            }
+            self.at_even = at;
+            self.settle(t, r, wd, self.numerical, at);
+        } else {
+            self.odd = Some((t, r, wd, self.numerical));
+        }
+    }
+
+    /// Sample with residual `r`, damper work `wd`, allowance `num` and estimate `diff`, in
+    /// sample order: held as a candidate if it fails with the tolerance so far.
+    fn settle(&mut self, t: f64, r: f64, wd: f64, num: f64, diff: f64) {
+        self.worst = self.worst.max(diff);
+        let allowance = 3.0 * self.worst + 2.0 * num;
+        let tol = self.tolerance(allowance);
+        if r.abs() > tol {
+            push_candidate(
+                &mut self.balance,
+                Candidate {
+                    time: t,
+                    value: r,
+                    allowance,
+                },
+            );
+        }
+        if -wd > tol {
+            push_candidate(
+                &mut self.active,
+                Candidate {
+                    time: t,
+                    value: wd,
+                    allowance,
+                },
+            );
+        }
+        let (roundoff, floor) = self.terms();
+        let fails = |c: &Candidate, v: f64| v > (c.allowance + roundoff).max(floor);
+        if self.balance.len() >= MAX_CANDIDATES {
+            self.balance.retain(|c| fails(c, c.value.abs()));
+            thin(&mut self.balance);
+        }
+        if self.active.len() >= MAX_CANDIDATES {
+            self.active.retain(|c| fails(c, -c.value));
+            self.active.truncate(MAX_CANDIDATES / 2);
+        }
+    }
+
+    /// The round-off term `16 eps (N + 1 + n) S` and the floor [`ENERGY_FLOOR`] `S` with the
+    /// `S` so far.
+    fn terms(&self) -> (f64, f64) {
+        let roundoff =
+            16.0 * f64::EPSILON * (self.samples + self.m.mode_count()) as f64 * self.scale;
+        (roundoff, ENERGY_FLOOR * self.scale)
+    }
+
+    fn tolerance(&self, allowance: f64) -> f64 {
+        let (roundoff, floor) = self.terms();
+        (allowance + roundoff).max(floor)
+    }
+
+    /// The decision of [`check_modal`] once every sample is in.
+    ///
+    /// # Errors
+    /// As [`check_modal`].
+    pub fn finish(mut self) -> Result<(), SanityError> {
+        if let Some((to, ro, wdo, no)) = self.odd.take() {
+            let d = self.at_even;
+            self.settle(to, ro, wdo, no, d);
+        }
+        let passive = self.derivative == Derivative::Caputo || self.theta0 == 0.0;
+        if !passive {
+            return Ok(());
+        }
+        let m = &self.m;
+        let joint_mode = (m.damping / m.modal_mass).powf(1.0 / (2.0 - m.order));
+        let hint = format!(
+            "; the joint damper's mode |s| = (d/J)^(1/(2-alpha)) = {joint_mode:.3e} rad/s has |s| h = {:.3}, and above about 0.3 the trapezoidal convolution quadrature (not L-stable) no longer damps it: use a smaller simulation.step, simulation.method = \"gl\" (backward Euler, L-stable, first order) or a smaller joint.damping (here d = {}); with more modes, a smaller step resolves the highest one",
+            joint_mode * self.step,
+            m.damping
+        );
+        let worst = self
+            .balance
+            .iter()
+            .map(|c| (c, self.tolerance(c.allowance)))
+            .filter(|(c, tol)| c.value.abs() > *tol)
+            .max_by(|a, b| (a.0.value.abs() / a.1).total_cmp(&(b.0.value.abs() / b.1)));
+        if let Some((c, tolerance)) = worst {
+            return Err(SanityError::Balance {
+                time: c.time,
+                residual: c.value,
+                tolerance,
+                scale: self.scale,
+                hint,
+            });
+        }
+        let first = self
+            .active
+            .iter()
+            .map(|c| (c, self.tolerance(c.allowance)))
+            .find(|(c, tol)| -c.value > *tol);
+        if let Some((c, tolerance)) = first {
+            return Err(SanityError::Active {
+                time: c.time,
+                work: c.value,
+                tolerance,
+                hint,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Halve a full candidate list after pruning: keep the worse half by `|r| / allowance` (the
+/// worst sample is reported from it).
+fn thin(v: &mut Vec<Candidate>) {
+    if v.len() < MAX_CANDIDATES {
+        return;
+    }
+    let ratio = |c: &Candidate| c.value.abs() / c.allowance.max(f64::MIN_POSITIVE);
+    let mut r: Vec<f64> = v.iter().map(ratio).collect();
+    let mid = r.len() / 2;
+    let (_, cut, _) = r.select_nth_unstable_by(mid, |a, b| a.total_cmp(b));
+    let cut = *cut;
+    v.retain(|c| ratio(c) >= cut);
+}
+
+impl crate::integrate::SampleSink for EnergyAccumulator<'_> {
+    fn every_step(&self) -> bool {
+        true
+    }
+
+    fn keeps_in_memory(&self) -> bool {
+        true
+    }
+
+    fn sample(&mut self, s: &crate::integrate::Sample<'_>, _kept: bool) {
+        self.push(s.time, s.q, s.dq, s.input, s.joint_torque);
+    }
 }

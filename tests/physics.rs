@@ -37,6 +37,8 @@ mod sensors;
 mod steppers;
 #[path = "physics/steppers_vs_oracle.rs"]
 mod steppers_vs_oracle;
+#[path = "physics/stream_energy.rs"]
+mod stream_energy;
 #[path = "physics/timoshenko_linear.rs"]
 mod timoshenko_linear;
 #[path = "physics/tip_cartesian.rs"]
