@@ -603,24 +603,18 @@ impl<'a> EnergyAccumulator<'a> {
         let allowance = 3.0 * self.worst + 2.0 * num;
         let tol = self.tolerance(allowance);
         if r.abs() > tol {
-            push_candidate(
-                &mut self.balance,
-                Candidate {
-                    time: t,
-                    value: r,
-                    allowance,
-                },
-            );
+            self.balance.push(Candidate {
+                time: t,
+                value: r,
+                allowance,
+            });
         }
         if -wd > tol {
-            push_candidate(
-                &mut self.active,
-                Candidate {
-                    time: t,
-                    value: wd,
-                    allowance,
-                },
-            );
+            self.active.push(Candidate {
+                time: t,
+                value: wd,
+                allowance,
+            });
         }
         let (roundoff, floor) = self.terms();
         let fails = |c: &Candidate, v: f64| v > (c.allowance + roundoff).max(floor);
