@@ -800,9 +800,18 @@ fn simulate(
         dir.display()
     ));
     let mut progress = ProgressObserver::new("simulate", quiet);
-    let result = run::run(&scn, &mut progress)?;
-    progress.finish();
-    result.write_with(&dir, plots.0, plots.1)?;
+    // without plots the time series are streamed into the set as the run goes (bounded
+    // memory); the plots need them in memory
+    let result = if plots.0 {
+        let result = run::run(&scn, &mut progress)?;
+        progress.finish();
+        result.write_with(&dir, plots.0, plots.1)?;
+        result
+    } else {
+        let result = run::run_into(&scn, &mut progress, &dir);
+        progress.finish();
+        result?
+    };
     if !quiet {
         for w in &result.warnings {
             eprintln!("warning: {w}");

@@ -166,6 +166,147 @@ pub fn dominant_frequency(x: &[f64], dt: f64) -> f64 {
     (k as f64 + offset) / (size as f64 * dt)
 }
 
+/// Largest number of kept samples [`MetricsAccumulator`] holds for the settling time and the
+/// spectrum: `2^17 = 131 072` (3 MB of samples; the spectrum's padded FFT of `2^19` points
+/// about 19 MB with its plan). Up to it the metrics are those of the whole series, bitwise.
+pub const METRIC_SAMPLES: usize = 1 << 17;
+
+/// The metrics of a run computed as its kept samples arrive (a streamed run,
+/// [`crate::run::run_into`]). Peak and RMS tip deflection and the final hub angle are exact
+/// (running max, running sum of squares in sample order: the numbers of [`peak_abs`], [`rms`]).
+/// The settling time and the dominant frequency need the whole series: they are computed from
+/// a bounded copy, all samples while there are at most [`METRIC_SAMPLES`] (then bitwise those
+/// of [`settling_time`] and [`dominant_frequency`] over the whole series). Past it the copy is
+/// halved each time it fills, so it holds between `METRIC_SAMPLES / 2` and `METRIC_SAMPLES`
+/// samples `s` kept samples apart (`s` a power of two):
+/// - hub angle and time: every `s`-th sample (and always the last), so the settling time is
+///   resolved to `s` sample spacings;
+/// - tip deflection for the spectrum: the mean of each block of `s` samples (the anti-alias
+///   rule: a cascade of 2-point means, a sinc filter of first zero at the new sampling rate,
+///   which attenuates a component at 3/4 of the decimated Nyquist frequency by 0.71 per halving
+///   stage and is exact for DC), resolution `1 / (4 T)` unchanged, Nyquist `1 / (2 s dt)`.
+///
+/// Memory `O(METRIC_SAMPLES)`, `O(1)` work per sample (amortised).
+#[derive(Clone, Debug)]
+pub struct MetricsAccumulator {
+    dt: f64,
+    count: usize,
+    peak: f64,
+    sum_squares: f64,
+    last: (f64, f64),
+    stride: usize,
+    time: Vec<f64>,
+    hub: Vec<f64>,
+    deflection: Vec<f64>,
+    /// Sum and count of the current block of the spectrum copy.
+    block: (f64, usize),
+}
+
+impl MetricsAccumulator {
+    /// An accumulator for samples `dt` apart (`step * every`).
+    pub fn new(dt: f64) -> Self {
+        MetricsAccumulator {
+            dt,
+            count: 0,
+            peak: 0.0,
+            sum_squares: 0.0,
+            last: (0.0, 0.0),
+            stride: 1,
+            time: Vec::new(),
+            hub: Vec::new(),
+            deflection: Vec::new(),
+            block: (0.0, 0),
+        }
+    }
+
+    /// The next kept sample: time, hub angle, tip deflection.
+    pub fn push(&mut self, t: f64, hub_angle: f64, tip_deflection: f64) {
+        self.peak = self.peak.max(tip_deflection.abs());
+        self.sum_squares += tip_deflection * tip_deflection;
+        self.last = (t, hub_angle);
+        if self.count.is_multiple_of(self.stride) {
+            self.time.push(t);
+            self.hub.push(hub_angle);
+        }
+        self.count += 1;
+        self.block.0 += tip_deflection;
+        self.block.1 += 1;
+        if self.block.1 == self.stride {
+            let mean = if self.stride == 1 {
+                self.block.0
+            } else {
+                self.block.0 / self.stride as f64
+            };
+            self.deflection.push(mean);
+            self.block = (0.0, 0);
+        }
+        if self.time.len() > METRIC_SAMPLES {
+            self.halve();
+        }
+    }
+
+    /// Double the stride: every second picked sample, the mean of each pair of blocks.
+    fn halve(&mut self) {
+        let pick = |v: &mut Vec<f64>| {
+            let kept: Vec<f64> = v.iter().step_by(2).copied().collect();
+            *v = kept;
+        };
+        pick(&mut self.time);
+        pick(&mut self.hub);
+        let pairs: Vec<f64> = self
+            .deflection
+            .chunks_exact(2)
+            .map(|p| 0.5 * (p[0] + p[1]))
+            .collect();
+        // an odd block left over is folded into the current partial block
+        if self.deflection.len() % 2 == 1 {
+            let odd = self.deflection[self.deflection.len() - 1];
+            self.block = (
+                self.block.0 + odd * self.stride as f64,
+                self.block.1 + self.stride,
+            );
+        }
+        self.deflection = pairs;
+        self.stride *= 2;
+    }
+
+    /// Kept samples seen.
+    pub fn count(&self) -> usize {
+        self.count
+    }
+
+    /// The metrics (the damping ratio from `poles` as [`crate::output::run_files::run_metrics`]
+    /// takes it: NaN without poles).
+    pub fn finish(mut self, min_damping_ratio: f64) -> Metrics {
+        if self.count == 0 {
+            return Metrics {
+                peak_tip_deflection_m: 0.0,
+                rms_tip_deflection_m: 0.0,
+                settling_time_s: settling_time(&[], &[]),
+                final_hub_angle_rad: 0.0,
+                dominant_frequency_hz: 0.0,
+                min_damping_ratio,
+                closed_loop: None,
+            };
+        }
+        // the last sample is always in the settling copy
+        if (self.count - 1) % self.stride != 0 {
+            self.time.push(self.last.0);
+            self.hub.push(self.last.1);
+        }
+        let dt = self.dt * self.stride as f64;
+        Metrics {
+            peak_tip_deflection_m: self.peak,
+            rms_tip_deflection_m: (self.sum_squares / self.count as f64).sqrt(),
+            settling_time_s: settling_time(&self.time, &self.hub),
+            final_hub_angle_rad: self.last.1,
+            dominant_frequency_hz: dominant_frequency(&self.deflection, dt),
+            min_damping_ratio,
+            closed_loop: None,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

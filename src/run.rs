@@ -11,7 +11,10 @@ use crate::integrate::{self, Observer};
 use crate::metrics::Metrics;
 use crate::model::Pole;
 use crate::modes::{self, ModeSet};
-use crate::output::run_files::{control_table, modal_table, run_metrics, series_table};
+use crate::output::run_files::{
+    control_table, min_damping_ratio, modal_table, run_metrics, series_table, SeriesWriter,
+    StreamError,
+};
 use crate::output::{self, Table};
 use crate::sanity;
 use crate::scenario::Scenario;
@@ -74,6 +77,7 @@ struct RunSink<'a> {
     energy: Option<sanity::EnergyAccumulator<'a>>,
     grid: Option<Grid>,
     stream: Option<&'a mut dyn KeptSink>,
+    shared: Option<SharedCopy>,
 }
 
 impl integrate::SampleSink for RunSink<'_> {
@@ -89,7 +93,7 @@ impl integrate::SampleSink for RunSink<'_> {
         if let Some(e) = &mut self.energy {
             e.push(s.time, s.q, s.dq, s.input, s.joint_torque);
         }
-        let stream = kept && self.stream.is_some();
+        let stream = kept && (self.stream.is_some() || self.shared.is_some());
         if self.grid.is_none() && !stream {
             return;
         }
@@ -103,6 +107,9 @@ impl integrate::SampleSink for RunSink<'_> {
         }
         if let (true, Some(out)) = (kept, self.stream.as_deref_mut()) {
             out.kept(s, &o);
+        }
+        if let (true, Some(c)) = (kept, &mut self.shared) {
+            c.push(s.step, o.hub_angle, o.tip_deflection);
         }
     }
 }
@@ -180,30 +187,10 @@ impl MemoryEstimate {
 ///   series is held: its samples (one every `lcm(every, 4)` steps, `every` as stepped) are
 ///   added to the series; its history is at most the run's own, freed before it starts.
 pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
-    use crate::fractional::{commensurate_order, history_bytes, HistoryMode};
-    // (HistoryMode::resolved picks soe or the FFT for the GL weights)
     use crate::integrate::Method;
     let steps = sim.options.steps() as u64;
     let n = sim.arm.coordinates() as u64;
-    let alpha = scn.joint.order;
-    let fractional = alpha > 0.0 && alpha < 1.0 && scn.joint.damping != 0.0;
-    let mode = sim.options.history;
-    let gl_history = |dim: u64, weights: bool| {
-        let m = mode.resolved(steps as usize + 1, true);
-        history_bytes(steps + 1, dim, m) + if weights { 8 * (steps + 2) } else { 0 }
-    };
-    let history = match (&sim.arm, sim.options.method) {
-        _ if !fractional => 0,
-        (Arm::EbFractional(_), Method::Gl) => gl_history(1, false),
-        (Arm::EbFractional(_), Method::Trapezoidal) => gl_history(2, false),
-        // timoshenko-kv passes the whole weight vector in, also where it keeps only NEAR
-        (Arm::TimoshenkoKv(_), Method::Trapezoidal) => gl_history(2, true),
-        (Arm::EbFractional(_), Method::GlStateSpace) => {
-            let m = commensurate_order(alpha, 10).map_or(1, |(_, m)| u64::from(m));
-            history_bytes(steps + 1, 2 * m * n, HistoryMode::Fft)
-        }
-        _ => 0,
-    };
+    let history = history_estimate(scn, sim);
     let kept = steps / sim.options.every.max(1) as u64 + 2;
     // two Vec rows a sample in the series (q, q') and two in the tables: 24 B header + 16 B of
     // allocator each
@@ -233,6 +220,44 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
         history,
         // the series is freed before the metrics are computed ([`run`])
         samples: kept * tables + (kept * series + coarse).max(metrics),
+        check,
+        base: BASE_BYTES,
+    }
+}
+
+/// The peak memory of [`run_into`]'s streamed run of `sim`, estimated before anything is
+/// allocated (the parts of [`memory_estimate`]; `O(1)` in the number of kept samples except
+/// the estimate's shared samples):
+/// - history: as [`memory_estimate`] (the coarse run's, at most the run's own, is built after
+///   it is freed);
+/// - samples: the metrics' bounded copy (3 columns of at most
+///   [`crate::metrics::METRIC_SAMPLES`] values, twice while a copy is halved) and the spectrum
+///   of the dominant frequency over it (36 B per point of the padded FFT, as in
+///   [`memory_estimate`]), the two 8 KiB file buffers; and the error estimate's shared samples
+///   off the grid (16 B every `lcm(every, 4)` steps, [`SharedCopy`]);
+/// - check: the estimate's every-step grid (24 B a step, twice while it grows) on the grid
+///   ([`ESTIMATE_GRID_BYTES`]), and the energy balance's failing samples (at most
+///   2 [`sanity::MAX_CANDIDATES`] of 24 B; none in a valid run);
+/// - base: [`BASE_BYTES`].
+pub fn memory_estimate_streamed(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
+    let steps = sim.options.steps() as u64;
+    let every = sim.options.every.max(1) as u64;
+    let kept = steps / every + 2;
+    let copy = kept.min(crate::metrics::METRIC_SAMPLES as u64);
+    let size = (4 * copy).next_power_of_two();
+    let metrics = 2 * 3 * 8 * copy + 36 * size + 2 * 8192;
+    let grid = estimate_on_grid(sim);
+    let r = crate::estimate::COARSENING as u64;
+    let shared = if grid {
+        0
+    } else {
+        16 * (steps / (every / gcd(every, r) * r) + 3)
+    };
+    let check =
+        if grid { 2 * 24 * (steps + 1) } else { 0 } + 2 * 24 * sanity::MAX_CANDIDATES as u64;
+    MemoryEstimate {
+        history: history_estimate(scn, sim),
+        samples: metrics + shared,
         check,
         base: BASE_BYTES,
     }
@@ -385,6 +410,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
             .flatten(),
         grid: grid.then(Grid::default),
         stream: None,
+        shared: None,
     };
     let series = integrate::with_sink(&mut sink, || sim.run(observer))?;
     let RunSink { energy, grid, .. } = sink;
@@ -435,21 +461,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     if let Some(l) = loop_metrics {
         metrics = metrics.with_loop(l);
     }
-    let finite_metrics = [
-        ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),
-        ("rms_tip_deflection_m", metrics.rms_tip_deflection_m),
-        ("final_hub_angle_rad", metrics.final_hub_angle_rad),
-        ("dominant_frequency_hz", metrics.dominant_frequency_hz),
-    ];
-    if let Some((name, v)) = finite_metrics.iter().find(|(_, v)| !v.is_finite()) {
-        return Err(sanity::SanityError::NonFinite {
-            what: "summary.json".into(),
-            column: (*name).into(),
-            row: 1,
-            value: *v,
-        }
-        .into());
-    }
+    finite_metrics(&metrics)?;
     Ok(RunResult {
         scenario: scn.clone(),
         modes: sim.modes,
@@ -487,4 +499,324 @@ fn validity_warnings(arm: &Arm, series: &Series) -> Vec<String> {
     )
     .into_iter()
     .collect()
+}
+
+/// The metrics `summary.json` reports as numbers must be finite.
+fn finite_metrics(metrics: &Metrics) -> Result<(), RunError> {
+    let finite_metrics = [
+        ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),
+        ("rms_tip_deflection_m", metrics.rms_tip_deflection_m),
+        ("final_hub_angle_rad", metrics.final_hub_angle_rad),
+        ("dominant_frequency_hz", metrics.dominant_frequency_hz),
+    ];
+    if let Some((name, v)) = finite_metrics.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(sanity::SanityError::NonFinite {
+            what: "summary.json".into(),
+            column: (*name).into(),
+            row: 1,
+            value: *v,
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// Whether `run_into` streams the run of `sim`: open loop, on an arm whose stepper hands
+/// every sample to the recorder ([`Arm::streams`]).
+pub fn streams(sim: &build::Simulation) -> bool {
+    sim.control.is_none() && sim.arm.streams(&sim.initial, sim.options.method)
+}
+
+/// Run a scenario and write its set of files into `dir` (as [`RunResult::write`]), the time
+/// series streamed: `tip.csv` and `modal.csv` are written into the set's fresh temporary
+/// folder as the samples are stepped ([`SeriesWriter`]), the metrics accumulated on the way
+/// ([`crate::metrics::MetricsAccumulator`]), the energy balance fed at every step, then the
+/// other files written and the set swapped in ([`output::write_set`]: all-new or all-old,
+/// also when the run fails or is interrupted midway). Memory does not grow with the number of
+/// kept samples, except the error estimate's copy of its shared samples (16 B each, one every
+/// `lcm(every, 4)` steps) past [`ESTIMATE_GRID_BYTES`]. The result holds the metrics and
+/// everything of `summary.json`, but its `tip` and `modal` tables only their headers.
+///
+/// A run that does not stream ([`streams`]: a controller, the rotating model, eb-fractional's
+/// step-free `exact`, Riemann-Liouville from `theta(0) != 0`) is [`run`] in memory and
+/// written.
+///
+/// # Errors
+/// As [`run`], and [`RunError::Output`] for a file that cannot be written (the folder is then
+/// as before).
+pub fn run_into(
+    scn: &Scenario,
+    observer: &mut dyn Observer,
+    dir: &std::path::Path,
+) -> Result<RunResult, RunError> {
+    let started = Instant::now();
+    let sim = build::simulation(scn)?;
+    if !streams(&sim) {
+        let result = run(scn, observer)?;
+        result.write(dir, false)?;
+        return Ok(result);
+    }
+    check_fits(&memory_estimate_streamed(scn, &sim), available_memory())?;
+    let mut outcome = None;
+    let written = output::write_set(dir, |d| {
+        match stream(scn, &sim, observer, d, started) {
+            Ok(result) => {
+                for (name, text) in result.other_files()? {
+                    output::write_new(d, name, |w| w.write_all(text.as_bytes()))?;
+                }
+                outcome = Some(Ok(result));
+                Ok(())
+            }
+            Err(RunError::Output(e)) => Err(e),
+            Err(e) => {
+                outcome = Some(Err(e));
+                // (not reported: the run's own error is)
+                Err(output::OutputError::Io {
+                    path: d.to_owned(),
+                    reason: "the run failed".into(),
+                })
+            }
+        }
+    });
+    match outcome {
+        Some(Err(e)) => Err(e),
+        Some(Ok(result)) => written.map(|()| result).map_err(RunError::from),
+        None => Err(written.err().map_or_else(
+            || {
+                RunError::Output(output::OutputError::Io {
+                    path: dir.to_owned(),
+                    reason: "nothing was written".into(),
+                })
+            },
+            RunError::from,
+        )),
+    }
+}
+
+/// The streamed run of [`run_into`] into the fresh folder `d`.
+fn stream(
+    scn: &Scenario,
+    sim: &build::Simulation,
+    observer: &mut dyn Observer,
+    d: &std::path::Path,
+    started: Instant,
+) -> Result<RunResult, RunError> {
+    let every = sim.options.every;
+    let steps = sim.options.steps();
+    let dt = scn.simulation.step * scn.output.every as f64;
+    let mut writer = SeriesWriter::create(d, sim.arm.coordinates(), &sim.sensors, dt)?;
+    let grid = estimate_on_grid(sim);
+    let mut sink = RunSink {
+        arm: &sim.arm,
+        energy: sanity::EnergyAccumulator::of(
+            &sim.arm,
+            sim.options.method,
+            scn.simulation.step,
+            steps + 1,
+        ),
+        grid: grid.then(Grid::default),
+        stream: Some(&mut writer),
+        shared: (!grid).then(|| SharedCopy::new(steps, every)),
+    };
+    let stepped = integrate::with_sink(&mut sink, || sim.run(observer))?;
+    let RunSink {
+        energy,
+        grid,
+        shared,
+        ..
+    } = sink;
+    let estimated_error = match (grid, shared) {
+        (Some(g), _) => {
+            let mut every_step = sim.clone();
+            every_step.options.every = 1;
+            crate::estimate::estimated_error(&every_step, &g.into_series(steps))
+        }
+        (None, Some(c)) => c.estimate(sim),
+        (None, None) => None,
+    };
+    if let Some(e) = energy {
+        e.finish()?;
+    }
+    let accumulated = writer.finish().map_err(|e| match e {
+        StreamError::Output(e) => RunError::Output(e),
+        StreamError::Sanity(e) => RunError::Sanity(e),
+    })?;
+    let warnings: Vec<String> = crate::estimate::warning(
+        estimated_error,
+        sim.options.step,
+        crate::estimate::run_order(sim),
+    )
+    .into_iter()
+    .collect();
+    let poles = poles_within(&sim.arm, POLE_BUDGET);
+    let metrics = accumulated.finish(min_damping_ratio(poles.as_deref()));
+    finite_metrics(&metrics)?;
+    Ok(RunResult {
+        scenario: scn.clone(),
+        modes: sim.modes.clone(),
+        poles,
+        method: sim.options.method.name(),
+        tip: Table::of(crate::output::columns::tip::COLUMNS),
+        modal: Table::new(crate::output::columns::modal_header(sim.arm.coordinates())),
+        control: None,
+        metrics,
+        steps: stepped.steps(),
+        wall_s: started.elapsed().as_secs_f64(),
+        warnings,
+        estimated_error,
+    })
+}
+
+/// The samples of a streamed run that its error estimate compares with the coarse run at
+/// `4 h` ([`crate::estimate`]) when it is not on the every-step grid: the hub angle and tip
+/// deflection at the steps that are multiples of `lcm(every, 4)`, at the coarse run's last
+/// step and at the last step, and their peaks over all kept samples. `16 (N / lcm + 3)` bytes,
+/// allocated once.
+#[derive(Debug)]
+struct SharedCopy {
+    steps: usize,
+    lcm: usize,
+    /// The coarse run's last step, in fine steps, where the fine run keeps it.
+    coarse_last: Option<usize>,
+    values: Vec<[f64; 2]>,
+    at_coarse_last: [f64; 2],
+    at_last: [f64; 2],
+    peak: [f64; 2],
+}
+
+impl SharedCopy {
+    fn new(steps: usize, every: usize) -> Self {
+        let every = every.max(1);
+        let r = crate::estimate::COARSENING;
+        let lcm = every / gcd(every as u64, r as u64) as usize * r;
+        let k = (steps / r) * r;
+        SharedCopy {
+            steps,
+            lcm,
+            coarse_last: (k != steps && k.is_multiple_of(every) && !k.is_multiple_of(lcm))
+                .then_some(k),
+            values: Vec::with_capacity(steps / lcm + 1),
+            at_coarse_last: [0.0; 2],
+            at_last: [0.0; 2],
+            peak: [0.0; 2],
+        }
+    }
+
+    /// A kept sample of step `k`.
+    fn push(&mut self, k: usize, hub_angle: f64, tip_deflection: f64) {
+        let v = [hub_angle, tip_deflection];
+        self.peak = [self.peak[0].max(v[0].abs()), self.peak[1].max(v[1].abs())];
+        if k.is_multiple_of(self.lcm) {
+            self.values.push(v);
+        }
+        if Some(k) == self.coarse_last {
+            self.at_coarse_last = v;
+        }
+        if k == self.steps {
+            self.at_last = v;
+        }
+    }
+
+    /// The fine sample of step `k` ([`crate::estimate`]'s rule: the last, or a kept one).
+    fn at(&self, k: usize) -> Option<[f64; 2]> {
+        if k == self.steps {
+            Some(self.at_last)
+        } else if Some(k) == self.coarse_last {
+            Some(self.at_coarse_last)
+        } else if k.is_multiple_of(self.lcm) {
+            self.values.get(k / self.lcm).copied()
+        } else {
+            None
+        }
+    }
+
+    /// The estimate of [`crate::estimate::estimated_error`] (open loop, `r = 4`) with the
+    /// coarse run streamed too: `max_o max_t |y_h - y_rh| / ((r^p - 1) peak_o)` over the
+    /// coarse samples the fine run kept, the same numbers as the in-memory comparison.
+    fn estimate(&self, sim: &build::Simulation) -> Option<f64> {
+        let Some(p) = crate::estimate::run_order(sim) else {
+            return Some(crate::estimate::EXACT_ACCURACY);
+        };
+        let r = crate::estimate::COARSENING;
+        let h = sim.options.step;
+        let coarse_steps = self.steps / r;
+        if coarse_steps < 2 {
+            return None;
+        }
+        let mut coarse = sim.clone();
+        coarse.options = integrate::StepOptions {
+            step: r as f64 * h,
+            duration: (coarse_steps * r) as f64 * h,
+            every: self.lcm / r,
+            ..sim.options
+        };
+        let mut cmp = CoarseCompare {
+            copy: self,
+            h,
+            diff: [0.0; 2],
+        };
+        let mut sink = RunSink {
+            arm: &coarse.arm,
+            energy: None,
+            grid: None,
+            stream: Some(&mut cmp),
+            shared: None,
+        };
+        integrate::with_sink(&mut sink, || coarse.run(&mut integrate::NoObserver)).ok()?;
+        let diff = cmp.diff;
+        let denominator = (r as f64).powi(p) - 1.0;
+        let mut worst = 0.0f64;
+        for o in 0..2 {
+            if self.peak[o] == 0.0 {
+                continue;
+            }
+            worst = worst.max(diff[o] / (denominator * self.peak[o]));
+        }
+        Some(worst)
+    }
+}
+
+/// The coarse run's side of [`SharedCopy::estimate`].
+struct CoarseCompare<'a> {
+    copy: &'a SharedCopy,
+    h: f64,
+    diff: [f64; 2],
+}
+
+impl KeptSink for CoarseCompare<'_> {
+    fn kept(&mut self, s: &integrate::Sample<'_>, o: &SampleOutputs) {
+        let k = (s.time / self.h).round() as usize;
+        if let Some(f) = self.copy.at(k) {
+            self.diff[0] = self.diff[0].max((f[0] - o.hub_angle).abs());
+            self.diff[1] = self.diff[1].max((f[1] - o.tip_deflection).abs());
+        }
+    }
+}
+
+/// The history sums of the run of `sim` ([`memory_estimate`]), bytes.
+fn history_estimate(scn: &Scenario, sim: &build::Simulation) -> u64 {
+    use crate::fractional::{commensurate_order, history_bytes, HistoryMode};
+    // (HistoryMode::resolved picks soe or the FFT for the GL weights)
+    use crate::integrate::Method;
+    let steps = sim.options.steps() as u64;
+    let n = sim.arm.coordinates() as u64;
+    let alpha = scn.joint.order;
+    let fractional = alpha > 0.0 && alpha < 1.0 && scn.joint.damping != 0.0;
+    let mode = sim.options.history;
+    let gl_history = |dim: u64, weights: bool| {
+        let m = mode.resolved(steps as usize + 1, true);
+        history_bytes(steps + 1, dim, m) + if weights { 8 * (steps + 2) } else { 0 }
+    };
+    match (&sim.arm, sim.options.method) {
+        _ if !fractional => 0,
+        (Arm::EbFractional(_), Method::Gl) => gl_history(1, false),
+        (Arm::EbFractional(_), Method::Trapezoidal) => gl_history(2, false),
+        // timoshenko-kv passes the whole weight vector in, also where it keeps only NEAR
+        (Arm::TimoshenkoKv(_), Method::Trapezoidal) => gl_history(2, true),
+        (Arm::EbFractional(_), Method::GlStateSpace) => {
+            let m = commensurate_order(alpha, 10).map_or(1, |(_, m)| u64::from(m));
+            history_bytes(steps + 1, 2 * m * n, HistoryMode::Fft)
+        }
+        _ => 0,
+    }
 }

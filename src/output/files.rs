@@ -399,16 +399,60 @@ pub fn write_new<F>(dir: &Path, name: &str, fill: F) -> Result<(), OutputError>
 where
     F: FnOnce(&mut dyn Write) -> io::Result<()>,
 {
-    let path = dir.join(name);
-    let file = OpenOptions::new()
-        .write(true)
-        .create_new(true)
-        .open(&path)
-        .map_err(|e| io_err(&path, e))?;
-    let mut w = Injected::new(BufWriter::new(file));
-    fill(&mut w)
-        .and_then(|()| w.flush())
-        .map_err(|e| io_err(&path, e))
+    let mut file = NewFile::create(dir, name)?;
+    let filled = fill(&mut file);
+    file.finish(filled)
+}
+
+/// A new file `name` in the fresh folder of a set, written as the run goes ([`write_new`] in
+/// pieces: a streamed `tip.csv`): created with `O_EXCL`, buffered, subject to the fault
+/// injection of the tests like every file of a set.
+pub struct NewFile {
+    path: PathBuf,
+    w: Injected<BufWriter<File>>,
+}
+
+impl NewFile {
+    /// Create `dir/name` (never an existing file, never through a symlink).
+    ///
+    /// # Errors
+    /// [`OutputError::Io`] naming the file.
+    pub fn create(dir: &Path, name: &str) -> Result<Self, OutputError> {
+        let path = dir.join(name);
+        let file = OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&path)
+            .map_err(|e| io_err(&path, e))?;
+        Ok(NewFile {
+            w: Injected::new(BufWriter::new(file)),
+            path,
+        })
+    }
+
+    /// The error of writing this file, naming it.
+    pub fn error(&self, e: io::Error) -> OutputError {
+        io_err(&self.path, e)
+    }
+
+    /// Flush it, after `written` (the outcome of the writes into it).
+    ///
+    /// # Errors
+    /// [`OutputError::Io`] naming the file: the first write error, or the flush's.
+    pub fn finish(mut self, written: io::Result<()>) -> Result<(), OutputError> {
+        written
+            .and_then(|()| self.w.flush())
+            .map_err(|e| io_err(&self.path, e))
+    }
+}
+
+impl Write for NewFile {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.w.write(buf)
+    }
+    fn flush(&mut self) -> io::Result<()> {
+        self.w.flush()
+    }
 }
 
 /// An absolute, resolved form of the folder `dir`, its parent created if needed.

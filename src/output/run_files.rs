@@ -5,19 +5,21 @@
 //! Nothing is written until the whole run has succeeded; the set is then written as one
 //! ([`super::files::write_set`]).
 
+use std::io::Write;
 use std::path::Path;
 
 use super::columns::tip::{self, TipRow};
 use super::columns::{self, metric};
+use super::files::NewFile;
 use super::format::csv::CsvExporter;
 use super::format::Exporter;
 use super::records::{self, listing, ModeRecord, PoleRecord};
 use super::{format, write_new, write_set, OutputError, Table};
-use crate::arm::Series;
-use crate::integrate::Trajectory;
-use crate::metrics::{self, Metrics};
+use crate::arm::{SampleOutputs, Sensors, Series};
+use crate::integrate::{Sample, Trajectory};
+use crate::metrics::{self, Metrics, MetricsAccumulator};
 use crate::model::Pole;
-use crate::run::RunResult;
+use crate::run::{KeptSink, RunResult};
 use crate::scenario::Scenario;
 
 /// A `tip.csv` table of typed rows.
@@ -95,12 +97,7 @@ pub fn run_metrics(scn: &Scenario, tip: &Table, poles: Option<&[Pole]>) -> Metri
         settling_time_s: metrics::settling_time(&time, &hub),
         final_hub_angle_rad: hub.last().copied().unwrap_or(0.0),
         dominant_frequency_hz: metrics::dominant_frequency(&defl, dt),
-        min_damping_ratio: poles.map_or(f64::NAN, |p| {
-            p.iter()
-                .filter(|p| p.s.norm() > 1e-9)
-                .map(|p| p.damping_ratio())
-                .fold(f64::INFINITY, f64::min)
-        }),
+        min_damping_ratio: min_damping_ratio(poles),
         closed_loop: None,
     }
 }
@@ -184,11 +181,7 @@ impl RunResult {
         } else {
             None
         };
-        let modes = CsvExporter.render(&listing(&ModeRecord::of(&self.modes), "modes"))?;
-        let poles = PoleRecord::of(self.poles.as_deref().unwrap_or(&[]));
-        let poles = CsvExporter.render(&listing(&poles, "poles"))?;
-        let summary = serde_json::to_string_pretty(&self.summary())? + "\n";
-        let scenario = self.scenario.to_toml();
+        let others = self.other_files()?;
         write_set(dir, |d| {
             let text = |name: &str, t: &str| write_new(d, name, |w| w.write_all(t.as_bytes()));
             write_new(d, "tip.csv", |w| format::csv::write_table(w, &self.tip))?;
@@ -196,10 +189,9 @@ impl RunResult {
             if let Some(control) = &self.control {
                 write_new(d, "control.csv", |w| format::csv::write_table(w, control))?;
             }
-            text("modes.csv", &modes)?;
-            text("poles.csv", &poles)?;
-            text("scenario.toml", &scenario)?;
-            text("summary.json", &summary)?;
+            for (name, t) in &others {
+                text(name, t)?;
+            }
             if let Some((tip, modes)) = &svgs {
                 text("tip.svg", tip)?;
                 text("modes.svg", modes)?;
@@ -210,4 +202,177 @@ impl RunResult {
             Ok(())
         })
     }
+
+    /// The files of the set after the time series, rendered: `modes.csv`, `poles.csv`,
+    /// `scenario.toml`, `summary.json` (in this order).
+    ///
+    /// # Errors
+    /// [`OutputError`] of the rendering.
+    pub fn other_files(&self) -> Result<[(&'static str, String); 4], OutputError> {
+        let modes = CsvExporter.render(&listing(&ModeRecord::of(&self.modes), "modes"))?;
+        let poles = PoleRecord::of(self.poles.as_deref().unwrap_or(&[]));
+        let poles = CsvExporter.render(&listing(&poles, "poles"))?;
+        let summary = serde_json::to_string_pretty(&self.summary())? + "\n";
+        Ok([
+            ("modes.csv", modes),
+            ("poles.csv", poles),
+            ("scenario.toml", self.scenario.to_toml()),
+            ("summary.json", summary),
+        ])
+    }
+}
+
+/// The time series of a streamed run ([`crate::run::run_into`]), written as its kept samples
+/// arrive into `tip.csv` and `modal.csv` of the set's fresh folder, with the metrics
+/// accumulated on the way ([`MetricsAccumulator`]). Memory `O(n)` and the accumulator's bounded
+/// copy, whatever the number of samples; `O(n)` work per kept sample. The first failure (a
+/// write error, a non-finite value) is kept and reported by [`Self::finish`]; later samples
+/// are then ignored.
+pub struct SeriesWriter<'a> {
+    tip: NewFile,
+    modal: NewFile,
+    sensors: &'a Sensors,
+    tip_integer: Vec<usize>,
+    line: String,
+    row: Vec<f64>,
+    rows: usize,
+    metrics: MetricsAccumulator,
+    failure: Option<StreamError>,
+}
+
+/// Why a streamed series failed.
+#[derive(Debug)]
+pub enum StreamError {
+    /// Writing a file.
+    Output(OutputError),
+    /// A non-finite value in a table.
+    Sanity(crate::sanity::SanityError),
+}
+
+impl<'a> SeriesWriter<'a> {
+    /// Create `tip.csv` (then `modal.csv`, the order of [`RunResult::write`]) in the fresh
+    /// folder `dir` for `n` modal coordinates; `dt = step * every` for the spectrum.
+    ///
+    /// # Errors
+    /// [`OutputError`] of creating or starting a file.
+    pub fn create(
+        dir: &Path,
+        n: usize,
+        sensors: &'a Sensors,
+        dt: f64,
+    ) -> Result<Self, OutputError> {
+        let tip_table = Table::of(tip::COLUMNS);
+        let mut tip_file = NewFile::create(dir, "tip.csv")?;
+        let mut modal = NewFile::create(dir, "modal.csv")?;
+        writeln!(tip_file, "{}", tip_table.header.join(",")).map_err(|e| tip_file.error(e))?;
+        writeln!(modal, "{}", columns::modal_header(n).join(",")).map_err(|e| modal.error(e))?;
+        Ok(SeriesWriter {
+            tip: tip_file,
+            modal,
+            sensors,
+            tip_integer: tip_table.integer_columns,
+            line: String::new(),
+            row: Vec::with_capacity(2 * n + 1),
+            rows: 0,
+            metrics: MetricsAccumulator::new(dt),
+            failure: None,
+        })
+    }
+
+    fn write(&mut self, s: &Sample<'_>, o: &SampleOutputs) -> Result<(), StreamError> {
+        let values = TipRow {
+            time_s: s.time,
+            hub_angle_rad: o.hub_angle,
+            hub_rate_rad_s: o.hub_rate,
+            tip_position_m: o.tip_position,
+            tip_deflection_m: o.tip_deflection,
+            input: s.input,
+            joint_torque_nm: s.joint_torque,
+            root_strain: self.sensors.strain(s.q),
+            tip_acceleration_m_s2: o.tip_acceleration,
+            tip_x_m: o.tip_x,
+            tip_y_m: o.tip_y,
+        }
+        .values();
+        self.rows += 1;
+        finite_row(
+            &values,
+            tip::COLUMNS.iter().map(|c| c.name),
+            "tip.csv",
+            self.rows,
+        )?;
+        self.row.clear();
+        self.row.push(s.time);
+        self.row.extend_from_slice(s.q);
+        self.row.extend_from_slice(s.dq);
+        let n = s.q.len();
+        if let Some(j) = self.row.iter().position(|v| !v.is_finite()) {
+            let header = columns::modal_header(n);
+            return Err(StreamError::Sanity(crate::sanity::SanityError::NonFinite {
+                what: "modal.csv".into(),
+                column: header[j].clone(),
+                row: self.rows,
+                value: self.row[j],
+            }));
+        }
+        format::csv::write_row(&mut self.tip, &values, &self.tip_integer, &mut self.line)
+            .map_err(|e| StreamError::Output(self.tip.error(e)))?;
+        format::csv::write_row(&mut self.modal, &self.row, &[], &mut self.line)
+            .map_err(|e| StreamError::Output(self.modal.error(e)))?;
+        self.metrics.push(s.time, o.hub_angle, o.tip_deflection);
+        Ok(())
+    }
+
+    /// Flush both files and give the metrics (`min_damping_ratio` from the poles).
+    ///
+    /// # Errors
+    /// The first failure of the stream, or of the flush.
+    pub fn finish(self) -> Result<MetricsAccumulator, StreamError> {
+        if let Some(f) = self.failure {
+            return Err(f);
+        }
+        self.tip.finish(Ok(())).map_err(StreamError::Output)?;
+        self.modal.finish(Ok(())).map_err(StreamError::Output)?;
+        Ok(self.metrics)
+    }
+}
+
+impl KeptSink for SeriesWriter<'_> {
+    fn kept(&mut self, sample: &Sample<'_>, outputs: &SampleOutputs) {
+        if self.failure.is_some() {
+            return;
+        }
+        if let Err(e) = self.write(sample, outputs) {
+            self.failure = Some(e);
+        }
+    }
+}
+
+/// Every value of one row finite ([`crate::sanity::finite_table`]'s error for it).
+fn finite_row<'n>(
+    values: &[f64],
+    names: impl Iterator<Item = &'n str>,
+    what: &str,
+    row: usize,
+) -> Result<(), StreamError> {
+    match values.iter().zip(names).find(|(v, _)| !v.is_finite()) {
+        None => Ok(()),
+        Some((v, name)) => Err(StreamError::Sanity(crate::sanity::SanityError::NonFinite {
+            what: what.into(),
+            column: name.into(),
+            row,
+            value: *v,
+        })),
+    }
+}
+
+/// The smallest damping ratio `-Re s/|s|` of the poles away from the origin (NaN without
+/// poles), as in [`run_metrics`].
+pub fn min_damping_ratio(poles: Option<&[Pole]>) -> f64 {
+    poles.map_or(f64::NAN, |p| {
+        p.iter()
+            .filter(|p| p.s.norm() > 1e-9)
+            .map(|p| p.damping_ratio())
+            .fold(f64::INFINITY, f64::min)
+    })
 }

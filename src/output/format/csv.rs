@@ -44,22 +44,33 @@ pub fn write_table(w: &mut dyn Write, t: &Table) -> std::io::Result<()> {
     writeln!(w, "{}", t.header.join(","))?;
     let mut line = String::new();
     for row in &t.rows {
-        line.clear();
-        for (j, x) in row.iter().enumerate() {
-            if j > 0 {
-                line.push(',');
-            }
-            let c = if t.integer_columns.contains(&j) {
-                Cell::Int(*x as i64)
-            } else {
-                Cell::Num(*x)
-            };
-            line.push_str(&cell(&c));
-        }
-        line.push('\n');
-        w.write_all(line.as_bytes())?;
+        write_row(w, row, &t.integer_columns, &mut line)?;
     }
     Ok(())
+}
+
+/// Write one row of a numeric table as a CSV line ([`write_table`]'s form), `line` a reused
+/// buffer: a streamed table ([`crate::output::run_files::SeriesWriter`]) is written row by row.
+pub fn write_row(
+    w: &mut dyn Write,
+    row: &[f64],
+    integer_columns: &[usize],
+    line: &mut String,
+) -> std::io::Result<()> {
+    line.clear();
+    for (j, x) in row.iter().enumerate() {
+        if j > 0 {
+            line.push(',');
+        }
+        let c = if integer_columns.contains(&j) {
+            Cell::Int(*x as i64)
+        } else {
+            Cell::Num(*x)
+        };
+        line.push_str(&cell(&c));
+    }
+    line.push('\n');
+    w.write_all(line.as_bytes())
 }
 
 /// A numeric [`Table`] as CSV text.
