@@ -290,7 +290,7 @@ impl MetricsAccumulator {
             };
         }
         // the last sample is always in the settling copy
-        if (self.count - 1) % self.stride != 0 {
+        if !(self.count - 1).is_multiple_of(self.stride) {
             self.time.push(self.last.0);
             self.hub.push(self.last.1);
         }

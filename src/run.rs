@@ -766,11 +766,11 @@ impl SharedCopy {
         let diff = cmp.diff;
         let denominator = (r as f64).powi(p) - 1.0;
         let mut worst = 0.0f64;
-        for o in 0..2 {
-            if self.peak[o] == 0.0 {
+        for (d, peak) in diff.iter().zip(self.peak) {
+            if peak == 0.0 {
                 continue;
             }
-            worst = worst.max(diff[o] / (denominator * self.peak[o]));
+            worst = worst.max(d / (denominator * peak));
         }
         Some(worst)
     }
