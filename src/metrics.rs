@@ -326,6 +326,65 @@ mod tests {
         assert_eq!(dominant_frequency(&[1.0; 100], dt), 0.0);
     }
 
+    /// A damped sine on a first-order rise, sampled `dt` apart: `(t, hub, deflection)`.
+    fn signal(n: usize, dt: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let t: Vec<f64> = (0..n).map(|i| i as f64 * dt).collect();
+        let hub = t.iter().map(|t| 1.0 - (-t / 20.0).exp()).collect();
+        let defl = t
+            .iter()
+            .map(|t| (-0.01 * t).exp() * (2.0 * std::f64::consts::PI * 7.3 * t).sin())
+            .collect();
+        (t, hub, defl)
+    }
+
+    fn accumulate(t: &[f64], hub: &[f64], defl: &[f64], dt: f64) -> Metrics {
+        let mut acc = MetricsAccumulator::new(dt);
+        for k in 0..t.len() {
+            acc.push(t[k], hub[k], defl[k]);
+        }
+        assert_eq!(acc.count(), t.len());
+        acc.finish(f64::NAN)
+    }
+
+    #[test]
+    fn the_accumulator_gives_the_whole_series_metrics_up_to_its_cap() {
+        let dt = 1e-3;
+        let (t, hub, defl) = signal(METRIC_SAMPLES, dt);
+        let m = accumulate(&t, &hub, &defl, dt);
+        assert_eq!(m.peak_tip_deflection_m, peak_abs(&defl));
+        assert_eq!(m.rms_tip_deflection_m, rms(&defl));
+        assert_eq!(m.settling_time_s, settling_time(&t, &hub));
+        assert_eq!(m.final_hub_angle_rad, hub[hub.len() - 1]);
+        assert_eq!(m.dominant_frequency_hz, dominant_frequency(&defl, dt));
+    }
+
+    /// Past the cap (here 3 cap + 5 samples: the copy halved twice, stride 4): peak, RMS and
+    /// final value still exact; the settling time within the copy's spacing `4 dt`; the
+    /// dominant frequency within the spectrum's resolution `1 / (4 T)` of the whole series'.
+    #[test]
+    fn past_its_cap_the_metrics_come_from_a_halved_copy() {
+        let dt = 1e-3;
+        let n = 3 * METRIC_SAMPLES + 5;
+        let (t, hub, defl) = signal(n, dt);
+        let m = accumulate(&t, &hub, &defl, dt);
+        assert_eq!(m.peak_tip_deflection_m, peak_abs(&defl));
+        assert!((m.rms_tip_deflection_m - rms(&defl)).abs() <= 1e-12 * rms(&defl));
+        assert_eq!(m.final_hub_angle_rad, hub[n - 1]);
+        let ts = settling_time(&t, &hub);
+        assert!(
+            (m.settling_time_s - ts).abs() <= 4.0 * dt,
+            "{} {ts}",
+            m.settling_time_s
+        );
+        let f = dominant_frequency(&defl, dt);
+        let resolution = 1.0 / (4.0 * n as f64 * dt);
+        assert!(
+            (m.dominant_frequency_hz - f).abs() <= resolution,
+            "{} {f}",
+            m.dominant_frequency_hz
+        );
+    }
+
     #[test]
     fn settling_of_a_first_order_step() {
         // y = 1 - exp(-t/tau): within 2% after t = tau ln 50 (ignoring that y_end < 1 slightly)

@@ -669,17 +669,15 @@ fn stream(
 
 /// The samples of a streamed run that its error estimate compares with the coarse run at
 /// `4 h` ([`crate::estimate`]) when it is not on the every-step grid: the hub angle and tip
-/// deflection at the steps that are multiples of `lcm(every, 4)`, at the coarse run's last
-/// step and at the last step, and their peaks over all kept samples. `16 (N / lcm + 3)` bytes,
-/// allocated once.
+/// deflection at the steps that are multiples of `lcm(every, 4)` and at the last step (the
+/// coarse samples the run keeps: the coarse run keeps every `lcm / 4`-th coarse step and its
+/// last, a multiple of 4 that the fine run keeps only if it is one of `lcm` or the last), and
+/// their peaks over all kept samples. `16 (N / lcm + 1)` bytes, allocated once.
 #[derive(Debug)]
 struct SharedCopy {
     steps: usize,
     lcm: usize,
-    /// The coarse run's last step, in fine steps, where the fine run keeps it.
-    coarse_last: Option<usize>,
     values: Vec<[f64; 2]>,
-    at_coarse_last: [f64; 2],
     at_last: [f64; 2],
     peak: [f64; 2],
 }
@@ -689,14 +687,10 @@ impl SharedCopy {
         let every = every.max(1);
         let r = crate::estimate::COARSENING;
         let lcm = every / gcd(every as u64, r as u64) as usize * r;
-        let k = (steps / r) * r;
         SharedCopy {
             steps,
             lcm,
-            coarse_last: (k != steps && k.is_multiple_of(every) && !k.is_multiple_of(lcm))
-                .then_some(k),
             values: Vec::with_capacity(steps / lcm + 1),
-            at_coarse_last: [0.0; 2],
             at_last: [0.0; 2],
             peak: [0.0; 2],
         }
@@ -709,9 +703,6 @@ impl SharedCopy {
         if k.is_multiple_of(self.lcm) {
             self.values.push(v);
         }
-        if Some(k) == self.coarse_last {
-            self.at_coarse_last = v;
-        }
         if k == self.steps {
             self.at_last = v;
         }
@@ -721,8 +712,6 @@ impl SharedCopy {
     fn at(&self, k: usize) -> Option<[f64; 2]> {
         if k == self.steps {
             Some(self.at_last)
-        } else if Some(k) == self.coarse_last {
-            Some(self.at_coarse_last)
         } else if k.is_multiple_of(self.lcm) {
             self.values.get(k / self.lcm).copied()
         } else {

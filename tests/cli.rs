@@ -28,5 +28,7 @@ mod shards;
 mod simulate;
 #[path = "cli/statespace.rs"]
 mod statespace;
+#[path = "cli/stream.rs"]
+mod stream;
 #[path = "cli/ux.rs"]
 mod ux;
