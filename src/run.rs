@@ -179,10 +179,13 @@ impl MemoryEstimate {
 ///   (`tip.csv`'s row of 10 and `modal.csv`'s `2 n + 1`), four `Vec`s of 40 B overhead; the
 ///   series is freed before the metrics' copies and spectrum (36 B per point of the padded
 ///   FFT, 4 to 8 per sample) are allocated, so the larger of the two counts.
-///   Measured against peak RSS (release, seed arm, default `every = 10`, `/usr/bin/time`):
-///   1e5 steps estimate 38 MB, RSS 33 MB; 1e6 66 MB, 59 MB; 1e7 513 MB, 433 MB.
-/// - check: the every-step series of the energy balance when it is stepped so (its values
-///   times 8 and the same again for the tables of the thinned copy).
+///   Measured against peak RSS (release, seed arm, default `every = 10`, `/usr/bin/time`,
+///   when `simulate` ran in memory with an every-step energy copy): 1e5 steps estimate 38 MB,
+///   RSS 33 MB; 1e6 66 MB, 59 MB; 1e7 513 MB, 433 MB. `simulate` now streams
+///   ([`memory_estimate_streamed`]).
+/// - check: the error estimate's every-step copy of time, hub angle and tip deflection on the
+///   grid ([`ESTIMATE_GRID_BYTES`]: 24 B a step, twice while it grows); the energy balance is
+///   an accumulator ([`sanity::EnergyAccumulator`]) and holds no copy.
 ///   The coarse run of the error estimate ([`crate::estimate`], `N / 4` steps) runs while the
 ///   series is held: its samples (one every `lcm(every, 4)` steps, `every` as stepped) are
 ///   added to the series; its history is at most the run's own, freed before it starts.
@@ -239,6 +242,12 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
 ///   ([`ESTIMATE_GRID_BYTES`]), and the energy balance's failing samples (at most
 ///   2 [`sanity::MAX_CANDIDATES`] of 24 B; none in a valid run);
 /// - base: [`BASE_BYTES`].
+///
+/// Measured against peak RSS (release, seed arm, default `every = 10`, `wait4` of the child,
+/// `cargo bench --bench memory`): 1e5 steps estimate 27.6 MB, RSS 18.1 MB (1.53x); 1e6
+/// 44.4 MB, 33.4 MB (1.33x); 1e7 53.1 MB, 34.7 MB (1.53x); 1e8 125.1 MB, 88.5 MB (1.41x). The
+/// margin is mostly the base (the process holds 6-9 MB before a run) and the balance's
+/// candidate room, which a valid run does not use.
 pub fn memory_estimate_streamed(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
     let steps = sim.options.steps() as u64;
     let every = sim.options.every.max(1) as u64;

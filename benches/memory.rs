@@ -1,0 +1,88 @@
+//! Peak memory and time of long runs (issue 14 items 2-3; criterion cannot measure RSS): the
+//! release binary runs the seed arm (`simulate`, default `output.every = 10`, the default
+//! history) at 1e5, 1e6 and 1e7 steps (`simulation.duration` = 10, 100, 1000 s at the step
+//! 1e-4 s), and with `FLEXLINK_BENCH_1E8=1` also 1e8 steps (10 000 s, about 2 minutes of CPU
+//! and 3.8 GB of output, removed afterwards). Each child's peak RSS and CPU time (user + sys)
+//! come from `wait4`'s `rusage`; the CPU time per step is compared with that at 1e5 steps (the
+//! cost must grow nearly linearly: at most 1.5x at 1e7), and the peak RSS with the size check's
+//! estimate before the run (`flexlink::run::memory_estimate_streamed`).
+//!
+//! `cargo bench --bench memory` (release). Each run writes into a temporary folder.
+
+use std::process::Command;
+
+use flexlink::scenario::{self, Source};
+
+struct Measured {
+    steps: usize,
+    rss_mb: f64,
+    cpu_s: f64,
+    wall_s: f64,
+    estimate_mb: f64,
+}
+
+fn seed() -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/seed-eb-fractional.toml")
+}
+
+fn measure(duration: f64) -> Measured {
+    let set = format!("simulation.duration={duration}");
+    let src = Source::read(&seed()).expect("seed scenario");
+    let scn = scenario::load(&src, std::slice::from_ref(&set)).expect("scenario");
+    let sim = flexlink::build::simulation(&scn).expect("build");
+    let estimate = flexlink::run::memory_estimate_streamed(&scn, &sim).total();
+    let tmp = tempfile::tempdir().expect("temporary folder");
+    let out = tmp.path().join("out");
+    let started = std::time::Instant::now();
+    let child = Command::new(env!("CARGO_BIN_EXE_flexlink"))
+        .args(["simulate", "-q", "-o"])
+        .arg(&out)
+        .arg(seed())
+        .args(["--set", &set])
+        .spawn()
+        .expect("spawn flexlink");
+    let mut status = 0;
+    // SAFETY: an all-zero rusage is a valid value; wait4 fills it for our own child.
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let pid = child.id() as libc::pid_t;
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    let wall_s = started.elapsed().as_secs_f64();
+    assert!(r == pid && libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0);
+    let secs = |t: libc::timeval| t.tv_sec as f64 + t.tv_usec as f64 * 1e-6;
+    Measured {
+        steps: sim.options.steps(),
+        // ru_maxrss is in KiB on Linux
+        rss_mb: usage.ru_maxrss as f64 * 1024.0 / 1e6,
+        cpu_s: secs(usage.ru_utime) + secs(usage.ru_stime),
+        wall_s,
+        estimate_mb: estimate as f64 / 1e6,
+    }
+}
+
+fn main() {
+    // `cargo bench` passes --bench; a filter argument is ignored
+    let mut durations = vec![10.0, 100.0, 1000.0];
+    if std::env::var("FLEXLINK_BENCH_1E8").is_ok_and(|v| v == "1") {
+        durations.push(10_000.0);
+    }
+    println!(
+        "steps      peak_rss_MB  estimate_MB  estimate/rss  cpu_s    wall_s   cpu_us/step  vs_1e5"
+    );
+    let mut base = None;
+    for d in durations {
+        let m = measure(d);
+        let per_step = m.cpu_s / m.steps as f64 * 1e6;
+        let base_step = *base.get_or_insert(per_step);
+        println!(
+            "{:<10} {:>11.1} {:>12.1} {:>13.2} {:>7.2} {:>9.2} {:>12.3} {:>7.2}",
+            m.steps,
+            m.rss_mb,
+            m.estimate_mb,
+            m.estimate_mb / m.rss_mb,
+            m.cpu_s,
+            m.wall_s,
+            per_step,
+            per_step / base_step
+        );
+    }
+}
