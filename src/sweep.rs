@@ -442,9 +442,9 @@ pub fn run_sweep(
             .collect();
         let outcome = (|| -> Result<SweepOutcome, SweepRunError> {
             let scn = crate::scenario::load(source, &sets)?;
-            let result = crate::run::run(&scn, &mut crate::progress::Silent)?;
-            crate::output::files::test_slow_run();
-            if let Some(dir) = series_dir {
+            let result = if let Some(dir) = series_dir {
+                // (the test hook's pause before the run: its folder appears with its row)
+                crate::output::files::test_slow_run();
                 let run_dir = dir.join(format!("run-{:04}", k + 1));
                 // a symlink planted at a run folder's name is replaced, never followed
                 if std::fs::symlink_metadata(&run_dir).is_ok_and(|m| m.file_type().is_symlink()) {
@@ -453,8 +453,18 @@ pub fn run_sweep(
                         reason: e.to_string(),
                     })?;
                 }
-                result.write(&run_dir, false)?;
-            }
+                // the series streamed into the run's set as it steps (bounded memory)
+                crate::run::run_into(&scn, &mut crate::progress::Silent, &run_dir).map_err(|e| {
+                    match e {
+                        RunError::Output(e) => SweepRunError::Output(e),
+                        e => SweepRunError::Run(e),
+                    }
+                })?
+            } else {
+                let result = crate::run::run(&scn, &mut crate::progress::Silent)?;
+                crate::output::files::test_slow_run();
+                result
+            };
             Ok(SweepOutcome {
                 metrics: result.metrics,
                 wall_s: result.wall_s,
