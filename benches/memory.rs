@@ -25,6 +25,8 @@ fn seed() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/seed-eb-fractional.toml")
 }
 
+// (the child is reaped by `wait4`, which clippy does not see)
+#[allow(clippy::zombie_processes)]
 fn measure(duration: f64) -> Measured {
     let set = format!("simulation.duration={duration}");
     let src = Source::read(&seed()).expect("seed scenario");
