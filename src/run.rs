@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use crate::arm::{Arm, SampleOutputs, Series};
 use crate::build::{self, BuildError};
+use crate::control::ControlTrace;
 use crate::integrate::Trajectory;
 use crate::integrate::{self, Observer};
 use crate::metrics::Metrics;
@@ -114,6 +115,46 @@ impl integrate::SampleSink for RunSink<'_> {
     }
 }
 
+/// The samples `0, every, 2 every, ...` and the last of a series stepped with every step
+/// kept ([`run`]'s superposed runs on the estimate's grid): exactly the samples the stepper keeps with `output.every = every`
+/// ([`crate::integrate`]'s recorder: `n mod every = 0` or the last step).
+fn keep_every(s: Series, every: usize) -> Series {
+    let n = s.modal.time.len();
+    let keep = |k: usize| k.is_multiple_of(every) || k + 1 == n;
+    fn pick<T: Clone>(v: &[T], keep: &dyn Fn(usize) -> bool) -> Vec<T> {
+        v.iter()
+            .enumerate()
+            .filter(|(k, _)| keep(*k))
+            .map(|(_, x)| x.clone())
+            .collect()
+    }
+    let m = &s.modal;
+    Series {
+        modal: Trajectory {
+            time: pick(&m.time, &keep),
+            q: pick(&m.q, &keep),
+            dq: pick(&m.dq, &keep),
+            input: pick(&m.input, &keep),
+            joint_torque: pick(&m.joint_torque, &keep),
+            steps: m.steps,
+        },
+        hub_angle: pick(&s.hub_angle, &keep),
+        hub_rate: pick(&s.hub_rate, &keep),
+        tip_position: pick(&s.tip_position, &keep),
+        tip_deflection: pick(&s.tip_deflection, &keep),
+        root_strain: pick(&s.root_strain, &keep),
+        tip_acceleration: pick(&s.tip_acceleration, &keep),
+        tip_x: pick(&s.tip_x, &keep),
+        tip_y: pick(&s.tip_y, &keep),
+        control: s.control.as_ref().map(|c| ControlTrace {
+            reference: pick(&c.reference, &keep),
+            error: pick(&c.error, &keep),
+            command: pick(&c.command, &keep),
+            applied: pick(&c.applied, &keep),
+        }),
+    }
+}
+
 /// The poles of `arm` ([`Arm::poles`]) if they are found within `budget`, else `None`. They
 /// are computed on a thread of their own with the same deadline ([`Arm::try_poles_until`]):
 /// one that overruns gives up within one step of the search and its answer is dropped.
@@ -209,7 +250,15 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
     // the estimate's every-step copy of time, hub angle and tip deflection (3 growing Vecs:
     // up to 2x their length while they grow)
     let grid = checked && estimate_on_grid(sim);
-    let check = if grid { 2 * 24 * (steps + 1) } else { 0 };
+    let full = grid && !sim.arm.streams(&sim.initial, sim.options.method);
+    let check = if full {
+        // the every-step series of a superposed run before it is thinned
+        8 * (steps + 1) * (2 * n + 6) + 48 * (steps + 1)
+    } else if grid {
+        2 * 24 * (steps + 1)
+    } else {
+        0
+    };
     // the coarse run of the error estimate ([`crate::estimate`]) while the series is held: its
     // history is at most the run's own (freed before), its samples every lcm(every, 4) steps
     let stepped = if grid {
@@ -393,7 +442,7 @@ pub struct RunResult {
 /// poles get at most [`POLE_BUDGET`] ([`poles_within`]).
 pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, RunError> {
     let started = Instant::now();
-    let sim = build::simulation(scn)?;
+    let mut sim = build::simulation(scn)?;
     check_fits(&memory_estimate(scn, &sim), available_memory())?;
     // the energy balance needs every step (kept samples alias the high modes): an accumulator
     // fed at every step ([`sanity::EnergyAccumulator`]; open loop only: the balance of a closed
@@ -404,7 +453,16 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_));
     let checked = open_loop && !step_free;
     let samples = sim.options.steps() + 1;
-    let grid = checked && estimate_on_grid(&sim);
+    let on_grid = checked && estimate_on_grid(&sim);
+    // a run whose samples are corrected after stepping (Riemann-Liouville from theta(0) != 0,
+    // by superposition: [`Arm::streams`]) cannot feed the grid as it steps: it is stepped with
+    // every step kept (within ESTIMATE_GRID_BYTES) and thinned after the estimate
+    let every = sim.options.every;
+    let full = on_grid && !sim.arm.streams(&sim.initial, sim.options.method);
+    let grid = on_grid && !full;
+    if full {
+        sim.options.every = 1;
+    }
     let mut sink = RunSink {
         arm: &sim.arm,
         energy: checked
@@ -431,6 +489,12 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
             crate::estimate::estimated_error(&every_step, &g.into_series(series.steps()))
         }
         None => crate::estimate::estimated_error(&sim, &series),
+    };
+    sim.options.every = every;
+    let series = if full {
+        keep_every(series, every)
+    } else {
+        series
     };
     if let Some(e) = energy {
         e.finish()?;

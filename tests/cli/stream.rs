@@ -120,3 +120,32 @@ fn off_the_grid_the_streamed_estimate_is_the_in_memory_one() {
         same_files(&scn);
     }
 }
+
+/// On the estimate's grid the estimate is the one over the run stepped with every step kept
+/// (what the run did before the energy check became an accumulator): for a streamed run (the
+/// grid fed as it steps) and for a Riemann-Liouville run from `theta(0) != 0`, whose samples
+/// are corrected after stepping (stepped with every step kept, then thinned).
+#[test]
+fn on_the_grid_the_estimate_is_that_of_the_every_step_run() {
+    for sets in [
+        &["simulation.duration=0.3"][..],
+        &[
+            "simulation.duration=0.3",
+            "initial.hub_angle=0.05",
+            "simulation.derivative=\"riemann-liouville\"",
+        ][..],
+    ] {
+        let scn = load(&seed(), sets);
+        let mut sim = flexlink::build::simulation(&scn).unwrap();
+        sim.options.every = 1;
+        let series = sim.run(&mut NoObserver).unwrap();
+        let every_step = flexlink::estimate::estimated_error(&sim, &series);
+        let result = run::run(&scn, &mut NoObserver).unwrap();
+        assert!(every_step.is_some());
+        assert_eq!(result.estimated_error, every_step, "{sets:?}");
+        assert_eq!(result.tip.rows.len(), 3000 / 10 + 1);
+        if !sets.iter().any(|s| s.contains("riemann")) {
+            same_files(&scn);
+        }
+    }
+}
