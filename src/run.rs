@@ -4,15 +4,16 @@
 
 use std::time::Instant;
 
-use crate::arm::{Arm, Series};
+use crate::arm::{Arm, SampleOutputs, Series};
 use crate::build::{self, BuildError};
-use crate::control::ControlTrace;
-use crate::integrate::Trajectory;
 use crate::integrate::{self, Observer};
 use crate::metrics::Metrics;
 use crate::model::Pole;
 use crate::modes::{self, ModeSet};
-use crate::output::run_files::{control_table, modal_table, run_metrics, series_table};
+use crate::output::run_files::{
+    control_table, min_damping_ratio, modal_table, run_metrics, series_table, SeriesWriter,
+    StreamError,
+};
 use crate::output::{self, Table};
 use crate::sanity;
 use crate::scenario::Scenario;
@@ -22,49 +23,51 @@ use crate::scenario::Scenario;
 /// is reported without poles (`summary.json`'s `poles_computed: false`).
 pub const POLE_BUDGET: std::time::Duration = std::time::Duration::from_secs(10);
 
-/// Largest trajectory stepped with every step kept for the energy balance, bytes (64 MiB: a
-/// sweep runs one per core);
-/// a larger run keeps only every `output.every`-th step and its balance is not checked (the
-/// samples would alias the high modes).
-pub const CHECK_BYTES: f64 = 64.0 * 1024.0 * 1024.0;
+/// Receives the kept samples of a streamed run with their outputs ([`run_into`]).
+pub trait KeptSink {
+    /// A kept sample, in order, with the arm's outputs at it.
+    fn kept(&mut self, sample: &integrate::Sample<'_>, outputs: &SampleOutputs);
+}
 
-/// The samples `0, every, 2 every, ...` and the last of a series stepped with every step
-/// kept: exactly the samples the stepper keeps with `output.every = every`
-/// ([`crate::integrate`]'s recorder: `n mod every = 0` or the last step).
-fn keep_every(s: Series, every: usize) -> Series {
-    let n = s.modal.time.len();
-    let keep = |k: usize| k.is_multiple_of(every) || k + 1 == n;
-    fn pick<T: Clone>(v: &[T], keep: &dyn Fn(usize) -> bool) -> Vec<T> {
-        v.iter()
-            .enumerate()
-            .filter(|(k, _)| keep(*k))
-            .map(|(_, x)| x.clone())
-            .collect()
+/// The sink of a run ([`integrate::with_sink`]): the energy balance fed at every step, and
+/// the streamed output of the kept samples with the estimate's shared samples and the highest
+/// mode's share ([`crate::convergence::ModeShare`]).
+struct RunSink<'a> {
+    arm: &'a Arm,
+    energy: Option<sanity::EnergyAccumulator<'a>>,
+    stream: Option<&'a mut dyn KeptSink>,
+    shared: Option<SharedCopy>,
+    share: Option<crate::convergence::ModeShare>,
+}
+
+impl integrate::SampleSink for RunSink<'_> {
+    fn every_step(&self) -> bool {
+        self.energy.is_some()
     }
-    let m = &s.modal;
-    Series {
-        modal: Trajectory {
-            time: pick(&m.time, &keep),
-            q: pick(&m.q, &keep),
-            dq: pick(&m.dq, &keep),
-            input: pick(&m.input, &keep),
-            joint_torque: pick(&m.joint_torque, &keep),
-            steps: m.steps,
-        },
-        hub_angle: pick(&s.hub_angle, &keep),
-        hub_rate: pick(&s.hub_rate, &keep),
-        tip_position: pick(&s.tip_position, &keep),
-        tip_deflection: pick(&s.tip_deflection, &keep),
-        root_strain: pick(&s.root_strain, &keep),
-        tip_acceleration: pick(&s.tip_acceleration, &keep),
-        tip_x: pick(&s.tip_x, &keep),
-        tip_y: pick(&s.tip_y, &keep),
-        control: s.control.as_ref().map(|c| ControlTrace {
-            reference: pick(&c.reference, &keep),
-            error: pick(&c.error, &keep),
-            command: pick(&c.command, &keep),
-            applied: pick(&c.applied, &keep),
-        }),
+
+    fn keeps_in_memory(&self) -> bool {
+        self.stream.is_none()
+    }
+
+    fn sample(&mut self, s: &integrate::Sample<'_>, kept: bool) {
+        if let Some(e) = &mut self.energy {
+            e.push(s.time, s.q, s.dq, s.input, s.joint_torque);
+        }
+        if !(kept && (self.stream.is_some() || self.shared.is_some() || self.share.is_some())) {
+            return;
+        }
+        let Some(o) = self.arm.sample_outputs(s.q, s.dq, s.joint_torque) else {
+            return;
+        };
+        if let Some(out) = self.stream.as_deref_mut() {
+            out.kept(s, &o);
+        }
+        if let Some(c) = &mut self.shared {
+            c.push(s.step, o.hub_angle, o.tip_deflection);
+        }
+        if let Some(m) = &mut self.share {
+            m.observe(s.q, o.tip_deflection);
+        }
     }
 }
 
@@ -107,7 +110,8 @@ pub struct MemoryEstimate {
     pub history: u64,
     /// The kept samples: the series, and the tip/modal tables built from them.
     pub samples: u64,
-    /// The every-step copy of the energy check (at most [`CHECK_BYTES`] and its thinning).
+    /// The energy balance's failing samples held until the run's end ([`memory_estimate_streamed`];
+    /// the energy check is an accumulator and holds no copy of the run).
     pub check: u64,
     /// [`BASE_BYTES`].
     pub base: u64,
@@ -132,38 +136,19 @@ impl MemoryEstimate {
 ///   (`tip.csv`'s row of 10 and `modal.csv`'s `2 n + 1`), four `Vec`s of 40 B overhead; the
 ///   series is freed before the metrics' copies and spectrum (36 B per point of the padded
 ///   FFT, 4 to 8 per sample) are allocated, so the larger of the two counts.
-///   Measured against peak RSS (release, seed arm, default `every = 10`, `/usr/bin/time`):
-///   1e5 steps estimate 38 MB, RSS 33 MB; 1e6 66 MB, 59 MB; 1e7 513 MB, 433 MB.
-/// - check: the every-step series of the energy balance when it is stepped so (its values
-///   times 8 and the same again for the tables of the thinned copy).
+///   Measured against peak RSS (release, seed arm, default `every = 10`, `/usr/bin/time`,
+///   when `simulate` ran in memory with an every-step energy copy): 1e5 steps estimate 38 MB,
+///   RSS 33 MB; 1e6 66 MB, 59 MB; 1e7 513 MB, 433 MB. `simulate` now streams
+///   ([`memory_estimate_streamed`]).
+/// - check: none; the energy balance is an accumulator ([`sanity::EnergyAccumulator`]) and
+///   holds no copy, and the error estimate compares at the kept samples.
 ///   The coarse run of the error estimate ([`crate::estimate`], `N / 4` steps) runs while the
 ///   series is held: its samples (one every `lcm(every, 4)` steps, `every` as stepped) are
 ///   added to the series; its history is at most the run's own, freed before it starts.
 pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
-    use crate::fractional::{commensurate_order, history_bytes, HistoryMode};
-    // (HistoryMode::resolved picks soe or the FFT for the GL weights)
-    use crate::integrate::Method;
     let steps = sim.options.steps() as u64;
     let n = sim.arm.coordinates() as u64;
-    let alpha = scn.joint.order;
-    let fractional = alpha > 0.0 && alpha < 1.0 && scn.joint.damping != 0.0;
-    let mode = sim.options.history;
-    let gl_history = |dim: u64, weights: bool| {
-        let m = mode.resolved(steps as usize + 1, true);
-        history_bytes(steps + 1, dim, m) + if weights { 8 * (steps + 2) } else { 0 }
-    };
-    let history = match (&sim.arm, sim.options.method) {
-        _ if !fractional => 0,
-        (Arm::EbFractional(_), Method::Gl) => gl_history(1, false),
-        (Arm::EbFractional(_), Method::Trapezoidal) => gl_history(2, false),
-        // timoshenko-kv passes the whole weight vector in, also where it keeps only NEAR
-        (Arm::TimoshenkoKv(_), Method::Trapezoidal) => gl_history(2, true),
-        (Arm::EbFractional(_), Method::GlStateSpace) => {
-            let m = commensurate_order(alpha, 10).map_or(1, |(_, m)| u64::from(m));
-            history_bytes(steps + 1, 2 * m * n, HistoryMode::Fft)
-        }
-        _ => 0,
-    };
+    let history = history_estimate(scn, sim);
     let kept = steps / sim.options.every.max(1) as u64 + 2;
     // two Vec rows a sample in the series (q, q') and two in the tables: 24 B header + 16 B of
     // allocator each
@@ -174,27 +159,53 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
     // 8-byte magnitudes of half, and the FFT plan's twiddles, about 16 size)
     let size = (4 * kept).next_power_of_two();
     let metrics = 3 * 8 * kept + 16 * size + 4 * size + 16 * size;
-    let values = (steps + 1) * (2 * n + 6);
-    let check =
-        if sim.control.is_none() && sim.options.every > 1 && values as f64 * 8.0 <= CHECK_BYTES {
-            // the every-step series (values and two Vec headers a step) before it is thinned
-            8 * values + 48 * (steps + 1)
-        } else {
-            0
-        };
+    let check = 0;
     // the coarse run of the error estimate ([`crate::estimate`]) while the series is held: its
     // history is at most the run's own (freed before), its samples every lcm(every, 4) steps
-    let stepped = if check > 0 {
-        1
-    } else {
-        sim.options.every.max(1) as u64
-    };
+    let stepped = sim.options.every.max(1) as u64;
     let r = crate::estimate::COARSENING as u64;
     let coarse = (steps / (stepped / gcd(stepped, r) * r) + 2) * series;
     MemoryEstimate {
         history,
         // the series is freed before the metrics are computed ([`run`])
         samples: kept * tables + (kept * series + coarse).max(metrics),
+        check,
+        base: BASE_BYTES,
+    }
+}
+
+/// The peak memory of [`run_into`]'s streamed run of `sim`, estimated before anything is
+/// allocated (the parts of [`memory_estimate`]; `O(1)` in the number of kept samples except
+/// the estimate's shared samples):
+/// - history: as [`memory_estimate`] (the coarse run's, at most the run's own, is built after
+///   it is freed);
+/// - samples: the metrics' bounded copy (3 columns of at most
+///   [`crate::metrics::METRIC_SAMPLES`] values, twice while a copy is halved) and the spectrum
+///   of the dominant frequency over it (36 B per point of the padded FFT, as in
+///   [`memory_estimate`]), the two 8 KiB file buffers; and the error estimate's shared samples
+///   (16 B every `lcm(every, 4)` steps, [`SharedCopy`]);
+/// - check: the energy balance's failing samples (at most 2 [`sanity::MAX_CANDIDATES`] of
+///   24 B; none in a valid run);
+/// - base: [`BASE_BYTES`].
+///
+/// Measured against peak RSS (release, seed arm, default `every = 10`, `wait4` of the child,
+/// `cargo bench --bench memory`): 1e5 steps estimate 27.6 MB, RSS 18.1 MB (1.53x); 1e6
+/// 44.4 MB, 33.4 MB (1.33x); 1e7 53.1 MB, 34.7 MB (1.53x); 1e8 125.1 MB, 88.5 MB (1.41x). The
+/// margin is mostly the base (the process holds 6-9 MB before a run) and the balance's
+/// candidate room, which a valid run does not use.
+pub fn memory_estimate_streamed(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
+    let steps = sim.options.steps() as u64;
+    let every = sim.options.every.max(1) as u64;
+    let kept = steps / every + 2;
+    let copy = kept.min(crate::metrics::METRIC_SAMPLES as u64);
+    let size = (4 * copy).next_power_of_two();
+    let metrics = 2 * 3 * 8 * copy + 36 * size + 2 * 8192;
+    let r = crate::estimate::COARSENING as u64;
+    let shared = 16 * (steps / (every / gcd(every, r) * r) + 3);
+    let check = 2 * 24 * sanity::MAX_CANDIDATES as u64;
+    MemoryEstimate {
+        history: history_estimate(scn, sim),
+        samples: metrics + shared,
         check,
         base: BASE_BYTES,
     }
@@ -271,7 +282,7 @@ pub enum RunError {
     #[error(transparent)]
     Sanity(#[from] crate::sanity::SanityError),
     /// The run would not fit in the available memory (refused before it starts: exit 2).
-    #[error("the run needs about {:.1} MB (history {:.1} MB, kept samples {:.1} MB, energy-check copy {:.1} MB, base {:.1} MB) and {:.1} MB are available; use a larger output.every (fewer kept samples), a larger simulation.step or a shorter simulation.duration, or simulation.history = \"fast\" or \"soe\" (bounded memory) instead of \"direct\" or \"fft\"", mb(estimate.total()), mb(estimate.history), mb(estimate.samples), mb(estimate.check), mb(estimate.base), mb(*available))]
+    #[error("the run needs about {:.1} MB (history {:.1} MB, kept samples {:.1} MB, error-estimate copy {:.1} MB, base {:.1} MB) and {:.1} MB are available; use a larger output.every (fewer kept samples), a larger simulation.step or a shorter simulation.duration, or simulation.history = \"fast\" or \"soe\" (bounded memory) instead of \"direct\" or \"fft\"", mb(estimate.total()), mb(estimate.history), mb(estimate.samples), mb(estimate.check), mb(estimate.base), mb(*available))]
     TooLarge {
         /// The estimate.
         estimate: MemoryEstimate,
@@ -324,28 +335,42 @@ pub struct RunResult {
 /// poles get at most [`POLE_BUDGET`] ([`poles_within`]).
 pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, RunError> {
     let started = Instant::now();
-    let mut sim = build::simulation(scn)?;
+    let sim = build::simulation(scn)?;
     check_fits(&memory_estimate(scn, &sim), available_memory())?;
-    // the energy balance needs every step (kept samples alias the high modes): step with
-    // every = 1 when the whole trajectory fits in CHECK_BYTES, check, then keep every k-th
-    let every = sim.options.every;
-    let values = (sim.options.steps() as f64 + 1.0) * (2 * sim.arm.coordinates() + 6) as f64;
-    // (open loop only: the balance of a closed loop needs the controller's work, not built yet)
+    // the energy balance needs every step (kept samples alias the high modes): an accumulator
+    // fed at every step ([`sanity::EnergyAccumulator`]; open loop only: the balance of a closed
+    // loop needs the controller's work)
     let open_loop = sim.control.is_none();
-    // (not for eb-fractional's step-free `exact`: its cost is the output times only)
+    // (not for eb-fractional's step-free `exact`: its samples are the output times only)
     let step_free =
         sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_));
-    let full = open_loop && every > 1 && values * 8.0 <= CHECK_BYTES && !step_free;
-    if full {
-        sim.options.every = 1;
-    }
-    let series = sim.run(observer)?;
-    // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`]), while
-    // `sim.options.every` is the one the series was stepped with
-    // (at the samples the user keeps: the coarse run records only those)
-    let estimated_error = crate::estimate::estimated_error_kept(&sim, &series, every);
-    sim.options.every = every;
-    if full || (open_loop && every == 1) {
+    let checked = open_loop && !step_free;
+    let samples = sim.options.steps() + 1;
+    let mut sink = RunSink {
+        arm: &sim.arm,
+        energy: checked
+            .then(|| {
+                sanity::EnergyAccumulator::of(
+                    &sim.arm,
+                    sim.options.method,
+                    scn.simulation.step,
+                    samples,
+                )
+            })
+            .flatten(),
+        stream: None,
+        shared: None,
+        share: None,
+    };
+    let series = integrate::with_sink(&mut sink, || sim.run(observer))?;
+    let RunSink { energy, .. } = sink;
+    // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`]), at the
+    // samples the user keeps (the coarse run records only those)
+    let estimated_error = crate::estimate::estimated_error(&sim, &series);
+    if let Some(e) = energy {
+        e.finish()?;
+    } else if open_loop && sim.options.every == 1 {
+        // (step-free `exact` kept at every step: its trajectory is the balance's input)
         sanity::check_energy(
             &sim.arm,
             &series.modal,
@@ -353,11 +378,6 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
             scn.simulation.step,
         )?;
     }
-    let series = if full {
-        keep_every(series, every)
-    } else {
-        series
-    };
     let highest_mode_share = crate::convergence::highest_mode_share(&sim.arm, &series);
     let mut warnings = validity_warnings(&sim.arm, &series);
     warnings.extend(crate::estimate::warning(
@@ -386,21 +406,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     if let Some(l) = loop_metrics {
         metrics = metrics.with_loop(l);
     }
-    let finite_metrics = [
-        ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),
-        ("rms_tip_deflection_m", metrics.rms_tip_deflection_m),
-        ("final_hub_angle_rad", metrics.final_hub_angle_rad),
-        ("dominant_frequency_hz", metrics.dominant_frequency_hz),
-    ];
-    if let Some((name, v)) = finite_metrics.iter().find(|(_, v)| !v.is_finite()) {
-        return Err(sanity::SanityError::NonFinite {
-            what: "summary.json".into(),
-            column: (*name).into(),
-            row: 1,
-            value: *v,
-        }
-        .into());
-    }
+    finite_metrics(&metrics)?;
     Ok(RunResult {
         scenario: scn.clone(),
         modes: sim.modes,
@@ -439,4 +445,306 @@ fn validity_warnings(arm: &Arm, series: &Series) -> Vec<String> {
     )
     .into_iter()
     .collect()
+}
+
+/// The metrics `summary.json` reports as numbers must be finite.
+fn finite_metrics(metrics: &Metrics) -> Result<(), RunError> {
+    let finite_metrics = [
+        ("peak_tip_deflection_m", metrics.peak_tip_deflection_m),
+        ("rms_tip_deflection_m", metrics.rms_tip_deflection_m),
+        ("final_hub_angle_rad", metrics.final_hub_angle_rad),
+        ("dominant_frequency_hz", metrics.dominant_frequency_hz),
+    ];
+    if let Some((name, v)) = finite_metrics.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(sanity::SanityError::NonFinite {
+            what: "summary.json".into(),
+            column: (*name).into(),
+            row: 1,
+            value: *v,
+        }
+        .into());
+    }
+    Ok(())
+}
+
+/// Whether `run_into` streams the run of `sim`: open loop, on an arm whose stepper hands
+/// every sample to the recorder ([`Arm::streams`]).
+pub fn streams(sim: &build::Simulation) -> bool {
+    sim.control.is_none() && sim.arm.streams(&sim.initial, sim.options.method)
+}
+
+/// Run a scenario and write its set of files into `dir` (as [`RunResult::write`]), the time
+/// series streamed: `tip.csv` and `modal.csv` are written into the set's fresh temporary
+/// folder as the samples are stepped ([`SeriesWriter`]), the metrics accumulated on the way
+/// ([`crate::metrics::MetricsAccumulator`]), the energy balance fed at every step, then the
+/// other files written and the set swapped in ([`output::write_set`]: all-new or all-old,
+/// also when the run fails or is interrupted midway). Memory does not grow with the number of
+/// kept samples, except the error estimate's copy of its shared samples (16 B each, one every
+/// `lcm(every, 4)` steps). The result holds the metrics and
+/// everything of `summary.json`, but its `tip` and `modal` tables only their headers.
+///
+/// A run that does not stream ([`streams`]: a controller, the rotating model, eb-fractional's
+/// step-free `exact`, Riemann-Liouville from `theta(0) != 0`) is [`run`] in memory and
+/// written.
+///
+/// # Errors
+/// As [`run`], and [`RunError::Output`] for a file that cannot be written (the folder is then
+/// as before).
+pub fn run_into(
+    scn: &Scenario,
+    observer: &mut dyn Observer,
+    dir: &std::path::Path,
+) -> Result<RunResult, RunError> {
+    let started = Instant::now();
+    let sim = build::simulation(scn)?;
+    if !streams(&sim) {
+        let result = run(scn, observer)?;
+        result.write(dir, false)?;
+        return Ok(result);
+    }
+    check_fits(&memory_estimate_streamed(scn, &sim), available_memory())?;
+    let mut outcome = None;
+    let written = output::write_set(dir, |d| {
+        match stream(scn, &sim, observer, d, started) {
+            Ok(result) => {
+                for (name, text) in result.other_files()? {
+                    output::write_new(d, name, |w| w.write_all(text.as_bytes()))?;
+                }
+                outcome = Some(Ok(result));
+                Ok(())
+            }
+            Err(RunError::Output(e)) => Err(e),
+            Err(e) => {
+                outcome = Some(Err(e));
+                // (not reported: the run's own error is)
+                Err(output::OutputError::Io {
+                    path: d.to_owned(),
+                    reason: "the run failed".into(),
+                })
+            }
+        }
+    });
+    match outcome {
+        Some(Err(e)) => Err(e),
+        Some(Ok(result)) => written.map(|()| result).map_err(RunError::from),
+        None => Err(written.err().map_or_else(
+            || {
+                RunError::Output(output::OutputError::Io {
+                    path: dir.to_owned(),
+                    reason: "nothing was written".into(),
+                })
+            },
+            RunError::from,
+        )),
+    }
+}
+
+/// The streamed run of [`run_into`] into the fresh folder `d`.
+fn stream(
+    scn: &Scenario,
+    sim: &build::Simulation,
+    observer: &mut dyn Observer,
+    d: &std::path::Path,
+    started: Instant,
+) -> Result<RunResult, RunError> {
+    let every = sim.options.every;
+    let steps = sim.options.steps();
+    let dt = scn.simulation.step * scn.output.every as f64;
+    let mut writer = SeriesWriter::create(d, sim.arm.coordinates(), &sim.sensors, dt)?;
+    let mut sink = RunSink {
+        arm: &sim.arm,
+        energy: sanity::EnergyAccumulator::of(
+            &sim.arm,
+            sim.options.method,
+            scn.simulation.step,
+            steps + 1,
+        ),
+        stream: Some(&mut writer),
+        shared: Some(SharedCopy::new(steps, every)),
+        share: crate::convergence::ModeShare::of(&sim.arm),
+    };
+    let stepped = integrate::with_sink(&mut sink, || sim.run(observer))?;
+    let RunSink {
+        energy,
+        shared,
+        share,
+        ..
+    } = sink;
+    let estimated_error = shared.and_then(|c| c.estimate(sim));
+    let highest_mode_share = share.and_then(|m| m.share());
+    if let Some(e) = energy {
+        e.finish()?;
+    }
+    let accumulated = writer.finish().map_err(|e| match e {
+        StreamError::Output(e) => RunError::Output(e),
+        StreamError::Sanity(e) => RunError::Sanity(e),
+    })?;
+    let warnings: Vec<String> = crate::estimate::warning(
+        estimated_error,
+        sim.options.step,
+        crate::estimate::run_order(sim),
+    )
+    .into_iter()
+    .collect();
+    let poles = poles_within(&sim.arm, POLE_BUDGET);
+    let metrics = accumulated.finish(min_damping_ratio(poles.as_deref()));
+    finite_metrics(&metrics)?;
+    Ok(RunResult {
+        scenario: scn.clone(),
+        modes: sim.modes.clone(),
+        poles,
+        method: sim.options.method.name(),
+        tip: Table::of(crate::output::columns::tip::COLUMNS),
+        modal: Table::new(crate::output::columns::modal_header(sim.arm.coordinates())),
+        control: None,
+        metrics,
+        steps: stepped.steps(),
+        wall_s: started.elapsed().as_secs_f64(),
+        warnings,
+        estimated_error,
+        highest_mode_share,
+    })
+}
+
+/// The samples of a streamed run that its error estimate compares with the coarse run at
+/// `4 h` ([`crate::estimate`]): the hub angle and tip
+/// deflection at the steps that are multiples of `lcm(every, 4)` and at the last step (the
+/// coarse samples the run keeps: the coarse run keeps every `lcm / 4`-th coarse step and its
+/// last, a multiple of 4 that the fine run keeps only if it is one of `lcm` or the last), and
+/// their peaks over all kept samples. `16 (N / lcm + 1)` bytes, allocated once.
+#[derive(Debug)]
+struct SharedCopy {
+    steps: usize,
+    lcm: usize,
+    values: Vec<[f64; 2]>,
+    at_last: [f64; 2],
+    peak: [f64; 2],
+}
+
+impl SharedCopy {
+    fn new(steps: usize, every: usize) -> Self {
+        let every = every.max(1);
+        let r = crate::estimate::COARSENING;
+        let lcm = every / gcd(every as u64, r as u64) as usize * r;
+        SharedCopy {
+            steps,
+            lcm,
+            values: Vec::with_capacity(steps / lcm + 1),
+            at_last: [0.0; 2],
+            peak: [0.0; 2],
+        }
+    }
+
+    /// A kept sample of step `k`.
+    fn push(&mut self, k: usize, hub_angle: f64, tip_deflection: f64) {
+        let v = [hub_angle, tip_deflection];
+        self.peak = [self.peak[0].max(v[0].abs()), self.peak[1].max(v[1].abs())];
+        if k.is_multiple_of(self.lcm) {
+            self.values.push(v);
+        }
+        if k == self.steps {
+            self.at_last = v;
+        }
+    }
+
+    /// The fine sample of step `k` ([`crate::estimate`]'s rule: the last, or a kept one).
+    fn at(&self, k: usize) -> Option<[f64; 2]> {
+        if k == self.steps {
+            Some(self.at_last)
+        } else if k.is_multiple_of(self.lcm) {
+            self.values.get(k / self.lcm).copied()
+        } else {
+            None
+        }
+    }
+
+    /// The estimate of [`crate::estimate::estimated_error`] (open loop, `r = 4`) with the
+    /// coarse run streamed too: `max_o max_t |y_h - y_rh| / ((r^p - 1) peak_o)` over the
+    /// coarse samples the fine run kept, the same numbers as the in-memory comparison.
+    fn estimate(&self, sim: &build::Simulation) -> Option<f64> {
+        let Some(p) = crate::estimate::run_order(sim) else {
+            return Some(crate::estimate::EXACT_ACCURACY);
+        };
+        let r = crate::estimate::COARSENING;
+        let h = sim.options.step;
+        let coarse_steps = self.steps / r;
+        if coarse_steps < 2 {
+            return None;
+        }
+        let mut coarse = sim.clone();
+        coarse.options = integrate::StepOptions {
+            step: r as f64 * h,
+            duration: (coarse_steps * r) as f64 * h,
+            every: self.lcm / r,
+            ..sim.options
+        };
+        let mut cmp = CoarseCompare {
+            copy: self,
+            h,
+            diff: [0.0; 2],
+        };
+        let mut sink = RunSink {
+            arm: &coarse.arm,
+            energy: None,
+            stream: Some(&mut cmp),
+            shared: None,
+            share: None,
+        };
+        integrate::with_sink(&mut sink, || coarse.run(&mut integrate::NoObserver)).ok()?;
+        let diff = cmp.diff;
+        let denominator = (r as f64).powi(p) - 1.0;
+        let mut worst = 0.0f64;
+        for (d, peak) in diff.iter().zip(self.peak) {
+            if peak == 0.0 {
+                continue;
+            }
+            worst = worst.max(d / (denominator * peak));
+        }
+        Some(worst)
+    }
+}
+
+/// The coarse run's side of [`SharedCopy::estimate`].
+struct CoarseCompare<'a> {
+    copy: &'a SharedCopy,
+    h: f64,
+    diff: [f64; 2],
+}
+
+impl KeptSink for CoarseCompare<'_> {
+    fn kept(&mut self, s: &integrate::Sample<'_>, o: &SampleOutputs) {
+        let k = (s.time / self.h).round() as usize;
+        if let Some(f) = self.copy.at(k) {
+            self.diff[0] = self.diff[0].max((f[0] - o.hub_angle).abs());
+            self.diff[1] = self.diff[1].max((f[1] - o.tip_deflection).abs());
+        }
+    }
+}
+
+/// The history sums of the run of `sim` ([`memory_estimate`]), bytes.
+fn history_estimate(scn: &Scenario, sim: &build::Simulation) -> u64 {
+    use crate::fractional::{commensurate_order, history_bytes, HistoryMode};
+    // (HistoryMode::resolved picks soe or the FFT for the GL weights)
+    use crate::integrate::Method;
+    let steps = sim.options.steps() as u64;
+    let n = sim.arm.coordinates() as u64;
+    let alpha = scn.joint.order;
+    let fractional = alpha > 0.0 && alpha < 1.0 && scn.joint.damping != 0.0;
+    let mode = sim.options.history;
+    let gl_history = |dim: u64, weights: bool| {
+        let m = mode.resolved(steps as usize + 1, true);
+        history_bytes(steps + 1, dim, m) + if weights { 8 * (steps + 2) } else { 0 }
+    };
+    match (&sim.arm, sim.options.method) {
+        _ if !fractional => 0,
+        (Arm::EbFractional(_), Method::Gl) => gl_history(1, false),
+        (Arm::EbFractional(_), Method::Trapezoidal) => gl_history(2, false),
+        // timoshenko-kv passes the whole weight vector in, also where it keeps only NEAR
+        (Arm::TimoshenkoKv(_), Method::Trapezoidal) => gl_history(2, true),
+        (Arm::EbFractional(_), Method::GlStateSpace) => {
+            let m = commensurate_order(alpha, 10).map_or(1, |(_, m)| u64::from(m));
+            history_bytes(steps + 1, 2 * m * n, HistoryMode::Fft)
+        }
+        _ => 0,
+    }
 }
