@@ -570,7 +570,7 @@ impl Arm {
     }
 
     /// Closed-loop poles (upper half plane and real axis; the origin once). eb-fractional:
-    /// [`eb_try_poles`]; timoshenko-kv: [`TimoshenkoKvModel::poles`] with [`merge_origin`].
+    /// [`eb_try_poles`]; timoshenko-kv: [`tk_try_poles_until`].
     ///
     /// # Errors
     /// [`PoleError::NotLti`] for the rotating model; otherwise the pole and the check it failed.
@@ -579,8 +579,8 @@ impl Arm {
     }
 
     /// [`Self::try_poles`], given up with [`PoleError::Cancelled`] once `until` has passed
-    /// (eb-fractional: at every path step and contour piece of [`crate::poles::poles_until`];
-    /// timoshenko-kv: before its one eigenproblem, itself bounded by `MAX_POLE_STATES`).
+    /// (at every path step and contour piece of the characteristic-function search; a viscous
+    /// timoshenko-kv joint: before its one eigenproblem of `2 (n + 1)` states).
     ///
     /// # Errors
     /// As [`Self::try_poles`], and [`PoleError::Cancelled`].
@@ -593,22 +593,13 @@ impl Arm {
         }
         match self {
             Arm::EbFractional(m) => eb_try_poles_until(m, until),
-            Arm::TimoshenkoKv(m) => m
-                .poles(MAX_POLE_DENOMINATOR, MAX_POLE_STATES)
-                .map(merge_origin)
-                .ok_or_else(|| {
-                    PoleError::RootFinding(format!(
-                        "the eigenvalues of the commensurate A_r of joint.order = {} did not \
-                         converge or exceed {MAX_POLE_STATES} states",
-                        m.joint.order
-                    ))
-                }),
+            Arm::TimoshenkoKv(m) => tk_try_poles_until(m, until),
             Arm::Rotating(_) => Err(PoleError::NotLti),
         }
     }
 
     /// How [`Self::poles`] computes the poles, for the reports: the eigenvalues of the ODE
-    /// without a damper, of `A_r` for a commensurate order, else continuation in `alpha`.
+    /// without a damper (or of a viscous joint), else the characteristic-function search.
     /// `None` where the arm is not LTI.
     pub fn pole_method(&self) -> Option<String> {
         if !self.is_lti() {
@@ -626,11 +617,11 @@ impl Arm {
                 "zeros of 1 + K G: homotopy from the free joint, Newton, argument-principle count"
                     .to_owned()
             }
-            _ => match crate::fractional::commensurate_order(joint.order, MAX_POLE_DENOMINATOR) {
-                _ if joint.damping == 0.0 => "no damper: eigenvalues of the ODE".to_owned(),
-                Some((k, m)) => format!("eigenvalues of A_r, alpha = {k}/{m}"),
-                None => "continuation in alpha".to_owned(),
-            },
+            _ if joint.damping == 0.0 => "no damper: eigenvalues of the ODE".to_owned(),
+            _ if joint.order == 1.0 => "eigenvalues of the ODE".to_owned(),
+            _ => "zeros of det(Z_0 + K b b^T): homotopy from the free joint, Newton, \
+                  argument-principle count, backward error on Z(s)"
+                .to_owned(),
         })
     }
 
@@ -720,6 +711,45 @@ pub fn eb_try_poles_until(
             .collect()
     };
     if c == 0.0 && model.omega.contains(&0.0) {
+        out.push(Pole {
+            s: Complex64::new(0.0, 0.0),
+        });
+    }
+    out.sort_by(|a, b| a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re)));
+    Ok(out)
+}
+
+/// Closed-loop poles of a timoshenko-kv model (upper half plane and real axis, sorted by
+/// imaginary then real part; the origin once). With a viscous joint (`alpha = 1`) or no
+/// damper (`d = 0`): the eigenvalues of the ODE's `A` ([`TimoshenkoKvModel::poles`]). At a
+/// fractional order: the principal-sheet zeros of
+/// `det(J s^2 I + s H + J W2 + (c + d s^alpha) b b^T)` found by
+/// [`crate::poles::timoshenko_poles_until`] for any order in `(0, 1)` (the commensurate `A_r`
+/// stays the exported form, not the pole finder), and without a joint spring (`c = 0`) the
+/// free rigid rotation's pole at `s = 0`.
+///
+/// # Errors
+/// The [`PoleError`] naming the pole and the check it failed, or [`PoleError::Cancelled`].
+pub fn tk_try_poles_until(
+    model: &TimoshenkoKvModel,
+    until: Option<std::time::Instant>,
+) -> Result<Vec<Pole>, PoleError> {
+    if model.joint.order == 1.0 || model.joint.damping == 0.0 {
+        return model
+            .poles(MAX_POLE_DENOMINATOR, MAX_POLE_STATES)
+            .map(merge_origin)
+            .ok_or_else(|| {
+                PoleError::RootFinding(format!(
+                    "the eigenvalues of the {}-state A of the viscous joint did not converge",
+                    2 * model.mode_count()
+                ))
+            });
+    }
+    let mut out: Vec<Pole> = crate::poles::timoshenko_poles_until(model, until)?
+        .into_iter()
+        .map(|s| Pole { s })
+        .collect();
+    if model.joint.stiffness == 0.0 && model.omega.contains(&0.0) {
         out.push(Pole {
             s: Complex64::new(0.0, 0.0),
         });

@@ -21,6 +21,7 @@
 mod plant;
 mod poly;
 mod roots;
+pub mod timoshenko;
 
 pub use plant::{Eval, Plant};
 pub use roots::{all_poles, all_poles_until, count_zeros, count_zeros_until, Root};
@@ -28,6 +29,7 @@ pub use roots::{all_poles, all_poles_until, count_zeros, count_zeros_until, Root
 use num_complex::Complex64;
 
 use crate::model::eb_fractional::EbFractionalModel;
+use crate::model::timoshenko_kv::TimoshenkoKvModel;
 
 /// Why the poles cannot be found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -110,10 +112,16 @@ pub fn poles_until(
     until: Option<std::time::Instant>,
 ) -> Result<Vec<Complex64>, PoleError> {
     let plant = Plant::new(model)?;
-    let mut out: Vec<Complex64> = all_poles_until(&plant, until)?
+    Ok(upper_half(&plant, all_poles_until(&plant, until)?))
+}
+
+/// The poles of [`all_poles_until`] in the upper half plane and on the real axis, sorted by
+/// imaginary then real part.
+fn upper_half(plant: &Plant, roots: Vec<Root>) -> Vec<Complex64> {
+    let mut out: Vec<Complex64> = roots
         .into_iter()
         .filter_map(|r| {
-            if is_real(&plant, &r) {
+            if is_real(plant, &r) {
                 Some(Complex64::new(r.s.re, 0.0))
             } else if r.z.im > 0.0 {
                 Some(r.s)
@@ -122,6 +130,37 @@ pub fn poles_until(
             }
         })
         .collect();
+    out.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
+    out
+}
+
+/// The closed-loop poles of a `timoshenko-kv` model on the principal sheet (upper half plane
+/// and real axis, sorted by imaginary then real part): the zeros of
+/// `det(J s^2 I + s H + J W2 + (c + d s^alpha) b b^T)`, i.e. of `1 + (c + d s^alpha) G(s)`,
+/// `G = b^T Z_0^-1 b`, found by the eb-fractional search on [`Plant::timoshenko`] (homotopy
+/// from the free-joint poles, Newton, argument-principle count), each then polished and
+/// verified on `Z(s)` itself ([`timoshenko::polish_and_verify`]); the closed-loop poles of
+/// the overdamped free-joint poles the joint barely moves off the cut are found one by one on
+/// `Z(s)` ([`timoshenko::near_cut_pole`]). For `0 < alpha < 1` and
+/// `d != 0` (the ODE of `alpha = 1` has its eigenvalues); a free joint spring's pole at the
+/// origin is not among them (the caller reports it).
+///
+/// # Errors
+/// The [`PoleError`] naming the pole and the check it failed, or [`PoleError::Cancelled`].
+pub fn timoshenko_poles_until(
+    model: &TimoshenkoKvModel,
+    until: Option<std::time::Instant>,
+) -> Result<Vec<Complex64>, PoleError> {
+    let (plant, near_cut) = timoshenko::timoshenko_plant(model)?;
+    let mut out = upper_half(&plant, all_poles_until(&plant, until)?)
+        .into_iter()
+        .map(|s| timoshenko::polish_and_verify(model, s))
+        .collect::<Result<Vec<_>, _>>()?;
+    for l in near_cut {
+        if let Some(s) = timoshenko::near_cut_pole(model, l)? {
+            out.push(s);
+        }
+    }
     out.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
     Ok(out)
 }

@@ -14,6 +14,15 @@
 //! `psi_j = D_j + K (beta_j + D_j G_(j))`, numerators `beta_j + D_j G_(j)`,
 //! `gamma_j + D_j G_tip,(j)` and `D_j`, where `G_(j)` omits mode `j`. Both forms have the same zeros
 //! away from the open-loop poles, and the residues `num / psi'` are the same.
+//!
+//! The same form carries model `timoshenko-kv` ([`Plant::timoshenko`], `super::timoshenko`): its
+//! damping matrix is dense, so `G(s) = b^T Z_0(s)^-1 b` (`Z_0 = J s^2 I + s H + J W2`) has first
+//! order residues `r_k / (s - lambda_k)` at the eigenvalues of the quadratic pencil; a
+//! conjugate (or real) pair of them is one term `(beta_i + eta_i s) / D_i(s)` with the rate
+//! coefficient `eta_i = r_k + r_l` (`beta_rate`, `gamma_rate`; zero for eb-fractional, whose
+//! numerators are constant). An overdamped pair (`D_i` with two real negative roots, Kelvin-Voigt
+//! damping of the high modes) has its open-loop poles on the branch cut
+//! ([`Plant::on_cut`]); the argument principle then takes `D_i phi` as one factor.
 
 use num_complex::Complex64;
 
@@ -39,6 +48,12 @@ pub struct Plant {
     pub d: f64,
     /// Joint order `alpha` in `(0, 1]`.
     pub alpha: f64,
+    /// `eta_i`, the coefficient of `s` in the numerator of `G`'s term `i`,
+    /// `(beta_i + eta_i s) / D_i(s)`; empty (all zero) for eb-fractional.
+    pub beta_rate: Vec<f64>,
+    /// The coefficient of `s` in the numerator of `G_tip`'s term `i`; empty (all zero) for
+    /// eb-fractional.
+    pub gamma_rate: Vec<f64>,
 }
 
 /// Values of the characteristic function and of the numerators at one point.
@@ -120,7 +135,42 @@ impl Plant {
             c,
             d,
             alpha,
+            beta_rate: Vec::new(),
+            gamma_rate: Vec::new(),
         })
+    }
+
+    /// `eta_i` ([`Self::beta_rate`]), 0 where not given.
+    pub fn rate(&self, i: usize) -> f64 {
+        self.beta_rate.get(i).copied().unwrap_or(0.0)
+    }
+
+    /// The tip rate coefficient of term `i` ([`Self::gamma_rate`]), 0 where not given.
+    pub fn tip_rate(&self, i: usize) -> f64 {
+        self.gamma_rate.get(i).copied().unwrap_or(0.0)
+    }
+
+    /// Whether the open-loop poles of term `i` lie on the branch cut: `D_i` has real negative
+    /// roots, `(2 xi omega)^2 >= 4 omega^2 > 0` (an overdamped pair). Never for eb-fractional
+    /// (`xi < 1`) nor for a rigid term `D = s^2` (its double root is the branch point).
+    pub fn on_cut(&self, i: usize) -> bool {
+        let (p, q) = (self.two_xi_omega[i], self.omega2[i]);
+        q > 0.0 && p * p >= 4.0 * q
+    }
+
+    /// The roots of `D_i` with `Im >= 0`: one (complex, or the double root of `s^2`) or two
+    /// (real, [`Self::on_cut`]).
+    pub fn open_loop_roots(&self, i: usize) -> Vec<Complex64> {
+        let (p, q) = (self.two_xi_omega[i], self.omega2[i]);
+        let disc = 0.25 * p * p - q;
+        if q > 0.0 && disc >= 0.0 {
+            // -p/2 -+ sqrt(disc) without cancellation: the larger from the sum, the smaller
+            // from the product q
+            let big = -0.5 * p - disc.sqrt();
+            vec![Complex64::new(q / big, 0.0), Complex64::new(big, 0.0)]
+        } else {
+            vec![Complex64::new(-0.5 * p, disc.min(0.0).abs().sqrt())]
+        }
     }
 
     /// Number of modes `N`.
@@ -185,12 +235,25 @@ impl Plant {
             let di = self.den(i, s);
             let ddi = 2.0 * s + self.two_xi_omega[i];
             let inv = 1.0 / di;
-            g += self.beta[i] * inv;
-            gt += self.gamma[i] * inv;
             let q = ddi * inv * inv;
-            dg -= self.beta[i] * q;
-            dgt -= self.gamma[i] * q;
-            spread += self.beta[i] * self.den_terms(i, s) * inv.norm_sqr();
+            let (eta, tip_eta) = (self.rate(i), self.tip_rate(i));
+            if eta == 0.0 && tip_eta == 0.0 {
+                g += self.beta[i] * inv;
+                gt += self.gamma[i] * inv;
+                dg -= self.beta[i] * q;
+                dgt -= self.gamma[i] * q;
+                spread += self.beta[i].abs() * self.den_terms(i, s) * inv.norm_sqr();
+            } else {
+                // (beta + eta s) / D: derivative eta / D - (beta + eta s) D' / D^2
+                let (n, nt) = (self.beta[i] + eta * s, self.gamma[i] + tip_eta * s);
+                g += n * inv;
+                gt += nt * inv;
+                dg += eta * inv - n * q;
+                dgt += tip_eta * inv - nt * q;
+                spread += (self.beta[i].abs() + eta.abs() * s.norm())
+                    * self.den_terms(i, s)
+                    * inv.norm_sqr();
+            }
         }
         match j {
             None => Eval {
@@ -203,9 +266,20 @@ impl Plant {
             Some(j) => {
                 let dj = self.den(j, s);
                 let ddj = 2.0 * s + self.two_xi_omega[j];
-                let n = self.beta[j] + dj * g;
-                let dn = ddj * g + dj * dg;
-                let nt = self.gamma[j] + dj * gt;
+                let (eta, tip_eta) = (self.rate(j), self.tip_rate(j));
+                let (n, dn, nt) = if eta == 0.0 && tip_eta == 0.0 {
+                    (
+                        self.beta[j] + dj * g,
+                        ddj * g + dj * dg,
+                        self.gamma[j] + dj * gt,
+                    )
+                } else {
+                    (
+                        self.beta[j] + eta * s + dj * g,
+                        eta + ddj * g + dj * dg,
+                        self.gamma[j] + tip_eta * s + dj * gt,
+                    )
+                };
                 Eval {
                     psi: dj + k * n,
                     dpsi_ds: ddj + dk * n + k * dn,
@@ -243,6 +317,10 @@ impl Plant {
     /// `s^alpha = e^{alpha z}`, computed by the same operations as `psi` of
     /// [`Self::eval_z`]`(z, None)` (so bitwise equal to it) without the derivatives, the
     /// numerators and the rounding scale the contour does not use. O(N) for `N` modes.
+    /// Terms whose `D_j` vanishes on the cut ([`Self::on_cut`]) are not pushed: their `D_j`
+    /// are folded into the last factor, `phi prod_j D_j / |.|` (a zero of `D_j` on the banks is
+    /// a pole of `phi`; the product is regular there and has the same argument as `F`'s
+    /// factors).
     pub fn factors_z(&self, z: Complex64, out: &mut Vec<Complex64>) {
         let s = z.exp();
         let sa = if self.alpha == 1.0 {
@@ -252,17 +330,54 @@ impl Plant {
         };
         let k = 1.0 * (self.c + self.d * sa);
         let mut g = Complex64::default();
+        let mut cut = false;
         for i in 0..self.modes() {
             let di = self.den(i, s);
+            if self.on_cut(i) {
+                cut = true;
+                continue;
+            }
             out.push(di);
             let inv = 1.0 / di;
-            g += self.beta[i] * inv;
+            let eta = self.rate(i);
+            if eta == 0.0 {
+                g += self.beta[i] * inv;
+            } else {
+                g += (self.beta[i] + eta * s) * inv;
+            }
         }
-        out.push(1.0 + k * g);
+        if !cut {
+            out.push(1.0 + k * g);
+            return;
+        }
+        // the terms on the cut: phi prod_j D_j (regular where a D_j vanishes on the banks),
+        // each D_j divided by the positive den_terms_j (same argument, no overflow):
+        // prod_j D^_j (1 + K g) + K sum_j N^_j prod_(l != j) D^_l
+        let cut_terms: Vec<(Complex64, Complex64)> = (0..self.modes())
+            .filter(|&i| self.on_cut(i))
+            .map(|i| {
+                let w = 1.0 / self.den_terms(i, s);
+                (self.den(i, s) * w, (self.beta[i] + self.rate(i) * s) * w)
+            })
+            .collect();
+        let m = cut_terms.len();
+        // prefix and suffix products of the D^_j: sum_j N^_j prod_(l != j) D^_l in O(m)
+        let mut prefix = vec![Complex64::new(1.0, 0.0); m + 1];
+        for j in 0..m {
+            prefix[j + 1] = prefix[j] * cut_terms[j].0;
+        }
+        let mut suffix = Complex64::new(1.0, 0.0);
+        let mut others = Complex64::default();
+        for j in (0..m).rev() {
+            others += cut_terms[j].1 * prefix[j] * suffix;
+            suffix *= cut_terms[j].0;
+        }
+        out.push(prefix[m] * (1.0 + k * g) + k * others);
     }
 
     /// A radius beyond which `|K(s) G(s)| < 1/2` and no `D_i` vanishes, so `phi` has no zeros
-    /// there: `|D_i(s)| >= |s|^2 - 2 xi omega |s| - omega^2` and `|K| <= |c| + |d| |s|^alpha`.
+    /// there: `|D_i(s)| >= |s|^2 - 2 xi omega |s| - omega^2`, `|beta_i + eta_i s| <= |beta_i| +
+    /// |eta_i| |s|` and `|K| <= |c| + |d| |s|^alpha`.
     pub fn outer_radius(&self) -> f64 {
         let wmax = self.omega2.iter().fold(0.0_f64, |a, &w| a.max(w.sqrt()));
         let mut r = 3.0 * wmax + 1.0;
@@ -276,7 +391,7 @@ impl Plant {
                     ok = false;
                     break;
                 }
-                g += self.beta[i] / lower;
+                g += (self.beta[i].abs() + self.rate(i).abs() * r) / lower;
             }
             if ok && k * g < 0.5 {
                 return r;

@@ -236,15 +236,22 @@ fn newton_gain(
     None
 }
 
-/// `ln omega_i` of the flexible modes (`omega_i > 0`): the free-joint frequencies the paths
-/// start from, used to bound the step of each path against the spacing of its neighbours.
+/// `ln |s_i|` of the free-joint poles of the flexible terms (`omega_i > 0`): `ln omega_i` of a
+/// complex pair, and the two real roots of an overdamped one ([`Plant::on_cut`]) each. The
+/// paths start from them ([`starts`], one entry per start up to the copy on the next sheet);
+/// used to bound the step of each path against the spacing of its neighbours.
 fn log_frequencies(plant: &Plant) -> Vec<f64> {
-    plant
-        .omega2
-        .iter()
-        .filter(|&&w2| w2 > 0.0)
-        .map(|w2| 0.5 * w2.ln())
-        .collect()
+    let mut out = Vec::new();
+    for (i, &w2) in plant.omega2.iter().enumerate() {
+        if w2 > 0.0 {
+            if plant.on_cut(i) {
+                out.extend(plant.open_loop_roots(i).iter().map(|r| r.norm().ln()));
+            } else {
+                out.push(0.5 * w2.ln());
+            }
+        }
+    }
+    out
 }
 
 /// Largest move of a path in `z` per step at `z`: a tenth (`fraction`) of the distance of
@@ -312,7 +319,7 @@ fn track(
 /// The starting points of the paths (upper half of the `z` strip and the next sheet,
 /// `0 <= Im z < 2 pi`): each free-joint pole `s_i` of a flexible mode at `t = 0` (`z = Log s_i`,
 /// and `2 pi i + conj(Log s_i)` on the next sheet, which may enter the principal sheet through
-/// the cut), and for a rigid mode (`D_0 = s^2`, a double zero at `s = 0` where `z = -inf`) the
+/// the cut; the two real roots of an overdamped pair at `z = ln |s_i| + i pi`, on the cut), and for a rigid mode (`D_0 = s^2`, a double zero at `s = 0` where `z = -inf`) the
 /// zeros at a small gain `t0` of `s^2 + t0 beta_0 (c + d s^alpha)`, seeded from the two
 /// balances `s^2 = -t0 beta_0 c` and `s^{2 - alpha} = -t0 beta_0 d`. Each start is
 /// `(own mode among the flexible ones, t0, z0)`.
@@ -322,7 +329,14 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
     let mut flex = 0usize;
     for i in 0..plant.modes() {
         let w2 = plant.omega2[i];
-        if w2 > 0.0 {
+        if w2 > 0.0 && plant.on_cut(i) {
+            // an overdamped pair: two real negative roots, on the cut (Im z = pi, the upper
+            // bank; the lower bank is the conjugate path)
+            for r in plant.open_loop_roots(i) {
+                out.push((Some(flex), 0.0, Complex64::new(r.norm().ln(), PI)));
+                flex += 1;
+            }
+        } else if w2 > 0.0 {
             let b = plant.two_xi_omega[i];
             let disc = w2 - 0.25 * b * b;
             let s = Complex64::new(-0.5 * b, disc.max(0.0).sqrt());
@@ -405,17 +419,20 @@ fn homotopy(
             Ok(z) => {
                 if z.im > 0.0 && z.im < PI {
                     zs.push(newton_z(plant, z)?);
-                } else if z.im.abs() < PI + 1e-6 {
-                    // a zero within rounding of the cut cannot be placed on a sheet
+                } else if z.im.abs() < PI + 1e-13 {
+                    // a zero within rounding of the cut cannot be placed on a sheet (Newton
+                    // leaves z with an error ~1e-15 |z|; paths of overdamped
+                    // timoshenko-kv modes end 1e-12 to 1e-10 past the cut, on the next sheet)
                     return Err(PoleError::Unverified {
                         pole: z.exp(),
                         check: "it lies on the branch cut (negative real axis) to rounding".into(),
                     });
                 }
             }
-            // a path that starts inside the principal strip must arrive; one from the next
-            // sheet that cannot be followed is counted by the argument principle if it mattered
-            Err(t) if z0.im < PI => {
+            // a path that starts inside the principal strip or on the cut (an overdamped
+            // timoshenko-kv pair) must arrive; one from the next sheet that cannot be followed
+            // is counted by the argument principle if it mattered
+            Err(t) if z0.im <= PI => {
                 return Err(PoleError::TrackingFailed {
                     seed: z0.exp(),
                     gain: t,
@@ -477,7 +494,20 @@ pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize,
         let w_min = flex
             .clone()
             .fold(f64::INFINITY, |a, i| a.min(plant.omega2[i].sqrt()));
-        let s_flex: f64 = flex.map(|i| plant.beta[i] / plant.omega2[i]).sum();
+        // a heavily damped term (timoshenko-kv, 2 xi omega > omega): also eps <= 0.4 omega^2 /
+        // (2 xi omega), so that 2 xi omega eps <= 0.4 omega^2 as for xi < 1 (never binding
+        // there: 0.2 omega / xi > 0.2 omega)
+        let damped = flex
+            .clone()
+            .filter(|&i| plant.two_xi_omega[i] > 0.0)
+            .fold(f64::INFINITY, |a, i| {
+                a.min(0.4 * plant.omega2[i] / plant.two_xi_omega[i])
+            });
+        // |beta_j + eta_j s| <= |beta_j| + |eta_j| eps, eps <= 1e-6
+        let s_flex: f64 = flex
+            .map(|i| (plant.beta[i].abs() + 1e-6 * plant.rate(i).abs()) / plant.omega2[i])
+            .sum();
+        eps = eps.min(damped);
         let c_eff = if alpha <= 0.5 {
             plant.c
         } else {

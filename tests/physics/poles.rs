@@ -10,11 +10,13 @@
 use flexlink::arm::Arm;
 use flexlink::build;
 use flexlink::model::eb_fractional::EbFractionalModel;
-use flexlink::poles::{self, Plant};
+use flexlink::model::timoshenko_kv::TimoshenkoKvModel;
+use flexlink::poles::{self, timoshenko, Plant};
 use flexlink::scenario::{self, Source};
+use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-use crate::common::bin::seed;
+use crate::common::bin::{scenario, seed};
 
 const PI: f64 = std::f64::consts::PI;
 
@@ -249,4 +251,185 @@ fn a_passed_deadline_gives_the_search_up_with_a_typed_error() {
     );
     // no deadline: the same poles as without one
     assert_eq!(poles::poles_until(&model, None), poles::poles(&model));
+}
+
+// ---- timoshenko-kv (issue 18 for the dense damping matrix) ----------------------------------
+
+/// The shipped timoshenko-kv arm (Kelvin-Voigt damping, modes 4 and up heavily damped) or the
+/// template (undamped link) with `count` flexible modes, joint order `alpha` and the joint
+/// `c = 2`, `d = 0.1` of the golden fractional case unless `extra` overrides them.
+fn tk_model(file: &str, count: usize, alpha: f64, extra: &[&str]) -> TimoshenkoKvModel {
+    let mut sets = vec![
+        format!("modes.count={count}"),
+        format!("joint.order={alpha}"),
+        "joint.stiffness=2".to_string(),
+        "joint.damping=0.1".to_string(),
+    ];
+    sets.extend(extra.iter().map(|s| s.to_string()));
+    let scn = scenario::load(&Source::read(&scenario(file)).unwrap(), &sets).unwrap();
+    let set = build::mode_set(&scn).unwrap();
+    match build::linear_arm(&scn, &set).unwrap() {
+        Arm::TimoshenkoKv(m) => m,
+        other => panic!("not timoshenko-kv: {other:?}"),
+    }
+}
+
+/// `Z(s) = J s^2 I + s H + J W2 + (c + d s^alpha) b b^T` from the model's matrices.
+fn dynamic_stiffness(m: &TimoshenkoKvModel, s: Complex64) -> DMatrix<Complex64> {
+    let n = m.mode_count();
+    let k = m.joint.impedance(s);
+    let b = &m.root_rotation;
+    DMatrix::from_fn(n, n, |i, j| {
+        let diag = if i == j {
+            m.modal_mass * (s * s + m.omega[i] * m.omega[i])
+        } else {
+            Complex64::new(0.0, 0.0)
+        };
+        diag + s * m.damping[(i, j)] + k * (b[i] * b[j])
+    })
+}
+
+/// The relative residual of `det Z(s) = 0` as a backward error (Tisseur 2000): the smallest
+/// singular value of `Z(s)` (SVD, not the finder's LU) over
+/// `J |s|^2 + ||H|| |s| + J omega_max^2 + |K| ||b||^2` (Frobenius norm of `H`, an upper bound).
+fn tk_residual(m: &TimoshenkoKvModel, s: Complex64) -> f64 {
+    let sv = dynamic_stiffness(m, s).singular_values();
+    let smin = sv.iter().fold(f64::INFINITY, |a, &v| a.min(v));
+    let w2 = m.omega.iter().fold(0.0_f64, |a, w| a.max(w * w));
+    let b2: f64 = m.root_rotation.iter().map(|v| v * v).sum();
+    let scale = m.modal_mass * s.norm_sqr()
+        + m.damping.norm() * s.norm()
+        + m.modal_mass * w2
+        + m.joint.impedance(s).norm() * b2;
+    smin / scale
+}
+
+/// The poles of a timoshenko-kv model (the origin of a free joint spring left out) with every
+/// check of the issue: found, each a zero of `det Z` to [`RESIDUAL`] relative, on the principal
+/// sheet, and as many as the argument principle counts.
+fn tk_checked_poles(m: &TimoshenkoKvModel) -> Vec<Complex64> {
+    let alpha = m.joint.order;
+    let found: Vec<Complex64> = flexlink::arm::tk_try_poles_until(m, None)
+        .unwrap_or_else(|e| panic!("alpha {alpha}: {e}"))
+        .into_iter()
+        .map(|p| p.s)
+        .filter(|s| s.norm() != 0.0)
+        .collect();
+    for p in &found {
+        let r = tk_residual(m, *p);
+        assert!(r <= RESIDUAL, "alpha {alpha}: pole {p} has residual {r:e}");
+        assert!(p.arg().abs() <= PI, "alpha {alpha}: {p} off the sheet");
+    }
+    if alpha < 1.0 {
+        // the argument principle counts the zeros of the plant without the overdamped terms
+        // the joint barely moves off the cut; their poles, next to the contour, are found one
+        // by one on Z(s) (each verified above by its residual) and added to the count
+        let (plant, near_cut) = timoshenko::timoshenko_plant(m).unwrap();
+        let mut counted = poles::count_zeros(&plant).unwrap();
+        for l in near_cut {
+            if let Some(s) = timoshenko::near_cut_pole(m, l).unwrap() {
+                counted += if s.im == 0.0 { 1 } else { 2 };
+            }
+        }
+        let real = found.iter().filter(|p| p.im == 0.0).count();
+        assert_eq!(
+            2 * found.len() - real,
+            counted,
+            "alpha {alpha}: argument principle"
+        );
+    }
+    found
+}
+
+#[test]
+fn timoshenko_poles_at_the_orders_of_issue_18_with_5_and_20_modes() {
+    for (file, count) in [
+        ("timoshenko-kv-arm.toml", 5),
+        ("timoshenko-kv-arm.toml", 20),
+        ("template-timoshenko-kv.toml", 5),
+    ] {
+        for alpha in [0.4, 0.8, 0.79, 0.7904, 0.61, 0.123456, 0.5, 0.9999] {
+            let p = tk_checked_poles(&tk_model(file, count, alpha, &[]));
+            assert!(p.len() >= count, "{file} alpha {alpha}: {}", p.len());
+        }
+    }
+}
+
+#[test]
+fn timoshenko_free_joint_spring_leaves_one_pole_at_the_origin() {
+    let m = tk_model("timoshenko-kv-arm.toml", 5, 0.7904, &["joint.stiffness=0"]);
+    let all = Arm::TimoshenkoKv(m.clone()).try_poles().unwrap();
+    assert_eq!(all.iter().filter(|p| p.s.norm() == 0.0).count(), 1);
+    assert_eq!(tk_checked_poles(&m).len() + 1, all.len());
+}
+
+/// `1 / Y_theta(s) = 1 / G + K` (the closed-loop hub-angle transfer of the model's own LU
+/// solve, [`TimoshenkoKvModel::transfer`]) and its Newton step with a central-difference
+/// derivative (`h = 1e-6 |s|`: relative error `~h^2`, harmless for a step of `~1e-8 |s|`).
+fn tk_newton_step(m: &TimoshenkoKvModel, s: Complex64) -> Complex64 {
+    let f = |s: Complex64| 1.0 / m.transfer(s)[0];
+    let h = 1e-6 * s.norm();
+    let df = (f(s + h) - f(s - h)) / (2.0 * h);
+    f(s) / df
+}
+
+#[test]
+fn timoshenko_poles_at_commensurate_orders_are_the_eigenvalues_of_the_exported_a_r() {
+    // as for eb-fractional: the raw eigenvalue within 1e-6, polished by Newton on the model's
+    // own transfer function within 1e-10; Matignon's test against the real parts
+    for (k, m) in commensurate_orders() {
+        if m == 1 {
+            continue; // alpha = 1: the ODE's eigenvalues, the same code path as A
+        }
+        let alpha = k as f64 / m as f64;
+        let model = tk_model("timoshenko-kv-arm.toml", 5, alpha, &[]);
+        let mine = tk_checked_poles(&model);
+        let ss = model.commensurate_state_space(10).unwrap();
+        let theirs: Vec<Complex64> = ss.poles().unwrap().iter().map(|p| p.s).collect();
+        assert_eq!(mine.len(), theirs.len(), "{k}/{m}: {mine:?} vs {theirs:?}");
+        for p in &mine {
+            let q = theirs
+                .iter()
+                .min_by(|a, b| (*a - p).norm().total_cmp(&(*b - p).norm()))
+                .unwrap();
+            assert!(
+                (q - p).norm() <= 1e-6 * p.norm(),
+                "{k}/{m}: pole {p} vs eigenvalue {q}"
+            );
+            let mut polished = *q;
+            for _ in 0..2 {
+                polished -= tk_newton_step(&model, polished);
+            }
+            assert!(
+                (polished - p).norm() <= 1e-10 * p.norm(),
+                "{k}/{m}: pole {p} vs polished eigenvalue {polished}"
+            );
+        }
+        let stable = mine.iter().all(|p| p.re < 0.0);
+        assert_eq!(ss.is_stable(), Some(stable), "{k}/{m}");
+    }
+}
+
+#[test]
+#[ignore = "heavy: 3 x 200 orders; run in release"]
+fn timoshenko_poles_on_a_200_order_grid_are_verified_counted_and_continuous() {
+    let mut grid: Vec<f64> = (1..=199).map(|i| i as f64 / 200.0).collect();
+    grid.extend([0.4, 0.8, 0.79, 0.7904, 0.61, 0.123456, 0.999, 0.9999]);
+    grid.sort_by(f64::total_cmp);
+    grid.dedup();
+    for (file, count) in [
+        ("timoshenko-kv-arm.toml", 5),
+        ("timoshenko-kv-arm.toml", 20),
+        ("template-timoshenko-kv.toml", 20),
+    ] {
+        let mut last: Option<(f64, Vec<Complex64>)> = None;
+        for &alpha in &grid {
+            let p = tk_checked_poles(&tk_model(file, count, alpha, &[]));
+            if let Some((a0, q)) = &last {
+                continuous(q, &p, 0.1)
+                    .unwrap_or_else(|e| panic!("{file}, {count} modes, {a0} -> {alpha}: {e}"));
+            }
+            last = Some((alpha, p));
+        }
+    }
 }
