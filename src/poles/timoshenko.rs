@@ -152,6 +152,15 @@ fn residues(
     [bv * bv / den, pv * bv / den]
 }
 
+/// Whether the damping matrix couples a rigid mode (`omega_i = 0`) to the others or damps it
+/// (`beam.air_damping > 0`): the case [`Plant::timoshenko`] does not build.
+pub fn rigid_mode_coupled(model: &TimoshenkoKvModel) -> bool {
+    let n = model.mode_count();
+    (0..n)
+        .filter(|&r| model.omega[r] == 0.0)
+        .any(|r| (0..n).any(|j| model.damping[(r, j)] != 0.0 || model.damping[(j, r)] != 0.0))
+}
+
 /// Distance from the cut, relative to `|s|`, below which a closed-loop pole is left to
 /// [`near_cut_pole`] rather than the contour along the cut: `Im z = pi - delta` is representable
 /// only for `delta` above the spacing of doubles at `pi` (4.4e-16), and the factor of the
@@ -205,8 +214,8 @@ pub fn timoshenko_plant(model: &TimoshenkoKvModel) -> Result<(Plant, Vec<f64>), 
         }
         let rigid: Vec<usize> = (0..n).filter(|&i| model.omega[i] == 0.0).collect();
         let flex: Vec<usize> = (0..n).filter(|&i| model.omega[i] > 0.0).collect();
-        for &r in &rigid {
-            if (0..n).any(|j| model.damping[(r, j)] != 0.0 || model.damping[(j, r)] != 0.0) {
+        if rigid_mode_coupled(model) {
+            {
                 return Err(PoleError::InvalidModel(
                     "the damping matrix couples the rigid mode (beam.air_damping > 0): the \
                      characteristic-function pole finder of timoshenko-kv needs a rigid mode \

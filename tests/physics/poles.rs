@@ -433,3 +433,17 @@ fn timoshenko_poles_on_a_200_order_grid_are_verified_counted_and_continuous() {
         }
     }
 }
+
+#[test]
+fn timoshenko_with_air_damping_keeps_the_commensurate_a_r() {
+    // air damping couples the rigid mode (not built in the characteristic-function finder):
+    // the poles of alpha = 1/2 are still the eigenvalues of A_r, zeros of det Z to 1e-10
+    let m = tk_model("timoshenko-kv-arm.toml", 5, 0.5, &["beam.air_damping=0.5"]);
+    assert!(timoshenko::rigid_mode_coupled(&m));
+    let p = Arm::TimoshenkoKv(m.clone()).try_poles().unwrap();
+    assert!(p.len() >= 5);
+    for q in p {
+        // the raw eigenvalues of A_r (no Newton polish): the 1e-6 of the comparison above
+        assert!(tk_residual(&m, q.s) <= 1e-6, "{}", q.s);
+    }
+}
