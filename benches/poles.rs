@@ -1,6 +1,7 @@
 //! Closed-loop poles for any joint order (issue 18): the time of `modes --poles` (mode solve
 //! and pole finder, through the library as the command calls it) with 5, 45 and 100 modes at
-//! orders that are and are not small-denominator fractions, the pole finder alone, and the
+//! orders that are and are not small-denominator fractions (eb-fractional; timoshenko-kv with
+//! 5 and 20 modes), the pole finder alone, and the
 //! cost of `simulate` (which computes the poles for `poles.csv`) at 100 random orders in
 //! `(0, 1)` against the run at `alpha = 1/2` (printed as the largest ratio; issue 18: at most
 //! 1.5). Run: `cargo bench --bench poles`.
@@ -13,7 +14,11 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 fn scenario_with(sets: &[String]) -> Scenario {
-    let src = Source::read(Path::new("scenarios/seed-eb-fractional.toml")).unwrap();
+    scenario_from("scenarios/seed-eb-fractional.toml", sets)
+}
+
+fn scenario_from(file: &str, sets: &[String]) -> Scenario {
+    let src = Source::read(Path::new(file)).unwrap();
     scenario::load(&src, sets).unwrap()
 }
 
@@ -46,6 +51,25 @@ fn bench(c: &mut Criterion) {
                 BenchmarkId::new(format!("poles only, {count} modes"), order),
                 &arm,
                 |b, arm| b.iter(|| arm.try_poles().unwrap().len()),
+            );
+        }
+    }
+    // timoshenko-kv (dense Kelvin-Voigt damping, the overdamped high modes on the cut)
+    for count in [5usize, 20] {
+        for order in ["0.5", "0.8", "0.7904", "0.123456"] {
+            let scn = scenario_from(
+                "scenarios/timoshenko-kv-arm.toml",
+                &[
+                    format!("modes.count={count}"),
+                    format!("joint.order={order}"),
+                    "joint.stiffness=2".into(),
+                    "joint.damping=0.1".into(),
+                ],
+            );
+            g.bench_with_input(
+                BenchmarkId::new(format!("timoshenko-kv, {count} modes"), order),
+                &scn,
+                |b, scn| b.iter(|| modes_poles(black_box(scn))),
             );
         }
     }

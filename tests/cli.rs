@@ -22,6 +22,8 @@ mod layers;
 mod modes;
 #[path = "cli/plot.rs"]
 mod plot;
+#[path = "cli/poles.rs"]
+mod poles;
 #[path = "cli/shards.rs"]
 mod shards;
 #[path = "cli/simulate.rs"]
