@@ -27,6 +27,10 @@
 //! `(beta + eta s) / D(s)`, `D = (s - lambda_k)(s - lambda_l)`, `eta = r_k + r_l`,
 //! `beta = -(r_k lambda_l + r_l lambda_k)`. Evaluating `phi` is then O(N).
 //!
+//! Cost: the Schur form O(N^3), the refinement O(N^3) per eigenvalue and the polish and
+//! verification O(N^3) per pole (one LU each): O(N^4) for `N` modes, on top of the O(N)-per-step
+//! search of eb-fractional (measured: 5 modes 4-8 ms, 20 modes 19-27 ms, `benches/poles.rs`).
+//!
 //! **Verification against `Z(s)` itself**. Every pole is polished by Newton's method on
 //! `1/G + K` with `G` from an LU of `Z_0(s)` (regular at the open-loop poles) and accepted only
 //! if `(s, x)`, `x = Z_0(s)^-1 b` (the null vector of `Z(s)`: `Z x = b phi`), is an eigenpair
