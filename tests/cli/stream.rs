@@ -121,12 +121,12 @@ fn off_the_grid_the_streamed_estimate_is_the_in_memory_one() {
     }
 }
 
-/// On the estimate's grid the estimate is the one over the run stepped with every step kept
-/// (what the run did before the energy check became an accumulator): for a streamed run (the
-/// grid fed as it steps) and for a Riemann-Liouville run from `theta(0) != 0`, whose samples
-/// are corrected after stepping (stepped with every step kept, then thinned).
+/// The estimate is taken at the samples the run keeps (`crate::estimate::estimated_error` of
+/// the run as stepped, `output.every = 10`): for a streamed run (its shared samples fed as it
+/// steps) and for a Riemann-Liouville run from `theta(0) != 0`, whose samples are corrected
+/// after stepping; the streamed files equal the in-memory run's.
 #[test]
-fn on_the_grid_the_estimate_is_that_of_the_every_step_run() {
+fn the_estimate_is_taken_at_the_kept_samples() {
     for sets in [
         &["simulation.duration=0.3"][..],
         &[
@@ -136,13 +136,13 @@ fn on_the_grid_the_estimate_is_that_of_the_every_step_run() {
         ][..],
     ] {
         let scn = load(&seed(), sets);
-        let mut sim = flexlink::build::simulation(&scn).unwrap();
-        sim.options.every = 1;
+        let sim = flexlink::build::simulation(&scn).unwrap();
+        assert_eq!(sim.options.every, 10);
         let series = sim.run(&mut NoObserver).unwrap();
-        let every_step = flexlink::estimate::estimated_error(&sim, &series);
+        let kept = flexlink::estimate::estimated_error(&sim, &series);
         let result = run::run(&scn, &mut NoObserver).unwrap();
-        assert!(every_step.is_some());
-        assert_eq!(result.estimated_error, every_step, "{sets:?}");
+        assert!(kept.is_some());
+        assert_eq!(result.estimated_error, kept, "{sets:?}");
         assert_eq!(result.tip.rows.len(), 3000 / 10 + 1);
         if !sets.iter().any(|s| s.contains("riemann")) {
             same_files(&scn);
