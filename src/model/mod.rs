@@ -5,6 +5,7 @@
 pub mod commensurate;
 pub mod eb_fractional;
 pub mod input;
+pub mod oustaloup;
 pub mod pole;
 pub mod rotating;
 pub mod timoshenko_kv;
