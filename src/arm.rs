@@ -649,6 +649,24 @@ impl Arm {
         self.frf().map(|f| f.eval(s))
     }
 
+    /// The arm as an ODE plant with its fractional damper outside (`fractional_feedback`; `None`
+    /// there for `alpha = 1` or `d = 0`), and the frequencies (rad/s) that set the default band
+    /// of `statespace --approximate` ([`crate::model::oustaloup`]). `None` where not LTI.
+    pub fn fractional_plant(&self) -> Option<(LinearStateSpace, Vec<f64>)> {
+        use crate::model::oustaloup::{band_frequencies, eb_plant};
+        match self {
+            Arm::EbFractional(m) => Some((
+                eb_plant(m),
+                band_frequencies(&m.omega, &m.joint, m.modal_mass),
+            )),
+            Arm::TimoshenkoKv(m) => Some((
+                m.state_space(),
+                band_frequencies(&m.omega, &m.joint, m.modal_mass),
+            )),
+            Arm::Rotating(_) => None,
+        }
+    }
+
     /// The state space: timoshenko-kv's `dx/dt = A x + B tau`; eb-fractional's commensurate
     /// form for `alpha = k/m`, `m <= max_denominator`. `None` where the arm is not LTI or the
     /// order is not commensurate.

@@ -71,6 +71,13 @@ pub enum MatrixFormat {
     Csv,
 }
 
+/// How `statespace --approximate` replaces `s^alpha`.
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub enum ApproximateMethod {
+    /// Oustaloup's recursive filter (IEEE TCS-I 47(1), 2000).
+    Oustaloup,
+}
+
 /// Model of `init`.
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
 pub enum ModelArg {
@@ -217,6 +224,19 @@ pub enum Command {
         /// reference, instead of the open-loop arm.
         #[arg(long)]
         closed_loop: bool,
+        /// Export an integer-order A, B, C, D: the joint's s^alpha replaced by Oustaloup's
+        /// recursive filter over --band with --order cells, with the measured FRF error
+        /// (alpha = 1 or d = 0: the exact ODE). `--approximate` alone means oustaloup.
+        #[arg(long, value_enum, num_args = 0..=1, require_equals = true, default_missing_value = "oustaloup", conflicts_with = "closed_loop", value_name = "METHOD")]
+        approximate: Option<ApproximateMethod>,
+        /// Band of the approximation, Hz [default: 1000 x below the arm's lowest frequency (mode
+        /// or joint corner) to 1000 x above its highest].
+        #[arg(long, value_name = "LO:HI", requires = "approximate")]
+        band: Option<String>,
+        /// Order of the approximation: pole-zero pairs, one state each [default: the least whose
+        /// ripple 2 sin(pi alpha) exp(-pi^2 N / ln(HI/LO)) is at most 1e-4].
+        #[arg(long, value_name = "N", requires = "approximate")]
+        order: Option<usize>,
     },
     /// Fit free scenario keys to measured data (a time-domain log or a frequency response) and
     /// write fit.json, fitted.toml and fit.csv.

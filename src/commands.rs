@@ -25,7 +25,10 @@ use flexlink::run::{self, RunError};
 use flexlink::scenario::{self, ModelKind, Override, Scenario, ScenarioError, Source};
 use flexlink::sweep::{SweepArgError, SweepError};
 
-use crate::cli::{Cli, Command, MatrixFormat, ModeMethodArg, ModelArg, ModesFormat, ScenarioArgs};
+use crate::cli::{
+    ApproximateMethod, Cli, Command, MatrixFormat, ModeMethodArg, ModelArg, ModesFormat,
+    ScenarioArgs,
+};
 
 /// What a command can fail with.
 #[derive(Debug, thiserror::Error)]
@@ -245,9 +248,20 @@ pub fn run(cli: Cli) -> Result<()> {
             format,
             output,
             closed_loop,
+            approximate,
+            band,
+            order,
         } => {
             let scn = load(&scenario, &[])?;
-            statespace(&scn, format, output.as_deref(), closed_loop)
+            let form = match approximate {
+                Some(ApproximateMethod::Oustaloup) => Form::Approximate {
+                    band: band.as_deref().map(parse_band).transpose()?,
+                    order,
+                },
+                None if closed_loop => Form::ClosedLoop,
+                None => Form::Open,
+            };
+            statespace(&scn, format, output.as_deref(), form)
         }
     }
 }
@@ -748,18 +762,185 @@ fn closed_loop_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport>
     }
 }
 
-fn statespace(
-    scn: &Scenario,
-    format: MatrixFormat,
-    out: Option<&Path>,
-    closed_loop: bool,
-) -> Result<()> {
-    let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
-    let export = if closed_loop {
-        closed_loop_export(scn, &set)?
-    } else {
-        state_space_export(scn, &set)?
+/// Which matrices `flexlink statespace` exports.
+enum Form {
+    /// The open-loop arm.
+    Open,
+    /// `--closed-loop`.
+    ClosedLoop,
+    /// `--approximate`: band in rad/s and order, each defaulted when `None`.
+    Approximate {
+        band: Option<(f64, f64)>,
+        order: Option<usize>,
+    },
+}
+
+/// `--band LO:HI` (Hz) as rad/s: `0 < LO < HI`, both finite.
+fn parse_band(text: &str) -> Result<(f64, f64)> {
+    let bad = || {
+        CommandError::Usage(format!(
+            "--band {text}: expected LO:HI in Hz with 0 < LO < HI (for example --band 0.01:1e5)"
+        ))
     };
+    let (lo, hi) = text.split_once(':').ok_or_else(bad)?;
+    let lo: f64 = lo.trim().parse().map_err(|_| bad())?;
+    let hi: f64 = hi.trim().parse().map_err(|_| bad())?;
+    if !(lo > 0.0 && hi > lo && hi.is_finite()) {
+        return Err(bad());
+    }
+    let tau = 2.0 * std::f64::consts::PI;
+    Ok((lo * tau, hi * tau))
+}
+
+/// `statespace --approximate`: the arm with its fractional damper replaced by Oustaloup's
+/// filter ([`flexlink::model::oustaloup`]), the exact ODE where there is no fractional damper,
+/// with the measured FRF error against [`flexlink::arm::Arm::transfer`]. Cost: `O(n^3)` once
+/// (Hessenberg form, eigenvalues) and `O(n^2)` per frequency of the error grid.
+fn approximate_export(
+    scn: &Scenario,
+    set: &ModeSet,
+    band: Option<(f64, f64)>,
+    order: Option<usize>,
+) -> Result<StateSpaceExport> {
+    use flexlink::model::oustaloup::{self as ou, FastFrf};
+    use flexlink::output::statespace::ApproximationReport;
+    const WHAT: &str = "statespace --approximate";
+    let arm = build::linear_arm(scn, set).map_err(RunError::from)?;
+    let Some((plant, freqs)) = arm.fractional_plant() else {
+        return usage(format!("{WHAT}: the arm is not linear time-invariant"));
+    };
+    let alpha = scn.joint.order;
+    let tau = 2.0 * std::f64::consts::PI;
+    let Some(_) = plant.fractional_feedback else {
+        let approx = ou::Approximation {
+            system: plant,
+            filter: None,
+        };
+        let report = ApproximationReport {
+            method: "exact".into(),
+            band_hz: None,
+            filter_order: 0,
+            gain: None,
+            zeros_rad_s: vec![],
+            poles_rad_s: vec![],
+            ripple: None,
+            error_in_band: None,
+            error_over_the_arm: None,
+            error_below_band: None,
+            error_above_band: None,
+            max_eigenvalue_real_part: max_real_eigenvalue(&approx.system.a),
+        };
+        return Ok(StateSpaceExport::approximate(
+            &scn.name,
+            scn.model.name(),
+            alpha,
+            &approx,
+            report,
+        ));
+    };
+    let (lo, hi) = match band.or_else(|| ou::default_band(&freqs)) {
+        Some(b) => b,
+        None => {
+            return usage(format!(
+                "{WHAT}: the arm has no positive frequency to centre a band on: give --band LO:HI"
+            ))
+        }
+    };
+    let n = order.unwrap_or_else(|| ou::order_for_ripple(alpha, lo, hi, ou::DEFAULT_RIPPLE));
+    let filter = ou::Oustaloup::new(alpha, lo, hi, n).map_err(|e| {
+        CommandError::Usage(format!(
+            "{WHAT} (--band {}:{} Hz, --order {n}): {e}",
+            lo / tau,
+            hi / tau
+        ))
+    })?;
+    let approx = ou::approximate(&plant, filter.clone());
+    let frf = FastFrf::new(&approx.system);
+    let exact = |s| arm.transfer(s);
+    let arm_lo = freqs
+        .iter()
+        .copied()
+        .filter(|w| *w > 0.0 && w.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    let arm_hi = freqs
+        .iter()
+        .copied()
+        .filter(|w| w.is_finite())
+        .fold(0.0, f64::max);
+    let report = ApproximationReport {
+        method: "oustaloup".into(),
+        band_hz: Some([lo / tau, hi / tau]),
+        filter_order: n,
+        gain: Some(filter.gain),
+        zeros_rad_s: filter.zeros.clone(),
+        poles_rad_s: filter.poles.clone(),
+        ripple: Some(ou::ripple(alpha, filter.log_step())),
+        error_in_band: Some(ou::worst_error(&frf, &exact, lo, hi)),
+        error_over_the_arm: (arm_hi > arm_lo)
+            .then(|| ou::worst_error(&frf, &exact, arm_lo, arm_hi)),
+        error_below_band: Some(ou::worst_error(&frf, &exact, lo / 10.0, lo)),
+        error_above_band: Some(ou::worst_error(&frf, &exact, hi, hi * 10.0)),
+        max_eigenvalue_real_part: max_real_eigenvalue(&approx.system.a),
+    };
+    let export = StateSpaceExport::approximate(&scn.name, scn.model.name(), alpha, &approx, report);
+    for m in &export.matrices {
+        for (r, row) in m.rows.iter().enumerate() {
+            if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+                return Err(RunError::from(flexlink::sanity::SanityError::NonFinite {
+                    what: format!("{WHAT}: matrix {} (narrow --band or lower --order)", m.name),
+                    column: format!("column {}", c + 1),
+                    row: r + 1,
+                    value: *v,
+                })
+                .into());
+            }
+        }
+    }
+    Ok(export)
+}
+
+/// The approximation's band, order and worst errors on stderr (unless `--quiet`).
+fn approximation_note(r: &flexlink::output::statespace::ApproximationReport) {
+    if QUIET.load(std::sync::atomic::Ordering::Relaxed) {
+        return;
+    }
+    let Some([lo, hi]) = r.band_hz else {
+        eprintln!("statespace --approximate: the joint has no fractional damper (alpha = 1 or d = 0): the exact ODE");
+        return;
+    };
+    let e = |x: &Option<flexlink::model::oustaloup::RangeError>| x.map_or(f64::NAN, |x| x.worst);
+    eprintln!(
+        "statespace --approximate: Oustaloup filter of order {} over [{lo:.4e}, {hi:.4e}] Hz; \
+         worst relative FRF error {:.3e} over the arm's frequencies, {:.3e} in the band, {:.3e} \
+         in the decade below, {:.3e} above",
+        r.filter_order,
+        e(&r.error_over_the_arm),
+        e(&r.error_in_band),
+        e(&r.error_below_band),
+        e(&r.error_above_band),
+    );
+}
+
+/// The largest real part of the eigenvalues of `a` (`None` if they do not converge).
+fn max_real_eigenvalue(a: &nalgebra::DMatrix<f64>) -> Option<f64> {
+    a.clone().try_schur(1e-14, 100 * a.nrows().max(1)).map(|s| {
+        s.complex_eigenvalues()
+            .iter()
+            .map(|z| z.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    })
+}
+
+fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>, form: Form) -> Result<()> {
+    let set = solve_modes(scn, ModeMethodArg::Exact, 0.0)?;
+    let export = match form {
+        Form::ClosedLoop => closed_loop_export(scn, &set)?,
+        Form::Open => state_space_export(scn, &set)?,
+        Form::Approximate { band, order } => approximate_export(scn, &set, band, order)?,
+    };
+    if let Some(r) = &export.approximation {
+        approximation_note(r);
+    }
     let out = out.filter(|p| *p != Path::new("-") || format == MatrixFormat::Csv);
     match (format, out) {
         (MatrixFormat::Json, None) => emit(None, &export.to_json()),

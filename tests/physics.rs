@@ -5,6 +5,8 @@
 
 mod common;
 
+#[path = "physics/approx.rs"]
+mod approx;
 #[path = "physics/control.rs"]
 mod control;
 #[path = "physics/energy_balance.rs"]

@@ -58,6 +58,7 @@ use num_complex::Complex64;
 
 use super::eb_fractional::EbFractionalModel;
 use super::timoshenko_kv::LinearStateSpace;
+use crate::joint::FractionalJoint;
 
 /// The ripple the default order is chosen for: `2 sin(pi alpha) e^{-pi^2 N / ln(w_h/w_b)}` at
 /// most this (a relative error of 1e-4 of `s^alpha` in the middle of the band).
@@ -65,7 +66,7 @@ pub const DEFAULT_RIPPLE: f64 = 1e-4;
 
 /// Decades the default band extends beyond the arm's lowest and highest frequencies, so that the
 /// edge error (first order in `w / w_h`, `w_b / w`) is about `10^-DEFAULT_MARGIN_DECADES` there.
-pub const DEFAULT_MARGIN_DECADES: f64 = 2.0;
+pub const DEFAULT_MARGIN_DECADES: f64 = 3.0;
 
 /// Largest order accepted: the cascade's gains `z_k - p_k` and a band of 30 decades stay well
 /// inside double precision up to this, and no control tool needs more.
@@ -229,13 +230,13 @@ pub fn default_band(frequencies: &[f64]) -> Option<(f64, f64)> {
     (hi > 0.0).then_some((lo / m, hi * m))
 }
 
-/// The frequencies that set the default band of an eb-fractional arm: its flexible modes'
-/// `omega_i` and the joint's corners `sqrt(c / J)` (the spring on the rigid rotation) and
-/// `(c / d)^{1/alpha}` (where the damper's torque equals the spring's).
-pub fn eb_frequencies(m: &EbFractionalModel) -> Vec<f64> {
-    let (c, d, a) = (m.joint.stiffness, m.joint.damping, m.joint.order);
-    let mut f: Vec<f64> = m.omega.iter().copied().filter(|w| *w > 0.0).collect();
-    f.push((c / m.modal_mass).sqrt());
+/// The frequencies that set the default band of an arm: its flexible modes' `omega_i` and the
+/// joint's corners `sqrt(c / J)` (the spring on the rigid rotation) and `(c / d)^{1/alpha}`
+/// (where the damper's torque equals the spring's), rad/s.
+pub fn band_frequencies(omega: &[f64], joint: &FractionalJoint, modal_mass: f64) -> Vec<f64> {
+    let (c, d, a) = (joint.stiffness, joint.damping, joint.order);
+    let mut f: Vec<f64> = omega.iter().copied().filter(|w| *w > 0.0).collect();
+    f.push((c / modal_mass).sqrt());
     if d > 0.0 {
         f.push((c / d).powf(1.0 / a));
     }
@@ -393,32 +394,120 @@ fn resolvent_b(a: &DMatrix<f64>, b: &DVector<f64>, s: Complex64) -> DVector<Comp
         .unwrap_or_else(|| DVector::from_element(n, Complex64::new(f64::NAN, f64::NAN)))
 }
 
-/// The worst relative FRF error `max |Y_a(jw) - Y(jw)| / |Y(jw)|` over the outputs, on a log
-/// grid of `points` frequencies in `[lo, hi]` rad/s; `exact` is the exact transfer function
-/// (`Arm::transfer`), the approximation's is `C (jwI - A)^-1 B + D` of its matrices. Outputs
-/// whose exact response is zero at a frequency are skipped there. `(worst, at_w)`.
-pub fn worst_frf_error(
-    system: &LinearStateSpace,
-    exact: impl Fn(Complex64) -> [Complex64; 3],
+/// The frequency response of an ODE system prepared once for many frequencies: `A = Q H Q^T`
+/// (Hessenberg, `O(n^3)` once), then `C (sI - A)^-1 B = (C Q) (sI - H)^-1 (Q^T B)` by Gaussian
+/// elimination with partial pivoting on the Hessenberg matrix, `O(n^2)` per frequency.
+pub struct FastFrf {
+    h: DMatrix<f64>,
+    qb: DVector<f64>,
+    cq: DMatrix<f64>,
+    d: DVector<f64>,
+}
+
+impl FastFrf {
+    /// Prepare `system` (its fractional feedback, if any, is ignored: pass an ODE).
+    pub fn new(system: &LinearStateSpace) -> Self {
+        let (q, h) = system.a.clone().hessenberg().unpack();
+        FastFrf {
+            h,
+            qb: q.transpose() * &system.b,
+            cq: &system.c * &q,
+            d: system.d.clone(),
+        }
+    }
+
+    /// `C (sI - A)^-1 B + D` for each output.
+    pub fn eval(&self, s: Complex64) -> Vec<Complex64> {
+        let n = self.h.nrows();
+        let mut m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+            let v = Complex64::new(-self.h[(i, j)], 0.0);
+            if i == j {
+                v + s
+            } else {
+                v
+            }
+        });
+        let mut x: Vec<Complex64> = self.qb.iter().map(|b| Complex64::new(*b, 0.0)).collect();
+        for k in 0..n.saturating_sub(1) {
+            if m[(k + 1, k)].norm() > m[(k, k)].norm() {
+                m.swap_rows(k, k + 1);
+                x.swap(k, k + 1);
+            }
+            if m[(k, k)].norm() == 0.0 {
+                continue;
+            }
+            let l = m[(k + 1, k)] / m[(k, k)];
+            for j in k..n {
+                let v = m[(k, j)];
+                m[(k + 1, j)] -= l * v;
+            }
+            let v = x[k];
+            x[k + 1] -= l * v;
+        }
+        for k in (0..n).rev() {
+            let tail: Complex64 = ((k + 1)..n).map(|j| m[(k, j)] * x[j]).sum();
+            x[k] = (x[k] - tail) / m[(k, k)];
+        }
+        (0..self.cq.nrows())
+            .map(|r| (0..n).map(|j| x[j] * self.cq[(r, j)]).sum::<Complex64>() + self.d[r])
+            .collect()
+    }
+}
+
+/// The worst relative error of an approximation's FRF on one frequency range.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RangeError {
+    /// The range, rad/s.
+    pub from_rad_s: f64,
+    /// The range, rad/s.
+    pub to_rad_s: f64,
+    /// `max |Y_a - Y| / |Y|` over the outputs and a log grid of [`POINTS_PER_DECADE`].
+    pub worst: f64,
+    /// Where, rad/s.
+    pub at_rad_s: f64,
+}
+
+/// Grid density of [`worst_error`].
+pub const POINTS_PER_DECADE: f64 = 40.0;
+
+/// The worst relative FRF error `max |Y_a(jw) - Y(jw)| / |Y(jw)|` over the outputs on a log grid
+/// ([`POINTS_PER_DECADE`]) of `[lo, hi]` rad/s; `exact` is the exact transfer function
+/// (`Arm::transfer`), the approximation's is [`FastFrf`] of its matrices. An output whose exact
+/// response is zero at a frequency is skipped there; a NaN is the worst. `O(points n^2)`.
+pub fn worst_error(
+    frf: &FastFrf,
+    exact: &dyn Fn(Complex64) -> Option<[Complex64; 3]>,
     lo: f64,
     hi: f64,
-    points: usize,
-) -> (f64, f64) {
-    let mut worst = (0.0, lo);
+) -> RangeError {
+    let points = ((hi / lo).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize + 1;
+    let mut out = RangeError {
+        from_rad_s: lo,
+        to_rad_s: hi,
+        worst: 0.0,
+        at_rad_s: lo,
+    };
     for k in 0..points {
-        let w = lo * (hi / lo).powf(k as f64 / (points.max(2) - 1) as f64);
+        let w = lo * (hi / lo).powf(k as f64 / (points - 1).max(1) as f64);
         let s = Complex64::new(0.0, w);
-        let approx = system.frequency_response(s);
-        for (ya, y) in approx.iter().zip(exact(s)) {
+        let Some(y) = exact(s) else {
+            out.worst = f64::NAN;
+            return out;
+        };
+        for (ya, y) in frf.eval(s).iter().zip(y) {
             if y.norm() > 0.0 {
                 let e = (ya - y).norm() / y.norm();
-                if e > worst.0 || e.is_nan() {
-                    worst = (e, w);
+                if e > out.worst || e.is_nan() {
+                    out.worst = e;
+                    out.at_rad_s = w;
                 }
             }
         }
+        if out.worst.is_nan() {
+            break;
+        }
     }
-    worst
+    out
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@ use super::columns::statespace::{
 };
 use super::{fmt_num, write_atomic, Column, OutputError};
 use crate::model::eb_fractional::CommensurateStateSpace;
+use crate::model::oustaloup::{Approximation, RangeError};
 use crate::model::timoshenko_kv::LinearStateSpace;
 
 /// The names of `columns` as owned strings.
@@ -110,6 +111,44 @@ pub struct StateSpaceExport {
     pub outputs: Vec<String>,
     /// Units of states, inputs and outputs.
     pub units: Vec<(String, String)>,
+    /// `statespace --approximate`: how `s^alpha` was replaced and the measured error; absent
+    /// in the other forms.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub approximation: Option<ApproximationReport>,
+}
+
+/// What `statespace --approximate` did ([`crate::model::oustaloup`]): the filter and the
+/// measured worst relative FRF error of the exported `A, B, C, D` against the exact model's
+/// transfer function (`Arm::transfer`), in the band and outside it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ApproximationReport {
+    /// `oustaloup`, or `exact` where the arm has no fractional damper (`alpha = 1` or `d = 0`:
+    /// the matrices are the exact ODE and there is nothing to approximate).
+    pub method: String,
+    /// `[w_b, w_h]`, Hz (`null` when exact).
+    pub band_hz: Option<[f64; 2]>,
+    /// The filter's order `N`: pole-zero pairs, states `oustaloup1..N` (0 when exact).
+    pub filter_order: usize,
+    /// `K = w_h^alpha`.
+    pub gain: Option<f64>,
+    /// `z_k`, rad/s: the filter's zeros are at `s = -z_k`.
+    pub zeros_rad_s: Vec<f64>,
+    /// `p_k`, rad/s: the filter's poles are at `s = -p_k`.
+    pub poles_rad_s: Vec<f64>,
+    /// The closed-form ripple `2 sin(pi alpha) e^{-pi^2 N / ln(w_h/w_b)}` of `H / s^alpha`
+    /// in the middle of the band.
+    pub ripple: Option<f64>,
+    /// The worst relative FRF error over the whole band `[w_b, w_h]`.
+    pub error_in_band: Option<RangeError>,
+    /// ... over the arm's own frequencies (lowest to highest of its modes and joint corners).
+    pub error_over_the_arm: Option<RangeError>,
+    /// ... over the decade below the band.
+    pub error_below_band: Option<RangeError>,
+    /// ... over the decade above the band.
+    pub error_above_band: Option<RangeError>,
+    /// Largest real part of the eigenvalues of `A`, 1/s (negative: stable); `null` if the
+    /// eigenvalues did not converge.
+    pub max_eigenvalue_real_part: Option<f64>,
 }
 
 impl StateSpaceExport {
@@ -153,6 +192,7 @@ impl StateSpaceExport {
             inputs: owned_names(&[TAU]),
             outputs: owned_names(&COMMENSURATE_OUTPUTS),
             units,
+            approximation: None,
         }
     }
 
@@ -204,6 +244,7 @@ impl StateSpaceExport {
             inputs: owned_names(&[TAU]),
             outputs: owned_names(&ODE_OUTPUTS),
             units,
+            approximation: None,
         }
     }
 
@@ -259,7 +300,57 @@ impl StateSpaceExport {
             inputs: owned_names(&[REFERENCE]),
             outputs: owned_names(&ODE_OUTPUTS),
             units,
+            approximation: None,
         }
+    }
+
+    /// `statespace --approximate`: the integer-order `A, B, C, D` of `approx`
+    /// ([`crate::model::oustaloup::approximate`]), `x = [q, dq, oustaloup1..N]`, with `report`.
+    pub fn approximate(
+        scenario: &str,
+        model: &str,
+        alpha: f64,
+        approx: &Approximation,
+        report: ApproximationReport,
+    ) -> Self {
+        let ss = &approx.system;
+        let mut export = Self::ode(scenario, ss);
+        export.model = model.to_owned();
+        export.order = alpha;
+        export.units = ss
+            .state_names
+            .iter()
+            .map(|name| {
+                let u = if name.starts_with('q') {
+                    MODAL_COORDINATE_UNIT
+                } else if name.starts_with("dq") {
+                    MODAL_RATE_UNIT
+                } else {
+                    "N m s^(1+alpha) (a cell of the Oustaloup filter, driven by d theta)"
+                };
+                (name.clone(), u.to_owned())
+            })
+            .chain(names::units(&[TAU]))
+            .chain(names::units(&ODE_OUTPUTS))
+            .collect();
+        export.form = match &approx.filter {
+            Some(f) => format!(
+                "dx/dt = A x + B u, y = C x + D u, x = [q, dq, oustaloup1..{n}], u = [tau], \
+                 y = [hub_angle, tip_position, tip_deflection]; an integer-order approximation: \
+                 the joint's s^{alpha} replaced by Oustaloup's filter K prod (s + z_k)/(s + p_k) \
+                 over [{lo}, {hi}] rad/s (a cascade of first-order cells), joint spring folded \
+                 into A",
+                n = f.order(),
+                lo = fmt_num(f.low),
+                hi = fmt_num(f.high),
+            ),
+            None => "dx/dt = A x + B u, y = C x + D u, x = [q, dq], u = [tau], y = [hub_angle, \
+                     tip_position, tip_deflection]; exact: the joint has no fractional damper \
+                     (alpha = 1 or d = 0), joint spring and damper folded into A"
+                .to_owned(),
+        };
+        export.approximation = Some(report);
+        export
     }
 
     /// The matrix called `name`.
