@@ -28,5 +28,7 @@ mod shards;
 mod simulate;
 #[path = "cli/statespace.rs"]
 mod statespace;
+#[path = "cli/statespace_approx.rs"]
+mod statespace_approx;
 #[path = "cli/ux.rs"]
 mod ux;

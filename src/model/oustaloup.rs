@@ -470,7 +470,8 @@ pub struct RangeError {
 /// Grid density of [`worst_error`].
 pub const POINTS_PER_DECADE: f64 = 40.0;
 
-/// The worst relative FRF error `max |Y_a(jw) - Y(jw)| / |Y(jw)|` over the outputs on a log grid
+/// The worst relative FRF error `max |Y_a(jw) - Y(jw)| / |Y(jw)|` over the hub angle and the
+/// tip position on a log grid
 /// ([`POINTS_PER_DECADE`]) of `[lo, hi]` rad/s; `exact` is the exact transfer function
 /// (`Arm::transfer`), the approximation's is [`FastFrf`] of its matrices. An output whose exact
 /// response is zero at a frequency is skipped there; a NaN is the worst. `O(points n^2)`.
@@ -494,7 +495,10 @@ pub fn worst_error(
             out.worst = f64::NAN;
             return out;
         };
-        for (ya, y) in frf.eval(s).iter().zip(y) {
+        // hub angle and tip position: the relative error is the same factor `1 - T_d eps` for
+        // every output (module docs), and the tip deflection `w(L) - L theta` loses digits to
+        // cancellation at low frequency (rigid motion) in any evaluation
+        for (ya, y) in frf.eval(s).iter().zip(y).take(2) {
             if y.norm() > 0.0 {
                 let e = (ya - y).norm() / y.norm();
                 if e > out.worst || e.is_nan() {
