@@ -82,7 +82,12 @@ fn the_matrices_reproduce_frf_to_the_reported_error() {
         let exact = Complex64::from_polar(10f64.powf(v[db] / 20.0), v[deg].to_radians());
         let ours = response(&a, &b, &c, v[f] * tau, 1);
         let rel = (ours - exact).norm() / exact.norm();
-        assert!(rel <= arm.worst * 1.01 + 1e-12, "{} Hz: {rel} > {}", v[f], arm.worst);
+        assert!(
+            rel <= arm.worst * 1.01 + 1e-12,
+            "{} Hz: {rel} > {}",
+            v[f],
+            arm.worst
+        );
         rows += 1;
     }
     assert_eq!(rows, 23);

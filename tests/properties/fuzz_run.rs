@@ -1,13 +1,92 @@
 //! Fuzzing by property test (issue 7; cargo-fuzz needs a nightly toolchain this project cannot
 //! fetch): random but mostly valid scenarios through validation, `modes` (exact and FE) and a
-//! short `simulate`. Nothing may panic; every run that succeeds has finite numbers everywhere;
-//! every failure has a message. The case count is small by default; the long runs of the
-//! hardening issue set `PROPTEST_CASES` (see the README).
+//! short `simulate`. Nothing may panic; no case may take more than 60 s (a hang); every run
+//! that succeeds has finite numbers everywhere; every failure has a message. The ranges are
+//! the documented ones (issue 15): joint damping up to 1e15, stiffness up to 1e9, any order in
+//! (0, 1] (non-commensurate ones too), `modes.count` up to its cap of 400, masses and inertias
+//! from 0 to 1e6, both models, and the closed-loop keys (`[control]`, `[reference]`,
+//! `[motor]`). Steps divide the duration (others are refused before any work). The case count
+//! is small by default; the long runs of the hardening issue set `PROPTEST_CASES` (see the
+//! README).
 
-use crate::common::props::cases;
+use crate::common::props::{cases, within};
 use flexlink::progress::Silent;
 use flexlink::scenario::{self, Source};
 use proptest::prelude::*;
+
+/// The duration of every fuzzed run, s.
+const DURATION: f64 = 0.05;
+
+/// `KEY=10^x`, `x` uniform in `[lo, hi]` (0 now and then): the full range in decades.
+fn decades(key: &'static str, lo: f64, hi: f64) -> impl Strategy<Value = String> {
+    prop_oneof![
+        6 => (lo..hi).prop_map(move |x| format!("{key}={:?}", 10f64.powf(x))),
+        1 => Just(format!("{key}=0.0")),
+    ]
+}
+
+/// A step that divides [`DURATION`]: 1 to 5000 steps.
+fn step() -> impl Strategy<Value = String> {
+    (1u32..5000).prop_map(|k| format!("simulation.step={:?}", DURATION / f64::from(k)))
+}
+
+/// Any order in (0, 1]: commensurate ones and arbitrary floats.
+fn order() -> impl Strategy<Value = String> {
+    prop_oneof![
+        prop::sample::select(vec!["0.5", "1.0", "0.25", "0.75", "0.3", "0.9", "0.123456"])
+            .prop_map(|v| format!("joint.order={v}")),
+        (1e-3f64..=1.0).prop_map(|v| format!("joint.order={v:?}")),
+    ]
+}
+
+/// Mode counts up to the cap (400), mostly small so that the default run stays fast.
+fn count() -> impl Strategy<Value = String> {
+    prop_oneof![
+        8 => (1i64..8).prop_map(|v| format!("modes.count={v}")),
+        1 => (8i64..=400).prop_map(|v| format!("modes.count={v}")),
+    ]
+}
+
+/// The closed-loop keys of both models (`gains` files are left out: a path).
+fn control_edit() -> impl Strategy<Value = String> {
+    prop_oneof![
+        prop::sample::select(vec!["none", "pd", "pid"]).prop_map(|v| format!("control.law={v}")),
+        decades("control.kp", -3.0, 6.0),
+        decades("control.ki", -3.0, 4.0),
+        decades("control.kd", -3.0, 4.0),
+        decades("control.tip_gain", -3.0, 4.0),
+        decades("control.strain_gain", -3.0, 4.0),
+        decades("control.sample_rate", 0.0, 5.0),
+        decades("control.torque_limit", -3.0, 3.0),
+        prop::sample::select(vec!["none", "zv", "zvd", "ei"])
+            .prop_map(|v| format!("control.shaper={v}")),
+        decades("control.shaper_frequency", -1.0, 3.0),
+        prop::sample::select(vec!["step", "pulse", "sine", "none"])
+            .prop_map(|v| format!("reference.kind={v}")),
+        (-2.0f64..2.0).prop_map(|v| format!("reference.amplitude={v:?}")),
+        // a whole [motor] (its four constants are required together)
+        (
+            -1.0f64..2.0,
+            -4.0f64..0.0,
+            -4.0f64..0.0,
+            0.0f64..3.0,
+            -1.0f64..2.0
+        )
+            .prop_map(|(r, kt, km, kg, v)| {
+                let p = |x: f64| format!("{:?}", 10f64.powf(x));
+                format!(
+                    "motor={{ resistance = {}, torque_constant = {}, back_emf_constant = {}, \
+                     gear_ratio = {}, voltage_limit = {} }}",
+                    p(r),
+                    p(kt),
+                    p(km),
+                    p(kg),
+                    p(v)
+                )
+            }),
+        (0.0f64..0.5).prop_map(|v| format!("sensors.strain_gauge={v:?}")),
+    ]
+}
 
 fn edit() -> impl Strategy<Value = String> {
     let num = |lo: f64, hi: f64| (lo..hi).prop_map(|x| format!("{x:?}"));
@@ -17,14 +96,14 @@ fn edit() -> impl Strategy<Value = String> {
         num(1e8, 4e11).prop_map(|v| format!("beam.youngs_modulus={v}")),
         num(1e-4, 0.1).prop_map(|v| format!("beam.section.width={v}")),
         num(1e-4, 0.05).prop_map(|v| format!("beam.section.thickness={v}")),
-        num(0.0, 0.5).prop_map(|v| format!("hub.inertia={v}")),
-        num(0.0, 20.0).prop_map(|v| format!("tip.mass={v}")),
-        num(0.0, 0.1).prop_map(|v| format!("tip.inertia={v}")),
-        num(0.0, 1000.0).prop_map(|v| format!("joint.stiffness={v}")),
-        num(0.0, 50.0).prop_map(|v| format!("joint.damping={v}")),
-        prop::sample::select(vec!["0.5", "1.0", "0.25", "0.75", "0.3", "0.9", "0.123"])
-            .prop_map(|v| format!("joint.order={v}")),
-        (1i64..8).prop_map(|v| format!("modes.count={v}")),
+        decades("hub.inertia", -6.0, 6.0),
+        decades("tip.mass", -6.0, 6.0),
+        decades("tip.inertia", -6.0, 6.0),
+        decades("joint.stiffness", -3.0, 9.0),
+        decades("joint.damping", -3.0, 15.0),
+        order(),
+        count(),
+        control_edit(),
         num(0.0, 0.3).prop_map(|v| format!("modes.damping_ratio={v}")),
         prop::sample::select(vec!["none", "step", "pulse", "bang-bang", "sine"])
             .prop_map(|v| format!("input.kind={v}")),
@@ -38,7 +117,7 @@ fn edit() -> impl Strategy<Value = String> {
             .prop_map(|v| format!("simulation.derivative={v}")),
         prop::sample::select(vec!["fast", "direct"])
             .prop_map(|v| format!("simulation.history={v}")),
-        num(1e-5, 1e-2).prop_map(|v| format!("simulation.step={v}")),
+        step(),
         (1i64..50).prop_map(|v| format!("output.every={v}")),
     ]
 }
@@ -55,13 +134,14 @@ fn timoshenko_edit() -> impl Strategy<Value = String> {
         num(0.0, 5.0).prop_map(|v| format!("beam.air_damping={v}")),
         num(1e-4, 0.05).prop_map(|v| format!("beam.section.thickness={v}")),
         prop::sample::select(vec!["pinned", "clamped"]).prop_map(|v| format!("hub.boundary={v}")),
-        num(0.0, 0.5).prop_map(|v| format!("hub.inertia={v}")),
-        num(0.0, 5.0).prop_map(|v| format!("tip.mass={v}")),
-        num(0.0, 0.01).prop_map(|v| format!("tip.inertia={v}")),
-        num(0.0, 100.0).prop_map(|v| format!("joint.stiffness={v}")),
-        num(0.0, 5.0).prop_map(|v| format!("joint.damping={v}")),
-        prop::sample::select(vec!["1.0", "0.5", "0.3"]).prop_map(|v| format!("joint.order={v}")),
-        (1i64..6).prop_map(|v| format!("modes.count={v}")),
+        decades("hub.inertia", -6.0, 6.0),
+        decades("tip.mass", -6.0, 6.0),
+        decades("tip.inertia", -6.0, 6.0),
+        decades("joint.stiffness", -3.0, 9.0),
+        decades("joint.damping", -3.0, 15.0),
+        order(),
+        count(),
+        control_edit(),
         prop::sample::select(vec![
             "none",
             "step",
@@ -81,8 +161,44 @@ fn timoshenko_edit() -> impl Strategy<Value = String> {
             .prop_map(|v| format!("simulation.geometric_stiffening={v}")),
         prop::sample::select(vec!["auto", "exact", "trapezoidal", "gl"])
             .prop_map(|v| format!("simulation.method={v}")),
-        num(1e-5, 1e-2).prop_map(|v| format!("simulation.step={v}")),
+        step(),
     ]
+}
+
+/// The longest a case may take before it counts as a hang: 60 s in release (issue 15), 10x in
+/// a debug build (unoptimised numerics run about 10x slower).
+const HANG: std::time::Duration =
+    std::time::Duration::from_secs(if cfg!(debug_assertions) { 600 } else { 60 });
+
+/// Run `scn`: `Err` if it succeeds with a non-finite number anywhere (tip, modal, control
+/// tables, metrics) or fails without a message.
+fn check_run(scn: &flexlink::scenario::Scenario) -> Result<(), String> {
+    match flexlink::run::run(scn, &mut Silent) {
+        Ok(r) => {
+            let tables = [Some(&r.tip), Some(&r.modal), r.control.as_ref()];
+            for t in tables.into_iter().flatten() {
+                if let Some(row) = t.rows.iter().find(|row| row.iter().any(|x| !x.is_finite())) {
+                    return Err(format!("non-finite output row {row:?} with exit 0"));
+                }
+            }
+            // NaN is `null` for the settling time (never settles) and the damping ratio (no
+            // poles computed); every other metric must be finite, none may be infinite
+            let m = &r.metrics;
+            let must = [
+                m.peak_tip_deflection_m,
+                m.rms_tip_deflection_m,
+                m.final_hub_angle_rad,
+                m.dominant_frequency_hz,
+            ];
+            let nullable = [m.settling_time_s, m.min_damping_ratio];
+            if must.iter().any(|x| !x.is_finite()) || nullable.iter().any(|x| x.is_infinite()) {
+                return Err(format!("non-finite metric with exit 0: {m:?}"));
+            }
+            Ok(())
+        }
+        Err(e) if e.to_string().is_empty() => Err("a failure without a message".into()),
+        Err(_) => Ok(()),
+    }
 }
 
 proptest! {
@@ -90,25 +206,30 @@ proptest! {
 
     #[test]
     fn valid_scenarios_run_without_panics_or_non_finite_output(mut sets in prop::collection::vec(edit(), 0..8)) {
-        // keep runs short: at most 0.2 s of simulated time
-        sets.push("simulation.duration=0.2".into());
+        // keep runs short: DURATION of simulated time
+        sets.push(format!("simulation.duration={DURATION:?}"));
         let Ok(scn) = scenario::load(&Source::builtin(), &sets) else { return Ok(()) };
         let link = scn.link();
-        if let Ok(set) = flexlink::modes::solve_exact(&link, scn.modes.count, 0.0) {
-            for m in &set.modes {
-                prop_assert!(m.omega.is_finite() && m.omega >= 0.0);
-                prop_assert!(m.shape.eval(link.length).phi.is_finite());
-            }
-        }
-        let _ = flexlink::fem::solve(&link, scn.modes.count, 0.0, 24);
-        match flexlink::run::run(&scn, &mut Silent) {
-            Ok(r) => {
-                for row in r.tip.rows.iter().chain(&r.modal.rows) {
-                    prop_assert!(row.iter().all(|x| x.is_finite()), "non-finite output with {:?}", sets);
+        let outcome = within(HANG, {
+            let scn = scn.clone();
+            move || {
+                let mut bad = None;
+                if let Ok(set) = flexlink::modes::solve_exact(&link, scn.modes.count, 0.0) {
+                    for m in &set.modes {
+                        if !(m.omega.is_finite() && m.omega >= 0.0 && m.shape.eval(link.length).phi.is_finite()) {
+                            bad = Some(format!("mode {m:?}"));
+                        }
+                    }
                 }
+                let _ = flexlink::fem::solve(&link, scn.modes.count.min(123), 0.0, 24);
+                (bad, check_run(&scn))
             }
-            Err(e) => prop_assert!(!e.to_string().is_empty()),
-        }
+        });
+        let Some((bad_mode, run)) = outcome else {
+            return Err(TestCaseError::fail(format!("hang: over {HANG:?} with {sets:?}")));
+        };
+        prop_assert!(bad_mode.is_none(), "{:?} with {:?}", bad_mode, sets);
+        prop_assert!(run.is_ok(), "{} with {:?}", run.unwrap_err(), sets);
     }
 }
 
@@ -119,18 +240,20 @@ proptest! {
     /// nonlinear dynamics, the spin-up input.
     #[test]
     fn timoshenko_scenarios_run_without_panics_or_non_finite_output(mut sets in prop::collection::vec(timoshenko_edit(), 0..8)) {
-        sets.push("simulation.duration=0.2".into());
+        sets.push(format!("simulation.duration={DURATION:?}"));
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/timoshenko-kv-arm.toml");
         let source = Source::read(&path).unwrap();
         let Ok(scn) = scenario::load(&source, &sets) else { return Ok(()) };
-        let _ = flexlink::fem::solve(&scn.link(), scn.modes.count, 0.0, 16);
-        match flexlink::run::run(&scn, &mut Silent) {
-            Ok(r) => {
-                for row in r.tip.rows.iter().chain(&r.modal.rows) {
-                    prop_assert!(row.iter().all(|x| x.is_finite()), "non-finite output with {:?}", sets);
-                }
+        let outcome = within(HANG, {
+            let scn = scn.clone();
+            move || {
+                let _ = flexlink::fem::solve(&scn.link(), scn.modes.count.min(123), 0.0, 16);
+                check_run(&scn)
             }
-            Err(e) => prop_assert!(!e.to_string().is_empty()),
-        }
+        });
+        let Some(run) = outcome else {
+            return Err(TestCaseError::fail(format!("hang: over {HANG:?} with {sets:?}")));
+        };
+        prop_assert!(run.is_ok(), "{} with {:?}", run.unwrap_err(), sets);
     }
 }

@@ -1,6 +1,9 @@
 //! Property tests of scenario parsing, `--set` and validation (issue 7): no input panics, every
 //! refusal names a key or a location, and every accepted scenario renders to TOML that
-//! resolves to the same scenario (a fixed point of `check`).
+//! resolves to the same scenario (a fixed point of `check`). The keys are all the documented
+//! ones (the closed-loop tables too) and the values span the documented ranges and beyond
+//! (issue 15: damping to 1e15, counts past the cap of 400, magnitudes from 1e-300 to 1e300,
+//! arbitrary orders).
 
 use crate::common::props::cases;
 use flexlink::scenario::{self, Source};
@@ -53,6 +56,31 @@ const KEYS: &[&str] = &[
     "simulation.geometric_stiffening",
     "output.directory",
     "output.every",
+    "control.law",
+    "control.kp",
+    "control.ki",
+    "control.kd",
+    "control.tip_gain",
+    "control.strain_gain",
+    "control.reference_gain",
+    "control.sample_rate",
+    "control.torque_limit",
+    "control.shaper",
+    "control.shaper_frequency",
+    "control.shaper_damping",
+    "reference.kind",
+    "reference.amplitude",
+    "reference.start",
+    "reference.duration",
+    "reference.frequency",
+    "motor.resistance",
+    "motor.torque_constant",
+    "motor.back_emf_constant",
+    "motor.gear_ratio",
+    "motor.efficiency",
+    "motor.rotor_inertia",
+    "motor.voltage_limit",
+    "sensors.strain_gauge",
     "bogus",
     "beam.bogus",
     "joint.order.deeper",
@@ -62,7 +90,14 @@ fn value() -> impl Strategy<Value = String> {
     prop_oneof![
         (-1e12f64..1e12).prop_map(|x| format!("{x:?}")),
         (0.0f64..2.0).prop_map(|x| format!("{x:?}")),
+        (-300.0f64..300.0).prop_map(|e| format!("{:?}", 10f64.powf(e))),
+        (0.0f64..15.0).prop_map(|e| format!("{:?}", 10f64.powf(e))),
+        (1e-6f64..=1.0).prop_map(|x| format!("{x:?}")),
         (-5i64..500).prop_map(|x| x.to_string()),
+        Just("400".to_owned()),
+        Just("401".to_owned()),
+        Just("1e15".to_owned()),
+        Just("5e-324".to_owned()),
         Just("nan".to_owned()),
         Just("-inf".to_owned()),
         Just("true".to_owned()),
@@ -99,6 +134,12 @@ fn value() -> impl Strategy<Value = String> {
             "direct",
             "linear",
             "nonlinear",
+            "pd",
+            "pid",
+            "state-feedback",
+            "zv",
+            "zvd",
+            "ei",
             "{ a = 1 }",
         ])
         .prop_map(str::to_owned),
