@@ -170,6 +170,16 @@ fn timoshenko_edit() -> impl Strategy<Value = String> {
 const HANG: std::time::Duration =
     std::time::Duration::from_secs(if cfg!(debug_assertions) { 600 } else { 60 });
 
+/// A case over [`HANG`]: say which and end the process. Shrinking is no use here: the hung
+/// thread keeps running and slows every later case until they all look hung.
+fn hang(sets: &[String]) -> ! {
+    eprintln!(
+        "hang: a case ran over {HANG:?}: --set {}",
+        sets.join(" --set ")
+    );
+    std::process::exit(1)
+}
+
 /// Run `scn`: `Err` if it succeeds with a non-finite number anywhere (tip, modal, control
 /// tables, metrics) or fails without a message.
 fn check_run(scn: &flexlink::scenario::Scenario) -> Result<(), String> {
@@ -226,7 +236,7 @@ proptest! {
             }
         });
         let Some((bad_mode, run)) = outcome else {
-            return Err(TestCaseError::fail(format!("hang: over {HANG:?} with {sets:?}")));
+            hang(&sets);
         };
         prop_assert!(bad_mode.is_none(), "{:?} with {:?}", bad_mode, sets);
         prop_assert!(run.is_ok(), "{} with {:?}", run.unwrap_err(), sets);
@@ -252,7 +262,7 @@ proptest! {
             }
         });
         let Some(run) = outcome else {
-            return Err(TestCaseError::fail(format!("hang: over {HANG:?} with {sets:?}")));
+            hang(&sets);
         };
         prop_assert!(run.is_ok(), "{} with {:?}", run.unwrap_err(), sets);
     }
