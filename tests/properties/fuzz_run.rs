@@ -39,11 +39,18 @@ fn order() -> impl Strategy<Value = String> {
     ]
 }
 
-/// Mode counts up to the cap (400), mostly small so that the default run stays fast.
+/// Mode counts up to the cap (400) in a long run (`PROPTEST_CASES` set), up to 40 in the
+/// default run of `cargo test` (the nonlinear model costs `O(n^3)` per step: 400 modes would
+/// take minutes in a debug build); mostly small either way.
 fn count() -> impl Strategy<Value = String> {
+    let cap = if std::env::var_os("PROPTEST_CASES").is_some() {
+        400
+    } else {
+        40
+    };
     prop_oneof![
         8 => (1i64..8).prop_map(|v| format!("modes.count={v}")),
-        1 => (8i64..=400).prop_map(|v| format!("modes.count={v}")),
+        1 => (8i64..=cap).prop_map(|v| format!("modes.count={v}")),
     ]
 }
 
