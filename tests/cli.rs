@@ -32,6 +32,8 @@ mod shards;
 mod simulate;
 #[path = "cli/statespace.rs"]
 mod statespace;
+#[path = "cli/statespace_approx.rs"]
+mod statespace_approx;
 #[path = "cli/stream.rs"]
 mod stream;
 #[path = "cli/ux.rs"]
