@@ -392,6 +392,7 @@ impl Arm {
                         nonlinear::simulate_clamped(m, input, &init, opts, observer)?
                     }
                 };
+                rt.verify(m, opts.step)?;
                 Ok(Series::rotating(rt, m.root, m.length))
             }
         }

@@ -593,6 +593,7 @@ pub fn rotating_parameters(scn: &Scenario) -> RotatingParameters {
         joint_stiffness: scn.joint.stiffness,
         joint_damping: joint(scn).damping,
         joint_order: joint(scn).order,
+        derivative: scn.simulation.derivative,
         geometric_stiffening: scn.simulation.geometric_stiffening,
         nonlinear: scn.simulation.dynamics == Dynamics::Nonlinear,
     }
@@ -621,7 +622,8 @@ pub fn initial_state(scn: &Scenario) -> InitialState {
 
 /// Run a `timoshenko-kv` scenario on the rotating-frame model (nonlinear pinned hub, or a
 /// clamped hub with any `simulation.dynamics`) on the mode basis `set`, returning the
-/// rotating model's own series. A fractional joint damper is refused as
+/// rotating model's own series, verified ([`RotatingTrajectory::verify`]: energy balance,
+/// divergence). A fractional joint damper on a clamped hub is refused as
 /// [`SimulationError::Unsupported`], other model errors as [`SimulationError::Invalid`].
 ///
 /// # Errors
@@ -634,14 +636,16 @@ pub fn simulate_scenario(
     let model = RotatingModel::new(set, &rotating_parameters(scn)).map_err(rotating_error)?;
     let init = RotatingInitial::from_modal(model.root, &initial_state(scn), model.mode_count());
     let opts = step_options(scn, Method::ImplicitMidpoint);
-    match model.root {
+    let rt = match model.root {
         RootBoundary::Pinned => {
             nonlinear::simulate_pinned_nonlinear(&model, &scn.input.signal, &init, opts, observer)
         }
         RootBoundary::Clamped => {
             nonlinear::simulate_clamped(&model, &scn.input.signal, &init, opts, observer)
         }
-    }
+    }?;
+    rt.verify(&model, opts.step)?;
+    Ok(rt)
 }
 
 #[cfg(test)]

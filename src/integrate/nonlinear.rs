@@ -30,10 +30,17 @@
 
 use nalgebra::{DMatrix, DVector};
 
+mod balance;
+mod damper;
+
+pub use balance::{BalanceFailure, BalanceSummary, EnergyBalance, Powers};
+use damper::FractionalDamper;
+
 use super::{InitialState, Observer, SimulationError, StepOptions, Trajectory};
 use crate::beam::RootBoundary;
 use crate::input::Input;
-use crate::model::rotating::RotatingModel;
+use crate::joint::Derivative;
+use crate::model::rotating::{RotatingModel, VALID_DEFLECTION};
 
 /// Name of the stepper in error messages.
 pub const METHOD: &str = "implicit-midpoint (nonlinear)";
@@ -143,9 +150,87 @@ pub struct RotatingTrajectory {
     pub delta_rate: Vec<Vec<f64>>,
     /// Steps taken.
     pub steps: usize,
+    /// The energy balance over every step ([`balance`]).
+    pub balance: BalanceSummary,
+    /// The first step at which the model, without geometric stiffening, was statically
+    /// unstable at the frame rate of the moment while the tip deflection exceeded
+    /// [`VALID_DEFLECTION`] of the length ([`Divergence`]).
+    pub divergence: Option<Divergence>,
+}
+
+/// A run of the rotating model without geometric stiffening that left the model's domain: at
+/// `time` the frame turns at `rate`, where the stiffness in the rotating frame
+/// `J W2 - rate^2 M_w` is not positive definite (a divergent mode growing like
+/// `exp(sqrt(-omega^2) t)`, [`crate::model::rotating::spinning_eigenvalues`]), and the tip
+/// deflection `deflection` exceeds [`VALID_DEFLECTION`] of the length. The growth is the model's
+/// (the known failure of the conventional model without `K_g`), not the physics of the link.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Divergence {
+    /// s.
+    pub time: f64,
+    /// Step index.
+    pub step: usize,
+    /// `eta'`, rad/s.
+    pub rate: f64,
+    /// Tip deflection in the frame, m.
+    pub deflection: f64,
 }
 
 impl RotatingTrajectory {
+    /// Whether the run's numbers can be trusted: its energy balance
+    /// ([`BalanceSummary::failure`]) and no [`Divergence`]. [`crate::arm::Arm::simulate`] and
+    /// [`crate::build::simulate_scenario`] call it; the bare steppers return the numbers.
+    ///
+    /// # Errors
+    /// [`SimulationError::Failed`] with the time and what to change.
+    pub fn verify(&self, model: &RotatingModel, step: f64) -> Result<(), SimulationError> {
+        if let Some(d) = self.divergence {
+            return Err(diverged(
+                model,
+                d.time,
+                d.step,
+                &format!(
+                    "the frame turns at {:.4} rad/s, where the link without geometric \
+                     stiffening is statically unstable (its stiffness in the rotating frame, \
+                     J W2 - rate^2 M_w, is not positive definite), and the tip deflection has \
+                     grown to {:.3e} m, beyond {:.0} % of the length {} m: the run left the \
+                     model",
+                    d.rate,
+                    d.deflection,
+                    100.0 * VALID_DEFLECTION,
+                    model.length
+                ),
+            ));
+        }
+        if let Some(f) = self.balance.failure {
+            let time = match f {
+                BalanceFailure::Residual { time, .. } | BalanceFailure::Active { time, .. } => time,
+            };
+            let hint = if model.joint_order < 1.0 && model.joint_damping > 0.0 {
+                let joint_mode =
+                    (model.joint_damping / model.modal_mass).powf(1.0 / (2.0 - model.joint_order));
+                format!(
+                    "; the joint damper's mode |s| = (d/J)^(1/(2-alpha)) = {joint_mode:.3e} \
+                     rad/s has |s| h = {:.3}: above about 0.3 use a smaller simulation.step or a \
+                     smaller joint.damping",
+                    joint_mode * step
+                )
+            } else {
+                String::new()
+            };
+            return Err(SimulationError::Failed {
+                time,
+                step: (time / step).round() as usize,
+                method: METHOD,
+                reason: format!(
+                    "{f}: the numbers do not obey the model's physics (a diverging or \
+                     inaccurate step); reduce simulation.step{hint}"
+                ),
+            });
+        }
+        Ok(())
+    }
+
     /// The run in the layout of the linear model's [`Trajectory`]: `q = [eta, delta...]`
     /// (pinned; `q = delta` for a clamped hub), so that `theta = sum Psi_i(0) q_i` and
     /// `w(L) = sum Phi_i(L) q_i` read as for the linear model; `input` and `joint_torque` as
@@ -284,14 +369,26 @@ struct Pinned<'a> {
     m: &'a RotatingModel,
 }
 
+/// The joint torque over a step as a law in the hub angle and rate,
+/// `T_j = tau - c theta - d theta'`: the viscous joint as it is; the fractional damper over a
+/// midpoint step as a spring and a known torque ([`damper`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct JointLaw {
+    /// N m.
+    tau: f64,
+    /// N m/rad.
+    c: f64,
+    /// N m s/rad.
+    d: f64,
+}
+
 impl Pinned<'_> {
-    fn rhs(&self, tau: f64, y: &DVector<f64>, jac: Option<&mut DMatrix<f64>>) -> DVector<f64> {
+    fn rhs(&self, law: JointLaw, y: &DVector<f64>, jac: Option<&mut DMatrix<f64>>) -> DVector<f64> {
         let md = self.m;
         let n = md.mode_count();
         let j = md.modal_mass;
         let a = &md.root_rotation;
-        let joint = md.joint();
-        let (c, d) = (joint.stiffness, joint.damping);
+        let (tau, c, d) = (law.tau, law.c, law.d);
         let (h00, h0) = (md.rigid_damping, &md.rigid_coupling_damping);
         let eta = y[0];
         let delta = y.rows(1, n).into_owned();
@@ -302,7 +399,7 @@ impl Pinned<'_> {
         let w = p / mass;
         let theta = eta + a.dot(&delta);
         let theta_rate = w + a.dot(&v);
-        let tj = joint.torque(tau, theta, theta_rate);
+        let tj = tau - c * theta - d * theta_rate;
         let mut f = DVector::zeros(2 * n + 2);
         f[0] = w;
         f.rows_mut(1, n).copy_from(&v);
@@ -360,9 +457,63 @@ impl Pinned<'_> {
     }
 }
 
+/// `P_m = H_00 eta'^2 + 2 eta' H_0^T delta' + delta'^T H delta'`, the power of the
+/// Kelvin-Voigt and air damping (the Rayleigh function over `(eta, delta)`, [`balance`]), W.
+fn modal_power(model: &RotatingModel, eta_rate: f64, rate: &DVector<f64>) -> f64 {
+    model.rigid_damping * eta_rate * eta_rate
+        + 2.0 * eta_rate * model.rigid_coupling_damping.dot(rate)
+        + rate.dot(&(&model.damping * rate))
+}
+
+/// Whether the stiffness in the frame turning at `rate`, `J W2 - rate^2 M_e`, fails to be
+/// positive definite (a statically unstable model, [`Divergence`]). O(n^3), called only once
+/// the deflection is beyond [`VALID_DEFLECTION`] without geometric stiffening.
+fn statically_unstable(model: &RotatingModel, rate: f64) -> bool {
+    let n = model.mode_count();
+    let j = model.modal_mass;
+    let k = DMatrix::from_fn(n, n, |a, b| {
+        let diag = if a == b {
+            j * model.omega_squared[a]
+        } else {
+            0.0
+        };
+        diag - rate * rate * model.effective_centrifugal[(a, b)]
+    });
+    k.cholesky().is_none()
+}
+
+/// The [`Divergence`] check of one step (module docs of [`Divergence`]): only a nonlinear
+/// model without geometric stiffening can diverge statically.
+fn divergence(
+    model: &RotatingModel,
+    t: f64,
+    step: usize,
+    rate: f64,
+    deflection: f64,
+) -> Option<Divergence> {
+    (model.nonlinear
+        && !model.geometric_stiffening
+        && deflection.abs() > VALID_DEFLECTION * model.length
+        && statically_unstable(model, rate))
+    .then_some(Divergence {
+        time: t,
+        step,
+        rate,
+        deflection,
+    })
+}
+
 /// Simulate the pinned hub with the nonlinear rotating-frame equations (MODEL.md section 3,
 /// [`crate::model::rotating`]) under the motor torque `torque(t)` (N m), by the implicit
-/// midpoint rule (module docs). `model.root` must be [`RootBoundary::Pinned`].
+/// midpoint rule (module docs); a fractional joint damper (`alpha < 1`) by the trapezoidal
+/// convolution quadrature averaged over the step ([`damper`]). The energy balance is taken at
+/// every step ([`balance`], O(1) memory) and returned in [`RotatingTrajectory::balance`], with
+/// the [`Divergence`] check; [`RotatingTrajectory::verify`] judges them. `model.root` must be
+/// [`RootBoundary::Pinned`].
+///
+/// Cost: `N` steps, each a few simplified-Newton iterations of `O(n^2)` (the right-hand side
+/// and the triangular solves) plus an `O(n^3)` LU where the Jacobian is refreshed, and the
+/// damper's history sums (O(log N) amortised with the fast history).
 pub fn simulate_pinned_nonlinear(
     model: &RotatingModel,
     torque: &Input,
@@ -394,16 +545,38 @@ pub fn simulate_pinned_nonlinear(
         steps,
         ..Default::default()
     };
-    let sample = |out: &mut RotatingTrajectory, t: f64, y: &DVector<f64>| {
+    let joint = model.joint();
+    let (c, d) = (joint.stiffness, joint.damping);
+    let hub = |y: &DVector<f64>| model.hub_angle(y[0], &y.rows(1, n).into_owned());
+    let hub_rate = |y: &DVector<f64>| {
+        let delta = y.rows(1, n).into_owned();
+        y[n + 1] / model.frame_inertia(&delta) + model.root_rotation.dot(&y.rows(n + 2, n))
+    };
+    let theta0 = hub(&y);
+    let mut damper = (!joint.is_viscous() && d > 0.0).then(|| {
+        FractionalDamper::new(
+            joint,
+            model.derivative,
+            h,
+            steps,
+            (theta0, hub_rate(&y)),
+            opts.history,
+        )
+    });
+    // the joint law at a grid point t (after the step ending there was accepted)
+    let law_at = |damper: &Option<FractionalDamper>, t: f64, tau: f64| match damper {
+        Some(f) => f.law_at(t, tau, c),
+        None => JointLaw { tau, c, d },
+    };
+    let sample = |out: &mut RotatingTrajectory, t: f64, y: &DVector<f64>, law: JointLaw| {
         let delta = y.rows(1, n).into_owned();
         let rate = y.rows(n + 2, n).into_owned();
         let eta_rate = y[n + 1] / model.frame_inertia(&delta);
-        let tau = torque.value(t);
         let theta = model.hub_angle(y[0], &delta);
         let theta_rate = eta_rate + model.root_rotation.dot(&rate);
-        let tj = model.joint().torque(tau, theta, theta_rate);
+        let tj = law.tau - law.c * theta - law.d * theta_rate;
         // eta = p / m(delta): eta'' = p'/m - p m'/m^2, m' = delta^T (M_e + M_e^T) delta'
-        let f = sys.rhs(tau, y, None);
+        let f = sys.rhs(law, y, None);
         let mass = model.frame_inertia(&delta);
         let me = &model.effective_centrifugal;
         let dmass = (me * &rate).dot(&delta) + (me * &delta).dot(&rate);
@@ -417,22 +590,45 @@ pub fn simulate_pinned_nonlinear(
                 eta_rate,
                 delta: &delta,
                 rate: &rate,
-                input: tau,
+                input: torque.value(t),
                 joint_torque: tj,
-                motor_torque: tau,
+                motor_torque: torque.value(t),
                 eta_accel,
                 delta_accel: f.rows(n + 2, n).into_owned(),
             },
         );
     };
+    // E and the powers at a grid point ([`balance`]); `dd` is `D^alpha theta` there
+    let powers = |t: f64, y: &DVector<f64>, dd: Option<f64>| {
+        let delta = y.rows(1, n).into_owned();
+        let rate = y.rows(n + 2, n).into_owned();
+        let eta_rate = y[n + 1] / model.frame_inertia(&delta);
+        let theta_rate = eta_rate + model.root_rotation.dot(&rate);
+        Powers {
+            energy: model.energy(y[0], eta_rate, &delta, &rate),
+            input_left: torque.left_value(t) * theta_rate,
+            input_right: torque.value(t) * theta_rate,
+            damper: d * dd.unwrap_or(theta_rate) * theta_rate,
+            modal: modal_power(model, eta_rate, &rate),
+        }
+    };
+    let dd_at =
+        |damper: &Option<FractionalDamper>, t: f64| damper.as_ref().map(|f| f.derivative(t));
+    let passive = model.derivative == Derivative::Caputo || theta0 == 0.0;
+    let mut balance =
+        EnergyBalance::new(powers(0.0, &y, dd_at(&damper, 0.0)), steps, n + 1, passive);
     observer.observe_init(steps);
-    sample(&mut out, 0.0, &y);
+    sample(&mut out, 0.0, &y, law_at(&damper, 0.0, torque.value(0.0)));
     let dim = 2 * n + 2;
     let mut jac = DMatrix::zeros(dim, dim);
     for step in 1..=steps {
         let t0 = (step - 1) as f64 * h;
         let t1 = step as f64 * h;
         let tau = torque.value(t0 + 0.5 * h);
+        let law = match damper.as_mut() {
+            Some(f) => f.midpoint_law(step, t0, tau, c, hub(&y)),
+            None => JointLaw { tau, c, d },
+        };
         // Predictor: explicit Euler on the slope at y_n is a poor guess for stiff modes; the
         // old state is safe.
         let mut y1 = y.clone();
@@ -444,7 +640,7 @@ pub fn simulate_pinned_nonlinear(
             // Simplified Newton: the iteration matrix `I - h/2 J` from the first iterate,
             // refreshed when the contraction is slow (module docs).
             let refresh = lu.is_none();
-            let f = sys.rhs(tau, &ym, refresh.then_some(&mut jac));
+            let f = sys.rhs(law, &ym, refresh.then_some(&mut jac));
             if refresh {
                 let mut lhs = jac.clone() * (-0.5 * h);
                 for k in 0..dim {
@@ -497,14 +693,24 @@ pub fn simulate_pinned_nonlinear(
         for (s, v) in scale.iter_mut().zip(y.iter()) {
             *s = s.max(v.abs());
         }
+        if let Some(f) = damper.as_mut() {
+            f.finish(step, hub(&y));
+        }
+        balance.push(t1, powers(t1, &y, dd_at(&damper, t1)));
+        if out.divergence.is_none() {
+            let delta = y.rows(1, n).into_owned();
+            let rate = y[n + 1] / model.frame_inertia(&delta);
+            out.divergence = divergence(model, t1, step, rate, model.frame_tip_deflection(&delta));
+        }
         if step % opts.every == 0 || step == steps {
-            sample(&mut out, t1, &y);
+            sample(&mut out, t1, &y, law_at(&damper, t1, torque.value(t1)));
         }
         if step % 1024 == 0 {
             observer.observe_step(step);
         }
     }
     observer.observe_final();
+    out.balance = balance.finish();
     Ok(out)
 }
 
@@ -598,6 +804,23 @@ pub fn simulate_clamped(
             },
         );
     };
+    // E and the powers at a grid point ([`balance`]): the motor's and the viscous joint
+    // damper's `d theta'^2` (the spring is in E)
+    let powers = |th: [f64; 3], delta: &DVector<f64>, rate: &DVector<f64>| {
+        let (_, motor) = torque(th, delta, rate);
+        Powers {
+            energy: model.energy(th[0], th[1], delta, rate),
+            input_left: motor * th[1],
+            input_right: motor * th[1],
+            damper: model.joint_damping * th[1] * th[1],
+            modal: modal_power(model, th[1], rate),
+        }
+    };
+    // a prescribed motion with jumps of theta or theta' delivers impulsive work, which no
+    // sampled quadrature sees: the balance is taken for the smooth ones (spin-up, none)
+    let smooth = matches!(hub_angle, Input::SpinUp { .. } | Input::None);
+    let mut balance =
+        smooth.then(|| EnergyBalance::new(powers(th0, &delta, &rate), steps, n, true));
     observer.observe_init(steps);
     sample(&mut out, 0.0, th0, &delta, &rate);
     let dim = 2 * n;
@@ -650,16 +873,24 @@ pub fn simulate_clamped(
             return Err(diverged(model, t1, step, "the state became non-finite"));
         }
         y = y1;
+        let th1 = hub_angle.value_and_derivatives(t1);
+        delta = y.rows(0, n) - r * (th1[0] / j);
+        rate = y.rows(n, n) - r * (th1[1] / j);
+        if let Some(b) = balance.as_mut() {
+            b.push(t1, powers(th1, &delta, &rate));
+        }
+        if out.divergence.is_none() {
+            let w = model.frame_tip_deflection(&delta);
+            out.divergence = divergence(model, t1, step, th1[1], w);
+        }
         if step % opts.every == 0 || step == steps {
-            let th1 = hub_angle.value_and_derivatives(t1);
-            delta = y.rows(0, n) - r * (th1[0] / j);
-            rate = y.rows(n, n) - r * (th1[1] / j);
             sample(&mut out, t1, th1, &delta, &rate);
         }
         if step % 1024 == 0 {
             observer.observe_step(step);
         }
     }
+    out.balance = balance.map(EnergyBalance::finish).unwrap_or_default();
     observer.observe_final();
     Ok(out)
 }
@@ -694,6 +925,7 @@ mod tests {
             joint_stiffness: 2.0,
             joint_damping: 0.5,
             joint_order: 1.0,
+            derivative: crate::joint::Derivative::Caputo,
             geometric_stiffening: true,
             nonlinear: true,
         };
@@ -701,7 +933,12 @@ mod tests {
         let sys = Pinned { m: &model };
         let y = DVector::from_vec(vec![0.3, 0.02, -0.01, 0.005, 1.5, 0.4, -0.3, 0.2]);
         let mut jac = DMatrix::zeros(8, 8);
-        sys.rhs(0.7, &y, Some(&mut jac));
+        let law = JointLaw {
+            tau: 0.7,
+            c: 2.0,
+            d: 0.5,
+        };
+        sys.rhs(law, &y, Some(&mut jac));
         for k in 0..8 {
             // Central difference: error ~ h^2 f''' / 6 plus rounding eps |f| / h; with
             // h = 1e-6 relative both are ~1e-10 of the entries' scale.
@@ -710,7 +947,7 @@ mod tests {
             let mut ym = y.clone();
             yp[k] += e;
             ym[k] -= e;
-            let fd = (sys.rhs(0.7, &yp, None) - sys.rhs(0.7, &ym, None)) / (2.0 * e);
+            let fd = (sys.rhs(law, &yp, None) - sys.rhs(law, &ym, None)) / (2.0 * e);
             for i in 0..8 {
                 let scale = jac.column(k).amax().max(1.0);
                 assert!(

@@ -65,18 +65,19 @@
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 use crate::beam::RootBoundary;
-use crate::joint::FractionalJoint;
+use crate::joint::{Derivative, FractionalJoint};
 use crate::modes::integrals::ModalIntegrals;
 use crate::modes::ModeSet;
 
 /// Why a rotating model cannot be built.
 #[derive(Clone, Debug, thiserror::Error, PartialEq)]
 pub enum RotatingError {
-    /// A fractional joint damper with the rotating-frame model.
+    /// A fractional joint damper on a clamped hub (the prescribed hub angle's motor torque
+    /// would need the damper's history; the pinned hub has it).
     #[error(
-        "joint.order = {order}: the nonlinear model supports only a viscous joint damper \
-         (joint.order = 1) or joint.damping = 0; use simulation.dynamics = \"linear\" for a \
-         fractional joint"
+        "joint.order = {order}: a clamped hub (prescribed hub angle) supports only a viscous \
+         joint damper (joint.order = 1) or joint.damping = 0; use hub.boundary = \"pinned\" \
+         (linear or nonlinear dynamics) for a fractional joint"
     )]
     FractionalJoint {
         /// `alpha`.
@@ -123,8 +124,10 @@ pub struct RotatingParameters {
     pub joint_stiffness: f64,
     /// Joint damper `d`, N m s/rad.
     pub joint_damping: f64,
-    /// Joint order `alpha` (must be 1 where `d != 0`).
+    /// Joint order `alpha` (`0 < alpha <= 1`; a clamped hub needs 1 where `d != 0`).
     pub joint_order: f64,
+    /// Caputo or Riemann-Liouville `D^alpha` of the joint damper (`alpha < 1`).
+    pub derivative: Derivative,
     /// Keep `K_g` (`simulation.geometric_stiffening`).
     pub geometric_stiffening: bool,
     /// Keep the rotating-frame terms (`delta^T M_e delta`, `eta'^2 M_e`, Coriolis); `false`
@@ -160,8 +163,12 @@ pub struct RotatingModel {
     pub coupling: DVector<f64>,
     /// Joint spring `c`, N m/rad.
     pub joint_stiffness: f64,
-    /// Joint viscous damper `d`, N m s/rad.
+    /// Joint damper `d`, N m s^alpha/rad.
     pub joint_damping: f64,
+    /// Joint order `alpha` (1: viscous).
+    pub joint_order: f64,
+    /// The meaning of `D^alpha` for `alpha < 1`.
+    pub derivative: Derivative,
     /// Whether `K_g` is kept.
     pub geometric_stiffening: bool,
     /// Whether the rotating-frame terms are kept.
@@ -198,9 +205,11 @@ fn first_flexible(set: &ModeSet) -> Result<usize, RotatingError> {
 
 impl RotatingModel {
     /// Assemble the model from a mode set (free-joint modes for a pinned root, clamped-free
-    /// modes for a clamped root) and the parameters. Refuses a fractional joint damper.
+    /// modes for a clamped root) and the parameters. Refuses a fractional joint damper on a
+    /// clamped hub.
     pub fn new(set: &ModeSet, p: &RotatingParameters) -> Result<Self, RotatingError> {
-        if p.joint_damping != 0.0 && p.joint_order != 1.0 {
+        if p.joint_damping != 0.0 && p.joint_order != 1.0 && set.link.root == RootBoundary::Clamped
+        {
             return Err(RotatingError::FractionalJoint {
                 order: p.joint_order,
             });
@@ -217,6 +226,12 @@ impl RotatingModel {
                     reason: format!("{v} must be finite and >= 0"),
                 });
             }
+        }
+        if !(p.joint_order > 0.0 && p.joint_order <= 1.0) {
+            return Err(RotatingError::Invalid {
+                key: "joint.order",
+                reason: format!("{} must be in (0, 1]", p.joint_order),
+            });
         }
         let first = first_flexible(set)?;
         let link = &set.link;
@@ -257,6 +272,12 @@ impl RotatingModel {
             },
             joint_stiffness: p.joint_stiffness,
             joint_damping: p.joint_damping,
+            joint_order: if p.joint_damping == 0.0 {
+                1.0
+            } else {
+                p.joint_order
+            },
+            derivative: p.derivative,
             geometric_stiffening: p.geometric_stiffening,
             nonlinear: p.nonlinear,
         })
@@ -267,10 +288,14 @@ impl RotatingModel {
         self.omega_squared.len()
     }
 
-    /// The joint element (viscous: `alpha = 1`, or no damper), whose law
-    /// `T_j = tau - c theta - d theta'` ([`FractionalJoint::torque`]) acts on the hub angle.
+    /// The joint element, whose law `T_j = tau - c theta - d D^alpha theta`
+    /// ([`FractionalJoint::torque`]) acts on the hub angle (`alpha = 1` without a damper).
     pub fn joint(&self) -> FractionalJoint {
-        FractionalJoint::viscous(self.joint_stiffness, self.joint_damping)
+        FractionalJoint {
+            stiffness: self.joint_stiffness,
+            damping: self.joint_damping,
+            order: self.joint_order,
+        }
     }
 
     /// The configuration-dependent inertia about the hub axis, `J + delta^T M_e delta`, kg m^2.
@@ -438,21 +463,36 @@ mod tests {
     }
 
     #[test]
-    fn fractional_joint_refused() {
-        let set = solve_exact(&unit_link(RootBoundary::Pinned), 2, 0.0).unwrap();
+    fn fractional_joint_refused_on_a_clamped_hub_only() {
         let p = RotatingParameters {
             kelvin_voigt: 0.0,
             air_damping: 0.0,
             joint_stiffness: 0.0,
             joint_damping: 1.0,
             joint_order: 0.5,
+            derivative: Derivative::Caputo,
             geometric_stiffening: true,
             nonlinear: true,
         };
+        let clamped = solve_exact(&unit_link(RootBoundary::Clamped), 2, 0.0).unwrap();
         assert_eq!(
-            RotatingModel::new(&set, &p),
+            RotatingModel::new(&clamped, &p),
             Err(RotatingError::FractionalJoint { order: 0.5 })
         );
+        let set = solve_exact(&unit_link(RootBoundary::Pinned), 2, 0.0).unwrap();
+        let model = RotatingModel::new(&set, &p).unwrap();
+        assert_eq!(model.joint().order, 0.5);
+        let bad = RotatingParameters {
+            joint_order: 1.5,
+            ..p
+        };
+        assert!(matches!(
+            RotatingModel::new(&set, &bad),
+            Err(RotatingError::Invalid {
+                key: "joint.order",
+                ..
+            })
+        ));
         let spin = spinning_eigenvalues(&set, 1.0, true);
         assert!(matches!(spin, Err(RotatingError::Modes(_))));
     }

@@ -70,6 +70,7 @@ fn params(kd: f64, ca: f64, c: f64, d: f64, stiffening: bool) -> RotatingParamet
         joint_stiffness: c,
         joint_damping: d,
         joint_order: 1.0,
+        derivative: flexlink::joint::Derivative::Caputo,
         geometric_stiffening: stiffening,
         nonlinear: true,
     }
