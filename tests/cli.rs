@@ -22,6 +22,8 @@ mod layers;
 mod modes;
 #[path = "cli/plot.rs"]
 mod plot;
+#[path = "cli/rotating.rs"]
+mod rotating;
 #[path = "cli/shards.rs"]
 mod shards;
 #[path = "cli/simulate.rs"]

@@ -31,6 +31,8 @@ mod oracle;
 mod poles;
 #[path = "physics/rotating.rs"]
 mod rotating;
+#[path = "physics/rotating_fractional.rs"]
+mod rotating_fractional;
 #[path = "physics/sensors.rs"]
 mod sensors;
 #[path = "physics/steppers.rs"]

@@ -28,7 +28,7 @@ fn unit_cantilever() -> Link {
 }
 
 /// The arm of scenarios/template-timoshenko-kv.toml (steel 0.5 m, 20 x 5 mm, hub and tip).
-fn template_arm(theory: Theory) -> Link {
+pub(crate) fn template_arm(theory: Theory) -> Link {
     Link {
         length: 0.5,
         density: 7850.0,
@@ -63,7 +63,7 @@ fn spin_up_beam() -> Link {
     }
 }
 
-fn params(kd: f64, ca: f64, c: f64, d: f64, stiffening: bool) -> RotatingParameters {
+pub(crate) fn params(kd: f64, ca: f64, c: f64, d: f64, stiffening: bool) -> RotatingParameters {
     RotatingParameters {
         kelvin_voigt: kd,
         air_damping: ca,
@@ -76,7 +76,7 @@ fn params(kd: f64, ca: f64, c: f64, d: f64, stiffening: bool) -> RotatingParamet
     }
 }
 
-fn max_abs(v: &[f64]) -> f64 {
+pub(crate) fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
