@@ -72,5 +72,116 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// The rotating-frame steppers (issue 14 item 7): the spin-up of scenarios/spin-up.toml
+/// (clamped hub, 3000 steps of 0.01 s) and a pinned slew of the template timoshenko-kv arm
+/// (3000 steps of 1e-5 s, bang-bang 0.5 N m, Kelvin-Voigt, a joint spring and a viscous or a
+/// fractional damper), at 16 and 32 flexible modes: the cost ratio 32 / 16 is the figure.
+fn nonlinear(c: &mut Criterion) {
+    use flexlink::beam::{Link, RootBoundary, Theory};
+    use flexlink::integrate::nonlinear::{
+        simulate_clamped, simulate_pinned_nonlinear, RotatingInitial,
+    };
+    use flexlink::model::rotating::{RotatingModel, RotatingParameters};
+    use flexlink::modes::solve_exact;
+    let spin_beam = Link {
+        length: 8.0,
+        density: 2766.67,
+        youngs_modulus: 68.952e9,
+        area: 7.2968e-5,
+        second_moment: 8.2189e-9,
+        shear_modulus: 26.0e9,
+        shear_coefficient: 5.0 / 6.0,
+        theory: Theory::EulerBernoulli,
+        hub_inertia: 0.0,
+        tip_mass: 0.0,
+        tip_inertia: 0.0,
+        root: RootBoundary::Clamped,
+    };
+    let template = Link {
+        length: 0.5,
+        density: 7850.0,
+        youngs_modulus: 200e9,
+        area: 0.02 * 0.005,
+        second_moment: 0.02 * 0.005f64.powi(3) / 12.0,
+        shear_modulus: 77e9,
+        shear_coefficient: 0.85,
+        theory: Theory::Timoshenko,
+        hub_inertia: 0.002,
+        tip_mass: 0.1,
+        tip_inertia: 1e-5,
+        root: RootBoundary::Pinned,
+    };
+    let params = |kd: f64, c: f64, d: f64, order: f64| RotatingParameters {
+        kelvin_voigt: kd,
+        air_damping: 0.0,
+        joint_stiffness: c,
+        joint_damping: d,
+        joint_order: order,
+        derivative: Derivative::Caputo,
+        geometric_stiffening: true,
+        nonlinear: true,
+    };
+    let mut g = c.benchmark_group("nonlinear");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(3));
+    for n in [16, 32] {
+        let set = solve_exact(&spin_beam, n, 0.0).unwrap();
+        let model = RotatingModel::new(&set, &params(0.0, 0.0, 0.0, 1.0)).unwrap();
+        let spin = Input::SpinUp {
+            rate: 4.0,
+            ramp_time: 15.0,
+            start: 0.0,
+        };
+        let opts = StepOptions {
+            step: 0.01,
+            duration: 30.0,
+            method: Method::ImplicitMidpoint,
+            history: HistoryMode::Fast,
+            every: 1,
+        };
+        g.bench_function(BenchmarkId::new("spin-up", n), |b| {
+            b.iter(|| {
+                simulate_clamped(
+                    &model,
+                    &spin,
+                    &RotatingInitial::at_rest(n),
+                    opts,
+                    &mut NoObserver,
+                )
+                .unwrap()
+            })
+        });
+        let set = solve_exact(&template, n, 0.0).unwrap();
+        let slew = Input::BangBang {
+            amplitude: 0.5,
+            start: 0.0,
+            duration: 0.02,
+        };
+        let opts = StepOptions {
+            step: 1e-5,
+            duration: 0.03,
+            every: 10,
+            ..opts
+        };
+        for (name, order) in [("pinned-viscous", 1.0), ("pinned-fractional", 0.5)] {
+            let model = RotatingModel::new(&set, &params(2e7, 2.0, 0.05, order)).unwrap();
+            g.bench_function(BenchmarkId::new(name, n), |b| {
+                b.iter(|| {
+                    simulate_pinned_nonlinear(
+                        &model,
+                        &slew,
+                        &RotatingInitial::at_rest(n),
+                        opts,
+                        &mut NoObserver,
+                    )
+                    .unwrap()
+                })
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, nonlinear);
 criterion_main!(benches);

@@ -4,9 +4,10 @@
 //! # Method: implicit midpoint rule, fixed step `h = simulation.step`
 //!
 //! `y_{n+1} = y_n + h f(t_n + h/2, (y_n + y_{n+1})/2)`, solved by simplified Newton iterations
-//! with the analytic Jacobian at the start of the step (refreshed when the contraction rate
-//! exceeds 1/2) (pinned hub) or by one linear solve (clamped hub, where the equations are
-//! linear in the state with time-varying coefficients). Why this method:
+//! with the analytic Jacobian of an earlier iterate, kept across steps and refreshed (at the
+//! current iterate) when the observed contraction rate exceeds 1/2 (pinned hub), or by one
+//! linear solve of `O(n^2)` for every frame rate ([`ClampedSolve`]; clamped hub, where the
+//! equations are linear in the state with time-varying coefficients). Why this method:
 //!
 //! - the flexible modes are stiff (`omega_n h` up to hundreds in the scenarios): the rule is
 //!   A-stable, so no step restriction comes from the high modes, and it adds no numerical
@@ -26,9 +27,16 @@
 //! Newton stops when every component of the update, times `max(1, rho/(1 - rho))` with the
 //! observed contraction rate `rho`, is below `1e-12` of the largest magnitude that component
 //! has had in the run (a floor that keeps a component passing through zero from
-//! demanding infinite relative accuracy); at most [`MAX_NEWTON`] iterations.
+//! demanding infinite relative accuracy); at most [`MAX_NEWTON`] iterations. After a first
+//! update with the Jacobian at that same iterate `rho` is taken as 0 (Newton's error is then
+//! quadratic); with a kept Jacobian a second update measures `rho` first.
+//!
+//! **Cost** (issue 14 item 7). The iteration matrix `I - h/2 J_f` of dimension `2n + 2` is
+//! factored (`O(n^3)`) only when the contraction slows, not at every step; each iteration is
+//! the right-hand side and two triangular solves, `O(n^2)`. Measured (benches/simulate.rs,
+//! `nonlinear` group) in the report of issue 14 item 7: see the README.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 mod balance;
 mod damper;
@@ -621,6 +629,9 @@ pub fn simulate_pinned_nonlinear(
     sample(&mut out, 0.0, &y, law_at(&damper, 0.0, torque.value(0.0)));
     let dim = 2 * n + 2;
     let mut jac = DMatrix::zeros(dim, dim);
+    // the LU of the iteration matrix, kept across steps while the contraction is fast (issue
+    // 14 item 7: an O(n^3) factorisation at every step made 32 modes 5.5x the cost of 16)
+    let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
     for step in 1..=steps {
         let t0 = (step - 1) as f64 * h;
         let t1 = step as f64 * h;
@@ -633,13 +644,18 @@ pub fn simulate_pinned_nonlinear(
         // old state is safe.
         let mut y1 = y.clone();
         let mut converged = false;
-        let mut lu = None;
+        // whether the first update of this step used the exact Jacobian at its iterate
+        let mut exact_first = lu.is_none();
         let mut previous = f64::INFINITY;
         for iter in 0..MAX_NEWTON {
             let ym = (&y + &y1) * 0.5;
-            // Simplified Newton: the iteration matrix `I - h/2 J` from the first iterate,
-            // refreshed when the contraction is slow (module docs).
+            // Simplified Newton: the iteration matrix `I - h/2 J` from an earlier iterate
+            // (of this step or an earlier one), refreshed when the contraction is slow
+            // (module docs).
             let refresh = lu.is_none();
+            if refresh && iter == 0 {
+                exact_first = true;
+            }
             let f = sys.rhs(law, &ym, refresh.then_some(&mut jac));
             if refresh {
                 let mut lhs = jac.clone() * (-0.5 * h);
@@ -659,11 +675,16 @@ pub fn simulate_pinned_nonlinear(
                 return Err(diverged(model, t1, step, "the state became non-finite"));
             }
             // Contraction rate rho = |dy_k| / |dy_{k-1}|; the remaining error is about
-            // rho / (1 - rho) |dy_k| (with rho = 0 after the first, exact-Jacobian update).
+            // rho / (1 - rho) |dy_k| (with rho = 0 after the first, exact-Jacobian update;
+            // after a first update with a kept matrix rho is not known yet: iterate again).
             let size = dy.norm();
-            let rho = if iter == 0 { 0.0 } else { size / previous };
+            let rho = match (iter, exact_first) {
+                (0, true) => 0.0,
+                (0, false) => f64::INFINITY,
+                _ => size / previous,
+            };
             previous = size;
-            if rho >= 0.5 {
+            if rho >= 0.5 && iter > 0 {
                 lu = None;
             }
             let factor = if rho < 1.0 {
@@ -714,13 +735,65 @@ pub fn simulate_pinned_nonlinear(
     Ok(out)
 }
 
-/// The clamped step at one `theta'`: `(theta', K, A, LU of I - h A / 2)`.
-type StepMatrices = (
-    f64,
-    DMatrix<f64>,
-    DMatrix<f64>,
-    nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>,
-);
+/// The linear solve of the clamped midpoint step for any frame rate in `O(n^2)` (issue 14 item
+/// 7). Eliminating `s_1 = r_s + h/2 z_1` from `(I - h/2 A) y_1 = [r_s, r_z]`,
+/// `A = [[0, I], [-K, -C]]`, `K = W2 - theta'^2 M / J`, `C = H / J`, leaves
+/// ```text
+/// G z_1 = r_z - h/2 K r_s,   G = D - mu M,   D = I + h/2 C + h^2/4 W2,   mu = h^2 theta'^2 / (4 J),
+/// ```
+/// `D` symmetric positive definite (`H` semidefinite), `M = M_e` symmetric. With the Cholesky
+/// factor `D = L L^T` and the eigenvalues `L^-1 M L^-T = Q Lambda Q^T` (once per run, `O(n^3)`),
+/// `G^-1 = V (I - mu Lambda)^-1 V^T` with `V = L^-T Q`: two `n x n` matrix-vector products per
+/// step instead of an LU of the `2n` step matrix at every new `theta'` (every step of a
+/// spin-up's ramp). Equal to the LU solve up to rounding, `~ n eps cond(G)`.
+struct ClampedSolve {
+    v: DMatrix<f64>,
+    lambda: DVector<f64>,
+    /// `h^2 / (4 J)`
+    mu_per_rate2: f64,
+}
+
+impl ClampedSolve {
+    fn new(model: &RotatingModel, h: f64) -> Option<Self> {
+        let n = model.mode_count();
+        let j = model.modal_mass;
+        let d = DMatrix::from_fn(n, n, |a, b| {
+            let diag = if a == b {
+                1.0 + 0.25 * h * h * model.omega_squared[a]
+            } else {
+                0.0
+            };
+            diag + 0.5 * h * model.damping[(a, b)] / j
+        });
+        let l = d.cholesky()?.l();
+        let me = &model.effective_centrifugal;
+        let m = (me + me.transpose()) * 0.5;
+        let linv_m = l.solve_lower_triangular(&m)?;
+        let s = l.solve_lower_triangular(&linv_m.transpose())?;
+        let s = (&s + s.transpose()) * 0.5;
+        let eig = SymmetricEigen::new(s);
+        let v = l.transpose().solve_upper_triangular(&eig.eigenvectors)?;
+        Some(ClampedSolve {
+            v,
+            lambda: eig.eigenvalues,
+            mu_per_rate2: 0.25 * h * h / j,
+        })
+    }
+
+    /// `G^-1 x` at the frame rate `rate`; `None` where `G` is singular.
+    fn solve(&self, rate: f64, x: &DVector<f64>) -> Option<DVector<f64>> {
+        let mu = self.mu_per_rate2 * rate * rate;
+        let mut c = self.v.tr_mul(x);
+        for (ci, l) in c.iter_mut().zip(self.lambda.iter()) {
+            let denom = 1.0 - mu * l;
+            if denom == 0.0 || !denom.is_finite() {
+                return None;
+            }
+            *ci /= denom;
+        }
+        Some(&self.v * c)
+    }
+}
 
 /// Simulate a clamped hub following the prescribed hub angle `theta(t)` = `hub_angle` (rad;
 /// `spin-up`, `step`, `sine`, `table`, ...): the deflection in the rotating frame and the motor
@@ -823,51 +896,41 @@ pub fn simulate_clamped(
         smooth.then(|| EnergyBalance::new(powers(th0, &delta, &rate), steps, n, true));
     observer.observe_init(steps);
     sample(&mut out, 0.0, th0, &delta, &rate);
-    let dim = 2 * n;
     let c = &model.damping / j;
-    // The step matrices depend on theta' only: kept while it does not change (constant rate,
-    // steps, between table breakpoints).
-    let mut cached: Option<StepMatrices> = None;
+    let Some(solver) = ClampedSolve::new(model, h) else {
+        return Err(diverged(
+            model,
+            0.0,
+            0,
+            "the step matrix J + h/2 H + h^2/4 J W2 is singular",
+        ));
+    };
+    // J z' = -H (z - theta' r/J) - H_0 theta' - (J W2 - theta'^2 M_e)(s - theta r/J):
+    // K x = W2 x - theta'^2 M_e x / J, and the constant products with r
+    let me_r = me * r;
+    let w2_r = model.omega_squared.component_mul(r);
+    let c_r = &c * r;
+    let kx = |rate: f64, x: &DVector<f64>| {
+        model.omega_squared.component_mul(x) - (me * x) * (rate * rate / j)
+    };
     for step in 1..=steps {
         let t0 = (step - 1) as f64 * h;
         let t1 = step as f64 * h;
         let th = hub_angle.value_and_derivatives(t0 + 0.5 * h);
-        // y' = A y + b at the midpoint: s' = z,
-        // J z' = -H (z - theta' r/J) - H_0 theta' - (J W2 - theta'^2 M_e)(s - theta r/J).
-        if cached.as_ref().is_none_or(|(rate, ..)| *rate != th[1]) {
-            let k = DMatrix::from_fn(n, n, |a, b| {
-                let diag = if a == b {
-                    j * model.omega_squared[a]
-                } else {
-                    0.0
-                };
-                (diag - th[1] * th[1] * me[(a, b)]) / j
-            });
-            let mut am = DMatrix::zeros(dim, dim);
-            for a in 0..n {
-                am[(a, n + a)] = 1.0;
-                for b in 0..n {
-                    am[(n + a, b)] = -k[(a, b)];
-                    am[(n + a, n + b)] = -c[(a, b)];
-                }
-            }
-            let mut lhs = am.clone() * (-0.5 * h);
-            for q in 0..dim {
-                lhs[(q, q)] += 1.0;
-            }
-            cached = Some((th[1], k, am, lhs.lu()));
-        }
-        let Some((_, k, am, lu)) = cached.as_ref() else {
-            unreachable!("the step matrices were just built");
-        };
-        let mut b = DVector::zeros(dim);
-        b.rows_mut(n, n)
-            .copy_from(&(k * r * (th[0] / j) + &c * r * (th[1] / j) - h0 * (th[1] / j)));
-        let rhs = am * &y * (0.5 * h) + &y + b * h;
-        let Some(y1) = lu.solve(&rhs) else {
+        // y' = A y + b at the midpoint, A = [[0, I], [-K, -C]], b = [0, b_z]:
+        // (I - h/2 A) y1 = (I + h/2 A) y + h b = [r_s, r_z]
+        let (s0, z0) = (y.rows(0, n).into_owned(), y.rows(n, n).into_owned());
+        let k_r = &w2_r - &me_r * (th[1] * th[1] / j);
+        let b_z = k_r * (th[0] / j) + &c_r * (th[1] / j) - h0 * (th[1] / j);
+        let r_s = &s0 + &z0 * (0.5 * h);
+        let r_z = &z0 - (kx(th[1], &s0) + &c * &z0) * (0.5 * h) + b_z * h;
+        let Some(z1) = solver.solve(th[1], &(r_z - kx(th[1], &r_s) * (0.5 * h))) else {
             observer.observe_final();
             return Err(diverged(model, t1, step, "the step matrix is singular"));
         };
+        let mut y1 = DVector::zeros(2 * n);
+        y1.rows_mut(0, n).copy_from(&(r_s + &z1 * (0.5 * h)));
+        y1.rows_mut(n, n).copy_from(&z1);
         if !y1.iter().all(|v| v.is_finite()) {
             observer.observe_final();
             return Err(diverged(model, t1, step, "the state became non-finite"));
