@@ -27,9 +27,11 @@
 //! Newton stops when every component of the update, times `max(1, rho/(1 - rho))` with the
 //! observed contraction rate `rho`, is below `1e-12` of the largest magnitude that component
 //! has had in the run (a floor that keeps a component passing through zero from
-//! demanding infinite relative accuracy); at most [`MAX_NEWTON`] iterations. After a first
-//! update with the Jacobian at that same iterate `rho` is taken as 0 (Newton's error is then
-//! quadratic); with a kept Jacobian a second update measures `rho` first.
+//! demanding infinite relative accuracy); at most [`MAX_NEWTON`] iterations. After the first
+//! update with the Jacobian at `y_n` `rho` is taken as 0 (Newton's error is then quadratic);
+//! with a Jacobian kept from an earlier step a second update measures `rho` first, and if it
+//! is 1/2 or more the step restarts from `y_n` with the Jacobian there, so a step either
+//! converges with the kept matrix or is the iteration of a fresh one.
 //!
 //! **Cost** (issue 14 item 7). The iteration matrix `I - h/2 J_f` of dimension `2n + 2` is
 //! factored (`O(n^3)`) only when the contraction slows, not at every step; each iteration is
@@ -41,7 +43,7 @@ use nalgebra::{DMatrix, DVector, SymmetricEigen};
 mod balance;
 mod damper;
 
-pub use balance::{BalanceFailure, BalanceSummary, EnergyBalance, Powers};
+pub use balance::{BalanceFailure, BalanceSummary, EnergyBalance, Powers, ENERGY_FLOOR};
 use damper::FractionalDamper;
 
 use super::{InitialState, Observer, SimulationError, StepOptions, Trajectory};
@@ -644,18 +646,16 @@ pub fn simulate_pinned_nonlinear(
         // old state is safe.
         let mut y1 = y.clone();
         let mut converged = false;
-        // whether the first update of this step used the exact Jacobian at its iterate
-        let mut exact_first = lu.is_none();
         let mut previous = f64::INFINITY;
-        for iter in 0..MAX_NEWTON {
+        // whether the matrix is one kept from an earlier step
+        let mut kept = lu.is_some();
+        let mut iter = 0;
+        while iter < MAX_NEWTON {
             let ym = (&y + &y1) * 0.5;
             // Simplified Newton: the iteration matrix `I - h/2 J` from an earlier iterate
             // (of this step or an earlier one), refreshed when the contraction is slow
             // (module docs).
             let refresh = lu.is_none();
-            if refresh && iter == 0 {
-                exact_first = true;
-            }
             let f = sys.rhs(law, &ym, refresh.then_some(&mut jac));
             if refresh {
                 let mut lhs = jac.clone() * (-0.5 * h);
@@ -675,16 +675,27 @@ pub fn simulate_pinned_nonlinear(
                 return Err(diverged(model, t1, step, "the state became non-finite"));
             }
             // Contraction rate rho = |dy_k| / |dy_{k-1}|; the remaining error is about
-            // rho / (1 - rho) |dy_k| (with rho = 0 after the first, exact-Jacobian update;
-            // after a first update with a kept matrix rho is not known yet: iterate again).
+            // rho / (1 - rho) |dy_k| (with rho = 0 after the first update with the Jacobian at
+            // y_n; after a first update with a kept matrix rho is not known yet: iterate
+            // again).
             let size = dy.norm();
-            let rho = match (iter, exact_first) {
+            let rho = match (iter, refresh) {
                 (0, true) => 0.0,
                 (0, false) => f64::INFINITY,
                 _ => size / previous,
             };
             previous = size;
-            if rho >= 0.5 && iter > 0 {
+            if kept && iter > 0 && rho >= 0.5 {
+                // the kept matrix does not contract here: restart the step from y_n with the
+                // Jacobian there (the iteration of a step without a kept matrix)
+                y1 = y.clone();
+                lu = None;
+                kept = false;
+                previous = f64::INFINITY;
+                iter = 0;
+                continue;
+            }
+            if rho >= 0.5 {
                 lu = None;
             }
             let factor = if rho < 1.0 {
@@ -700,6 +711,7 @@ pub fn simulate_pinned_nonlinear(
                 converged = true;
                 break;
             }
+            iter += 1;
         }
         if !converged {
             observer.observe_final();

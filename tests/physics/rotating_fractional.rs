@@ -289,3 +289,12 @@ fn history_modes_agree() {
         assert!(diff <= 1e-9 * peak, "{mode:?}: {diff:e} of {peak:e}");
     }
 }
+
+/// The rotating model's balance uses the floor of the linear models' balance.
+#[test]
+fn the_balance_floor_is_the_sanity_floor() {
+    assert_eq!(
+        flexlink::integrate::nonlinear::ENERGY_FLOOR,
+        flexlink::sanity::ENERGY_FLOOR
+    );
+}

@@ -24,7 +24,7 @@
 //! order, one time for first). As in [`crate::sanity`], the tolerance at a step is
 //! `3 max_{so far} |r_h - r_2h|` (at an odd step, the estimate of the next even step is waited
 //! for) plus the round-off of the sums `16 eps (N + n) S`, and never less than
-//! [`crate::sanity::ENERGY_FLOOR`] of `S`, the largest energy or work of the run. The residual
+//! [`ENERGY_FLOOR`] of `S`, the largest energy or work of the run. The residual
 //! also holds the stepper's own energy error (the midpoint rule conserves quadratic invariants
 //! only: `O(h^2)`, bounded, for the configuration-dependent inertia), which the floor covers.
 //! The damper (Caputo, or `theta(0) = 0`) must be passive: `W_d >= -tolerance`.
@@ -32,7 +32,10 @@
 //! Only the largest residual beyond the Richardson part and the most negative `W_d` are kept,
 //! so the check costs O(1) memory; the floor, known only at the end, is applied then.
 
-use crate::sanity::ENERGY_FLOOR;
+/// The smallest tolerance of the balance relative to the run's largest energy or work: the
+/// floor of the linear models' balance (`crate::sanity::ENERGY_FLOOR`, 1 %; kept here so the
+/// stepper layer does not reach up to the run's checks; a test keeps the two equal).
+pub const ENERGY_FLOOR: f64 = 1e-2;
 
 /// The powers and the stored energy at one grid point.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
