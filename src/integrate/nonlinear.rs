@@ -30,8 +30,9 @@
 //! demanding infinite relative accuracy); at most [`MAX_NEWTON`] iterations. After the first
 //! update with the Jacobian at `y_n` `rho` is taken as 0 (Newton's error is then quadratic);
 //! with a Jacobian kept from an earlier step a second update measures `rho` first, and if it
-//! is 1/2 or more the step restarts from `y_n` with the Jacobian there, so a step either
-//! converges with the kept matrix or is the iteration of a fresh one.
+//! is 1/2 or more (or the step has not converged in [`KEPT_ITERATIONS`]) the step restarts from `y_n` with the Jacobian there (a fresh step's
+//! iteration, refreshed at the current iterate when it contracts slowly). A converged step
+//! keeps its matrix.
 //!
 //! **Cost** (issue 14 item 7). The iteration matrix `I - h/2 J_f` of dimension `2n + 2` is
 //! factored (`O(n^3)`) only when the contraction slows, not at every step; each iteration is
@@ -57,6 +58,10 @@ pub const METHOD: &str = "implicit-midpoint (nonlinear)";
 
 /// Newton iterations allowed per step.
 pub const MAX_NEWTON: usize = 30;
+
+/// Iterations a step tries with a Newton matrix kept from an earlier step before it restarts
+/// with a fresh one (module docs; a converging step takes 2-3).
+const KEPT_ITERATIONS: usize = 5;
 
 /// Relative Newton tolerance (module docs).
 const NEWTON_TOL: f64 = 1e-12;
@@ -162,6 +167,9 @@ pub struct RotatingTrajectory {
     pub steps: usize,
     /// The energy balance over every step ([`balance`]).
     pub balance: BalanceSummary,
+    /// Newton iterations and LU factorisations of the pinned stepper over the run (the cost
+    /// figures of issue 14 item 7; 0 for a clamped hub).
+    pub newton: (usize, usize),
     /// The first step at which the model, without geometric stiffening, was statically
     /// unstable at the frame rate of the moment while the tip deflection exceeded
     /// [`VALID_DEFLECTION`] of the length ([`Divergence`]).
@@ -663,7 +671,10 @@ pub fn simulate_pinned_nonlinear(
                     lhs[(k, k)] += 1.0;
                 }
                 lu = Some(lhs.lu());
+                out.newton.1 += 1;
+                kept = false;
             }
+            out.newton.0 += 1;
             let resid = &y1 - &y - f * h;
             let Some(dy) = lu.as_ref().and_then(|m| m.solve(&resid)) else {
                 observer.observe_final();
@@ -685,18 +696,15 @@ pub fn simulate_pinned_nonlinear(
                 _ => size / previous,
             };
             previous = size;
-            if kept && iter > 0 && rho >= 0.5 {
-                // the kept matrix does not contract here: restart the step from y_n with the
-                // Jacobian there (the iteration of a step without a kept matrix)
+            if kept && iter > 0 && (rho >= 0.5 || iter >= KEPT_ITERATIONS) {
+                // the kept matrix does not contract here, or too slowly: restart the step from
+                // y_n with the Jacobian there (the iteration of a step without a kept matrix)
                 y1 = y.clone();
                 lu = None;
                 kept = false;
                 previous = f64::INFINITY;
                 iter = 0;
                 continue;
-            }
-            if rho >= 0.5 {
-                lu = None;
             }
             let factor = if rho < 1.0 {
                 1.0f64.max(rho / (1.0 - rho))
@@ -710,6 +718,11 @@ pub fn simulate_pinned_nonlinear(
             if small {
                 converged = true;
                 break;
+            }
+            // (a converged step keeps its matrix: a slow last ratio at the rounding level is
+            // no reason to refactor)
+            if rho >= 0.5 && iter > 0 {
+                lu = None;
             }
             iter += 1;
         }

@@ -298,3 +298,38 @@ fn the_balance_floor_is_the_sanity_floor() {
         flexlink::sanity::ENERGY_FLOOR
     );
 }
+
+/// The pinned stepper keeps its Newton matrix across steps (issue 14 item 7): over a slew of
+/// 3000 steps at 16 and 32 modes it factors far fewer times than it steps, at about two
+/// iterations per step.
+#[test]
+fn the_newton_matrix_is_kept_across_steps() {
+    for n in [16, 32] {
+        let set = solve_exact(&template_arm(Theory::Timoshenko), n, 0.0).unwrap();
+        let p = RotatingParameters {
+            joint_order: 0.5,
+            ..params(2e7, 0.0, 2.0, 0.05, true)
+        };
+        let t = nonlinear(
+            &set,
+            &p,
+            &Input::BangBang {
+                amplitude: 0.5,
+                start: 0.0,
+                duration: 0.02,
+            },
+            &RotatingInitial::at_rest(n),
+            StepOptions {
+                every: 10,
+                ..opts(1e-5, 0.03, HistoryMode::Fast)
+            },
+        );
+        let (iterations, factorisations) = t.newton;
+        println!("{n} modes, {} steps: {iterations} Newton iterations, {factorisations} LU factorisations", t.steps);
+        assert!(
+            factorisations * 10 <= t.steps,
+            "{factorisations} of {}",
+            t.steps
+        );
+    }
+}
