@@ -26,6 +26,8 @@ mod modes;
 mod plot;
 #[path = "cli/poles.rs"]
 mod poles;
+#[path = "cli/rotating.rs"]
+mod rotating;
 #[path = "cli/shards.rs"]
 mod shards;
 #[path = "cli/simulate.rs"]

@@ -28,7 +28,7 @@ fn unit_cantilever() -> Link {
 }
 
 /// The arm of scenarios/template-timoshenko-kv.toml (steel 0.5 m, 20 x 5 mm, hub and tip).
-fn template_arm(theory: Theory) -> Link {
+pub(crate) fn template_arm(theory: Theory) -> Link {
     Link {
         length: 0.5,
         density: 7850.0,
@@ -63,19 +63,20 @@ fn spin_up_beam() -> Link {
     }
 }
 
-fn params(kd: f64, ca: f64, c: f64, d: f64, stiffening: bool) -> RotatingParameters {
+pub(crate) fn params(kd: f64, ca: f64, c: f64, d: f64, stiffening: bool) -> RotatingParameters {
     RotatingParameters {
         kelvin_voigt: kd,
         air_damping: ca,
         joint_stiffness: c,
         joint_damping: d,
         joint_order: 1.0,
+        derivative: flexlink::joint::Derivative::Caputo,
         geometric_stiffening: stiffening,
         nonlinear: true,
     }
 }
 
-fn max_abs(v: &[f64]) -> f64 {
+pub(crate) fn max_abs(v: &[f64]) -> f64 {
     v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
