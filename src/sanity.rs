@@ -35,8 +35,9 @@
 //! change. Measured (issue 15): the seed arm passes at `max |r| / tol = 0.125`, 400 modes at
 //! 0.23; with `joint.damping` at `h = 1e-4` the balance holds up to `1e4` and fails from
 //! `3e4` (the stiff joint mode `|s| = (d / J)^(1 / (2 - alpha))` then has `|s| h > 0.3`), and
-//! passes again at `h = 1e-5` up to `1e5`. Models other than eb-fractional are checked for finiteness only (their balance needs
-//! the assembled mass and stiffness matrices, not yet exposed by the model interface).
+//! passes again at `h = 1e-5` up to `1e5`. Linear timoshenko-kv has the modal balance ([`check_modal`]); the rotating-frame model's
+//! balance (configuration-dependent mass matrix) is accumulated inside its stepper with the
+//! same tolerance rule (`src/integrate/nonlinear/balance.rs`).
 
 /// The smallest tolerance of the balance, relative to the largest energy or work of the run.
 /// The Richardson estimate bounds the error of the quadrature of the powers, not the
@@ -332,9 +333,9 @@ pub fn modal_balance(m: &ModalSystem, traj: &Trajectory, first_order: bool) -> B
 }
 
 /// The energy balance of a run whose `traj` holds every step, for the models that have one:
-/// eb-fractional and linear timoshenko-kv ([`check_modal`]; the rotating model gets only the
-/// finiteness check of [`finite_table`] so far: its energy needs the configuration-dependent
-/// mass matrix of the nonlinear model). `method` decides the first-order allowance of
+/// eb-fractional and linear timoshenko-kv ([`check_modal`]; the rotating model's balance, with
+/// its configuration-dependent mass matrix, is accumulated inside its stepper,
+/// `src/integrate/nonlinear/balance.rs`). `method` decides the first-order allowance of
 /// [`eb_balance`] (`gl`, `gl-state-space`).
 ///
 /// # Errors
