@@ -69,13 +69,18 @@ fn integrand(plant: &Plant, gain: &[f64], r: f64, out: &mut [f64]) {
 impl Cut {
     /// Nodes for output times up to `t_max`; `scale[o]` the magnitude of output `o`.
     /// With `r_min_hi`, the nodes reach at least that far (inputs whose transform decays slowly).
+    /// `None` where the power-law tail below the first node cannot be brought under `1e-15` of
+    /// the scale above `r = 1e-280` (its error is `O(r_lo^alpha)`: small orders, about
+    /// `alpha < 15 / 280 ~ 0.054` unless the integrand itself is small there); the quadrature
+    /// would then reach down to the underflow limit, cost minutes and overflow
+    /// (`r^(alpha - 1)` near `1e-280`).
     pub(super) fn new(
         plant: &Plant,
         gain: &[f64],
         scale: &[f64],
         t_max: f64,
         r_min_hi: f64,
-    ) -> Cut {
+    ) -> Option<Cut> {
         let m = plant.modes() + 1;
         let alpha = plant.alpha;
         let mut g = vec![0.0; m];
@@ -89,8 +94,11 @@ impl Cut {
         loop {
             integrand(plant, gain, r_lo, &mut g);
             let rel = r_lo.powf(alpha) + r_lo * t_max;
-            if small(&g, rel / alpha, 1e-15) || r_lo < 1e-280 {
+            if small(&g, rel / alpha, 1e-15) {
                 break;
+            }
+            if r_lo < 1e-280 {
+                return None;
             }
             r_lo *= 1e-2;
         }
@@ -191,14 +199,14 @@ impl Cut {
                 stack.push((a, c, depth + 1));
             }
         }
-        Cut {
+        Some(Cut {
             nodes,
             wf,
             wre,
             outputs: m,
             low,
             error,
-        }
+        })
     }
 
     /// Add the cut's share of the response to an input of transform `U(s) = s^(alpha - 1)`

@@ -91,6 +91,14 @@ pub enum ExactError {
          inaccurate)"
     )]
     SelfCheck(f64),
+    /// The branch cut's low-frequency tail, `O(r^alpha)`, cannot be resolved
+    /// ([`cut::Cut::new`]).
+    #[error(
+        "joint.order = {0} is below the exact method's range: the branch cut's low-frequency \
+         tail, of order r^alpha, does not fall below 1e-15 of the response before r = 1e-280 \
+         (orders from about 0.05 are covered)"
+    )]
+    OrderTooSmall(f64),
 }
 
 impl ExactError {
@@ -283,8 +291,13 @@ impl ExactResponse {
             }
         }
         scale[n] = scale[n].max(1.0);
-        let cut =
-            (plant.alpha < 1.0).then(|| cut::Cut::new(&plant, &gain, &scale, t_max, r_min_hi));
+        let cut = match plant.alpha < 1.0 {
+            true => Some(
+                cut::Cut::new(&plant, &gain, &scale, t_max, r_min_hi)
+                    .ok_or(ExactError::OrderTooSmall(plant.alpha))?,
+            ),
+            false => None,
+        };
         let response = ExactResponse {
             poles: terms,
             static_term,

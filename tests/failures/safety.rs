@@ -314,3 +314,55 @@ fn gl_state_space_at_a_non_commensurate_order_is_a_bad_scenario() {
     assert_eq!(code, Some(2), "{err}");
     assert!(err.contains("simulation.method"), "{err}");
 }
+
+/// The fuzzer's hang (issue 15 item 4, found by `fuzz_run` on this code): Riemann-Liouville from
+/// `theta(0) != 0` at `joint.order = 0.0297` ran 45 s (release) in the exact response's branch
+/// cut, whose quadrature reached down to `r = 1e-280` (its tail is `O(r^alpha)`), then wrote
+/// NaN (exit 1). Now the exact response refuses orders whose tail it cannot resolve, the run
+/// falls back to the stepper's own Riemann-Liouville term (finite, exit 0), and `exact` says
+/// why (exit 1) at once.
+#[test]
+fn tiny_orders_do_not_hang_the_exact_response() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("rl");
+    let seed = crate::common::bin::seed();
+    let out_s = out.to_str().unwrap();
+    let started = std::time::Instant::now();
+    let (code, _, err) = run(&[
+        "simulate",
+        "-q",
+        "-o",
+        out_s,
+        seed.to_str().unwrap(),
+        "--set",
+        "initial.hub_angle=0.7149",
+        "--set",
+        "joint.order=0.029671771922816365",
+        "--set",
+        "simulation.derivative=\"riemann-liouville\"",
+        "--set",
+        "simulation.duration=0.05",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    // (debug build: the old code took minutes here)
+    assert!(started.elapsed() < Duration::from_secs(60));
+    let tip = std::fs::read_to_string(out.join("tip.csv")).unwrap();
+    assert!(tip.lines().count() > 2);
+    assert!(!tip.contains("NaN") && !tip.contains("inf"));
+    let (code, _, err) = run(&[
+        "simulate",
+        "-q",
+        "-o",
+        dir.path().join("ex").to_str().unwrap(),
+        seed.to_str().unwrap(),
+        "--set",
+        "joint.order=0.03",
+        "--set",
+        "simulation.method=\"exact\"",
+        "--set",
+        "simulation.duration=0.05",
+    ]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("below the exact method's range"), "{err}");
+    assert!(!dir.path().join("ex").exists());
+}
