@@ -88,22 +88,10 @@ impl Plant {
                 "omega, damping_ratio, root_slope and tip_displacement differ in length".into(),
             ));
         }
+        check_joint(model.joint, model.modal_mass)?;
         let jm = model.modal_mass;
-        if !(jm.is_finite() && jm > 0.0) {
-            return Err(PoleError::InvalidModel(format!(
-                "modal mass J = {jm} must be positive"
-            )));
-        }
         let alpha = model.joint.order;
-        if !(alpha > 0.0 && alpha <= 1.0) {
-            return Err(PoleError::InvalidOrder(alpha));
-        }
         let (c, d) = (model.joint.stiffness, model.joint.damping);
-        if !(c.is_finite() && d.is_finite()) {
-            return Err(PoleError::InvalidModel(format!(
-                "joint stiffness {c} and damping {d} must be finite"
-            )));
-        }
         for i in 0..n {
             let (w, xi) = (model.omega[i], model.damping_ratio[i]);
             if !(w.is_finite() && w >= 0.0 && xi.is_finite() && (0.0..1.0).contains(&xi)) {
@@ -399,4 +387,28 @@ impl Plant {
             r *= 2.0;
         }
     }
+}
+
+/// The joint and modal mass every plant needs: `0 < alpha <= 1`, finite `c` and `d`, and a
+/// positive, finite modal mass `J` (the eb-fractional and the timoshenko-kv plants).
+///
+/// # Errors
+/// [`PoleError::InvalidOrder`] or [`PoleError::InvalidModel`] naming the value.
+pub(super) fn check_joint(joint: crate::joint::FractionalJoint, jm: f64) -> Result<(), PoleError> {
+    if !(jm.is_finite() && jm > 0.0) {
+        return Err(PoleError::InvalidModel(format!(
+            "modal mass J = {jm} must be positive"
+        )));
+    }
+    let alpha = joint.order;
+    if !(alpha > 0.0 && alpha <= 1.0) {
+        return Err(PoleError::InvalidOrder(alpha));
+    }
+    let (c, d) = (joint.stiffness, joint.damping);
+    if !(c.is_finite() && d.is_finite()) {
+        return Err(PoleError::InvalidModel(format!(
+            "joint stiffness {c} and damping {d} must be finite"
+        )));
+    }
+    Ok(())
 }

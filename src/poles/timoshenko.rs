@@ -200,22 +200,10 @@ impl Plant {
 pub fn timoshenko_plant(model: &TimoshenkoKvModel) -> Result<(Plant, Vec<f64>), PoleError> {
     {
         let n = model.mode_count();
+        super::plant::check_joint(model.joint, model.modal_mass)?;
         let alpha = model.joint.order;
-        if !(alpha > 0.0 && alpha <= 1.0) {
-            return Err(PoleError::InvalidOrder(alpha));
-        }
         let (c, d) = (model.joint.stiffness, model.joint.damping);
-        if !(c.is_finite() && d.is_finite()) {
-            return Err(PoleError::InvalidModel(format!(
-                "joint stiffness {c} and damping {d} must be finite"
-            )));
-        }
         let jm = model.modal_mass;
-        if !(jm.is_finite() && jm > 0.0) {
-            return Err(PoleError::InvalidModel(format!(
-                "modal mass J = {jm} must be positive"
-            )));
-        }
         let rigid: Vec<usize> = (0..n).filter(|&i| model.omega[i] == 0.0).collect();
         let flex: Vec<usize> = (0..n).filter(|&i| model.omega[i] > 0.0).collect();
         if rigid_mode_coupled(model) {
