@@ -43,9 +43,10 @@ pub enum BuildError {
     /// The linear timoshenko-kv model cannot be assembled.
     #[error(transparent)]
     TimoshenkoKv(#[from] TimoshenkoKvError),
-    /// The rotating-frame model cannot be assembled.
+    /// The rotating-frame model cannot be assembled (no `#[source]`: the message already holds
+    /// the cause's, which the error chain would repeat).
     #[error("{}", rotating_message(.0))]
-    Rotating(#[from] RotatingError),
+    Rotating(RotatingError),
     /// `simulation.method` names a method the scenario's model does not have.
     #[error("{}", method_message(*.method, *.model))]
     Method {
@@ -79,6 +80,12 @@ pub enum BuildError {
         /// Why.
         reason: &'static str,
     },
+}
+
+impl From<RotatingError> for BuildError {
+    fn from(e: RotatingError) -> Self {
+        BuildError::Rotating(e)
+    }
 }
 
 /// The message of a [`RotatingError`] in a run, as the stepper reports it.

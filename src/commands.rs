@@ -117,6 +117,10 @@ impl CommandError {
                 | CommandError::NoValidCombination(_)
                 | CommandError::Run(RunError::TooLarge { .. })
                 | CommandError::Run(RunError::Build(BuildError::Design { .. }))
+                // a fractional damper on a clamped hub: the scenario's choice, known before a step
+                | CommandError::Run(RunError::Build(BuildError::Rotating(
+                    RotatingError::FractionalJoint { .. }
+                )))
         ) || matches!(self, CommandError::Fit(e) if e.is_usage())
     }
 }
@@ -814,6 +818,18 @@ fn parse_band(text: &str) -> Result<(f64, f64)> {
     let hi: f64 = hi.trim().parse().map_err(|_| bad())?;
     if !(lo > 0.0 && hi > lo && hi.is_finite()) {
         return Err(bad());
+    }
+    // The filter's poles span HI/LO, and so does the conditioning of its resolvent: the FRF
+    // carries a round-off of about (HI/LO) eps (measured in-band: 7e-2 at 1e14, 0.25 at 1e15,
+    // 1.35 at 1e16), so from HI/LO = 1/eps no digit of the approximation is left.
+    if hi / lo * f64::EPSILON >= 1.0 {
+        return Err(CommandError::Usage(format!(
+            "--band {text}: HI/LO = {:e} spans more than double precision resolves (1/eps = \
+             {:e}); the filter's round-off (HI/LO) eps would swamp it: narrow the band (the \
+             default is 1000 x around the arm's frequencies)",
+            hi / lo,
+            1.0 / f64::EPSILON
+        )));
     }
     let tau = 2.0 * std::f64::consts::PI;
     Ok((lo * tau, hi * tau))

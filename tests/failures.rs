@@ -13,6 +13,8 @@ mod files;
 mod fit;
 #[path = "failures/memory.rs"]
 mod memory;
+#[path = "failures/review.rs"]
+mod review;
 #[path = "failures/runs.rs"]
 mod runs;
 #[path = "failures/safety.rs"]

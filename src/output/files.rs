@@ -34,7 +34,7 @@ use std::ffi::{CString, OsStr, OsString};
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Write};
 use std::os::unix::ffi::OsStrExt;
-use std::os::unix::fs::{MetadataExt, OpenOptionsExt};
+use std::os::unix::fs::{FileTypeExt, MetadataExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
@@ -631,6 +631,19 @@ fn still_at(file: &File, path: &Path) -> bool {
 /// [`OutputError::Busy`] if another run holds it, [`OutputError::Io`] if it cannot be created.
 pub fn lock_dir(dir: &Path) -> Result<Lock, OutputError> {
     let created = !dir.exists();
+    // a FIFO, device, file or dangling symlink at the folder's name: say so (not EEXIST)
+    if let Some(m) = fs::symlink_metadata(dir).ok().filter(|_| !dir.is_dir()) {
+        let what = match m.file_type() {
+            t if t.is_symlink() => "a symlink to nothing",
+            t if t.is_fifo() => "a FIFO",
+            t if t.is_char_device() || t.is_block_device() => "a device",
+            _ => "a file",
+        };
+        return Err(io_err(
+            dir,
+            format!("exists and is {what}, not a folder: -o names the folder of the run's files"),
+        ));
+    }
     fs::create_dir_all(dir).map_err(|e| io_err(dir, e))?;
     for _ in 0..10 {
         let file = File::open(dir).map_err(|e| io_err(dir, e))?;

@@ -1,0 +1,90 @@
+//! A hostile review of what landed with the streamed runs, the fractional controller, the
+//! Oustaloup export and the fractional damper of the rotating-frame model: each test is a
+//! defect found through the binary, fixed (README "Guarantees"; SPEC.md exit codes).
+
+use crate::common::bin::{run_in, scenario, seed};
+use crate::common::files::mkfifo;
+
+/// `-o` naming a FIFO, a regular file or a dangling symlink (all in the test's folder): the
+/// run is refused at once (exit 1, nothing computed) with what is there, not `File exists`.
+#[test]
+fn an_output_that_is_not_a_folder_is_named_for_what_it_is() {
+    let tmp = tempfile::tempdir().unwrap();
+    mkfifo(&tmp.path().join("fifo"));
+    std::fs::write(tmp.path().join("file"), "the user's").unwrap();
+    std::os::unix::fs::symlink("nowhere", tmp.path().join("dangling")).unwrap();
+    let seed = seed();
+    for (name, what) in [
+        ("fifo", "a FIFO"),
+        ("file", "a file"),
+        ("dangling", "a symlink to nothing"),
+    ] {
+        let (code, _, err) = run_in(
+            tmp.path(),
+            &["simulate", "--quiet", seed.to_str().unwrap(), "-o", name],
+        );
+        assert_eq!(code, Some(1), "{name}: {err}");
+        assert!(
+            err.contains(&format!("{name}: exists and is {what}, not a folder")),
+            "{err}"
+        );
+    }
+    assert_eq!(
+        std::fs::read_to_string(tmp.path().join("file")).unwrap(),
+        "the user's"
+    );
+}
+
+/// `statespace --approximate --band` over 24 decades exited 0 with a worst FRF error of 340 %
+/// (the resolvent's round-off `(HI/LO) eps`); from `HI/LO = 1/eps` it is refused, exit 2,
+/// naming `--band`, and a wide band below that is still accepted.
+#[test]
+fn an_oustaloup_band_beyond_double_precision_is_refused() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let s = seed.to_str().unwrap();
+    let args = |band: &'static str| ["statespace", "--quiet", s, "--approximate", "--band", band];
+    let (code, _, err) = run_in(tmp.path(), &args("1e-12:1e12"));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("--band 1e-12:1e12") && err.contains("double precision"),
+        "{err}"
+    );
+    let (code, _, err) = run_in(tmp.path(), &args("1e-4:1e12"));
+    assert_eq!(code, Some(2), "{err}");
+    let (code, out, err) = run_in(tmp.path(), &args("1e-6:1e6"));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("\"matrices\""), "{out}");
+}
+
+/// A fractional joint damper on a clamped timoshenko-kv hub: `simulate` exited 1 (a failure
+/// while running) and printed its reason twice; it is the scenario's choice, so exit 2, once.
+#[test]
+fn a_fractional_damper_on_a_clamped_hub_is_the_users_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let arm = scenario("timoshenko-kv-arm.toml");
+    for dynamics in ["linear", "nonlinear"] {
+        let (code, _, err) = run_in(
+            tmp.path(),
+            &[
+                "simulate",
+                "--quiet",
+                arm.to_str().unwrap(),
+                "-o",
+                "out",
+                "--set",
+                "hub.boundary=clamped",
+                "--set",
+                "joint.order=0.5",
+                "--set",
+                "joint.damping=0.5",
+                "--set",
+                &format!("simulation.dynamics={dynamics}"),
+            ],
+        );
+        assert_eq!(code, Some(2), "{dynamics}: {err}");
+        assert_eq!(err.matches("joint.order = 0.5").count(), 1, "{err}");
+        assert!(err.contains("hub.boundary = \"pinned\""), "{err}");
+        assert!(!tmp.path().join("out").exists());
+    }
+}
