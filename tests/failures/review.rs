@@ -88,3 +88,37 @@ fn a_fractional_damper_on_a_clamped_hub_is_the_users_input() {
         assert!(!tmp.path().join("out").exists());
     }
 }
+
+/// `[reference]` without a `control.law` was accepted in silence: the run is open loop and
+/// never reads it. It is now a warning naming `reference` (and the run is unchanged).
+#[test]
+fn a_reference_without_a_control_law_is_warned_of() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let base = [
+        "simulate",
+        seed.to_str().unwrap(),
+        "-o",
+        "out",
+        "--set",
+        "simulation.duration=0.01",
+    ];
+    let with = |extra: &[&'static str]| {
+        let args: Vec<&str> = base.iter().copied().chain(extra.iter().copied()).collect();
+        run_in(tmp.path(), &args)
+    };
+    for extra in [
+        &["--set", "reference.kind=step"][..],
+        &["--set", "reference.kind=step", "--set", "control.law=none"],
+    ] {
+        let (code, _, err) = with(extra);
+        assert_eq!(code, Some(0), "{err}");
+        assert!(
+            err.contains("reference: has no effect without a control.law"),
+            "{extra:?}: {err}"
+        );
+    }
+    let (code, _, err) = with(&["--set", "reference.kind=step", "--set", "control.law=pd"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(!err.contains("has no effect"), "{err}");
+}

@@ -335,6 +335,13 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         ctx.source.path.as_deref(),
         loop_fits,
     );
+    if raw.reference.is_some() && !has_law {
+        // an open-loop run: [input] drives it, a reference is never read
+        ctx.warn(
+            "reference",
+            "has no effect without a control.law (the run is open loop)",
+        );
+    }
     let reference = reference::reference(ctx, raw.reference, ctx.source.path.as_deref());
     let motor = motor::motor(
         ctx,
