@@ -925,13 +925,32 @@ fn approximate_export(
         error_above_band: Some(ou::worst_error(&frf, &exact, hi, hi * 10.0)),
         max_eigenvalue_real_part: max_real_eigenvalue(&approx.system.a),
     };
+    // a band where the arm's response under- or overflows cannot be measured: say so
+    let errors = [
+        ("over the arm's frequencies", &report.error_over_the_arm),
+        ("in the band", &report.error_in_band),
+        ("in the decade below", &report.error_below_band),
+        ("in the decade above", &report.error_above_band),
+    ];
+    if let Some((range, e)) = errors
+        .iter()
+        .find(|(_, e)| e.is_some_and(|e| !e.worst.is_finite()))
+    {
+        return usage(format!(
+            "{WHAT} (--band {}:{} Hz): the FRF error {range} is {} (the response under- or \
+             overflows there): give a --band around the arm's frequencies",
+            lo / tau,
+            hi / tau,
+            e.map_or(f64::NAN, |e| e.worst)
+        ));
+    }
     let export = StateSpaceExport::approximate(&scn.name, scn.model.name(), alpha, &approx, report);
     for m in &export.matrices {
         for (r, row) in m.rows.iter().enumerate() {
             if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 return Err(RunError::from(flexlink::sanity::SanityError::NonFinite {
                     what: format!("{WHAT}: matrix {} (narrow --band or lower --order)", m.name),
-                    column: format!("column {}", c + 1),
+                    column: (c + 1).to_string(),
                     row: r + 1,
                     value: *v,
                 })

@@ -52,6 +52,16 @@ fn an_oustaloup_band_beyond_double_precision_is_refused() {
     );
     let (code, _, err) = run_in(tmp.path(), &args("1e-4:1e12"));
     assert_eq!(code, Some(2), "{err}");
+    // far from the arm: the measured error was NaN (exit 0), the matrix check said `column
+    // column 9 is inf`
+    for band in ["1e150:1e160", "1e290:1e300"] {
+        let (code, _, err) = run_in(tmp.path(), &args(band));
+        assert_eq!(code, Some(2), "{band}: {err}");
+        assert!(
+            err.contains("--band") && !err.contains("column column"),
+            "{err}"
+        );
+    }
     let (code, out, err) = run_in(tmp.path(), &args("1e-6:1e6"));
     assert_eq!(code, Some(0), "{err}");
     assert!(out.contains("\"matrices\""), "{out}");
