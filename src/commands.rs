@@ -1255,6 +1255,8 @@ fn sweep(f: SweepFlags) -> Result<()> {
     );
     output::create_dir(&dir)?;
     let _lock = output::lock_file(&dir.join(format!(".flexlink-{stem}.lock")), &dir)?;
+    // shared with the other shards, exclusive of a simulate or fit into the folder
+    let _shared = output::files::share_dir(&dir)?;
     output::files::remove_stale(&dir);
     let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
     let io = |p: &Path, e: std::io::Error| OutputError::Io {

@@ -625,6 +625,28 @@ fn still_at(file: &File, path: &Path) -> bool {
     }
 }
 
+/// A shared lock on the existing folder `dir` for the life of the file: a sweep's shards share
+/// it, and a run's [`lock_dir`] (exclusive) is refused while it is held, and the other way round
+/// (a run's set swap would otherwise remove the sweep's `sweep.csv` and `run-NNNN/`).
+///
+/// # Errors
+/// [`OutputError::Busy`] if a run holds the folder, [`OutputError::Io`] if it cannot be opened.
+pub fn share_dir(dir: &Path) -> Result<File, OutputError> {
+    use std::os::fd::AsRawFd;
+    let file = File::open(dir).map_err(|e| io_err(dir, e))?;
+    // SAFETY: flock on a descriptor this process owns.
+    if unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_SH | libc::LOCK_NB) } != 0 {
+        let e = io::Error::last_os_error();
+        return Err(match e.raw_os_error() {
+            Some(libc::EWOULDBLOCK) => OutputError::Busy {
+                path: dir.to_owned(),
+            },
+            _ => io_err(dir, e),
+        });
+    }
+    Ok(file)
+}
+
 /// Lock the output folder `dir` of a run (created if needed) against a second flexlink run.
 ///
 /// # Errors

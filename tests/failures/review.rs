@@ -3,7 +3,9 @@
 //! defect found through the binary, fixed (README "Guarantees"; SPEC.md exit codes).
 
 use crate::common::bin::{run_in, scenario, seed};
-use crate::common::files::mkfifo;
+use std::time::Duration;
+
+use crate::common::files::{finish, mkfifo, spawn};
 
 /// `-o` naming a FIFO, a regular file or a dangling symlink (all in the test's folder): the
 /// run is refused at once (exit 1, nothing computed) with what is there, not `File exists`.
@@ -131,4 +133,76 @@ fn a_reference_without_a_control_law_is_warned_of() {
     let (code, _, err) = with(&["--set", "reference.kind=step", "--set", "control.law=pd"]);
     assert_eq!(code, Some(0), "{err}");
     assert!(!err.contains("has no effect"), "{err}");
+}
+
+/// A sweep into the folder a `simulate` is writing (or the other way round) was not refused:
+/// the sweep exited 0 and the run's set swap then removed its `sweep.csv` and `run-NNNN/`. The
+/// sweep now shares the folder's lock with its shards only: each is refused while the other
+/// runs (exit 1, "in use"), and the first one's files stay.
+#[test]
+fn a_sweep_and_a_run_into_one_folder_exclude_each_other() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let s = seed.to_str().unwrap();
+    let short = ["--set", "simulation.duration=0.01"];
+    let sweep = |slow: bool| {
+        let env = if slow {
+            vec![("FLEXLINK_SLOW_RUN_MS", "700".to_string())]
+        } else {
+            vec![]
+        };
+        let args = [
+            "sweep",
+            "--quiet",
+            s,
+            "-o",
+            "c",
+            "--vary",
+            "joint.stiffness=1,2",
+            "-j",
+            "1",
+        ];
+        let args: Vec<&str> = args.iter().chain(short.iter()).copied().collect();
+        spawn(&args, &env, Some(tmp.path()))
+    };
+    let simulate = |pause: bool| {
+        let env = if pause {
+            vec![("FLEXLINK_PAUSE_WRITE_AT", "1".to_string())]
+        } else {
+            vec![]
+        };
+        let args = ["simulate", "--quiet", s, "-o", "c"];
+        let args: Vec<&str> = args.iter().chain(short.iter()).copied().collect();
+        spawn(&args, &env, Some(tmp.path()))
+    };
+    let limit = Duration::from_secs(60);
+    let wait_for = |what: &str| {
+        let p = tmp.path().join("c");
+        let start = std::time::Instant::now();
+        while !p.is_dir() && start.elapsed() < limit {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        std::thread::sleep(Duration::from_millis(300));
+        assert!(p.is_dir(), "{what}");
+    };
+    // a sweep running, then a simulate
+    let first = sweep(true);
+    wait_for("the sweep's folder");
+    let (code, err) = finish(simulate(false), limit);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("in use"), "{err}");
+    let (code, err) = finish(first, limit);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(tmp.path().join("c/sweep.csv").is_file());
+    assert!(tmp.path().join("c/run-0002/tip.csv").is_file());
+    // a simulate running (paused inside its first file), then a sweep
+    std::fs::remove_dir_all(tmp.path().join("c")).unwrap();
+    let first = simulate(true);
+    wait_for("the run's folder");
+    let (code, err) = finish(sweep(false), limit);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("in use"), "{err}");
+    let (code, err) = finish(first, limit);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(tmp.path().join("c/tip.csv").is_file());
 }
