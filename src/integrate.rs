@@ -179,7 +179,8 @@ pub enum SimulationError {
     #[error(
         "the state of the {method} stepper became non-finite at t = {time} s (step {step}); \
          reduce simulation.step, add damping (modal damping_ratio, joint damping), or check the \
-         joint stiffness and the input amplitude"
+         joint stiffness and the input amplitude (with [control]: the loop may be unstable; \
+         lower its gains or raise control.sample_rate; with [motor]: check its constants)"
     )]
     NonFinite {
         /// Time of the step, s.

@@ -206,3 +206,36 @@ fn a_sweep_and_a_run_into_one_folder_exclude_each_other() {
     assert_eq!(code, Some(0), "{err}");
     assert!(tmp.path().join("c/tip.csv").is_file());
 }
+
+/// A sampled PD whose gain makes the discrete loop unstable (kp = 1e4 N m/rad at 1 kHz on the
+/// seed arm) diverges at t = 0.405 s: exit 1, and the advice now names the controller, not only
+/// the step, damping and joint (a smaller step does not help a loop unstable at its sampling).
+#[test]
+fn an_unstable_sampled_loop_is_told_to_look_at_the_controller() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = seed();
+    let (code, _, err) = run_in(
+        tmp.path(),
+        &[
+            "simulate",
+            "--quiet",
+            seed.to_str().unwrap(),
+            "-o",
+            "out",
+            "--set",
+            "simulation.duration=0.5",
+            "--set",
+            "control.law=pd",
+            "--set",
+            "control.kp=1e4",
+            "--set",
+            "control.sample_rate=1000",
+            "--set",
+            "reference.kind=step",
+        ],
+    );
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("became non-finite at t = "), "{err}");
+    assert!(err.contains("control.sample_rate"), "{err}");
+    assert!(!tmp.path().join("out").exists());
+}
