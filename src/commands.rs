@@ -117,6 +117,10 @@ impl CommandError {
                 | CommandError::NoValidCombination(_)
                 | CommandError::Run(RunError::TooLarge { .. })
                 | CommandError::Run(RunError::Build(BuildError::Design { .. }))
+                // a fractional damper on a clamped hub: the scenario's choice, known before a step
+                | CommandError::Run(RunError::Build(BuildError::Rotating(
+                    RotatingError::FractionalJoint { .. }
+                )))
         ) || matches!(self, CommandError::Fit(e) if e.is_usage())
     }
 }
@@ -815,6 +819,18 @@ fn parse_band(text: &str) -> Result<(f64, f64)> {
     if !(lo > 0.0 && hi > lo && hi.is_finite()) {
         return Err(bad());
     }
+    // The filter's poles span HI/LO, and so does the conditioning of its resolvent: the FRF
+    // carries a round-off of about (HI/LO) eps (measured in-band: 7e-2 at 1e14, 0.25 at 1e15,
+    // 1.35 at 1e16), so from HI/LO = 1/eps no digit of the approximation is left.
+    if hi / lo * f64::EPSILON >= 1.0 {
+        return Err(CommandError::Usage(format!(
+            "--band {text}: HI/LO = {:e} spans more than double precision resolves (1/eps = \
+             {:e}); the filter's round-off (HI/LO) eps would swamp it: narrow the band (the \
+             default is 1000 x around the arm's frequencies)",
+            hi / lo,
+            1.0 / f64::EPSILON
+        )));
+    }
     let tau = 2.0 * std::f64::consts::PI;
     Ok((lo * tau, hi * tau))
 }
@@ -909,13 +925,32 @@ fn approximate_export(
         error_above_band: Some(ou::worst_error(&frf, &exact, hi, hi * 10.0)),
         max_eigenvalue_real_part: max_real_eigenvalue(&approx.system.a),
     };
+    // a band where the arm's response under- or overflows cannot be measured: say so
+    let errors = [
+        ("over the arm's frequencies", &report.error_over_the_arm),
+        ("in the band", &report.error_in_band),
+        ("in the decade below", &report.error_below_band),
+        ("in the decade above", &report.error_above_band),
+    ];
+    if let Some((range, e)) = errors
+        .iter()
+        .find(|(_, e)| e.is_some_and(|e| !e.worst.is_finite()))
+    {
+        return usage(format!(
+            "{WHAT} (--band {}:{} Hz): the FRF error {range} is {} (the response under- or \
+             overflows there): give a --band around the arm's frequencies",
+            lo / tau,
+            hi / tau,
+            e.map_or(f64::NAN, |e| e.worst)
+        ));
+    }
     let export = StateSpaceExport::approximate(&scn.name, scn.model.name(), alpha, &approx, report);
     for m in &export.matrices {
         for (r, row) in m.rows.iter().enumerate() {
             if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
                 return Err(RunError::from(flexlink::sanity::SanityError::NonFinite {
                     what: format!("{WHAT}: matrix {} (narrow --band or lower --order)", m.name),
-                    column: format!("column {}", c + 1),
+                    column: (c + 1).to_string(),
                     row: r + 1,
                     value: *v,
                 })
@@ -1220,6 +1255,8 @@ fn sweep(f: SweepFlags) -> Result<()> {
     );
     output::create_dir(&dir)?;
     let _lock = output::lock_file(&dir.join(format!(".flexlink-{stem}.lock")), &dir)?;
+    // shared with the other shards, exclusive of a simulate or fit into the folder
+    let _shared = output::files::share_dir(&dir)?;
     output::files::remove_stale(&dir);
     let keys: Vec<String> = varies.iter().map(|v| v.key.clone()).collect();
     let io = |p: &Path, e: std::io::Error| OutputError::Io {
