@@ -502,10 +502,12 @@ impl Arm {
     /// one exact propagator); eb-fractional with a fractional damper closes the loop inside
     /// its `trapezoidal` or `gl` stepper
     /// ([`crate::integrate::eb_fractional::simulate_controlled`]).
+    /// The rotating model with a pinned hub (nonlinear dynamics) closes it inside its implicit
+    /// midpoint step ([`nonlinear::simulate_pinned_controlled`]).
     ///
     /// # Errors
     /// [`SimulationError::Unsupported`] for timoshenko-kv with a fractional damper, the rotating
-    /// model, and eb-fractional's `gl-state-space` and `exact` with a fractional damper; the
+    /// model with a clamped hub, and eb-fractional's `gl-state-space` and `exact` with a fractional damper; the
     /// stepper's errors.
     pub fn simulate_controlled(
         &self,
@@ -535,6 +537,25 @@ impl Arm {
                     |q| m.tip_position(q),
                     |q, dq, tj| m.acceleration(q, dq, tj),
                 );
+                series.control = Some(trace);
+                return Ok(series);
+            }
+        }
+        if let Arm::Rotating(m) = self {
+            if m.root == RootBoundary::Pinned {
+                // nonlinear dynamics: the loop closes inside the implicit midpoint step
+                let init = RotatingInitial::from_modal(m.root, initial, m.mode_count());
+                let (rt, trace) = nonlinear::simulate_pinned_controlled(
+                    m,
+                    controller,
+                    reference,
+                    disturbance,
+                    &init,
+                    opts,
+                    observer,
+                )?;
+                rt.verify(m, opts.step)?;
+                let mut series = Series::rotating(rt, m.root, m.length);
                 series.control = Some(trace);
                 return Ok(series);
             }

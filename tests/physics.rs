@@ -37,6 +37,8 @@ mod pde;
 mod poles;
 #[path = "physics/rotating.rs"]
 mod rotating;
+#[path = "physics/rotating_control.rs"]
+mod rotating_control;
 #[path = "physics/rotating_fractional.rs"]
 mod rotating_fractional;
 #[path = "physics/sensors.rs"]

@@ -42,13 +42,17 @@
 use nalgebra::{DMatrix, DVector, SymmetricEigen};
 
 mod balance;
+mod control;
 mod damper;
 
 pub use balance::{BalanceFailure, BalanceSummary, EnergyBalance, Powers, ENERGY_FLOOR};
+use control::Feedback;
+use control::PinnedLoop;
 use damper::FractionalDamper;
 
 use super::{InitialState, Observer, SimulationError, StepOptions, Trajectory};
 use crate::beam::RootBoundary;
+use crate::control::{ControlTrace, Controller};
 use crate::input::Input;
 use crate::joint::Derivative;
 use crate::model::rotating::{RotatingModel, VALID_DEFLECTION};
@@ -401,7 +405,21 @@ struct JointLaw {
 }
 
 impl Pinned<'_> {
+    #[cfg(test)]
     fn rhs(&self, law: JointLaw, y: &DVector<f64>, jac: Option<&mut DMatrix<f64>>) -> DVector<f64> {
+        self.rhs_fb(law, None, y, jac)
+    }
+
+    /// The right-hand side with a controller's continuous law `fb` in the hub torque,
+    /// `T_j = tau + u - c theta - d theta'`, `u = u0 - k_q . (eta, delta) - k_v . (eta', v)`
+    /// ([`Feedback`]); its Jacobian terms are the gains.
+    fn rhs_fb(
+        &self,
+        law: JointLaw,
+        fb: Option<&Feedback>,
+        y: &DVector<f64>,
+        jac: Option<&mut DMatrix<f64>>,
+    ) -> DVector<f64> {
         let md = self.m;
         let n = md.mode_count();
         let j = md.modal_mass;
@@ -417,7 +435,15 @@ impl Pinned<'_> {
         let w = p / mass;
         let theta = eta + a.dot(&delta);
         let theta_rate = w + a.dot(&v);
-        let tj = tau - c * theta - d * theta_rate;
+        let u = fb.map_or(0.0, |f| {
+            let x: Vec<f64> = std::iter::once(eta)
+                .chain(delta.iter().copied())
+                .chain(std::iter::once(w))
+                .chain(v.iter().copied())
+                .collect();
+            f.torque(&x)
+        });
+        let tj = tau + u - c * theta - d * theta_rate;
         let mut f = DVector::zeros(2 * n + 2);
         f[0] = w;
         f.rows_mut(1, n).copy_from(&v);
@@ -431,11 +457,18 @@ impl Pinned<'_> {
             // d eta'/d delta = -w g / m with g = 2 M_e delta; d eta'/d p = 1/m.
             let dw_dd = &me_delta * (-2.0 * w / mass);
             let dw_dp = 1.0 / mass;
-            // T_j derivatives.
-            let dt_deta = -c;
-            let dt_dd = a * (-c) - &dw_dd * d;
-            let dt_dp = -d * dw_dp;
-            let dt_dv = a * (-d);
+            // T_j derivatives (the law's gains: u = u0 - k_q . (eta, delta) - k_v . (w, v),
+            // w = p / m(delta)).
+            let (kq, kv) = match fb {
+                Some(f) => (f.kq.as_slice(), f.kv.as_slice()),
+                None => (&[][..], &[][..]),
+            };
+            let gain = |k: &[f64], i: usize| k.get(i).copied().unwrap_or(0.0);
+            let kw = gain(kv, 0);
+            let dt_deta = -c - gain(kq, 0);
+            let dt_dd = a * (-c) - &dw_dd * (d + kw) - DVector::from_fn(n, |k, _| gain(kq, 1 + k));
+            let dt_dp = -(d + kw) * dw_dp;
+            let dt_dv = a * (-d) - DVector::from_fn(n, |k, _| gain(kv, 1 + k));
             // row eta
             for k in 0..n {
                 jm[(0, 1 + k)] = dw_dd[k];
@@ -539,7 +572,176 @@ pub fn simulate_pinned_nonlinear(
     opts: impl Into<StepOptions>,
     observer: &mut dyn Observer,
 ) -> Result<RotatingTrajectory, SimulationError> {
-    let opts = &opts.into();
+    pinned(model, torque, init, &opts.into(), observer, None)
+}
+
+/// Simulate the closed loop of the pinned rotating-frame model and `controller` (issue 12,
+/// MODEL.md section 6): the controller's torque inside the implicit midpoint step
+/// ([`PinnedLoop`]: a continuous law at the step's midpoint inside the Newton residual, order
+/// 2; a sampled law held over whole steps; saturation with anti-windup), plus the disturbance
+/// torque `disturbance` (`[input]`). The trajectory's input and motor torque are the total hub
+/// torque (controller after saturation plus disturbance); the energy balance counts the
+/// controller's work `u theta'` with the disturbance's. A motor's back-EMF is in the joint's
+/// `d` ([`crate::build::joint`]); a [`Controller::hub_damping`] is added to a viscous joint.
+///
+/// Cost: as [`simulate_pinned_nonlinear`], plus O(n) per Newton iteration for the law and, on a
+/// step that saturates, the step solved a second time.
+///
+/// # Errors
+/// [`SimulationError::Invalid`] (`control.gains`) if the controller's state gains do not fit the
+/// model's `2 (n + 1)` coordinates; [`SimulationError::Unsupported`] for a back-EMF on a
+/// fractional joint damper; else as [`simulate_pinned_nonlinear`].
+pub fn simulate_pinned_controlled(
+    model: &RotatingModel,
+    controller: &Controller,
+    reference: &Input,
+    disturbance: &Input,
+    init: &RotatingInitial,
+    opts: &StepOptions,
+    observer: &mut dyn Observer,
+) -> Result<(RotatingTrajectory, ControlTrace), SimulationError> {
+    let coordinates = model.mode_count() + 1;
+    if controller.state_gain.len() != 2 * coordinates || controller.hub.len() != coordinates {
+        return Err(SimulationError::Invalid {
+            key: "control.gains",
+            reason: format!(
+                "the controller has {} state gains, the model {coordinates} modal coordinates \
+                 (needs {})",
+                controller.state_gain.len(),
+                2 * coordinates
+            ),
+        });
+    }
+    let mut ctl = PinnedLoop::new(controller, reference, opts.step);
+    let traj = pinned(model, disturbance, init, opts, observer, Some(&mut ctl))?;
+    Ok((traj, ctl.trace))
+}
+
+/// The controller's view of a pinned state `y = [eta, delta, p, v]`: `x = [eta, delta, eta', v]`
+/// with `eta' = p / m(delta)` ([`control`]).
+fn loop_state(model: &RotatingModel, y: &DVector<f64>) -> Vec<f64> {
+    let n = model.mode_count();
+    let delta = y.rows(1, n).into_owned();
+    let w = y[n + 1] / model.frame_inertia(&delta);
+    std::iter::once(y[0])
+        .chain(delta.iter().copied())
+        .chain(std::iter::once(w))
+        .chain(y.rows(n + 2, n).iter().copied())
+        .collect()
+}
+
+/// The simplified Newton iteration of the pinned midpoint step (module docs), its iteration
+/// matrix kept across steps.
+struct Newton {
+    jac: DMatrix<f64>,
+    /// The LU of the iteration matrix, kept across steps while the contraction is fast (issue
+    /// 14 item 7: an O(n^3) factorisation at every step made 32 modes 5.5x the cost of 16).
+    lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>>,
+}
+
+impl Newton {
+    /// `y_{n+1}` of the midpoint step from `y` under `law` and the controller's `fb`, or what
+    /// went wrong. `counts`: Newton iterations and factorisations so far.
+    #[allow(clippy::too_many_arguments)]
+    fn solve(
+        &mut self,
+        sys: &Pinned<'_>,
+        law: JointLaw,
+        fb: Option<&Feedback>,
+        y: &DVector<f64>,
+        scale: &DVector<f64>,
+        h: f64,
+        counts: &mut (usize, usize),
+    ) -> Result<DVector<f64>, String> {
+        let dim = y.len();
+        // Predictor: explicit Euler on the slope at y_n is a poor guess for stiff modes; the
+        // old state is safe.
+        let mut y1 = y.clone();
+        let mut previous = f64::INFINITY;
+        // whether the matrix is one kept from an earlier step
+        let mut kept = self.lu.is_some();
+        let mut iter = 0;
+        while iter < MAX_NEWTON {
+            let ym = (y + &y1) * 0.5;
+            // Simplified Newton: the iteration matrix `I - h/2 J` from an earlier iterate
+            // (of this step or an earlier one), refreshed when the contraction is slow
+            // (module docs).
+            let refresh = self.lu.is_none();
+            let f = sys.rhs_fb(law, fb, &ym, refresh.then_some(&mut self.jac));
+            if refresh {
+                let mut lhs = self.jac.clone() * (-0.5 * h);
+                for k in 0..dim {
+                    lhs[(k, k)] += 1.0;
+                }
+                self.lu = Some(lhs.lu());
+                counts.1 += 1;
+                kept = false;
+            }
+            counts.0 += 1;
+            let resid = &y1 - y - f * h;
+            let Some(dy) = self.lu.as_ref().and_then(|m| m.solve(&resid)) else {
+                return Err("the Newton matrix is singular".into());
+            };
+            y1 -= &dy;
+            if !y1.iter().all(|v| v.is_finite()) {
+                return Err("the state became non-finite".into());
+            }
+            // Contraction rate rho = |dy_k| / |dy_{k-1}|; the remaining error is about
+            // rho / (1 - rho) |dy_k| (with rho = 0 after the first update with the Jacobian at
+            // y_n; after a first update with a kept matrix rho is not known yet: iterate
+            // again).
+            let size = dy.norm();
+            let rho = match (iter, refresh) {
+                (0, true) => 0.0,
+                (0, false) => f64::INFINITY,
+                _ => size / previous,
+            };
+            previous = size;
+            if kept && iter > 0 && (rho >= 0.5 || iter >= KEPT_ITERATIONS) {
+                // the kept matrix does not contract here, or too slowly: restart the step from
+                // y_n with the Jacobian there (the iteration of a step without a kept matrix)
+                y1 = y.clone();
+                self.lu = None;
+                kept = false;
+                previous = f64::INFINITY;
+                iter = 0;
+                continue;
+            }
+            let factor = if rho < 1.0 {
+                1.0f64.max(rho / (1.0 - rho))
+            } else {
+                f64::INFINITY
+            };
+            let small = dy
+                .iter()
+                .zip(y1.iter().zip(scale.iter()))
+                .all(|(d, (v, s))| factor * d.abs() <= NEWTON_TOL * v.abs().max(*s));
+            if small {
+                return Ok(y1);
+            }
+            // (a converged step keeps its matrix: a slow last ratio at the rounding level is
+            // no reason to refactor)
+            if rho >= 0.5 && iter > 0 {
+                self.lu = None;
+            }
+            iter += 1;
+        }
+        Err(format!(
+            "Newton's method did not converge in {MAX_NEWTON} iterations"
+        ))
+    }
+}
+
+/// The pinned stepper, open loop (`ctl = None`, `torque` the motor torque) or closed
+/// (`torque` the disturbance added to the controller's torque).
+fn pinned(
+    model: &RotatingModel,
+    torque: &Input,
+    init: &RotatingInitial,
+    opts: &StepOptions,
+    observer: &mut dyn Observer,
+    mut ctl: Option<&mut PinnedLoop<'_>>,
+) -> Result<RotatingTrajectory, SimulationError> {
     if model.root != RootBoundary::Pinned {
         return Err(SimulationError::Invalid {
             key: "hub.boundary",
@@ -564,7 +766,18 @@ pub fn simulate_pinned_nonlinear(
         ..Default::default()
     };
     let joint = model.joint();
-    let (c, d) = (joint.stiffness, joint.damping);
+    let (c, mut d) = (joint.stiffness, joint.damping);
+    if let Some(l) = ctl.as_ref().filter(|l| l.hub_damping() != 0.0) {
+        if !joint.is_viscous() && d > 0.0 {
+            return Err(SimulationError::Unsupported {
+                method: METHOD,
+                reason: "a motor's back-EMF on a fractional joint damper is not in the rotating \
+                         model's loop; use joint.order = 1"
+                    .into(),
+            });
+        }
+        d += l.hub_damping();
+    }
     let hub = |y: &DVector<f64>| model.hub_angle(y[0], &y.rows(1, n).into_owned());
     let hub_rate = |y: &DVector<f64>| {
         let delta = y.rows(1, n).into_owned();
@@ -586,7 +799,8 @@ pub fn simulate_pinned_nonlinear(
         Some(f) => f.law_at(t, tau, c),
         None => JointLaw { tau, c, d },
     };
-    let sample = |out: &mut RotatingTrajectory, t: f64, y: &DVector<f64>, law: JointLaw| {
+    // `u`: the controller's applied torque at t (right limit), in `law.tau` already
+    let sample = |out: &mut RotatingTrajectory, t: f64, y: &DVector<f64>, law: JointLaw, u: f64| {
         let delta = y.rows(1, n).into_owned();
         let rate = y.rows(n + 2, n).into_owned();
         let eta_rate = y[n + 1] / model.frame_inertia(&delta);
@@ -594,7 +808,7 @@ pub fn simulate_pinned_nonlinear(
         let theta_rate = eta_rate + model.root_rotation.dot(&rate);
         let tj = law.tau - law.c * theta - law.d * theta_rate;
         // eta = p / m(delta): eta'' = p'/m - p m'/m^2, m' = delta^T (M_e + M_e^T) delta'
-        let f = sys.rhs(law, y, None);
+        let f = sys.rhs_fb(law, None, y, None);
         let mass = model.frame_inertia(&delta);
         let me = &model.effective_centrifugal;
         let dmass = (me * &rate).dot(&delta) + (me * &delta).dot(&rate);
@@ -608,24 +822,25 @@ pub fn simulate_pinned_nonlinear(
                 eta_rate,
                 delta: &delta,
                 rate: &rate,
-                input: torque.value(t),
+                input: torque.value(t) + u,
                 joint_torque: tj,
-                motor_torque: torque.value(t),
+                motor_torque: torque.value(t) + u,
                 eta_accel,
                 delta_accel: f.rows(n + 2, n).into_owned(),
             },
         );
     };
     // E and the powers at a grid point ([`balance`]); `dd` is `D^alpha theta` there
-    let powers = |t: f64, y: &DVector<f64>, dd: Option<f64>| {
+    // `u`: the controller's applied torque at t, left and right limits
+    let powers = |t: f64, y: &DVector<f64>, dd: Option<f64>, u: (f64, f64)| {
         let delta = y.rows(1, n).into_owned();
         let rate = y.rows(n + 2, n).into_owned();
         let eta_rate = y[n + 1] / model.frame_inertia(&delta);
         let theta_rate = eta_rate + model.root_rotation.dot(&rate);
         Powers {
             energy: model.energy(y[0], eta_rate, &delta, &rate),
-            input_left: torque.left_value(t) * theta_rate,
-            input_right: torque.value(t) * theta_rate,
+            input_left: (torque.left_value(t) + u.0) * theta_rate,
+            input_right: (torque.value(t) + u.1) * theta_rate,
             damper: d * dd.unwrap_or(theta_rate) * theta_rate,
             modal: modal_power(model, eta_rate, &rate),
         }
@@ -633,108 +848,74 @@ pub fn simulate_pinned_nonlinear(
     let dd_at =
         |damper: &Option<FractionalDamper>, t: f64| damper.as_ref().map(|f| f.derivative(t));
     let passive = model.derivative == Derivative::Caputo || theta0 == 0.0;
-    let mut balance =
-        EnergyBalance::new(powers(0.0, &y, dd_at(&damper, 0.0)), steps, n + 1, passive);
+    let u0 = ctl
+        .as_mut()
+        .map_or(0.0, |l| l.start(&loop_state(model, &y)));
+    let mut balance = EnergyBalance::new(
+        powers(0.0, &y, dd_at(&damper, 0.0), (u0, u0)),
+        steps,
+        n + 1,
+        passive,
+    );
     observer.observe_init(steps);
-    sample(&mut out, 0.0, &y, law_at(&damper, 0.0, torque.value(0.0)));
+    sample(
+        &mut out,
+        0.0,
+        &y,
+        law_at(&damper, 0.0, torque.value(0.0) + u0),
+        u0,
+    );
+    if let Some(l) = ctl.as_mut() {
+        l.record(0.0, &loop_state(model, &y));
+    }
     let dim = 2 * n + 2;
-    let mut jac = DMatrix::zeros(dim, dim);
-    // the LU of the iteration matrix, kept across steps while the contraction is fast (issue
-    // 14 item 7: an O(n^3) factorisation at every step made 32 modes 5.5x the cost of 16)
-    let mut lu: Option<nalgebra::LU<f64, nalgebra::Dyn, nalgebra::Dyn>> = None;
+    let mut newton = Newton {
+        jac: DMatrix::zeros(dim, dim),
+        lu: None,
+    };
     for step in 1..=steps {
         let t0 = (step - 1) as f64 * h;
         let t1 = step as f64 * h;
-        let tau = torque.value(t0 + 0.5 * h);
+        // the controller's law over the step: a held torque or the continuous feedback
+        let (held, fb) = match ctl.as_ref().map(|l| l.step_law(t0)) {
+            None => (0.0, None),
+            Some(Err(u)) => (u, None),
+            Some(Ok(f)) => (0.0, Some(f)),
+        };
+        let tau = torque.value(t0 + 0.5 * h) + held;
         let law = match damper.as_mut() {
             Some(f) => f.midpoint_law(step, t0, tau, c, hub(&y)),
             None => JointLaw { tau, c, d },
         };
-        // Predictor: explicit Euler on the slope at y_n is a poor guess for stiff modes; the
-        // old state is safe.
-        let mut y1 = y.clone();
-        let mut converged = false;
-        let mut previous = f64::INFINITY;
-        // whether the matrix is one kept from an earlier step
-        let mut kept = lu.is_some();
-        let mut iter = 0;
-        while iter < MAX_NEWTON {
-            let ym = (&y + &y1) * 0.5;
-            // Simplified Newton: the iteration matrix `I - h/2 J` from an earlier iterate
-            // (of this step or an earlier one), refreshed when the contraction is slow
-            // (module docs).
-            let refresh = lu.is_none();
-            let f = sys.rhs(law, &ym, refresh.then_some(&mut jac));
-            if refresh {
-                let mut lhs = jac.clone() * (-0.5 * h);
-                for k in 0..dim {
-                    lhs[(k, k)] += 1.0;
-                }
-                lu = Some(lhs.lu());
-                out.newton.1 += 1;
-                kept = false;
-            }
-            out.newton.0 += 1;
-            let resid = &y1 - &y - f * h;
-            let Some(dy) = lu.as_ref().and_then(|m| m.solve(&resid)) else {
-                observer.observe_final();
-                return Err(diverged(model, t1, step, "the Newton matrix is singular"));
-            };
-            y1 -= &dy;
-            if !y1.iter().all(|v| v.is_finite()) {
-                observer.observe_final();
-                return Err(diverged(model, t1, step, "the state became non-finite"));
-            }
-            // Contraction rate rho = |dy_k| / |dy_{k-1}|; the remaining error is about
-            // rho / (1 - rho) |dy_k| (with rho = 0 after the first update with the Jacobian at
-            // y_n; after a first update with a kept matrix rho is not known yet: iterate
-            // again).
-            let size = dy.norm();
-            let rho = match (iter, refresh) {
-                (0, true) => 0.0,
-                (0, false) => f64::INFINITY,
-                _ => size / previous,
-            };
-            previous = size;
-            if kept && iter > 0 && (rho >= 0.5 || iter >= KEPT_ITERATIONS) {
-                // the kept matrix does not contract here, or too slowly: restart the step from
-                // y_n with the Jacobian there (the iteration of a step without a kept matrix)
-                y1 = y.clone();
-                lu = None;
-                kept = false;
-                previous = f64::INFINITY;
-                iter = 0;
-                continue;
-            }
-            let factor = if rho < 1.0 {
-                1.0f64.max(rho / (1.0 - rho))
-            } else {
-                f64::INFINITY
-            };
-            let small = dy
-                .iter()
-                .zip(y1.iter().zip(scale.iter()))
-                .all(|(d, (v, s))| factor * d.abs() <= NEWTON_TOL * v.abs().max(*s));
-            if small {
-                converged = true;
-                break;
-            }
-            // (a converged step keeps its matrix: a slow last ratio at the rounding level is
-            // no reason to refactor)
-            if rho >= 0.5 && iter > 0 {
-                lu = None;
-            }
-            iter += 1;
-        }
-        if !converged {
+        let fail = |what: String, observer: &mut dyn Observer| {
             observer.observe_final();
-            return Err(diverged(
-                model,
-                t1,
-                step,
-                &format!("Newton's method did not converge in {MAX_NEWTON} iterations"),
-            ));
+            diverged(model, t1, step, &what)
+        };
+        let mut y1 = match newton.solve(&sys, law, fb.as_ref(), &y, &scale, h, &mut out.newton) {
+            Ok(y1) => y1,
+            Err(what) => return Err(fail(what, observer)),
+        };
+        if let (Some(l), Some(f)) = (ctl.as_mut(), fb.as_ref()) {
+            // a continuous law beyond its limit: the step again with the limit held
+            let xm = loop_state(model, &((&y + &y1) * 0.5));
+            if let Some(sat) = l.clip(f.torque(&xm)) {
+                let held = JointLaw {
+                    tau: law.tau + sat,
+                    ..law
+                };
+                y1 = match newton.solve(&sys, held, None, &y, &scale, h, &mut out.newton) {
+                    Ok(y1) => y1,
+                    Err(what) => return Err(fail(what, observer)),
+                };
+            }
         }
+        let u = match ctl.as_mut() {
+            Some(l) => {
+                let xm = loop_state(model, &((&y + &y1) * 0.5));
+                l.finish(step, t0, &xm, &loop_state(model, &y1))
+            }
+            None => (0.0, 0.0),
+        };
         y = y1;
         for (s, v) in scale.iter_mut().zip(y.iter()) {
             *s = s.max(v.abs());
@@ -742,14 +923,23 @@ pub fn simulate_pinned_nonlinear(
         if let Some(f) = damper.as_mut() {
             f.finish(step, hub(&y));
         }
-        balance.push(t1, powers(t1, &y, dd_at(&damper, t1)));
+        balance.push(t1, powers(t1, &y, dd_at(&damper, t1), u));
         if out.divergence.is_none() {
             let delta = y.rows(1, n).into_owned();
             let rate = y[n + 1] / model.frame_inertia(&delta);
             out.divergence = divergence(model, t1, step, rate, model.frame_tip_deflection(&delta));
         }
         if step % opts.every == 0 || step == steps {
-            sample(&mut out, t1, &y, law_at(&damper, t1, torque.value(t1)));
+            sample(
+                &mut out,
+                t1,
+                &y,
+                law_at(&damper, t1, torque.value(t1) + u.1),
+                u.1,
+            );
+            if let Some(l) = ctl.as_mut() {
+                l.record(t1, &loop_state(model, &y));
+            }
         }
         if step % 1024 == 0 {
             observer.observe_step(step);

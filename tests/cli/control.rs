@@ -112,8 +112,12 @@ fn bad_control_values_exit_2_naming_the_key() {
         ),
         (
             "[control]\nlaw = \"pd\"\n",
-            &["simulation.dynamics=\"nonlinear\""],
-            &["control.law", "nonlinear"],
+            &[
+                "simulation.dynamics=\"nonlinear\"",
+                "joint.order=0.5",
+                "joint.damping=0.01",
+            ],
+            &["control.law", "fractional damper"],
         ),
         (
             "[sensors]\nstrain_gauge = 0.6\n",

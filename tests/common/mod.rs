@@ -9,6 +9,7 @@
 //! * [`links`]: the unit link of the mode-solver tests;
 //! * [`orders`]: observed orders of convergence;
 //! * [`props`]: the number of proptest cases;
+//! * [`scenarios`]: shipped scenarios edited in a temporary folder, run through the library;
 //! * [`pty`]: the binary on a pseudo-terminal and what its screen shows;
 //! * [`oracle`]: the exact step response of `eb-fractional` (MODEL.md section 4), test-only.
 //!
@@ -25,3 +26,4 @@ pub mod oracle;
 pub mod orders;
 pub mod props;
 pub mod pty;
+pub mod scenarios;

@@ -12,13 +12,19 @@ use crate::scenario::{Control, ControlLaw, MethodChoice, ModelKind, ShaperSpec, 
 /// fractional damper (`joint.order < 1`, `joint.damping > 0`), whose loop closes inside the
 /// `trapezoidal` and `gl` steppers (MODEL.md section 6) but not in `gl-state-space` (it steps
 /// the fractional `A_r` states) or `exact` (the step-free response of the open loop).
-/// Timoshenko-kv with a fractional damper, nonlinear dynamics and a clamped hub stay
-/// refused with `linear_ode`'s reason.
+/// Nonlinear dynamics on a pinned hub closes inside the rotating model's implicit midpoint
+/// step. Timoshenko-kv with a fractional damper and a clamped hub stay refused with
+/// `linear_ode`'s reason.
 pub(super) fn loop_fits<'a>(
     model: ModelKind,
     linear_ode: Option<Result<(), &'a str>>,
     simulation: Option<&Simulation>,
 ) -> Option<Result<(), &'a str>> {
+    if matches!(linear_ode, Some(Err(why)) if why.contains("simulation.dynamics")) {
+        // the pinned rotating-frame model: the loop closes inside its implicit midpoint step
+        // (a clamped hub and a fractional damper are named before nonlinear dynamics)
+        return Some(Ok(()));
+    }
     let fractional = matches!(linear_ode, Some(Err(why)) if why.contains("fractional damper"));
     if !(fractional && model == ModelKind::EbFractional) {
         return linear_ode;
@@ -45,7 +51,7 @@ pub(super) fn loop_fits<'a>(
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
 /// output over whole steps); `torque_limit` positive. A law on a model the closed loop does
 /// not cover (`linear_ode`, from [`loop_fits`], says why: timoshenko-kv's fractional damper,
-/// nonlinear dynamics, a method the fractional loop has not) is refused on `control.law`; on
+/// a method the fractional loop has not) is refused on `control.law`; on
 /// a clamped hub for good (its angle is prescribed: there is no torque to command). The shaper keys are [`shaper`]'s.
 pub(super) fn control(
     ctx: &Ctx,
