@@ -28,6 +28,8 @@ mod plot;
 mod poles;
 #[path = "cli/rotating.rs"]
 mod rotating;
+#[path = "cli/rotating_control.rs"]
+mod rotating_control;
 #[path = "cli/shards.rs"]
 mod shards;
 #[path = "cli/simulate.rs"]

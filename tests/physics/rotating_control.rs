@@ -236,3 +236,71 @@ fn nonlinear_loop_state_space_is_the_linear_loop() {
     assert_eq!(a.b, b.b);
     assert_eq!(a.c, b.c);
 }
+
+/// The energy balance of a closed loop (`balance.rs`: `E(t) - E(0) + W_d + W_m - W_in = 0`
+/// with `W_in` the work of the hub torque, the controller's `u theta'` included) closes for a
+/// continuous, a saturated and a sampled loop on a 0.5 rad slew: within the balance's own
+/// tolerance (`failure` is `None`), and its worst residual is small against the run's scale.
+/// The controller's work, computed here from the trace by the trapezoid rule, reaches the
+/// scale of the run (`max |W_u| > S / 2`), so a balance that left it out would miss by far more
+/// than its 1 % floor.
+#[test]
+fn the_energy_balance_closes_with_the_controllers_work() {
+    use flexlink::arm::Arm;
+    use flexlink::integrate::nonlinear::{simulate_pinned_controlled, RotatingInitial};
+    use flexlink::integrate::NoObserver;
+    let dir = tempfile::tempdir().unwrap();
+    let base = ["modes.count=2", "input.amplitude=0.0", NONLINEAR];
+    for (more, sets) in [
+        ("", vec!["simulation.duration=0.3"]),
+        ("torque_limit = 0.3\n", vec!["simulation.duration=0.3"]),
+        (
+            "",
+            vec![
+                "simulation.duration=0.3",
+                "simulation.step=1e-4",
+                "control.sample_rate=1000",
+            ],
+        ),
+    ] {
+        let mut all = base.to_vec();
+        all.extend(sets);
+        all.push("output.every=1");
+        let law = pid_with(2.0, 1.0, 0.05, 0.5, more);
+        let scn = scenario_in(dir.path(), FILE, &law, &all);
+        let sim = build::simulation(&scn).unwrap();
+        let Arm::Rotating(m) = &sim.arm else {
+            panic!("not the rotating model")
+        };
+        let init = RotatingInitial::from_modal(m.root, &sim.initial, m.mode_count());
+        let (traj, trace) = simulate_pinned_controlled(
+            m,
+            sim.control.as_ref().unwrap(),
+            &sim.reference,
+            &sim.input,
+            &init,
+            &sim.options,
+            &mut NoObserver,
+        )
+        .unwrap();
+        let b = traj.balance;
+        assert!(b.checked && b.failure.is_none(), "{more} {all:?}: {b:?}");
+        let mut work = 0.0f64;
+        let mut most = 0.0f64;
+        for k in 1..traj.time.len() {
+            let dt = traj.time[k] - traj.time[k - 1];
+            work += 0.5
+                * dt
+                * (trace.applied[k] * traj.hub_rate[k]
+                    + trace.applied[k - 1] * traj.hub_rate[k - 1]);
+            most = most.max(work.abs());
+        }
+        println!(
+            "{more:?} {all:?}: worst residual {:.2e} of S = {:.3e} J, max |W_u| = {most:.3e} J",
+            b.worst_residual / b.scale,
+            b.scale
+        );
+        assert!(b.worst_residual < 1e-3 * b.scale);
+        assert!(most > 0.5 * b.scale, "{most} {}", b.scale);
+    }
+}
