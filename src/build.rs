@@ -333,14 +333,22 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
             c
         });
     }
+    // a loop on the nonlinear pinned arm is checked and shaped on its linearisation about rest
+    let linearised = match (&arm, &control) {
+        (Arm::Rotating(_), Some(_)) if scn.hub.boundary == RootBoundary::Pinned => {
+            Some(linear_arm(scn, &set)?)
+        }
+        _ => None,
+    };
+    let design = linearised.as_ref().unwrap_or(&arm);
     if let (Some(ctl), Some(rate)) = (&control, scn.control.as_ref().and_then(|c| c.sample_rate)) {
-        check_sample_rate(&arm, ctl, rate)?;
+        check_sample_rate(design, ctl, rate)?;
     }
     let mut reference = scn.reference.signal.clone();
     if let Some(sh) = &scn.shaper {
         let (omega, zeta) = match sh.frequency_hz {
             Some(f) => (2.0 * std::f64::consts::PI * f, sh.damping),
-            None => shaper_mode(&arm, control.as_ref())?,
+            None => shaper_mode(design, control.as_ref())?,
         };
         // the reference of a closed loop, else the open-loop input
         match control {

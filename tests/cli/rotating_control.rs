@@ -75,3 +75,56 @@ fn nonlinear_loop_poles_are_the_linearised_loop() {
     assert!(!linear.is_empty());
     assert_eq!(linear, nonlinear);
 }
+
+/// A loop on the nonlinear arm is designed on its linearisation about rest, as the linear loop:
+/// a ZV shaper without `shaper_frequency` shapes the reference exactly as on the linear model
+/// (the same `reference_rad` column), and a sample rate below twice the slowest closed-loop
+/// pole (1 Hz against 2.2 Hz here) is refused on `control.sample_rate` with exit 2.
+#[test]
+fn nonlinear_loop_is_shaped_and_checked_on_the_linearised_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenario("timoshenko-kv-arm.toml")).unwrap();
+    let path = dir.path().join("loop.toml");
+    let law = "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\nshaper = \"zv\"\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+    std::fs::write(&path, format!("{text}\n{law}")).unwrap();
+    let p = path.to_str().unwrap();
+    let mut references = Vec::new();
+    for (name, dynamics) in [("li", "linear"), ("nl", "nonlinear")] {
+        let out = dir.path().join(name);
+        let set = format!("simulation.dynamics=\"{dynamics}\"");
+        let args = [
+            "simulate",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+            p,
+            "--set",
+            &set,
+            "--set",
+            "simulation.duration=0.3",
+        ];
+        let (code, _, stderr) = run(&args);
+        assert_eq!(code, Some(0), "{stderr}");
+        let (_, rows) = read_csv(&out.join("control.csv"));
+        references.push(rows.iter().map(|r| r[1].clone()).collect::<Vec<_>>());
+    }
+    assert_eq!(references[0], references[1]);
+    assert!(
+        references[0].iter().any(|r| r != "0.1" && r != "0.0"),
+        "shaped"
+    );
+    let (code_s, _, stderr_s) = run(&[
+        "simulate",
+        "-q",
+        "-o",
+        dir.path().join("slow").to_str().unwrap(),
+        p,
+        "--set",
+        "simulation.dynamics=\"nonlinear\"",
+        "--set",
+        "control.sample_rate=1.0",
+    ]);
+    assert_eq!(code_s, Some(2), "{stderr_s}");
+    assert!(stderr_s.contains("control.sample_rate"), "{stderr_s}");
+    assert!(!dir.path().join("slow").join("tip.csv").exists());
+}
