@@ -1216,24 +1216,36 @@ mod tests {
             c: 2.0,
             d: 0.5,
         };
-        sys.rhs(law, &y, Some(&mut jac));
-        for k in 0..8 {
-            // Central difference: error ~ h^2 f''' / 6 plus rounding eps |f| / h; with
-            // h = 1e-6 relative both are ~1e-10 of the entries' scale.
-            let e = 1e-6 * y[k].abs().max(1.0);
-            let mut yp = y.clone();
-            let mut ym = y.clone();
-            yp[k] += e;
-            ym[k] -= e;
-            let fd = (sys.rhs(law, &yp, None) - sys.rhs(law, &ym, None)) / (2.0 * e);
-            for i in 0..8 {
-                let scale = jac.column(k).amax().max(1.0);
-                assert!(
-                    (fd[i] - jac[(i, k)]).abs() < 1e-6 * scale,
-                    "d f_{i} / d y_{k}: {} vs {}",
-                    jac[(i, k)],
-                    fd[i]
-                );
+        // without a controller, and with a law whose gains touch every coordinate (the
+        // controller's rows of the Jacobian, `eta' = p / m(delta)` included)
+        let gains = Feedback {
+            u0: 0.2,
+            kq: vec![1.5, -0.7, 0.3, 2.0],
+            kv: vec![0.4, 0.1, -0.2, 0.05],
+        };
+        for fb in [None, Some(gains)] {
+            jac.fill(0.0);
+            sys.rhs_fb(law, fb.as_ref(), &y, Some(&mut jac));
+            for k in 0..8 {
+                // Central difference: error ~ h^2 f''' / 6 plus rounding eps |f| / h; with
+                // h = 1e-6 relative both are ~1e-10 of the entries' scale.
+                let e = 1e-6 * y[k].abs().max(1.0);
+                let mut yp = y.clone();
+                let mut ym = y.clone();
+                yp[k] += e;
+                ym[k] -= e;
+                let fd = (sys.rhs_fb(law, fb.as_ref(), &yp, None)
+                    - sys.rhs_fb(law, fb.as_ref(), &ym, None))
+                    / (2.0 * e);
+                for i in 0..8 {
+                    let scale = jac.column(k).amax().max(1.0);
+                    assert!(
+                        (fd[i] - jac[(i, k)]).abs() < 1e-6 * scale,
+                        "d f_{i} / d y_{k}: {} vs {}",
+                        jac[(i, k)],
+                        fd[i]
+                    );
+                }
             }
         }
     }
