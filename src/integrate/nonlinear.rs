@@ -405,11 +405,6 @@ struct JointLaw {
 }
 
 impl Pinned<'_> {
-    #[cfg(test)]
-    fn rhs(&self, law: JointLaw, y: &DVector<f64>, jac: Option<&mut DMatrix<f64>>) -> DVector<f64> {
-        self.rhs_fb(law, None, y, jac)
-    }
-
     /// The right-hand side with a controller's continuous law `fb` in the hub torque,
     /// `T_j = tau + u - c theta - d theta'`, `u = u0 - k_q . (eta, delta) - k_v . (eta', v)`
     /// ([`Feedback`]); its Jacobian terms are the gains.
