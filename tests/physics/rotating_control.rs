@@ -296,9 +296,12 @@ fn the_energy_balance_closes_with_the_controllers_work() {
             most = most.max(work.abs());
         }
         println!(
-            "{more:?} {all:?}: worst residual {:.2e} of S = {:.3e} J, max |W_u| = {most:.3e} J",
+            "{more:?} {all:?}: worst residual {:.2e} of S = {:.3e} J, max |W_u| = {most:.3e} J; \
+             {} steps, (Newton iterations, LU factorisations) = {:?}",
             b.worst_residual / b.scale,
-            b.scale
+            b.scale,
+            traj.steps,
+            traj.newton
         );
         assert!(b.worst_residual < 1e-3 * b.scale);
         assert!(most > 0.5 * b.scale, "{most} {}", b.scale);
