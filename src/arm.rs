@@ -501,12 +501,14 @@ impl Arm {
     /// eb-fractional) the loop is stepped exactly whatever `opts.method` (the closed loop has
     /// one exact propagator); eb-fractional with a fractional damper closes the loop inside
     /// its `trapezoidal` or `gl` stepper
-    /// ([`crate::integrate::eb_fractional::simulate_controlled`]).
+    /// ([`crate::integrate::eb_fractional::simulate_controlled`]), timoshenko-kv linear with a
+    /// fractional damper inside its `trapezoidal` stepper
+    /// ([`crate::integrate::timoshenko_kv::simulate_controlled`]).
     ///
     /// # Errors
-    /// [`SimulationError::Unsupported`] for timoshenko-kv with a fractional damper, the rotating
-    /// model, and eb-fractional's `gl-state-space` and `exact` with a fractional damper; the
-    /// stepper's errors.
+    /// [`SimulationError::Unsupported`] for the rotating model, eb-fractional's
+    /// `gl-state-space` and `exact` with a fractional damper, and timoshenko-kv's `exact` with
+    /// one; the stepper's errors.
     pub fn simulate_controlled(
         &self,
         controller: &Controller,
@@ -520,6 +522,29 @@ impl Arm {
             if m.joint.order != 1.0 && m.joint.damping != 0.0 {
                 // a fractional damper: the loop closes inside the fractional stepper
                 let (traj, trace) = integrate::eb_fractional::simulate_controlled(
+                    m,
+                    controller,
+                    reference,
+                    disturbance,
+                    initial,
+                    opts,
+                    observer,
+                )?;
+                let mut series = Series::linear(
+                    traj,
+                    m.length,
+                    |q| m.hub_angle(q),
+                    |q| m.tip_position(q),
+                    |q, dq, tj| m.acceleration(q, dq, tj),
+                );
+                series.control = Some(trace);
+                return Ok(series);
+            }
+        }
+        if let Arm::TimoshenkoKv(m) = self {
+            if m.joint.order != 1.0 && m.joint.damping != 0.0 {
+                // a fractional damper: the loop closes inside the trapezoidal stepper
+                let (traj, trace) = integrate::timoshenko_kv::simulate_controlled(
                     m,
                     controller,
                     reference,
@@ -689,9 +714,11 @@ impl Arm {
 
     /// The poles of the closed loop of the arm and a continuous, unsaturated `controller`:
     /// the eigenvalues of `A_cl` where the arm is an ODE ([`Self::closed_loop`]); on
-    /// eb-fractional with a fractional damper, for a PD on the hub angle alone (`K = [kp b,
-    /// 0]`, no integral: the loop is the arm with the joint spring `c + kp`), the zeros of
-    /// `1 + (c + kp + d s^alpha) G(s)` ([`eb_try_poles`]).
+    /// a fractional damper, for a PD on the hub angle alone (`K = [kp b, 0]`, no integral:
+    /// the loop is the arm with the joint spring `c + kp`), the arm's own pole finder on it:
+    /// eb-fractional the zeros of `1 + (c + kp + d s^alpha) G(s)` ([`eb_try_poles`]),
+    /// timoshenko-kv those of `det(J s^2 I + s H + J W2 + (c + kp + d s^alpha) b b^T)` at any
+    /// order ([`tk_try_poles_until`]).
     ///
     /// # Errors
     /// Why they are not computed: a sampled or saturating controller; on a fractional damper a
@@ -699,8 +726,17 @@ impl Arm {
     /// `1 + (c + kp + kd s + d s^alpha) G(s)` and its relatives are not in the pole finder,
     /// which takes `(c, d, alpha)`); the pole finder's failure.
     pub fn loop_poles(&self, controller: &Controller) -> Result<Vec<Pole>, String> {
+        let joint = self.joint();
+        // the hub-angle row b of the linear models (the rotating model has no such loop)
+        let b: &[f64] = match self {
+            Arm::EbFractional(m) => &m.root_slope,
+            Arm::TimoshenkoKv(m) => &m.root_rotation,
+            Arm::Rotating(_) => &[],
+        };
         match self {
-            Arm::EbFractional(m) if m.joint.order != 1.0 && m.joint.damping != 0.0 => {
+            Arm::EbFractional(_) | Arm::TimoshenkoKv(_)
+                if joint.order != 1.0 && joint.damping != 0.0 =>
+            {
                 if controller.sample_steps.is_some() {
                     return Err(
                         "a sampled controller (zero-order hold) is not a continuous LTI system"
@@ -710,12 +746,13 @@ impl Arm {
                 if controller.limit.is_some() {
                     return Err("a saturating controller is not linear".into());
                 }
-                let n = m.mode_count();
+                let n = b.len();
                 let kp = controller.reference_gain;
                 let hub_pd = controller.integral_gain == 0.0
                     && controller.hub_damping == 0.0
+                    && controller.state_gain.len() == 2 * n
                     && controller.state_gain[n..].iter().all(|k| *k == 0.0)
-                    && (0..n).all(|i| controller.state_gain[i] == kp * m.root_slope[i]);
+                    && (0..n).all(|i| controller.state_gain[i] == kp * b[i]);
                 if !hub_pd {
                     return Err(format!(
                         "the poles of a loop on a fractional damper (joint.order = {}) are \
@@ -723,12 +760,22 @@ impl Arm {
                          spring c + kp); a derivative, integral, tip, strain or state gain \
                          (or a motor's back-EMF) makes the characteristic function 1 + (c + kp + kd s + d s^alpha) G(s) \
                          or a relative, which the pole finder does not take",
-                        m.joint.order
+                        joint.order
                     ));
                 }
-                let mut spring = m.clone();
-                spring.joint.stiffness += kp;
-                eb_try_poles(&spring).map_err(|e| e.to_string())
+                match self {
+                    Arm::EbFractional(m) => {
+                        let mut spring = m.clone();
+                        spring.joint.stiffness += kp;
+                        eb_try_poles(&spring).map_err(|e| e.to_string())
+                    }
+                    Arm::TimoshenkoKv(m) => {
+                        let mut spring = m.clone();
+                        spring.joint.stiffness += kp;
+                        tk_try_poles_until(&spring, None).map_err(|e| e.to_string())
+                    }
+                    Arm::Rotating(_) => unreachable!("refused above"),
+                }
             }
             _ => {
                 let l = self.closed_loop(controller)?;
@@ -737,8 +784,8 @@ impl Arm {
         }
     }
 
-    /// The frequency response of the continuous, unsaturated loop of eb-fractional (any
-    /// joint order) and `controller` at `s`: `[theta, w(L), w(L) - L theta]` over the hub-angle
+    /// The frequency response of the continuous, unsaturated loop of eb-fractional and
+    /// timoshenko-kv (any joint order) and `controller` at `s`: `[theta, w(L), w(L) - L theta]` over the hub-angle
     /// reference (MODEL.md sections 2 and 6), by transfer-function algebra on the modes. With
     /// the joint `Z(s) = c + d s^alpha` (and a back-EMF `b_e s`, [`Controller::hub_damping`]),
     /// the modal responses to the motor torque are
@@ -748,29 +795,64 @@ impl Arm {
     /// u / r = (k_r + k_i / s) / (1 + sum_i (K_q,i + s K_v,i) P_i(s) + (k_i / s) P_theta(s)),
     /// y / r = P_y(s) u / r,   P_theta = sum_i b_i P_i,  P_tip = sum_i Phi_i(L) P_i
     /// ```
-    /// O(n) per frequency. `None` for the other models (their loop is [`Self::closed_loop`]).
+    /// O(n) per frequency. Timoshenko-kv (any joint order): the same algebra on
+    /// `P = Z(s)^-1 b`, `Z = s^2 J I + s H + J W2 + (c + d s^alpha + b_e s) b b^T` (its modes
+    /// couple through `H`; one complex LU, O(n^3) per frequency). `None` for the rotating
+    /// model (its loop is not linear) or a singular `Z(s)` (at a pole).
     pub fn loop_response(&self, controller: &Controller, s: Complex64) -> Option<[Complex64; 3]> {
-        let Arm::EbFractional(m) = self else {
-            return None;
+        let zero = Complex64::new(0.0, 0.0);
+        // the modal responses P_i(s) to the motor torque, the hub row b, Phi(L) and L
+        let (p, b, tip, length): (Vec<Complex64>, &[f64], &[f64], f64) = match self {
+            Arm::EbFractional(m) => {
+                let (g_theta, _) = m.open_loop(s);
+                let z = m.joint.impedance(s) + controller.hub_damping * s;
+                let k = 1.0 + z * g_theta;
+                let p = (0..m.mode_count())
+                    .map(|i| {
+                        let w = m.omega[i];
+                        let den = (s * s + 2.0 * m.damping_ratio[i] * w * s + w * w) * m.modal_mass;
+                        m.root_slope[i] / den / k
+                    })
+                    .collect();
+                (p, &m.root_slope, &m.tip_displacement, m.length)
+            }
+            Arm::TimoshenkoKv(m) => {
+                // Z(s) P = b, Z = s^2 J I + s H + J W2 + (c + d s^alpha + b_e s) b b^T
+                // (the modal equations of [`TimoshenkoKvModel::transfer`], one complex LU)
+                let n = m.mode_count();
+                let (jm, b) = (m.modal_mass, &m.root_rotation);
+                let k = m.joint.impedance(s) + controller.hub_damping * s;
+                let zm = nalgebra::DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+                    let diag = if i == j {
+                        (s * s + m.omega[i] * m.omega[i]) * jm
+                    } else {
+                        zero
+                    };
+                    diag + s * m.damping[(i, j)] + k * (b[i] * b[j])
+                });
+                let rhs = nalgebra::DVector::<Complex64>::from_fn(n, |i, _| b[i].into());
+                let x = zm.lu().solve(&rhs)?;
+                (
+                    x.iter().copied().collect(),
+                    b,
+                    &m.tip_displacement,
+                    m.length,
+                )
+            }
+            Arm::Rotating(_) => return None,
         };
-        let (g_theta, _) = m.open_loop(s);
-        let z = m.joint.impedance(s) + controller.hub_damping * s;
-        let k = 1.0 + z * g_theta;
-        let n = m.mode_count();
-        let mut loop_gain = Complex64::new(0.0, 0.0);
-        let (mut p_theta, mut p_tip) = (Complex64::new(0.0, 0.0), Complex64::new(0.0, 0.0));
+        let n = p.len();
+        let mut loop_gain = zero;
+        let (mut p_theta, mut p_tip) = (zero, zero);
         for i in 0..n {
-            let w = m.omega[i];
-            let den = (s * s + 2.0 * m.damping_ratio[i] * w * s + w * w) * m.modal_mass;
-            let p = m.root_slope[i] / den / k;
-            loop_gain += (controller.state_gain[i] + s * controller.state_gain[n + i]) * p;
-            p_theta += m.root_slope[i] * p;
-            p_tip += m.tip_displacement[i] * p;
+            loop_gain += (controller.state_gain[i] + s * controller.state_gain[n + i]) * p[i];
+            p_theta += b[i] * p[i];
+            p_tip += tip[i] * p[i];
         }
         let ki = controller.integral_gain / s;
         let u = (controller.reference_gain + ki) / (1.0 + loop_gain + ki * p_theta);
         let (th, tip) = (p_theta * u, p_tip * u);
-        Some([th, tip, tip - th * m.length])
+        Some([th, tip, tip - th * length])
     }
 
     /// Closed-loop poles (upper half plane and real axis; the origin once), `None` where the

@@ -247,7 +247,8 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, 
 }
 
 /// The arm and the continuous, unsaturated controller of a scenario whose loop acts on
-/// eb-fractional with a fractional damper (for [`Arm::loop_response`], the loop's `frf`);
+/// eb-fractional or linear timoshenko-kv with a fractional damper (for
+/// [`Arm::loop_response`], the loop's `frf`);
 /// `None` for any other scenario (then [`closed_loop`] answers).
 ///
 /// # Errors
@@ -260,7 +261,7 @@ pub fn fractional_loop(
         return Ok(None);
     };
     let arm = arm(scn, set)?;
-    if !matches!(arm, Arm::EbFractional(_)) {
+    if !matches!(arm, Arm::EbFractional(_) | Arm::TimoshenkoKv(_)) {
         return Ok(None);
     }
     let limited = scn.motor.is_some_and(|m| m.voltage_limit.is_some());

@@ -10,15 +10,23 @@
 //! | [`Method::Trapezoidal`] | any `alpha` | trapezoidal rule + Lubich trapezoidal CQ with starting weights (the scheme of the eb-fractional `trapezoidal` stepper with the dense `H`) | 2 | two `(n+1)` matrix-vector products + the history |
 //!
 //! `auto` is `exact` for `alpha = 1` and `trapezoidal` otherwise.
+//!
+//! **The closed loop on the fractional damper** ([`simulate_controlled`], MODEL.md section 6):
+//! the `trapezoidal` step with the controller inside it, as eb-fractional's
+//! (`closed_loop::StepController`): the controller's torque enters through `b`, affine in the
+//! step's unknown `v'` (`u' = u0 - k . v'`), so the step stays one scalar solve for the
+//! coupling `Q_T b + k` after the two matrix-vector products.
 
 // The modal loops run over parallel arrays: indices read best.
 #![allow(clippy::needless_range_loop)]
 
 use nalgebra::DMatrix;
 
+use super::closed_loop::{Scheme, StepController, StepTorque};
 use super::cq::{CqJoint, RlTerm};
 use super::invalid;
 use super::{InitialState, Method, Observer, Recorder, SimulationError, StepOptions, Trajectory};
+use crate::control::{ControlTrace, Controller};
 use crate::fractional::{grunwald_letnikov_weights, History, StartingWeights};
 use crate::input::Input;
 use crate::model::timoshenko_kv::{scaled, LinearStateSpace, TimoshenkoKvModel};
@@ -84,8 +92,69 @@ pub fn simulate(
     let out = if opts.method == Method::Exact {
         run_exact(model, input, initial, opts, steps, observer)
     } else {
-        run_trapezoidal(model, input, initial, opts, steps, observer)
+        run_trapezoidal(model, input, initial, opts, steps, observer, None)
     };
+    observer.observe_final();
+    out
+}
+
+/// Simulate the closed loop of the linear timoshenko-kv model (any joint order; the loop on a
+/// fractional damper, `alpha < 1`, has no finite state space) and `controller` (MODEL.md
+/// section 6) in the `trapezoidal` stepper: the controller's torque from the hub-angle
+/// `reference` and the state, inside each implicit step (`StepController`: a continuous law
+/// evaluated at the step's end with the trapezoidal formulas `q' = q + h/2 (v + v')`,
+/// `z' = z + h/2 (e + e')`, order 2; a sampled law held over whole steps; saturation solved
+/// again with `u = +-u_max`; a motor's back-EMF `b_e theta'` implicit in the step), plus the
+/// disturbance torque `disturbance` (`[input]`). The trajectory's input is the total hub
+/// torque. With `alpha = 1` it is the trapezoidal rule on the ODE loop that
+/// [`super::closed_loop::simulate`] propagates exactly (the reference it is tested against).
+///
+/// Cost: as [`simulate`]'s `trapezoidal`, plus O(n) per step for the controller.
+///
+/// # Errors
+/// [`SimulationError::Invalid`] for a controller whose state gains do not match the model;
+/// [`SimulationError::Unsupported`] for `exact` (the open-loop propagator; the ODE loop is
+/// [`super::closed_loop`]'s); else as [`simulate`].
+pub fn simulate_controlled(
+    model: &TimoshenkoKvModel,
+    controller: &Controller,
+    reference: &Input,
+    disturbance: &Input,
+    initial: &InitialState,
+    opts: &StepOptions,
+    observer: &mut dyn Observer,
+) -> Result<(Trajectory, ControlTrace), SimulationError> {
+    validate(model, initial, opts)?;
+    if opts.method == Method::Exact {
+        return Err(opts.method.unsupported(
+            "the loop on timoshenko-kv's fractional damper closes inside the trapezoidal \
+             stepper; use simulation.method = \"trapezoidal\" (or \"auto\")",
+        ));
+    }
+    let nm = model.mode_count();
+    if controller.state_gain.len() != 2 * nm || controller.hub.len() != nm {
+        return Err(invalid(
+            "control.gains",
+            format!(
+                "the controller has {} state gains, the model {nm} modal coordinates (needs {})",
+                controller.state_gain.len(),
+                2 * nm
+            ),
+        ));
+    }
+    let steps = opts.steps();
+    observer.observe_init(steps);
+    let mut c = StepController::new(controller, reference, Scheme::trapezoidal(opts.step));
+    let out = run_trapezoidal(
+        model,
+        disturbance,
+        initial,
+        opts,
+        steps,
+        observer,
+        Some(&mut c),
+    )
+    .map(|t| (t, c.trace));
     observer.observe_final();
     out
 }
@@ -465,6 +534,7 @@ fn run_trapezoidal(
     opts: &StepOptions,
     steps: usize,
     obs: &mut dyn Observer,
+    mut ctl: Option<&mut StepController<'_>>,
 ) -> Result<Trajectory, SimulationError> {
     let method = Method::Trapezoidal;
     let nm = model.mode_count();
@@ -523,9 +593,15 @@ fn run_trapezoidal(
     let mut rec = Recorder::new(opts.every, steps);
     // t = 0: Caputo D^alpha theta(0) = 0 (= theta'(0) for alpha = 1)
     let d0 = if alpha1 { model.hub_angle(&v) } else { 0.0 };
-    let tau0 = input.value(0.0);
-    let mut torque = j.torque(tau0, theta0, d0);
+    let u_start0 = ctl.as_deref_mut().map_or(0.0, |c| c.start(&q, &v));
+    // a motor's back-EMF on the fractional joint: -b_e theta', implicit in the step
+    let emf = ctl.as_deref().map_or(0.0, |c| c.hub_damping());
+    let tau0 = input.value(0.0) + u_start0;
+    let mut torque = j.torque(tau0, theta0, d0) - emf * model.hub_angle(&v);
     rec.record(0.0, &q, &v, tau0, torque);
+    if let Some(c) = ctl.as_deref_mut() {
+        c.record(0.0, &q);
+    }
     hist.push(&[0.0, 0.0]);
     let s_count = start.as_ref().map_or(0, |s| s.count());
     let mut u_start = vec![0.0; s_count + 1];
@@ -566,15 +642,37 @@ fn run_trapezoidal(
             )
         };
         let bz = model.hub_angle(&z);
-        let s = (bz + 0.5 * h * f * by) / (1.0 + 0.5 * h * qq * by);
-        let t_new = f - qq * s;
+        let t_new = match ctl.as_deref_mut() {
+            None => {
+                let s = (bz + 0.5 * h * f * by) / (1.0 + 0.5 * h * qq * by);
+                let t_new = f - qq * s;
+                for i in 0..nm {
+                    v_new[i] = z[i] + 0.5 * h * t_new * y[i];
+                }
+                t_new
+            }
+            Some(c) => {
+                let qq = qq + emf;
+                close_step(c, t1, (&q, &v), (&z, &y), (bz, by), (f, qq), h, &mut v_new);
+                // the joint's torque (and the back-EMF's) at t1; the controller's from t1 on
+                // is added below
+                f - qq * model.hub_angle(&v_new)
+            }
+        };
         for i in 0..nm {
-            v_new[i] = z[i] + 0.5 * h * t_new * y[i];
             q[i] += 0.5 * h * (v[i] + v_new[i]);
         }
         std::mem::swap(&mut v, &mut v_new);
         // the next step starts from the right limit: add the input's jump at t1, if any
         torque = t_new + (input.value(t1) - tau);
+        let right = match ctl.as_deref_mut() {
+            Some(c) => {
+                let right = c.finish(n1, t1, &q, &v);
+                torque += right;
+                right
+            }
+            None => 0.0,
+        };
         theta = model.hub_angle(&q);
         if !(q.iter().all(|x| x.is_finite()) && v.iter().all(|x| x.is_finite())) {
             return Err(non_finite(t1, n1, method));
@@ -588,13 +686,68 @@ fn run_trapezoidal(
             }
         }
         if rec.wants(n1) {
-            rec.record(t1, &q, &v, input.value(t1), torque - d * rl.value(t1));
+            let applied = match ctl.as_deref_mut() {
+                Some(c) => {
+                    c.record(t1, &q);
+                    input.value(t1) + right
+                }
+                None => input.value(t1),
+            };
+            rec.record(t1, &q, &v, applied, torque - d * rl.value(t1));
         }
         if n1.is_multiple_of(OBSERVE_EVERY) {
             obs.observe_step(n1);
         }
     }
     Ok(rec.traj)
+}
+
+/// One trapezoidal step's velocities `v'` with the controller `c` in it (`run_trapezoidal`):
+/// `v' = z + h/2 (F - w . v') y`, the joint's `T' = f - qq s` (`s = b . v'`) plus the
+/// controller's torque (`StepTorque`). A continuous law `u' = u0 - k . v'` gives the coupling
+/// `w = qq b + k` and `F = f + u0`, so with `sigma = w . v'`
+/// ```text
+/// sigma = (w . z + h/2 F w . y) / (1 + h/2 w . y),   v' = z + h/2 (F - sigma) y
+/// ```
+/// (`w . z = qq b.z + k.z`, `w . y = qq b.y + k.y`: O(n) per step). A held torque `u` (a sampled law,
+/// or `+-u_max` where the continuous law saturates, `StepController::clip`) is the open-loop
+/// solve with `f + u`. Writes `v'` into `out`.
+#[allow(clippy::too_many_arguments)]
+fn close_step(
+    c: &mut StepController<'_>,
+    t1: f64,
+    (q, v): (&[f64], &[f64]),
+    (z, y): (&[f64], &[f64]),
+    (bz, by): (f64, f64),
+    (f, qq): (f64, f64),
+    h: f64,
+    out: &mut [f64],
+) {
+    let held = |u: f64, out: &mut [f64]| {
+        let s = (bz + 0.5 * h * (f + u) * by) / (1.0 + 0.5 * h * qq * by);
+        let t = f + u - qq * s;
+        for ((o, zi), yi) in out.iter_mut().zip(z).zip(y) {
+            *o = zi + 0.5 * h * t * yi;
+        }
+    };
+    let u = match c.predict(t1, q, v) {
+        StepTorque::Held(u) => return held(u, out),
+        StepTorque::Implicit { u0, k } => {
+            let kz: f64 = k.iter().zip(z).map(|(a, b)| a * b).sum();
+            let ky: f64 = k.iter().zip(y).map(|(a, b)| a * b).sum();
+            let (wz, wy) = (qq * bz + kz, qq * by + ky);
+            let big_f = f + u0;
+            let sigma = (wz + 0.5 * h * big_f * wy) / (1.0 + 0.5 * h * wy);
+            let t = big_f - sigma;
+            for ((o, zi), yi) in out.iter_mut().zip(z).zip(y) {
+                *o = zi + 0.5 * h * t * yi;
+            }
+            u0 - k.iter().zip(out.iter()).map(|(a, b)| a * b).sum::<f64>()
+        }
+    };
+    if let Some(sat) = c.clip(u) {
+        held(sat, out);
+    }
 }
 
 #[cfg(test)]

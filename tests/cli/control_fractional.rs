@@ -133,7 +133,7 @@ fn bad_reference_values_exit_2_naming_the_key() {
 }
 
 /// The loops that are not available say why, exit 2, naming the key: `gl-state-space` and
-/// `exact` on the fractional damper, timoshenko-kv's fractional damper, a motor on the
+/// `exact` on the fractional damper (eb-fractional and timoshenko-kv), a motor on the
 /// fractional damper in an open-loop run, and a clamped hub (its angle is prescribed: no
 /// torque to command).
 #[test]
@@ -156,8 +156,12 @@ fn unavailable_loops_exit_2_saying_why() {
         (
             "timoshenko-kv-arm.toml",
             pd,
-            &["joint.order=0.5", "joint.damping=0.1"],
-            &["control.law", "fractional damper"],
+            &[
+                "joint.order=0.5",
+                "joint.damping=0.1",
+                "simulation.method=\"exact\"",
+            ],
+            &["control.law", "exact", "trapezoidal"],
         ),
         (
             "seed-eb-fractional.toml",

@@ -12,14 +12,28 @@ use crate::scenario::{Control, ControlLaw, MethodChoice, ModelKind, ShaperSpec, 
 /// fractional damper (`joint.order < 1`, `joint.damping > 0`), whose loop closes inside the
 /// `trapezoidal` and `gl` steppers (MODEL.md section 6) but not in `gl-state-space` (it steps
 /// the fractional `A_r` states) or `exact` (the step-free response of the open loop).
-/// Timoshenko-kv with a fractional damper, nonlinear dynamics and a clamped hub stay
-/// refused with `linear_ode`'s reason.
+/// Timoshenko-kv with a fractional damper and linear dynamics closes inside its
+/// `trapezoidal` stepper; nonlinear dynamics and a clamped hub stay refused with
+/// `linear_ode`'s reason.
 pub(super) fn loop_fits<'a>(
     model: ModelKind,
     linear_ode: Option<Result<(), &'a str>>,
     simulation: Option<&Simulation>,
 ) -> Option<Result<(), &'a str>> {
     let fractional = matches!(linear_ode, Some(Err(why)) if why.contains("fractional damper"));
+    if fractional && model == ModelKind::TimoshenkoKv {
+        // linear dynamics: the loop closes inside the trapezoidal stepper (`auto` is it;
+        // the methods of the other models are refused by simulation.method's own check)
+        return simulation.map(|s| match (s.dynamics, s.method) {
+            (crate::scenario::Dynamics::Nonlinear, _) => Err("simulation.dynamics = \"nonlinear\""),
+            (_, MethodChoice::Exact) => Err(
+                "simulation.method = \"exact\" is the propagator of a viscous joint's ODE; the \
+                 loop on timoshenko-kv's fractional damper closes inside \"trapezoidal\" (or \
+                 \"auto\")",
+            ),
+            _ => Ok(()),
+        });
+    }
     if !(fractional && model == ModelKind::EbFractional) {
         return linear_ode;
     }
@@ -76,8 +90,8 @@ pub(super) fn control(
                 format!(
                     "a controller in the loop is available for eb-fractional (any joint.order, \
                      simulation.method = \"trapezoidal\" or \"gl\") and for timoshenko-kv with \
-                     simulation.dynamics = \"linear\", a pinned hub and a viscous joint \
-                     (joint.order = 1 or joint.damping = 0) so far: {why}"
+                     simulation.dynamics = \"linear\" and a pinned hub (any joint.order) so far: \
+                     {why}"
                 )
             };
             return Err(ctx.err("control.law", reason));

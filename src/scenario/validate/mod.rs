@@ -325,8 +325,9 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         .as_ref()
         .and_then(|c| c.law.as_deref())
         .is_some_and(|l| l != "none");
-    let fractional_loop =
-        has_law && model == ModelKind::EbFractional && matches!(loop_fits, Some(Ok(())));
+    let fractional_loop = has_law
+        && matches!(model, ModelKind::EbFractional | ModelKind::TimoshenkoKv)
+        && matches!(loop_fits, Some(Ok(())));
     let control = control::control(
         ctx,
         raw.control,

@@ -41,7 +41,8 @@ pub(super) fn motor(
                 "motor.resistance",
                 "the motor's back-EMF is a viscous damper at the hub in parallel with the \
                  fractional joint damper (joint.order < 1 with joint.damping > 0): available in \
-                 the closed loop of eb-fractional ([control] with a law), whose stepper adds it; \
+                 the closed loop of eb-fractional or linear timoshenko-kv ([control] with a \
+                 law), whose stepper adds it; \
                  not in an open-loop run, whose joint carries c, d and alpha only",
             ));
         }
