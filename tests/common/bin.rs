@@ -18,6 +18,15 @@ pub fn scenario(name: &str) -> PathBuf {
     scenarios().join(name)
 }
 
+/// The shipped scenario `file` copied into `dir` as `loop.toml`, with `extra` (TOML tables)
+/// appended.
+pub fn scenario_with(dir: &Path, file: &str, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(scenario(file)).unwrap();
+    let path = dir.join("loop.toml");
+    std::fs::write(&path, format!("{text}\n{extra}\n")).unwrap();
+    path
+}
+
 /// The seed scenario, `scenarios/seed-eb-fractional.toml`.
 pub fn seed() -> PathBuf {
     scenario("seed-eb-fractional.toml")
