@@ -221,7 +221,7 @@ fn tk_the_loop_at_alpha_1_is_the_exact_ode_loop_to_the_steppers_accuracy() {
         let every = (1e-3_f64 / h).round() as usize;
         let o = opts(h, 0.5, every);
         let (th, _) = outputs(&m, &closed(&m, &ctl, &o).q);
-        let mut oe = o.clone();
+        let mut oe = o;
         oe.method = Method::Exact;
         let exact = exact_arm
             .simulate_controlled(&ctl, &step(0.1), &Input::None, &rest, &oe, &mut NoObserver)
