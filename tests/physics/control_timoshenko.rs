@@ -294,3 +294,76 @@ fn tk_the_loop_frf_is_the_state_space_resolvent_at_alpha_1() {
         }
     }
 }
+
+/// A motor's back-EMF on the fractional joint is the viscous hub damper `b_e = eta k_t k_m
+/// K_g^2 / R_m` in parallel with it ([`Controller::hub_damping`], implicit in the step): a PD
+/// with the back-EMF `b_e` is the same linear system as the PD with `kd + b_e` and no back-EMF
+/// (`-kd theta' - b_e theta'`), so the runs agree to round-off (`1e-10`, as for `c + kp`
+/// above); the joint torque carries the back-EMF, so the applied torques differ by
+/// `b_e theta'`.
+#[test]
+fn tk_the_back_emf_on_a_fractional_joint_is_a_viscous_hub_damper() {
+    let m = arm(0.5);
+    let b_e = 0.15;
+    let o = opts(2e-4, 1.0, 5);
+    let mut motor = pid(&m, 3.0, 0.0, 0.1);
+    motor.hub_damping = b_e;
+    let with_emf = closed(&m, &motor, &o);
+    let folded = closed(&m, &pid(&m, 3.0, 0.0, 0.1 + b_e), &o);
+    let ((a, _), (b, _)) = (outputs(&m, &with_emf.q), outputs(&m, &folded.q));
+    let e = max_diff(&a, &b) / peak(&b);
+    let ej = max_diff(&with_emf.joint_torque, &folded.joint_torque) / peak(&folded.joint_torque);
+    let emf: Vec<f64> = with_emf.dq.iter().map(|v| b_e * m.hub_angle(v)).collect();
+    let du: Vec<f64> = with_emf
+        .input
+        .iter()
+        .zip(&folded.input)
+        .map(|(a, b)| a - b)
+        .collect();
+    let eu = max_diff(&du, &emf) / peak(&folded.input);
+    println!("back-EMF vs kd + b_e: hub {e:.1e}, joint torque {ej:.1e}, applied {eu:.1e}");
+    assert!(e < 1e-10 && ej < 1e-10 && eu < 1e-10, "{e} {ej} {eu}");
+}
+
+/// A torque limit the command exceeds at first: while it saturates the loop applies the
+/// constant `u_max` (the step solved again with it), so up to the first sample where the
+/// command falls back within the limit the run is the open-loop run under the step `u_max`
+/// (same stepper, same steps: round-off, `1e-12` relative); the applied torque never exceeds
+/// the limit; a limit never reached changes nothing (the same numbers).
+#[test]
+fn tk_the_saturated_loop_is_the_open_loop_under_the_limit_torque() {
+    let m = arm(0.5);
+    let o = opts(2e-4, 0.6, 1);
+    let rest = InitialState::at_rest(m.mode_count());
+    // the command starts at kp r = 0.3 and settles at kp c r / (c + kp) = 0.12
+    let limit = 0.2;
+    let mut ctl = pid(&m, 3.0, 0.0, 0.2);
+    ctl.limit = Some(limit);
+    let (traj, trace) = simulate_controlled(
+        &m,
+        &ctl,
+        &step(0.1),
+        &Input::None,
+        &rest,
+        &o,
+        &mut NoObserver,
+    )
+    .unwrap();
+    assert!(trace.applied.iter().all(|u| u.abs() <= limit));
+    let free = trace
+        .command
+        .iter()
+        .position(|u| u.abs() < limit)
+        .expect("the command falls within the limit");
+    assert!(free > 10, "saturated for {free} samples only");
+    let open = simulate(&m, &step(limit), &rest, &o, &mut NoObserver).unwrap();
+    let (th, _) = outputs(&m, &traj.q);
+    let (th_o, _) = outputs(&m, &open.q);
+    let e = max_diff(&th[..free], &th_o[..free]) / peak(&th_o[..free]);
+    println!("saturated for {free} samples; hub angle vs the open loop under u_max: {e:.1e}");
+    assert!(e < 1e-12, "{e}");
+    let unsat = closed(&m, &pid(&m, 3.0, 0.0, 0.2), &o);
+    let mut wide = pid(&m, 3.0, 0.0, 0.2);
+    wide.limit = Some(1e3);
+    assert_eq!(unsat.q, closed(&m, &wide, &o).q);
+}
