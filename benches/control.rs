@@ -10,6 +10,11 @@
 //! step; a continuous PD (the controller inside each implicit step, O(n) more per step); the
 //! PD sampled at 1 kHz with a torque limit. Each is O(N n) for the steps plus the history
 //! sums, O(N log^2 N) with the default history.
+//!
+//! The timoshenko-kv fractional loop: the timoshenko-kv arm with `c = 2`, `d = 0.1`,
+//! `alpha = 1/2` (trapezoidal CQ, `h = 1e-4`, 1 s = 1e4 steps), open loop under its bang-bang
+//! torque, a continuous PD, the PD sampled at 1 kHz with a torque limit: O(N n^2) for the
+//! steps (two dense products) plus the history sums.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexlink::build;
@@ -18,6 +23,15 @@ use flexlink::scenario::{load, Source};
 use std::time::Duration;
 
 const PD: &str = "\n[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+/// The fractional joint damper on the timoshenko-kv arm, 1 s at its step.
+const TK_FRACTIONAL: [&str; 5] = [
+    "joint.order=0.5",
+    "joint.damping=0.1",
+    "joint.stiffness=2.0",
+    "simulation.method=\"trapezoidal\"",
+    "simulation.duration=1.0",
+];
 
 fn simulation(extra: &str, sets: &[&str]) -> build::Simulation {
     simulation_of("timoshenko-kv-arm.toml", extra, sets)
@@ -72,6 +86,29 @@ fn bench(c: &mut Criterion) {
                     "control.sample_rate=1000.0",
                     "control.torque_limit=0.15",
                 ],
+            ),
+        ),
+        (
+            "timoshenko fractional open loop",
+            simulation("", &TK_FRACTIONAL),
+        ),
+        (
+            "timoshenko fractional continuous PD",
+            simulation(PD, &[&TK_FRACTIONAL[..], &["input.amplitude=0.0"]].concat()),
+        ),
+        (
+            "timoshenko fractional PD sampled at 1 kHz, limited",
+            simulation(
+                PD,
+                &[
+                    &TK_FRACTIONAL[..],
+                    &[
+                        "input.amplitude=0.0",
+                        "control.sample_rate=1000.0",
+                        "control.torque_limit=0.15",
+                    ],
+                ]
+                .concat(),
             ),
         ),
     ];
