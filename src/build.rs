@@ -279,8 +279,8 @@ pub fn fractional_loop(
 }
 
 /// The closed-loop poles of a scenario whose continuous, unsaturated controller acts on
-/// eb-fractional with a fractional damper ([`Arm::loop_poles`]: a hub PD without kd is the arm
-/// with `c + kp`); `None` for any other scenario (then [`closed_loop`] answers).
+/// eb-fractional or linear timoshenko-kv with a fractional damper ([`Arm::loop_poles`]: a hub
+/// PD without kd is the arm with `c + kp`); `None` for any other scenario (then [`closed_loop`] answers).
 ///
 /// # Errors
 /// [`BuildError::NotRepresentable`] on `control.law` with [`Arm::loop_poles`]'s reason where

@@ -26,8 +26,9 @@
 //! is not linear, and that zero-order hold at the step rate is first order in `h`.
 //!
 //! **On the fractional damper** (no finite state space) the loop closes inside the modal
-//! steppers of eb-fractional instead: `StepController` gives each implicit step the
-//! controller's torque, affine in the step's unknowns (module docs there).
+//! steppers of eb-fractional and the `trapezoidal` stepper of timoshenko-kv instead:
+//! `StepController` gives each implicit step the controller's torque, affine in the step's
+//! unknowns (module docs there).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -419,7 +420,8 @@ pub(crate) enum StepTorque<'k> {
 }
 
 /// The controller inside the implicit step of a modal stepper (the fractional damper's
-/// `trapezoidal` and `gl`, [`super::eb_fractional::simulate_controlled`]; MODEL.md section 6).
+/// `trapezoidal` and `gl`, [`super::eb_fractional::simulate_controlled`]; timoshenko-kv's
+/// `trapezoidal`, [`super::timoshenko_kv::simulate_controlled`]; MODEL.md section 6).
 ///
 /// **Continuous law.** `u = -K_q . q - K_v . q' + k_r r + k_i z` with `z' = r - theta` is
 /// evaluated at the step's end, inside the step's implicit equations, with the step's own

@@ -58,8 +58,8 @@ pub(super) fn loop_fits<'a>(
 /// `reference_gain` finite; `sample_rate` positive with a sample period that is a whole
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
 /// output over whole steps); `torque_limit` positive. A law on a model the closed loop does
-/// not cover (`linear_ode`, from [`loop_fits`], says why: timoshenko-kv's fractional damper,
-/// nonlinear dynamics, a method the fractional loop has not) is refused on `control.law`; on
+/// not cover (`linear_ode`, from [`loop_fits`], says why: nonlinear dynamics, a method the
+/// fractional loop has not) is refused on `control.law`; on
 /// a clamped hub for good (its angle is prescribed: there is no torque to command). The shaper keys are [`shaper`]'s.
 pub(super) fn control(
     ctx: &Ctx,
