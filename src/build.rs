@@ -254,7 +254,8 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, 
 }
 
 /// The arm and the continuous, unsaturated controller of a scenario whose loop acts on
-/// eb-fractional with a fractional damper (for [`Arm::loop_response`], the loop's `frf`);
+/// eb-fractional or linear timoshenko-kv with a fractional damper (for
+/// [`Arm::loop_response`], the loop's `frf`);
 /// `None` for any other scenario (then [`closed_loop`] answers).
 ///
 /// # Errors
@@ -267,7 +268,7 @@ pub fn fractional_loop(
         return Ok(None);
     };
     let arm = arm(scn, set)?;
-    if !matches!(arm, Arm::EbFractional(_)) {
+    if !matches!(arm, Arm::EbFractional(_) | Arm::TimoshenkoKv(_)) {
         return Ok(None);
     }
     let limited = scn.motor.is_some_and(|m| m.voltage_limit.is_some());
@@ -285,8 +286,8 @@ pub fn fractional_loop(
 }
 
 /// The closed-loop poles of a scenario whose continuous, unsaturated controller acts on
-/// eb-fractional with a fractional damper ([`Arm::loop_poles`]: a hub PD without kd is the arm
-/// with `c + kp`); `None` for any other scenario (then [`closed_loop`] answers).
+/// eb-fractional or linear timoshenko-kv with a fractional damper ([`Arm::loop_poles`]: a hub
+/// PD without kd is the arm with `c + kp`); `None` for any other scenario (then [`closed_loop`] answers).
 ///
 /// # Errors
 /// [`BuildError::NotRepresentable`] on `control.law` with [`Arm::loop_poles`]'s reason where

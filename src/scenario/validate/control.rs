@@ -13,7 +13,8 @@ use crate::scenario::{Control, ControlLaw, MethodChoice, ModelKind, ShaperSpec, 
 /// `trapezoidal` and `gl` steppers (MODEL.md section 6) but not in `gl-state-space` (it steps
 /// the fractional `A_r` states) or `exact` (the step-free response of the open loop).
 /// Nonlinear dynamics on a pinned hub closes inside the rotating model's implicit midpoint
-/// step. Timoshenko-kv with a fractional damper and a clamped hub stay refused with
+/// step; timoshenko-kv with a fractional damper and linear dynamics inside its `trapezoidal`
+/// stepper. The fractional damper with nonlinear dynamics and a clamped hub stay refused with
 /// `linear_ode`'s reason.
 pub(super) fn loop_fits<'a>(
     model: ModelKind,
@@ -26,6 +27,19 @@ pub(super) fn loop_fits<'a>(
         return Some(Ok(()));
     }
     let fractional = matches!(linear_ode, Some(Err(why)) if why.contains("fractional damper"));
+    if fractional && model == ModelKind::TimoshenkoKv {
+        // linear dynamics: the loop closes inside the trapezoidal stepper (`auto` is it;
+        // the methods of the other models are refused by simulation.method's own check)
+        return simulation.map(|s| match (s.dynamics, s.method) {
+            (crate::scenario::Dynamics::Nonlinear, _) => Err("simulation.dynamics = \"nonlinear\""),
+            (_, MethodChoice::Exact) => Err(
+                "simulation.method = \"exact\" is the propagator of a viscous joint's ODE; the \
+                 loop on timoshenko-kv's fractional damper closes inside \"trapezoidal\" (or \
+                 \"auto\")",
+            ),
+            _ => Ok(()),
+        });
+    }
     if !(fractional && model == ModelKind::EbFractional) {
         return linear_ode;
     }
@@ -50,8 +64,8 @@ pub(super) fn loop_fits<'a>(
 /// `reference_gain` finite; `sample_rate` positive with a sample period that is a whole
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
 /// output over whole steps); `torque_limit` positive. A law on a model the closed loop does
-/// not cover (`linear_ode`, from [`loop_fits`], says why: timoshenko-kv's fractional damper,
-/// a method the fractional loop has not) is refused on `control.law`; on
+/// not cover (`linear_ode`, from [`loop_fits`], says why: the fractional damper with
+/// nonlinear dynamics, a method the fractional loop has not) is refused on `control.law`; on
 /// a clamped hub for good (its angle is prescribed: there is no torque to command). The shaper keys are [`shaper`]'s.
 pub(super) fn control(
     ctx: &Ctx,
@@ -82,8 +96,8 @@ pub(super) fn control(
                 format!(
                     "a controller in the loop is available for eb-fractional (any joint.order, \
                      simulation.method = \"trapezoidal\" or \"gl\") and for timoshenko-kv with \
-                     simulation.dynamics = \"linear\", a pinned hub and a viscous joint \
-                     (joint.order = 1 or joint.damping = 0) so far: {why}"
+                     simulation.dynamics = \"linear\" and a pinned hub (any joint.order) so far: \
+                     {why}"
                 )
             };
             return Err(ctx.err("control.law", reason));
