@@ -31,7 +31,10 @@ pub(super) fn loop_fits<'a>(
         // linear dynamics: the loop closes inside the trapezoidal stepper (`auto` is it;
         // the methods of the other models are refused by simulation.method's own check)
         return simulation.map(|s| match (s.dynamics, s.method) {
-            (crate::scenario::Dynamics::Nonlinear, _) => Err("simulation.dynamics = \"nonlinear\""),
+            (crate::scenario::Dynamics::Nonlinear, _) => Err(
+                "a fractional damper with simulation.dynamics = \"nonlinear\" (the nonlinear \
+                 loop takes a viscous joint: joint.order = 1 or joint.damping = 0)",
+            ),
             (_, MethodChoice::Exact) => Err(
                 "simulation.method = \"exact\" is the propagator of a viscous joint's ODE; the \
                  loop on timoshenko-kv's fractional damper closes inside \"trapezoidal\" (or \
