@@ -692,6 +692,9 @@ impl Newton {
                 _ => size / previous,
             };
             previous = size;
+            if iter > 0 && rho >= 0.5 && stalled_at_rounding(&dy, &y1, scale) {
+                return Ok(y1);
+            }
             if kept && iter > 0 && (rho >= 0.5 || iter >= KEPT_ITERATIONS) {
                 // the kept matrix does not contract here, or too slowly: restart the step from
                 // y_n with the Jacobian there (the iteration of a step without a kept matrix)
@@ -725,6 +728,26 @@ impl Newton {
             "Newton's method did not converge in {MAX_NEWTON} iterations"
         ))
     }
+}
+
+/// Relative size, per block of the state, of a Newton correction that has stopped contracting
+/// and is taken as converged ([`stalled_at_rounding`]).
+const STALL_TOL: f64 = 1e-10;
+
+/// Whether a Newton correction `dy` that no longer contracts (`rho >= 1/2`) is at the
+/// rounding level of its block of the state `[theta, delta, p, delta']` (`y1` and the run's
+/// largest values `scale`): below [`STALL_TOL`] of the block's largest entry. The
+/// per-component test of [`NEWTON_TOL`] cannot be met by a barely excited high mode whose own
+/// scale lies below the rounding that the coupled large components put into its residual
+/// (found by the fuzzer: 300 modes, a Newton failure after 1798 steps and 39 s of refactoring);
+/// a converging iteration never reaches this test (its `rho` is small).
+fn stalled_at_rounding(dy: &DVector<f64>, y1: &DVector<f64>, scale: &DVector<f64>) -> bool {
+    let n = (y1.len() - 2) / 2;
+    let blocks = [(0, 1), (1, n), (n + 1, 1), (n + 2, n)];
+    blocks.iter().all(|&(start, len)| {
+        let size = (start..start + len).fold(0.0f64, |m, k| m.max(y1[k].abs()).max(scale[k]));
+        (start..start + len).all(|k| dy[k].abs() <= STALL_TOL * size)
+    })
 }
 
 /// The pinned stepper, open loop (`ctl = None`, `torque` the motor torque) or closed

@@ -366,3 +366,39 @@ fn tiny_orders_do_not_hang_the_exact_response() {
     assert!(err.contains("below the exact method's range"), "{err}");
     assert!(!dir.path().join("ex").exists());
 }
+
+/// The fuzzer's second hang (issue 15 item 4): the nonlinear model at 300-386 modes failed
+/// Newton after ~1800 steps (a barely excited high mode cannot meet the per-component
+/// tolerance under the rounding of the coupled large ones) after 39-96 s of refactoring; now
+/// a stalled correction at the rounding level of its block is accepted, the run passes its
+/// energy balance and takes 7 s (300 modes) / 17 s (386), release. Heavy in debug: run with
+/// `cargo test --release --test failures -- --ignored many_mode_nonlinear`.
+#[test]
+#[ignore]
+fn many_mode_nonlinear_runs_finish() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("nl");
+    let arm = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/timoshenko-kv-arm.toml");
+    let started = std::time::Instant::now();
+    let (code, _, err) = run(&[
+        "simulate",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+        arm.to_str().unwrap(),
+        "--set",
+        "hub.inertia=1.6619889741099936",
+        "--set",
+        "simulation.step=2.117746717492588e-5",
+        "--set",
+        "modes.count=300",
+        "--set",
+        "simulation.dynamics=\"nonlinear\"",
+        "--set",
+        "beam.length=6.456321907538392",
+        "--set",
+        "simulation.duration=0.05",
+    ]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(started.elapsed() < Duration::from_secs(60));
+}
