@@ -20,6 +20,32 @@ const PANEL: f64 = 0.5;
 /// Tolerance of a panel (relative to the output scale).
 const PANEL_TOL: f64 = 1e-16;
 
+/// The integrand on which the nodes are chosen.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum Kernel {
+    /// The unit step's, `g_o = -(1/pi) Im Y_o(-r)` ([`integrand_re`]); its tail below the first
+    /// node is the power law `g(r_lo) / alpha` (`Y(0)` finite: `c != 0` or no rigid mode).
+    Step,
+    /// The Riemann-Liouville term's, `(r/pi) Im[Y_o(-r) U(-r)]`, `U(s) = s^(alpha - 1)`
+    /// ([`Cut::add_fractional`] at `t = 0`). For a free spring it is `O(r^(2-alpha))` at the
+    /// origin (rigid mode; `O(r^(4-alpha))` for the others: `super::ExactResponse::
+    /// for_fractional_forcing`), so its tail below `r_lo` is below `g(r_lo) / (2 - alpha)
+    /// <= g(r_lo)` and is left out (counted in the error). Its upper end is set by the
+    /// coordinates only (the torque's, `O(r^(2 alpha - 2))`, is cut off by `e^{-rt}`: `r_min_hi`).
+    Fractional,
+}
+
+/// `(r/pi) Im[Y_o(-r) U(-r)]` from `g = -(1/pi) Im Y` and `gr = (1/pi) Re Y` (the kernel of
+/// [`Cut::add_fractional`] at `t = 0`).
+fn fractional_integrand(alpha: f64, r: f64, g: &[f64], gr: &[f64], out: &mut [f64]) {
+    let (su, cu) = (std::f64::consts::PI * (alpha - 1.0)).sin_cos();
+    let mag = r.powf(alpha - 1.0);
+    let (re_u, im_u) = (mag * cu, -mag * su);
+    for o in 0..out.len() {
+        out[o] = r * (-g[o] * re_u + gr[o] * im_u);
+    }
+}
+
 /// Nodes and weighted values of `∫_0^inf f_o(r) k(r) dr` for every output `o`.
 #[derive(Clone, Debug)]
 pub(super) struct Cut {
@@ -80,10 +106,24 @@ impl Cut {
         scale: &[f64],
         t_max: f64,
         r_min_hi: f64,
+        kernel: Kernel,
     ) -> Option<Cut> {
         let m = plant.modes() + 1;
         let alpha = plant.alpha;
         let mut g = vec![0.0; m];
+        let (mut gs, mut gr) = (vec![0.0; m], vec![0.0; m]);
+        // the integrand the nodes are chosen on (see `Kernel`)
+        let mut select = |r: f64, out: &mut [f64]| match kernel {
+            Kernel::Step => integrand(plant, gain, r, out),
+            Kernel::Fractional => {
+                integrand_re(plant, gain, r, &mut gs, Some(&mut gr));
+                fractional_integrand(alpha, r, &gs, &gr, out);
+            }
+        };
+        let coords = match kernel {
+            Kernel::Step => m,
+            Kernel::Fractional => m - 1,
+        };
         let small = |g: &[f64], factor: f64, tol: f64| {
             g.iter()
                 .zip(scale)
@@ -91,10 +131,17 @@ impl Cut {
         };
         // lower end: the power-law tail g(r_lo)/alpha is exact to O(r_lo^alpha + r_lo t_max)
         let mut r_lo = 1e-6 / t_max.max(1e-300);
+        let (tail, power) = match kernel {
+            Kernel::Step => (1.0, alpha),
+            Kernel::Fractional => (0.0, 1.0),
+        };
         loop {
-            integrand(plant, gain, r_lo, &mut g);
-            let rel = r_lo.powf(alpha) + r_lo * t_max;
-            if small(&g, rel / alpha, 1e-15) {
+            select(r_lo, &mut g);
+            let rel = match kernel {
+                Kernel::Step => r_lo.powf(alpha) + r_lo * t_max,
+                Kernel::Fractional => 1.0,
+            };
+            if small(&g, rel / power, 1e-15) {
                 break;
             }
             if r_lo < 1e-280 {
@@ -102,21 +149,28 @@ impl Cut {
             }
             r_lo *= 1e-2;
         }
-        let low: Vec<f64> = g.iter().map(|v| v / alpha).collect();
+        let low: Vec<f64> = g.iter().map(|v| tail * v / alpha).collect();
         let mut error: Vec<f64> = g
             .iter()
-            .map(|v| v.abs() / alpha * (r_lo.powf(alpha) + r_lo * t_max))
+            .map(|v| match kernel {
+                Kernel::Step => v.abs() / alpha * (r_lo.powf(alpha) + r_lo * t_max),
+                Kernel::Fractional => v.abs() / power,
+            })
             .collect();
         // upper end: g below 1e-17 of the scale for two decades running
         let mut r_hi = (10.0 * plant.outer_radius()).max(1.0);
         let mut quiet = 0;
         while quiet < 2 && r_hi < 1e280 {
-            integrand(plant, gain, r_hi, &mut g);
-            quiet = if small(&g, 1.0, 1e-17) { quiet + 1 } else { 0 };
+            select(r_hi, &mut g);
+            quiet = if small(&g[..coords], 1.0, 1e-17) {
+                quiet + 1
+            } else {
+                0
+            };
             r_hi *= 10.0;
         }
-        integrand(plant, gain, r_hi, &mut g);
-        for o in 0..m {
+        select(r_hi, &mut g);
+        for o in 0..coords {
             error[o] += g[o].abs();
         }
         r_hi = r_hi.max(r_min_hi);
@@ -129,18 +183,25 @@ impl Cut {
                     res: &mut Vec<f64>,
                     sum: &mut [f64]| {
             let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
-            let (mut g, mut gr) = (vec![0.0; m], vec![0.0; m]);
+            let (mut g, mut gr, mut gf) = (vec![0.0; m], vec![0.0; m], vec![0.0; m]);
             sum.iter_mut().for_each(|v| *v = 0.0);
             for (xk, wk) in x.iter().zip(&w) {
                 let u = mid + half * xk;
                 let r = u.exp();
                 integrand_re(plant, gain, r, &mut g, Some(&mut gr));
+                let chosen = match kernel {
+                    Kernel::Step => &g,
+                    Kernel::Fractional => {
+                        fractional_integrand(alpha, r, &g, &gr, &mut gf);
+                        &gf
+                    }
+                };
                 // ∫ f dr = ∫ g du
                 nodes.push(r);
                 for o in 0..m {
                     vals.push(half * wk * g[o]);
                     res.push(half * wk * gr[o]);
-                    sum[o] += half * wk * g[o];
+                    sum[o] += half * wk * chosen[o];
                 }
             }
         };

@@ -128,6 +128,9 @@ pub struct ExactResponse {
     poles: Vec<PoleTerm>,
     /// `Y_o(0)`, the final value of the unit-step response.
     static_term: Vec<f64>,
+    /// The constant of [`Self::fractional_forcing`]: nonzero on the rigid modes of a free
+    /// spring only ([`Self::for_fractional_forcing`]).
+    forcing_static: Vec<f64>,
     cut: Option<cut::Cut>,
     plant: Plant,
     /// `b_i / J`.
@@ -242,45 +245,9 @@ impl ExactResponse {
     ) -> Result<Self, ExactError> {
         let plant = Plant::new(model)?;
         let n = plant.modes();
-        let gain: Vec<f64> = model
-            .root_slope
-            .iter()
-            .map(|b| b / model.modal_mass)
-            .collect();
+        let gain = gains(model);
         let static_term = static_term(&plant, &gain)?;
-        let mut terms = Vec::new();
-        for root in poles::all_poles(&plant)? {
-            let real = poles::is_real(&plant, &root);
-            if !real && root.z.im < 0.0 {
-                continue;
-            }
-            let j = plant.nearest_mode(root.s);
-            let e = if plant.alpha == 1.0 {
-                plant.eval(root.s, root.s, Complex64::new(1.0, 0.0), j)
-            } else {
-                plant.eval_z(root.z, j).1
-            };
-            let s = root.s;
-            // Res Q_i = (b_i/J) (D_j / D_i) / psi_j'  (form psi_j), (b_i/J) / (D_i phi') (form phi)
-            let dj = j.map_or(Complex64::new(1.0, 0.0), |j| plant.den(j, s));
-            let mut residue: Vec<Complex64> = (0..n)
-                .map(|i| {
-                    if Some(i) == j {
-                        gain[i] / e.dpsi_ds
-                    } else {
-                        gain[i] * dj / (plant.den(i, s) * e.dpsi_ds)
-                    }
-                })
-                .collect();
-            residue.push(dj / e.dpsi_ds);
-            let (s, weight) = if real {
-                residue.iter_mut().for_each(|r| r.im = 0.0);
-                (Complex64::new(s.re, 0.0), 1.0)
-            } else {
-                (s, 2.0)
-            };
-            terms.push(PoleTerm { s, residue, weight });
-        }
+        let terms = pole_terms(&plant, &gain)?;
         // scales of the outputs (tolerances): the magnitudes of the step response's terms
         let mut scale: Vec<f64> = static_term.iter().map(|a| a.abs()).collect();
         let mut rate_scale = vec![0.0; n + 1];
@@ -293,7 +260,7 @@ impl ExactResponse {
         scale[n] = scale[n].max(1.0);
         let cut = match plant.alpha < 1.0 {
             true => Some(
-                cut::Cut::new(&plant, &gain, &scale, t_max, r_min_hi)
+                cut::Cut::new(&plant, &gain, &scale, t_max, r_min_hi, cut::Kernel::Step)
                     .ok_or(ExactError::OrderTooSmall(plant.alpha))?,
             ),
             false => None,
@@ -301,6 +268,7 @@ impl ExactResponse {
         let response = ExactResponse {
             poles: terms,
             static_term,
+            forcing_static: vec![0.0; n + 1],
             cut,
             plant,
             gain,
@@ -319,6 +287,80 @@ impl ExactResponse {
             return Err(ExactError::SelfCheck(worst));
         }
         Ok(response)
+    }
+
+    /// The response to the Riemann-Liouville term alone ([`Self::fractional_forcing`]), with
+    /// branch-cut nodes up to at least `r_min_hi`, for any joint spring: [`Self::reaching`] for
+    /// `c != 0` or no rigid mode; for a free spring (`c = 0`) with a rigid mode, where the step
+    /// response has no final value but this one does, built here.
+    ///
+    /// **The free spring's rigid term.** With rigid modes `R` (`D_i = s^2`) and `c = 0`,
+    /// `phi = 1 + d s^alpha G = d beta_R s^(alpha-2) (1 + O(s^(2-alpha)))` at `s -> 0`, so the
+    /// transform of rigid coordinate `i`, `Y_i(s) s^(alpha-1) = (b_i/J) s^(alpha-1) / (s^2 phi)`,
+    /// is `(b_i/J) / (d beta_R s) (1 + O(s^(2-alpha)))`: a simple pole at the branch point with
+    /// residue `(b_i/J) / (d beta_R)` (the small circle of the Bromwich contour around the
+    /// origin picks it up whole; its next term `s^(1-alpha)` has a jump on the cut, integrable).
+    /// Every other output has no pole there (`Y_i s^(alpha-1) = O(s)` for flexible modes and the
+    /// torque). So the response is that constant + the residues at the zeros of `phi` + the cut,
+    /// whose nodes are chosen on the integrand of this input ([`cut::Kernel::Fractional`]):
+    /// the step's, `O(r^-alpha)` at the origin for the rigid mode, is not integrable. For
+    /// `b_0 = 1` the constant times the term's amplitude `-d theta(0)` is `-theta(0)`: the arm
+    /// returns to `theta = 0`, as `Theta = theta(0) / (s phi) -> 0` requires.
+    ///
+    /// # Errors
+    /// As [`Self::new`] (no step self-check for the free spring: its step response is unbounded;
+    /// tests/physics/fidelity_rl.rs checks this response against a Bromwich inversion).
+    pub fn for_fractional_forcing(
+        model: &EbFractionalModel,
+        t_max: f64,
+        r_min_hi: f64,
+    ) -> Result<Self, ExactError> {
+        let plant = Plant::new(model)?;
+        let free = plant.c == 0.0 && plant.omega2.contains(&0.0);
+        if !free || plant.alpha >= 1.0 || plant.d == 0.0 {
+            return Self::reaching(model, t_max, r_min_hi);
+        }
+        let n = plant.modes();
+        let gain = gains(model);
+        let beta_r: f64 = (0..n)
+            .filter(|&i| plant.omega2[i] == 0.0)
+            .map(|i| plant.beta[i])
+            .sum();
+        if beta_r == 0.0 {
+            return Err(ExactError::FreeRotation);
+        }
+        let mut forcing_static = vec![0.0; n + 1];
+        for i in 0..n {
+            if plant.omega2[i] == 0.0 {
+                forcing_static[i] = gain[i] / (plant.d * beta_r);
+            }
+        }
+        let terms = pole_terms(&plant, &gain)?;
+        // scales: the magnitudes of this response's terms (`Res s^(alpha-1)` at the poles)
+        let mut scale: Vec<f64> = forcing_static.iter().map(|a| a.abs()).collect();
+        for t in &terms {
+            let u = t.s.powf(plant.alpha - 1.0);
+            for o in 0..=n {
+                scale[o] += t.weight * (t.residue[o] * u).norm();
+            }
+        }
+        let cut = cut::Cut::new(
+            &plant,
+            &gain,
+            &scale,
+            t_max,
+            r_min_hi,
+            cut::Kernel::Fractional,
+        )
+        .ok_or(ExactError::OrderTooSmall(plant.alpha))?;
+        Ok(ExactResponse {
+            poles: terms,
+            static_term: vec![0.0; n + 1],
+            forcing_static,
+            cut: Some(cut),
+            plant,
+            gain,
+        })
     }
 
     /// The closed-loop poles used (upper half plane and real axis).
@@ -344,10 +386,11 @@ impl ExactResponse {
     /// `s^(alpha - 1)`), from rest, at `t > 0`: `sum_k Res Y s_k^(alpha-1) e^{s_k t}` + the branch
     /// cut of `Y(-r) (-r)^(alpha - 1)` (no static term: `Y(0) s^(alpha-1)` has no pole). The
     /// Riemann-Liouville derivative from `theta(0)` adds `-d theta(0)` times this input to the
-    /// Caputo problem (module docs of [`crate::integrate::eb_fractional`]).
+    /// Caputo problem. For a free spring the rigid modes add a constant
+    /// ([`Self::for_fractional_forcing`]) (module docs of [`crate::integrate::eb_fractional`]).
     pub fn fractional_forcing(&self, t: f64) -> (Vec<f64>, Vec<f64>) {
         let m = self.static_term.len();
-        let (mut v, mut d) = (vec![0.0; m], vec![0.0; m]);
+        let (mut v, mut d) = (self.forcing_static.clone(), vec![0.0; m]);
         let alpha = self.plant.alpha;
         for p in &self.poles {
             let e = (p.s * t).exp() * p.s.powf(alpha - 1.0);
@@ -475,6 +518,55 @@ impl Piece {
             Piece::Sine { .. } => 1.0,
         }
     }
+}
+
+/// `b_i / J`.
+fn gains(model: &EbFractionalModel) -> Vec<f64> {
+    model
+        .root_slope
+        .iter()
+        .map(|b| b / model.modal_mass)
+        .collect()
+}
+
+/// The closed-loop poles (upper half plane and real axis) with the residues of every output
+/// (module docs).
+fn pole_terms(plant: &Plant, gain: &[f64]) -> Result<Vec<PoleTerm>, ExactError> {
+    let n = plant.modes();
+    let mut terms = Vec::new();
+    for root in poles::all_poles(plant)? {
+        let real = poles::is_real(plant, &root);
+        if !real && root.z.im < 0.0 {
+            continue;
+        }
+        let j = plant.nearest_mode(root.s);
+        let e = if plant.alpha == 1.0 {
+            plant.eval(root.s, root.s, Complex64::new(1.0, 0.0), j)
+        } else {
+            plant.eval_z(root.z, j).1
+        };
+        let s = root.s;
+        // Res Q_i = (b_i/J) (D_j / D_i) / psi_j'  (form psi_j), (b_i/J) / (D_i phi') (form phi)
+        let dj = j.map_or(Complex64::new(1.0, 0.0), |j| plant.den(j, s));
+        let mut residue: Vec<Complex64> = (0..n)
+            .map(|i| {
+                if Some(i) == j {
+                    gain[i] / e.dpsi_ds
+                } else {
+                    gain[i] * dj / (plant.den(i, s) * e.dpsi_ds)
+                }
+            })
+            .collect();
+        residue.push(dj / e.dpsi_ds);
+        let (s, weight) = if real {
+            residue.iter_mut().for_each(|r| r.im = 0.0);
+            (Complex64::new(s.re, 0.0), 1.0)
+        } else {
+            (s, 2.0)
+        };
+        terms.push(PoleTerm { s, residue, weight });
+    }
+    Ok(terms)
 }
 
 /// `Y_o(0)` for a unit step: with rigid modes `R` (`omega_i = 0`), `q_i -> (b_i/J) / (c beta_R)`

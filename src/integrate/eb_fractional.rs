@@ -164,8 +164,10 @@ pub fn simulate_controlled(
 /// Gamma(1 - alpha)`; [`crate::exact::ExactResponse::fractional_forcing`]). The singular
 /// `t^(1-alpha)` terms of `q'` then carry no step error, and the stepper keeps its order
 /// (2 for `trapezoidal`) instead of `2 - alpha`. `None` (the stepper's own Riemann-Liouville
-/// term is used) where the exact response is not available (`c = 0`, modal damping ratios of 1
-/// and more, poles not verified) or not needed. The joint torque at `t = 0` leaves out the
+/// term is used) where the exact response is not available (modal damping ratios of 1 and
+/// more, poles not verified) or not needed. A free joint spring (`c = 0`) is covered: the
+/// response to the term then has a rigid constant
+/// ([`crate::exact::ExactResponse::for_fractional_forcing`]). The joint torque at `t = 0` leaves out the
 /// singular term, as the steppers do. Cost: the Caputo run plus `O(K (poles + nodes) n)` for
 /// the `K` kept samples.
 fn riemann_liouville_by_superposition(
@@ -186,7 +188,8 @@ fn riemann_liouville_by_superposition(
         return None;
     }
     let t_max = opts.steps() as f64 * opts.step;
-    let response = crate::exact::ExactResponse::reaching(model, t_max, 60.0 / opts.step).ok()?;
+    let response =
+        crate::exact::ExactResponse::for_fractional_forcing(model, t_max, 60.0 / opts.step).ok()?;
     let mut caputo = model.clone();
     caputo.derivative = crate::joint::Derivative::Caputo;
     let mut traj = match simulate(&caputo, input, initial, opts, observer) {
