@@ -25,9 +25,15 @@
 //! breakpoints on the grid, where the estimate is then the coarse run's own interpolation error
 //! over 15 if its breakpoints are off the coarse grid (an over-estimate, never an under-estimate),
 //! and 0 if they are on it. The Riemann-Liouville derivative with `theta(0) != 0` converges at
-//! order `2 - alpha` (issue 17 item 6), so `p = 2` under-states its error by up to
-//! `(r^2 - 1) / (r^(2 - alpha) - 1)`. The step-free eb-fractional `exact` has no step: it reports
+//! order 2 on the eb-fractional open loop (the term's exact response is superposed, issue 17
+//! item 6) but at `2 - alpha` on timoshenko-kv and in a loop, where `p = 2` under-states its
+//! error by up to `(r^2 - 1) / (r^(2 - alpha) - 1)`. The step-free eb-fractional `exact` has no step: it reports
 //! its stated accuracy, [`EXACT_ACCURACY`] of peak.
+//!
+//! **Few kept samples.** Where the run and its coarse run share fewer than [`MIN_SHARED`]
+//! samples (an `output.every` near or above the number of steps) the estimate is taken from two
+//! coarse runs at `2 h` and `4 h` instead, compared at up to 4096 shared steps whatever
+//! `output.every` is ([`estimated_error_by_coarse_pair`]).
 //!
 //! **What it does not cover.** It assumes the step is in the asymptotic range at both `h` and
 //! `r h`: where the coarse step is too large for a mode (`|s| r h > 1`), the difference is not
@@ -123,21 +129,96 @@ pub fn estimated_error_kept(sim: &Simulation, series: &Series, kept: usize) -> O
     let h = opts.step;
     let n = opts.steps();
     let r = coarsening(sim)?;
-    let coarse_steps = n / r;
-    if coarse_steps < 2 {
-        return None;
-    }
     let every = opts.every.max(1);
     // the compared samples: kept by the thinned run, a multiple of the stepped every
     let kept = kept.max(1) / gcd(kept.max(1), every) * every;
     // the coarse samples at multiples of lcm(kept, r) h, all of them kept by the run
     let lcm = kept / gcd(kept, r) * r;
+    if too_few_shared(n, lcm) {
+        let peak = OUTPUTS.map(|o| peak_of(series.output(o)));
+        return estimated_error_by_coarse_pair(sim, peak);
+    }
+    let coarse = coarse_simulation(sim, r, lcm / r * loop_thinning(sim, n, lcm))?
+        .run(&mut NoObserver)
+        .ok()?;
+    Some(compare(series, &coarse, h, every, n, p, r))
+}
+
+/// A closed loop's coarse run records one compared sample every [`LOOP_RECORD_GAP`] coarse
+/// steps or more, where it would record them more often.
+///
+/// **Why** (the sampled loop's estimate cost 36 % of its run, issue 17): a recorded sample of a
+/// loop (its four control-trace columns, the reference, disturbance and joint torque at it,
+/// `Series::linear`'s outputs) costs about 14 propagator steps (perf on
+/// `quanser-closed-loop.toml`, 30 s: recording 6 % of the run's cycles for 30 000 samples,
+/// stepping 4.2 % for 300 000 steps). The coarse run of the shipped loop (`every = 10`, period
+/// 10 steps, `r = 5`) recorded a sample every 2 coarse steps, as many as the run itself: its
+/// cost was the run's recording, not a fifth of its steps. At one sample in 16 coarse steps the
+/// recording is below the coarse stepping.
+///
+/// **Accuracy.** The estimate is the maximum of `|y_h - y_rh|` over the compared samples;
+/// comparing at a sub-grid of them (every `16 r h`, at least 64 samples over the run) lowers it
+/// only where the error peaks between them: over a run of many periods of each mode the
+/// sub-grid's phases cover the oscillation, so the maximum is within a few per cent of the
+/// full grid's (measured in `tests/physics/fidelity_estimate.rs` against the true error).
+fn loop_thinning(sim: &Simulation, n: usize, lcm: usize) -> usize {
+    if sim.control.is_none() {
+        return 1;
+    }
+    let coarse_every = lcm / coarsening(sim).unwrap_or(COARSENING);
+    let mut m = LOOP_RECORD_GAP.div_ceil(coarse_every.max(1)).max(1);
+    while m > 1 && n / (lcm * m) < 4 * MIN_SHARED {
+        m -= 1;
+    }
+    m
+}
+
+/// The fewest coarse steps between two recorded samples of a closed loop's coarse run
+/// ([`loop_thinning`]).
+pub const LOOP_RECORD_GAP: usize = 16;
+
+/// The fewest samples the run and its coarse run must share: with fewer (an `output.every`
+/// near or above the number of steps) the comparison would see the error at a few instants
+/// only (at `t = 0`, where it is zero, and the last step: about 100 times low for a damped
+/// response), so the estimate is taken from two coarse runs instead
+/// ([`estimated_error_by_coarse_pair`]).
+pub const MIN_SHARED: usize = 16;
+
+/// The coarsening of each of the two runs of [`estimated_error_by_coarse_pair`].
+pub const PAIR_COARSENING: usize = 2;
+
+/// The most samples the two coarse runs of [`estimated_error_by_coarse_pair`] are compared at
+/// (their memory, 16 B each per run).
+const MAX_PAIR_SAMPLES: usize = 4096;
+
+/// Whether a run of `steps` steps and its coarse run share fewer than [`MIN_SHARED`] samples
+/// at multiples of `lcm` steps.
+pub fn too_few_shared(steps: usize, lcm: usize) -> bool {
+    steps / lcm.max(1) < MIN_SHARED
+}
+
+fn peak_of(y: &[f64]) -> f64 {
+    y.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// The coarse run of the estimate (one helper for [`estimated_error_kept`] and the streamed
+/// run's `run::SharedCopy::estimate`): `sim` at the step `r h` over the first
+/// `floor(N / r) r` fine steps, recording every `every`-th coarse step (and its last); a
+/// sampled controller keeps its period (`s / r` coarse steps; `r` divides `s`:
+/// [`coarsening`]). `None` for fewer than 2 coarse steps.
+pub fn coarse_simulation(sim: &Simulation, r: usize, every: usize) -> Option<Simulation> {
+    let opts = &sim.options;
+    let h = opts.step;
+    let coarse_steps = opts.steps() / r;
+    if coarse_steps < 2 {
+        return None;
+    }
     let coarse_opts = StepOptions {
         step: r as f64 * h,
         duration: (coarse_steps * r) as f64 * h,
         method: opts.method,
         history: opts.history,
-        every: lcm / r,
+        every,
     };
     let mut coarse_sim = Simulation {
         options: coarse_opts,
@@ -147,8 +228,70 @@ pub fn estimated_error_kept(sim: &Simulation, series: &Series, kept: usize) -> O
         // the same sample period in coarse steps
         c.sample_steps = c.sample_steps.map(|s| s / r);
     }
-    let coarse = coarse_sim.run(&mut NoObserver).ok()?;
-    Some(compare(series, &coarse, h, every, n, p, r))
+    Some(coarse_sim)
+}
+
+/// The estimate where the run keeps too few samples to compare at ([`too_few_shared`]): two
+/// coarse runs, at `r h` and `r r' h` ([`PAIR_COARSENING`] `r = r' = 2`), compared at every
+/// `g`-th fine step they share (`g` a multiple of `r r'`, at most [`MAX_PAIR_SAMPLES`] of them,
+/// whatever `output.every` is). With `e_h = C h^p`,
+/// ```text
+/// y_rh - y_rr'h = -C (r h)^p (r'^p - 1)   =>   e_h ~ |y_rh - y_rr'h| / (r^p (r'^p - 1))
+/// ```
+/// (the Richardson estimate of the coarse run, scaled to `h` by `r^-p`). Relative to the larger
+/// of `peak` (the run's kept samples) and the first coarse run's peak. `r = r' = 2` puts the
+/// coarser run at `4 h`, the step the usual estimate needs in the asymptotic range too: with
+/// `r = r' = 4` (`16 h`) the seed arm at `h = 1e-3` (`|s| 16 h = 3.6` for its top mode) gave 0.29
+/// of the true error. Cost: `N / 2 + N / 4` steps (75 % of the run's, against 25 %), for runs
+/// that keep fewer than [`MIN_SHARED`] samples only. `None` where either coarse run has fewer
+/// than 2 steps or fails, or a sampled controller's period is not a multiple of 4 steps.
+pub fn estimated_error_by_coarse_pair(sim: &Simulation, peak: [f64; 2]) -> Option<f64> {
+    let p = run_order(sim)?;
+    let n = sim.options.steps();
+    // r = r' = 2: the second run at 4 h, the step the usual estimate needs in range too (a
+    // sampled controller must keep its period: s divisible by 4)
+    let (r, r2) = (PAIR_COARSENING, PAIR_COARSENING);
+    let rr = r * r2;
+    if sim
+        .control
+        .as_ref()
+        .and_then(|c| c.sample_steps)
+        .is_some_and(|s| !s.is_multiple_of(rr))
+    {
+        return None;
+    }
+    let g = rr * (n / rr).div_ceil(MAX_PAIR_SAMPLES).max(1);
+    let a = coarse_simulation(sim, r, g / r)?
+        .run(&mut NoObserver)
+        .ok()?;
+    let b = coarse_simulation(sim, rr, g / rr)?
+        .run(&mut NoObserver)
+        .ok()?;
+    let h = sim.options.step;
+    let denominator = (r as f64).powi(p) * ((r2 as f64).powi(p) - 1.0);
+    let mut worst = 0.0f64;
+    for (o, peak) in OUTPUTS.into_iter().zip(peak) {
+        let (ya, yb) = (a.output(o), b.output(o));
+        let peak = peak.max(peak_of(ya));
+        if peak == 0.0 {
+            continue;
+        }
+        // sample j of either run on the grid is fine step j g (each run's last follows them)
+        let diff = b
+            .time()
+            .iter()
+            .zip(yb)
+            .filter_map(|(&t, &y)| {
+                let k = (t / h).round() as usize;
+                (k.is_multiple_of(g)
+                    && k / g < a.time().len()
+                    && ((a.time()[k / g] / h).round() as usize) == k)
+                    .then(|| (ya[k / g] - y).abs())
+            })
+            .fold(0.0f64, f64::max);
+        worst = worst.max(diff / (denominator * peak));
+    }
+    Some(worst)
 }
 
 /// `max_o max_t |y_h - y_rh| / ((r^p - 1) peak_o)` over the samples of `coarse` whose step

@@ -667,17 +667,10 @@ impl SharedCopy {
         };
         let r = crate::estimate::COARSENING;
         let h = sim.options.step;
-        let coarse_steps = self.steps / r;
-        if coarse_steps < 2 {
-            return None;
+        if crate::estimate::too_few_shared(self.steps, self.lcm) {
+            return crate::estimate::estimated_error_by_coarse_pair(sim, self.peak);
         }
-        let mut coarse = sim.clone();
-        coarse.options = integrate::StepOptions {
-            step: r as f64 * h,
-            duration: (coarse_steps * r) as f64 * h,
-            every: self.lcm / r,
-            ..sim.options
-        };
+        let coarse = crate::estimate::coarse_simulation(sim, r, self.lcm / r)?;
         let mut cmp = CoarseCompare {
             copy: self,
             h,

@@ -19,6 +19,8 @@ mod energy_balance;
 mod estimate;
 #[path = "physics/exact_method.rs"]
 mod exact_method;
+#[path = "physics/fidelity_estimate.rs"]
+mod fidelity_estimate;
 #[path = "physics/fidelity_rl.rs"]
 mod fidelity_rl;
 #[path = "physics/fit.rs"]
