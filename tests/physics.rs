@@ -21,6 +21,8 @@ mod estimate;
 mod exact_method;
 #[path = "physics/fidelity_estimate.rs"]
 mod fidelity_estimate;
+#[path = "physics/fidelity_frf.rs"]
+mod fidelity_frf;
 #[path = "physics/fidelity_rl.rs"]
 mod fidelity_rl;
 #[path = "physics/fit.rs"]
