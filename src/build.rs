@@ -341,6 +341,7 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
             c
         });
     }
+    check_loop_resolution(scn, &set, &arm, &options, &sensors, control.as_ref())?;
     // a loop on the nonlinear pinned arm is checked and shaped on its linearisation about rest
     let linearised = match (&arm, &control) {
         (Arm::Rotating(_), Some(_)) if scn.hub.boundary == RootBoundary::Pinned => {
@@ -374,6 +375,67 @@ pub fn simulation(scn: &Scenario) -> Result<Simulation, BuildError> {
         control,
         reference,
     })
+}
+
+/// The loop's fastest pole against the step (issue 15, [`crate::control::check_loop_resolution`]):
+/// a continuous law's gains and the motor's back-EMF ([`crate::control::loop_terms`]) within
+/// [`crate::control::STEPPER_RESOLVED`] of `1/h` where a stepper carries the loop (a fractional
+/// damper, the rotating model, a saturated loop held at the step rate), within
+/// [`crate::control::PROPAGATOR_RESOLVED`] where the exact propagator of the linear loop (or of
+/// the open-loop ODE) does. A sampled law is checked by [`check_sample_rate`] (its back-EMF here).
+///
+/// # Errors
+/// [`BuildError::Design`] on the key of the largest gain.
+pub fn check_loop_resolution(
+    scn: &Scenario,
+    set: &ModeSet,
+    arm: &Arm,
+    options: &StepOptions,
+    sensors: &Sensors,
+    control: Option<&Controller>,
+) -> Result<(), BuildError> {
+    use crate::control::{self, PROPAGATOR_RESOLVED, STEPPER_RESOLVED};
+    let ode = !fractional_damper(scn) && !matches!(arm, Arm::Rotating(_));
+    let plant_exact = ode && (control.is_some() || options.method == Method::Exact);
+    let (law, exact) = match (&scn.control, control) {
+        (Some(c), Some(ctl)) if c.sample_rate.is_none() => {
+            (Some(&c.law), plant_exact && ctl.limit.is_none())
+        }
+        _ => (None, plant_exact),
+    };
+    if law.is_none() && scn.motor.is_none() {
+        return Ok(());
+    }
+    let hub: Vec<f64> = set.modes.iter().map(|m| m.root_rotation()).collect();
+    let length = set.link.length;
+    let tip: Vec<f64> = set.modes.iter().map(|m| m.shape.eval(length).phi).collect();
+    let terms = control::loop_terms(
+        law,
+        &hub,
+        &tip,
+        length,
+        &sensors.strain_gain,
+        set.modal_mass,
+        scn.motor.as_ref(),
+    );
+    let (bound, stepper) = if exact {
+        (
+            PROPAGATOR_RESOLVED,
+            "the exact propagator of the linear loop".to_string(),
+        )
+    } else if ode && law.is_some() {
+        (
+            STEPPER_RESOLVED,
+            "the hold at the step rate of the saturated loop".to_string(),
+        )
+    } else {
+        (
+            STEPPER_RESOLVED,
+            format!("the {} stepper", options.method.name()),
+        )
+    };
+    control::check_loop_resolution(&terms, options.step, bound, &stepper)
+        .map_err(|(key, reason)| BuildError::Design { key, reason })
 }
 
 /// The rule for `control.sample_rate` (Nyquist-Shannon): a sampled controller must sample at

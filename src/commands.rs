@@ -890,7 +890,8 @@ fn approximate_export(
         }
     };
     let n = order.unwrap_or_else(|| ou::order_for_ripple(alpha, lo, hi, ou::DEFAULT_RIPPLE));
-    let filter = ou::Oustaloup::new(alpha, lo, hi, n).map_err(|e| {
+    let filter = ou::check_band(lo, hi, &freqs).and_then(|()| ou::Oustaloup::new(alpha, lo, hi, n));
+    let filter = filter.map_err(|e| {
         CommandError::Usage(format!(
             "{WHAT} (--band {}:{} Hz, --order {n}): {e}",
             lo / tau,

@@ -13,6 +13,8 @@ mod files;
 mod fit;
 #[path = "failures/memory.rs"]
 mod memory;
+#[path = "failures/reliab.rs"]
+mod reliab;
 #[path = "failures/review.rs"]
 mod review;
 #[path = "failures/runs.rs"]

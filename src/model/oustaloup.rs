@@ -83,6 +83,23 @@ pub enum ApproxError {
         /// `w_h`, rad/s.
         high: f64,
     },
+    /// The band does not reach the arm's frequencies ([`check_band`]).
+    #[error(
+        "the band [{low:e}, {high:e}] rad/s misses the arm's frequencies [{arm_low:e}, \
+         {arm_high:e}] rad/s: the filter equals s^alpha only inside its band, so the arm's \
+         damper would not be approximated where it acts (and the FRF error inside such a band \
+         measures nothing); give a band that contains them (the default is 1000 x around them)"
+    )]
+    BandOffArm {
+        /// `w_b`, rad/s.
+        low: f64,
+        /// `w_h`, rad/s.
+        high: f64,
+        /// The arm's lowest frequency, rad/s.
+        arm_low: f64,
+        /// The arm's highest frequency, rad/s.
+        arm_high: f64,
+    },
     /// The order is 0 or above [`MAX_ORDER`].
     #[error("the order must be 1..={MAX_ORDER}, got {0}")]
     Order(usize),
@@ -228,6 +245,36 @@ pub fn default_band(frequencies: &[f64]) -> Option<(f64, f64)> {
     let hi = f.copied().fold(0.0, f64::max);
     let m = 10f64.powf(DEFAULT_MARGIN_DECADES);
     (hi > 0.0).then_some((lo / m, hi * m))
+}
+
+/// The check of a band `[low, high]` rad/s against the arm's frequencies `frequencies` (those
+/// of [`band_frequencies`]; zeros and non-finite values ignored): `0 < low < high`, finite, and
+/// the band overlaps `[min, max]` of the frequencies (`high >= min` and `low <= max`). Outside
+/// its band the filter is a constant gain, not `s^alpha` (module docs: its error is first order
+/// in `w / w_h` and `w_b / w`), so a band beside the arm approximates nothing of its damper,
+/// and the relative FRF error inside it is then that of the rigid mode's `1/s^2` against
+/// itself (0 for a band at 1e-300 Hz, which under- and overflows). With the band ratio below
+/// `1/eps` (the `--band` parser) an overlapping band also keeps every grid frequency inside
+/// `[min eps, max / eps]`, where `s^2` and its inverse are normal numbers.
+///
+/// # Errors
+/// [`ApproxError::Band`] or [`ApproxError::BandOffArm`].
+pub fn check_band(low: f64, high: f64, frequencies: &[f64]) -> Result<(), ApproxError> {
+    if !(low > 0.0 && high > low && high.is_finite()) {
+        return Err(ApproxError::Band { low, high });
+    }
+    let f = frequencies.iter().filter(|w| w.is_finite() && **w > 0.0);
+    let arm_low = f.clone().copied().fold(f64::INFINITY, f64::min);
+    let arm_high = f.copied().fold(0.0, f64::max);
+    if arm_high > 0.0 && (high < arm_low || low > arm_high) {
+        return Err(ApproxError::BandOffArm {
+            low,
+            high,
+            arm_low,
+            arm_high,
+        });
+    }
+    Ok(())
 }
 
 /// The frequencies that set the default band of an arm: its flexible modes' `omega_i` and the

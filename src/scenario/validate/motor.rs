@@ -55,7 +55,7 @@ pub(super) fn motor(
             ));
         }
     }
-    Ok(Some(Motor {
+    let motor = Motor {
         resistance: resistance?,
         torque_constant: torque_constant?,
         back_emf_constant: back_emf_constant?,
@@ -63,5 +63,70 @@ pub(super) fn motor(
         efficiency: efficiency?,
         rotor_inertia: rotor_inertia?,
         voltage_limit: voltage_limit?,
-    }))
+    };
+    derived(ctx, &motor)?;
+    Ok(Some(motor))
+}
+
+/// The motor's derived constants (MODEL.md section 6) must be numbers the model can use:
+/// the back-EMF damping `eta K_g^2 k_t k_m / R_m` and the torque per volt `eta K_g k_t / R_m`
+/// finite and non-zero (a product that overflows to inf or underflows to 0 of constants that
+/// are each fine), the rotor's inertia at the hub `K_g^2 J_m` finite. The key named is the
+/// constant of the product farthest from 1 (in decades). How large a damping the stepper
+/// resolves is checked once the modes are known (`build::check_loop_resolution`).
+fn derived(ctx: &Ctx, m: &Motor) -> Checked<()> {
+    let farthest = |shares: &[(&'static str, f64)]| {
+        shares
+            .iter()
+            .max_by(|a, b| a.1.ln().abs().total_cmp(&b.1.ln().abs()))
+            .map_or("motor.resistance", |s| s.0)
+    };
+    let checks = [
+        (
+            "the back-EMF damping eta K_g^2 k_t k_m / R_m",
+            "N m s/rad",
+            m.back_emf_damping(),
+            true,
+            farthest(&[
+                ("motor.resistance", 1.0 / m.resistance),
+                ("motor.torque_constant", m.torque_constant),
+                ("motor.back_emf_constant", m.back_emf_constant),
+                ("motor.gear_ratio", m.gear_ratio * m.gear_ratio),
+            ]),
+        ),
+        (
+            "the hub torque per volt eta K_g k_t / R_m",
+            "N m/V",
+            m.torque_per_volt(),
+            true,
+            farthest(&[
+                ("motor.resistance", 1.0 / m.resistance),
+                ("motor.torque_constant", m.torque_constant),
+                ("motor.gear_ratio", m.gear_ratio),
+            ]),
+        ),
+        (
+            "the rotor's inertia at the hub K_g^2 J_m",
+            "kg m^2",
+            m.reflected_inertia(),
+            false,
+            farthest(&[
+                ("motor.rotor_inertia", m.rotor_inertia),
+                ("motor.gear_ratio", m.gear_ratio * m.gear_ratio),
+            ]),
+        ),
+    ];
+    for (what, unit, value, nonzero, key) in checks {
+        if !value.is_finite() || (nonzero && value == 0.0) {
+            return Err(ctx.err(
+                key,
+                format!(
+                    "makes {what} = {value:e} {unit}, which is not a finite, non-zero number \
+                     (the constants are fine one by one, their product is not): give \
+                     the motor's constants in SI units (ohm, N m/A, V s/rad, kg m^2)"
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
