@@ -369,8 +369,10 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     let estimated_error = crate::estimate::estimated_error(&sim, &series);
     if let Some(e) = energy {
         e.finish()?;
-    } else if open_loop && sim.options.every == 1 {
-        // (step-free `exact` kept at every step: its trajectory is the balance's input)
+    } else if sim.options.every == 1 {
+        // (step-free `exact` kept at every step: its trajectory is the balance's input; a
+        // closed loop kept at every step: its input is the total hub torque, controller
+        // included, so the controller's work `u theta'` is counted)
         sanity::check_energy(
             &sim.arm,
             &series.modal,

@@ -11,6 +11,8 @@ mod fault_injection;
 mod files;
 #[path = "failures/fit.rs"]
 mod fit;
+#[path = "failures/loop_energy.rs"]
+mod loop_energy;
 #[path = "failures/memory.rs"]
 mod memory;
 #[path = "failures/reliab.rs"]
