@@ -164,3 +164,38 @@ fn an_oustaloup_band_beside_the_arm_is_refused() {
     );
     assert_eq!(code, Some(0), "{err}");
 }
+
+/// State feedback `u = -K x + k_r r` with an absurd gain on the rigid mode's angle: refused
+/// naming `control.gains` (the term `K_q . b / J` of the same polynomial); small gains run.
+#[test]
+fn absurd_state_gains_are_refused_naming_the_gains() {
+    let tmp = tempfile::tempdir().unwrap();
+    let sf = "[control]\nlaw = \"state-feedback\"\ngains = \"K.csv\"\nreference_gain = 0.0\n";
+    let file = scenario_with(tmp.path(), "seed-eb-fractional.toml", sf);
+    let f = file.to_str().unwrap();
+    for (gains, code) in [
+        ("1e12, 0, 0, 0, 0, 0, 0, 0", 2),
+        ("3, 0, 0, 0, 0.2, 0, 0, 0", 0),
+    ] {
+        std::fs::write(tmp.path().join("K.csv"), format!("{gains}\n")).unwrap();
+        let (got, _, err) = run_in(
+            tmp.path(),
+            &[
+                "simulate",
+                "-q",
+                f,
+                "--set",
+                "simulation.duration=0.1",
+                "-o",
+                "out",
+            ],
+        );
+        assert_eq!(got, Some(code), "{gains}: {err}");
+        if code == 2 {
+            assert!(
+                err.contains("control.gains") && err.contains("fastest pole"),
+                "{err}"
+            );
+        }
+    }
+}

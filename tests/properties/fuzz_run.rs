@@ -5,7 +5,8 @@
 //! the documented ones (issue 15): joint damping up to 1e15, stiffness up to 1e9, any order in
 //! (0, 1] (non-commensurate ones too), `modes.count` up to its cap of 400, masses and inertias
 //! from 0 to 1e6, both models, and the closed-loop keys (`[control]`, `[reference]`,
-//! `[motor]`). Steps divide the duration (others are refused before any work). The case count
+//! `[motor]`: gains up to 1e15 and of either sign where allowed, motor constants from 1e-300
+//! to 1e300). Steps divide the duration (others are refused before any work). The case count
 //! is small by default; the long runs of the hardening issue set `PROPTEST_CASES` (see the
 //! README).
 
@@ -21,6 +22,17 @@ const DURATION: f64 = 0.05;
 fn decades(key: &'static str, lo: f64, hi: f64) -> impl Strategy<Value = String> {
     prop_oneof![
         6 => (lo..hi).prop_map(move |x| format!("{key}={:?}", 10f64.powf(x))),
+        1 => Just(format!("{key}=0.0")),
+    ]
+}
+
+/// [`decades`] of either sign: `KEY=±10^x`.
+fn signed_decades(key: &'static str, lo: f64, hi: f64) -> impl Strategy<Value = String> {
+    prop_oneof![
+        6 => (lo..hi, any::<bool>()).prop_map(move |(x, neg)| {
+            let v = 10f64.powf(x);
+            format!("{key}={:?}", if neg { -v } else { v })
+        }),
         1 => Just(format!("{key}=0.0")),
     ]
 }
@@ -58,11 +70,13 @@ fn count() -> impl Strategy<Value = String> {
 fn control_edit() -> impl Strategy<Value = String> {
     prop_oneof![
         prop::sample::select(vec!["none", "pd", "pid"]).prop_map(|v| format!("control.law={v}")),
-        decades("control.kp", -3.0, 6.0),
-        decades("control.ki", -3.0, 4.0),
-        decades("control.kd", -3.0, 4.0),
-        decades("control.tip_gain", -3.0, 4.0),
-        decades("control.strain_gain", -3.0, 4.0),
+        // the gains have no upper limit: up to absurd ones, which the loop's fastest pole
+        // against the step refuses (`control::check_loop_resolution`)
+        decades("control.kp", -3.0, 15.0),
+        decades("control.ki", -3.0, 12.0),
+        decades("control.kd", -3.0, 12.0),
+        signed_decades("control.tip_gain", -3.0, 12.0),
+        signed_decades("control.strain_gain", -3.0, 12.0),
         decades("control.sample_rate", 0.0, 5.0),
         decades("control.torque_limit", -3.0, 3.0),
         prop::sample::select(vec!["none", "zv", "zvd", "ei"])
@@ -71,6 +85,30 @@ fn control_edit() -> impl Strategy<Value = String> {
         prop::sample::select(vec!["step", "pulse", "sine", "none"])
             .prop_map(|v| format!("reference.kind={v}")),
         (-2.0f64..2.0).prop_map(|v| format!("reference.amplitude={v:?}")),
+        (0.0f64..0.05).prop_map(|v| format!("reference.start={v:?}")),
+        decades("reference.frequency", -1.0, 3.0),
+        (0.001f64..0.1).prop_map(|v| format!("reference.duration={v:?}")),
+        // the motor's other keys, and its constants over the whole floating-point range (the
+        // products that leave it are refused on the key)
+        (1e-3f64..=1.0).prop_map(|v| format!("motor.efficiency={v:?}")),
+        decades("motor.rotor_inertia", -9.0, 3.0),
+        (
+            -300.0f64..300.0,
+            -300.0f64..300.0,
+            -300.0f64..300.0,
+            -150.0f64..150.0,
+        )
+            .prop_map(|(r, kt, km, kg)| {
+                let p = |x: f64| format!("{:?}", 10f64.powf(x));
+                format!(
+                    "motor={{ resistance = {}, torque_constant = {}, back_emf_constant = {}, \
+                     gear_ratio = {} }}",
+                    p(r),
+                    p(kt),
+                    p(km),
+                    p(kg)
+                )
+            }),
         // a whole [motor] (its four constants are required together)
         (
             -1.0f64..2.0,
