@@ -368,3 +368,46 @@ pub fn check_loop_resolution(
         ),
     ))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn terms(a1: f64, a0: f64, ai: f64) -> Vec<LoopTerm> {
+        [
+            (LoopOrder::Damping, a1),
+            (LoopOrder::Stiffness, a0),
+            (LoopOrder::Integral, ai),
+        ]
+        .into_iter()
+        .map(|(order, value)| LoopTerm {
+            key: "control.kp",
+            order,
+            value,
+        })
+        .collect()
+    }
+
+    /// Against closed forms: a complex pair of `s^2 + a_1 s + a_0` has `|s|^2 = a_0`;
+    /// `(s + 1)(s + 10)(s + 100)` has 100; a real pair `s^2 + 1e8 s + 1` has `1e8` (to
+    /// `1e-16` relative); the companion's backward error `eps R` gives the tolerance 1e-12.
+    /// Coefficients at the edges of the range (subnormal, 1e300) end at once (a subnormal
+    /// `R^3` once made the QR iteration spin on NaN).
+    #[test]
+    fn fastest_pole_matches_closed_forms_and_ends_at_extremes() {
+        let rel = |a: f64, b: f64| (a / b - 1.0).abs();
+        assert!(rel(fastest_loop_pole(&terms(2.0, 1e6, 0.0)), 1e3) < 1e-12);
+        assert!(rel(fastest_loop_pole(&terms(111.0, 1110.0, 1000.0)), 100.0) < 1e-12);
+        assert!(rel(fastest_loop_pole(&terms(1e8, 1.0, 0.0)), 1e8) < 1e-12);
+        assert_eq!(fastest_loop_pole(&terms(0.0, 0.0, 0.0)), 0.0);
+        for (a1, a0, ai) in [
+            (1e-310, 0.0, 0.0),
+            (0.0, 1e-310, 1e-320),
+            (1e300, 1e300, 1e300),
+        ] {
+            let s = fastest_loop_pole(&terms(a1, a0, ai));
+            assert!(s.is_finite() && s >= 0.0, "{a1} {a0} {ai}: {s}");
+        }
+        assert!(fastest_loop_pole(&terms(f64::INFINITY, 0.0, 0.0)).is_infinite());
+    }
+}
