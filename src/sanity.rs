@@ -377,6 +377,31 @@ pub fn check_eb(
     check_modal(&ModalSystem::eb(m), traj, derivative, step, first_order)
 }
 
+/// What to change when the balance fails. The stiff joint mode of a large damper, `J s^2 +
+/// d s^alpha = 0`, `|s| = (d/J)^(1/(2-alpha))`: above `|s| h` of about 0.3 the trapezoidal
+/// convolution quadrature (not L-stable) no longer damps it (measured, module docs). Below
+/// that the damper is resolved and the run's own energy error is the cause: the seed arm with
+/// 45 modes at `joint.order = 0.6789` and `h = 1e-4` has a residual of 3.7e-5 J at `t = 2 h`
+/// (7 % of a 0.01 s run's largest energy), 1.3e-5 J at `h/2`, and passes at `h/4` (issue 15).
+fn balance_hint(m: &ModalSystem, step: f64) -> String {
+    let joint_mode = (m.damping / m.modal_mass).powf(1.0 / (2.0 - m.order));
+    if joint_mode * step > 0.3 {
+        return format!(
+            "; the joint damper's mode |s| = (d/J)^(1/(2-alpha)) = {joint_mode:.3e} rad/s has |s| h = {:.3}, and above about 0.3 the trapezoidal convolution quadrature (not L-stable) no longer damps it: use a smaller simulation.step, simulation.method = \"gl\" (backward Euler, L-stable, first order) or a smaller joint.damping (here d = {}); with more modes, a smaller step resolves the highest one",
+            joint_mode * step,
+            m.damping
+        );
+    }
+    let highest = m.omega.iter().copied().fold(0.0, f64::max);
+    format!(
+        "; the step resolves the joint damper's mode (|s| h = {:.3}), so this is the run's own \
+         energy error, which falls with the step: use a smaller simulation.step (here {step:e} s) \
+         or fewer modes (the highest, omega = {highest:.3e} rad/s, has omega h = {:.3e})",
+        joint_mode * step,
+        highest * step
+    )
+}
+
 /// [`check_eb`] for either modal model ([`ModalSystem`]).
 ///
 /// # Errors
@@ -397,13 +422,7 @@ pub fn check_modal(
         // trapezoid sum integrates: the balance is not checked (finiteness still is)
         return Ok(b);
     }
-    // the stiff joint mode of a large damper: J s^2 + d s^alpha = 0, |s| = (d/J)^(1/(2-alpha))
-    let joint_mode = (m.damping / m.modal_mass).powf(1.0 / (2.0 - m.order));
-    let hint = format!(
-        "; the joint damper's mode |s| = (d/J)^(1/(2-alpha)) = {joint_mode:.3e} rad/s has |s| h = {:.3}, and above about 0.3 the trapezoidal convolution quadrature (not L-stable) no longer damps it: use a smaller simulation.step, simulation.method = \"gl\" (backward Euler, L-stable, first order) or a smaller joint.damping (here d = {}); with more modes, a smaller step resolves the highest one",
-        joint_mode * step,
-        m.damping
-    );
+    let hint = balance_hint(m, step);
     let worst = (0..b.time.len())
         .filter(|&k| b.residual[k].abs() > b.tolerance[k])
         .max_by(|&a, &c| {
@@ -655,13 +674,7 @@ impl<'a> EnergyAccumulator<'a> {
         if !passive {
             return Ok(());
         }
-        let m = &self.m;
-        let joint_mode = (m.damping / m.modal_mass).powf(1.0 / (2.0 - m.order));
-        let hint = format!(
-            "; the joint damper's mode |s| = (d/J)^(1/(2-alpha)) = {joint_mode:.3e} rad/s has |s| h = {:.3}, and above about 0.3 the trapezoidal convolution quadrature (not L-stable) no longer damps it: use a smaller simulation.step, simulation.method = \"gl\" (backward Euler, L-stable, first order) or a smaller joint.damping (here d = {}); with more modes, a smaller step resolves the highest one",
-            joint_mode * self.step,
-            m.damping
-        );
+        let hint = balance_hint(&self.m, self.step);
         let worst = self
             .balance
             .iter()

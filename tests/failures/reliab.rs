@@ -199,3 +199,45 @@ fn absurd_state_gains_are_refused_naming_the_gains() {
         }
     }
 }
+
+/// The seed arm with 45 modes at `joint.order = 0.6789` over 0.01 s fails the energy balance
+/// at `t = 2 h` (a residual of 7 % of the run's largest energy). That is the run's own error,
+/// not a false alarm: it falls with the step (1.3e-5 J at `h/2` against 3.7e-5 J) and the run
+/// passes at `h/4`. The hint blamed the joint damper's mode (`|s| h = 0.000`); it now says to
+/// shorten the step or use fewer modes.
+#[test]
+fn an_energy_error_of_a_resolved_damper_names_the_step_and_the_modes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let seed = crate::common::bin::seed();
+    let s = seed.to_str().unwrap();
+    let sim = |step: &str| {
+        run_in(
+            tmp.path(),
+            &[
+                "simulate",
+                "-q",
+                s,
+                "--set",
+                "modes.count=45",
+                "--set",
+                "joint.order=0.6789",
+                "--set",
+                "simulation.duration=0.01",
+                "--set",
+                step,
+                "-o",
+                "out",
+            ],
+        )
+    };
+    let (code, _, err) = sim("simulation.step=1e-4");
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("energy balance")
+            && err.contains("fewer modes")
+            && !err.contains("no longer damps"),
+        "{err}"
+    );
+    let (code, _, err) = sim("simulation.step=2.5e-5");
+    assert_eq!(code, Some(0), "{err}");
+}
