@@ -455,7 +455,11 @@ fn homotopy(
 /// Each factor is tracked separately on pieces bisected until its argument changes by less
 /// than `pi/4` over the piece *and* over both halves of it: a factor that winds once more
 /// between two samples would have to turn by `2 pi` while showing less than `pi/4` at three
-/// equally spaced points. The count is accepted only if the total is within `0.05` of an
+/// equally spaced points. That holds for a zero at a distance from the contour comparable to
+/// the piece, not for one much closer: the zeros next to the cut (overdamped timoshenko-kv
+/// terms, `1e-9` of `|s|` from it) turn their factor by `~pi` over a length `~1e-9`, and two of
+/// them between samples cancel or add to `2 pi` unseen; the banks are therefore also sampled at
+/// the breakpoints of those zeros ([`bank_breakpoints`]). The count is accepted only if the total is within `0.05` of an
 /// integer (the rounding of the summed arguments is ~`1e-12` per piece); otherwise the
 /// contour passes a zero too closely and the count is refused, never rounded.
 ///
@@ -544,14 +548,24 @@ pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize,
         }
         v
     };
+    // the banks (sides 0 and 2) are sampled at the uniform points and at the breakpoints of
+    // the zeros next to the cut ([`bank_breakpoints`]), the other sides uniformly
+    let extra = bank_breakpoints(plant, x0, x1);
     let mut total = 0.0;
     for side in 0..4 {
         let (a, b) = (corners[side], corners[(side + 1) % 4]);
         let pieces = 512;
+        let mut ts: Vec<f64> = (1..=pieces).map(|p| p as f64 / pieces as f64).collect();
+        if side == 0 || side == 2 {
+            ts.extend(extra.iter().map(|x| (x - a.re) / (b.re - a.re)));
+            ts.retain(|t| *t > 0.0 && *t <= 1.0);
+            ts.sort_by(f64::total_cmp);
+            ts.dedup();
+        }
         let mut za = a;
         let mut fa = factors(za);
-        for p in 0..pieces {
-            let zb = a + (b - a) * ((p + 1) as f64 / pieces as f64);
+        for t in ts {
+            let zb = if t == 1.0 { b } else { a + (b - a) * t };
             let fb = factors(zb);
             total += winding_piece(&factors, za, zb, &fa, &fb, 0, until)?;
             (za, fa) = (zb, fb);
@@ -566,6 +580,72 @@ pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize,
         )));
     }
     Ok(rounded as usize)
+}
+
+/// Relative distance from the cut (`|Im z| - pi`) within which a zero of `F` next to an
+/// open-loop pole on the cut ([`Plant::on_cut`]) is resolved by breakpoints on the banks
+/// ([`bank_breakpoints`]); farther zeros are resolved by the bisection of [`winding_piece`]
+/// (the arg of the factor turns by at most `pi/4` over a piece of length `~delta`).
+const BANK_FEATURE: f64 = 1e-3;
+
+/// The points `Re z` on the banks `Im z = +-pi` at which the argument principle must sample
+/// `F` so that no zero close to the cut is missed or counted twice. A zero at `z_*` with
+/// `delta = ||Im z_*| - pi|` small turns the arg of its factor by nearly `pi` over a length
+/// `~delta` of the bank around `Re z_*`; two such zeros between two samples (one inside, one
+/// outside the strip, or two on one side, arg change `~0` or `~2 pi`) are invisible to the
+/// three-point test of [`winding_piece`]. Measured: 20 modes of the shipped timoshenko-kv arm,
+/// `c = 2, d = 0.5, alpha = 0.7904`, counted 32 with the 30 zeros that the homotopy and
+/// the split contours (`[ln eps, 12] + [12, ln R]`) agree on; five zeros 1e-9 to 5e-8 outside
+/// the cut near `|s| = 1.1e4`.
+///
+/// The zeros next to the cut are those of the overdamped terms: each real root `lambda` of an
+/// on-cut `D_i` is moved by the joint to `lambda - K(lambda) r + O(r^2)` (`r` the residue, tiny
+/// for the Kelvin-Voigt cluster). Newton's method in `z` on the regular form `psi_i` from
+/// `ln |lambda| + i pi` finds it on either side of the bank; around each zero with
+/// `delta < BANK_FEATURE` the banks get the points `Re z_* +- delta 2^k / 4`, `k = 0, 1, ...`
+/// up to `BANK_FEATURE`, so that its factor turns by at most `atan(1/4)` between samples near it
+/// and by a geometrically bounded amount farther out. A start whose Newton iteration does not
+/// converge gets the points at `ln |lambda|` with `delta = 1e-13` (the resolution of `Im z`
+/// near `pi` is `4.4e-16`). O(N) starts of O(N) evaluations, and `O(log(1 / delta))` points each.
+fn bank_breakpoints(plant: &Plant, x0: f64, x1: f64) -> Vec<f64> {
+    use std::f64::consts::PI;
+    let mut out = Vec::new();
+    for i in (0..plant.modes()).filter(|&i| plant.on_cut(i)) {
+        for r in plant.open_loop_roots(i) {
+            let start = Complex64::new(r.norm().ln(), PI);
+            let mut z = start;
+            let mut converged = false;
+            for _ in 0..30 {
+                let (s, e) = plant.eval_z(z, Some(i));
+                let step = e.psi / (s * e.dpsi_ds);
+                if !(step.re.is_finite() && step.im.is_finite()) || step.norm() > 0.1 {
+                    break;
+                }
+                z -= step;
+                if step.norm() <= 1e-15 * z.norm().max(1.0) {
+                    converged = true;
+                    break;
+                }
+            }
+            let (x, delta) = if converged {
+                (z.re, (z.im.abs() - PI).abs())
+            } else {
+                (start.re, 0.0)
+            };
+            if delta >= BANK_FEATURE {
+                continue;
+            }
+            let mut h = delta.max(1e-13) / 4.0;
+            out.push(x);
+            while h < BANK_FEATURE {
+                out.push(x - h);
+                out.push(x + h);
+                h *= 2.0;
+            }
+        }
+    }
+    out.retain(|x| *x > x0 && *x < x1);
+    out
 }
 
 /// The change of `arg` of each factor from `za` to `zb` (values `fa`, `fb`), summed; bisected

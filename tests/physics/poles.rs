@@ -356,6 +356,24 @@ fn timoshenko_poles_at_the_orders_of_issue_18_with_5_and_20_modes() {
 }
 
 #[test]
+fn timoshenko_zeros_next_to_the_cut_are_counted_once() {
+    // the review's case (c = 2, d = 0.5, 20 modes, orders 0.76-0.9): five zeros 1e-9 to 5e-8 of
+    // |s| outside the cut near |s| = 1.1e4 fooled the bank sampling of the argument principle
+    // (32 counted, 30 found); now counted with breakpoints at them, found by the homotopy,
+    // each verified on Z(s) by its smallest singular value
+    for alpha in [0.7904, 0.76, 0.8, 0.85, 0.9] {
+        let m = tk_model(
+            "timoshenko-kv-arm.toml",
+            20,
+            alpha,
+            &["joint.damping=0.5", "joint.stiffness=2"],
+        );
+        let p = tk_checked_poles(&m);
+        assert!(p.len() > 20, "alpha {alpha}: {}", p.len());
+    }
+}
+
+#[test]
 fn timoshenko_free_joint_spring_leaves_one_pole_at_the_origin() {
     let m = tk_model("timoshenko-kv-arm.toml", 5, 0.7904, &["joint.stiffness=0"]);
     let all = Arm::TimoshenkoKv(m.clone()).try_poles().unwrap();
