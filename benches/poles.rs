@@ -1,7 +1,7 @@
 //! Closed-loop poles for any joint order (issue 18): the time of `modes --poles` (mode solve
 //! and pole finder, through the library as the command calls it) with 5, 45 and 100 modes at
 //! orders that are and are not small-denominator fractions (eb-fractional; timoshenko-kv with
-//! 5 and 20 modes), the pole finder alone, and the
+//! 5, 20 and 45 modes, joint damping 0.1 and 0.5), the pole finder alone, and the
 //! cost of `simulate` (which computes the poles for `poles.csv`) at 100 random orders in
 //! `(0, 1)` against the run at `alpha = 1/2` (printed as the largest ratio; issue 18: at most
 //! 1.5). Run: `cargo bench --bench poles`.
@@ -55,7 +55,8 @@ fn bench(c: &mut Criterion) {
         }
     }
     // timoshenko-kv (dense Kelvin-Voigt damping, the overdamped high modes on the cut)
-    for count in [5usize, 20] {
+    // with the golden joint (d = 0.1) and the review's (d = 0.5: zeros next to the cut)
+    for (count, d) in [(5usize, "0.1"), (20, "0.1"), (45, "0.1"), (45, "0.5")] {
         for order in ["0.5", "0.8", "0.7904", "0.123456"] {
             let scn = scenario_from(
                 "scenarios/timoshenko-kv-arm.toml",
@@ -63,14 +64,26 @@ fn bench(c: &mut Criterion) {
                     format!("modes.count={count}"),
                     format!("joint.order={order}"),
                     "joint.stiffness=2".into(),
-                    "joint.damping=0.1".into(),
+                    format!("joint.damping={d}"),
                 ],
             );
             g.bench_with_input(
-                BenchmarkId::new(format!("timoshenko-kv, {count} modes"), order),
+                BenchmarkId::new(format!("timoshenko-kv, {count} modes, d {d}"), order),
                 &scn,
                 |b, scn| b.iter(|| modes_poles(black_box(scn))),
             );
+            if count == 45 {
+                let set = build::mode_set(&scn).unwrap();
+                let arm = build::linear_arm(&scn, &set).unwrap();
+                g.bench_with_input(
+                    BenchmarkId::new(
+                        format!("timoshenko-kv poles only, {count} modes, d {d}"),
+                        order,
+                    ),
+                    &arm,
+                    |b, arm| b.iter(|| arm.try_poles().unwrap().len()),
+                );
+            }
         }
     }
     g.finish();

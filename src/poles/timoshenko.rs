@@ -421,6 +421,22 @@ fn impedance(model: &TimoshenkoKvModel, s: Complex64) -> (Complex64, Complex64) 
 /// The backward error of the pole `s` with the vector `x` (module docs): `||Z(s) x||` over
 /// `(J |s|^2 + ||H||_2 |s| + J omega_max^2 + |K| ||b||^2) ||x||`, `Z(s) x` multiplied out.
 pub fn backward_error(model: &TimoshenkoKvModel, s: Complex64, x: &DVector<Complex64>) -> f64 {
+    backward_error_with(model, s, x, damping_norm(model))
+}
+
+/// `||H||_2`, the largest eigenvalue magnitude of the symmetric damping matrix (O(N^3): taken
+/// once per pole by [`polish_and_verify`], not once per backward error).
+fn damping_norm(model: &TimoshenkoKvModel) -> f64 {
+    model.damping.clone().symmetric_eigenvalues().amax()
+}
+
+/// [`backward_error`] with `||H||_2` given (`h2`, [`damping_norm`]): O(N^2).
+fn backward_error_with(
+    model: &TimoshenkoKvModel,
+    s: Complex64,
+    x: &DVector<Complex64>,
+    h2: f64,
+) -> f64 {
     let n = model.mode_count();
     let jm = model.modal_mass;
     let (k, _) = impedance(model, s);
@@ -434,7 +450,6 @@ pub fn backward_error(model: &TimoshenkoKvModel, s: Complex64, x: &DVector<Compl
         }
         r2 += ri.norm_sqr();
     }
-    let h2 = model.damping.clone().symmetric_eigenvalues().amax();
     let w2 = model.omega.iter().fold(0.0_f64, |a, w| a.max(w * w));
     let b2: f64 = b.iter().map(|v| v * v).sum();
     let scale = jm * s.norm_sqr() + h2 * s.norm() + jm * w2 + k.norm() * b2;
@@ -498,7 +513,9 @@ pub fn near_cut_pole(
 /// # Errors
 /// [`PoleError::Unverified`] naming the pole and its backward error.
 pub fn polish_and_verify(model: &TimoshenkoKvModel, s0: Complex64) -> Result<Complex64, PoleError> {
-    let measure = |s: Complex64| direct(model, s).map(|(_, _, x)| backward_error(model, s, &x));
+    let h2 = damping_norm(model);
+    let measure =
+        |s: Complex64| direct(model, s).map(|(_, _, x)| backward_error_with(model, s, &x, h2));
     let mut best = (s0, measure(s0).unwrap_or(f64::INFINITY));
     let mut s = s0;
     for _ in 0..3 {

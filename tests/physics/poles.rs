@@ -429,23 +429,29 @@ fn timoshenko_poles_at_commensurate_orders_are_the_eigenvalues_of_the_exported_a
 }
 
 #[test]
-#[ignore = "heavy: 3 x 200 orders; run in release"]
+#[ignore = "heavy: 7 x 207 orders; run in release"]
 fn timoshenko_poles_on_a_200_order_grid_are_verified_counted_and_continuous() {
     let mut grid: Vec<f64> = (1..=199).map(|i| i as f64 / 200.0).collect();
     grid.extend([0.4, 0.8, 0.79, 0.7904, 0.61, 0.123456, 0.999, 0.9999]);
     grid.sort_by(f64::total_cmp);
     grid.dedup();
-    for (file, count) in [
-        ("timoshenko-kv-arm.toml", 5),
-        ("timoshenko-kv-arm.toml", 20),
-        ("template-timoshenko-kv.toml", 20),
+    // the golden joint (c = 2, d = 0.1) and the review's (d = 0.5, zeros next to the cut)
+    for (file, count, extra) in [
+        ("timoshenko-kv-arm.toml", 5, &[][..]),
+        ("timoshenko-kv-arm.toml", 20, &[]),
+        ("timoshenko-kv-arm.toml", 45, &[]),
+        ("timoshenko-kv-arm.toml", 5, &["joint.damping=0.5"]),
+        ("timoshenko-kv-arm.toml", 20, &["joint.damping=0.5"]),
+        ("timoshenko-kv-arm.toml", 45, &["joint.damping=0.5"]),
+        ("template-timoshenko-kv.toml", 20, &[]),
     ] {
         let mut last: Option<(f64, Vec<Complex64>)> = None;
         for &alpha in &grid {
-            let p = tk_checked_poles(&tk_model(file, count, alpha, &[]));
+            let p = tk_checked_poles(&tk_model(file, count, alpha, extra));
             if let Some((a0, q)) = &last {
-                continuous(q, &p, 0.1)
-                    .unwrap_or_else(|e| panic!("{file}, {count} modes, {a0} -> {alpha}: {e}"));
+                continuous(q, &p, 0.1).unwrap_or_else(|e| {
+                    panic!("{file}, {count} modes, {extra:?}, {a0} -> {alpha}: {e}")
+                });
             }
             last = Some((alpha, p));
         }
