@@ -371,6 +371,17 @@ fn timoshenko_zeros_next_to_the_cut_are_counted_once() {
         let p = tk_checked_poles(&m);
         assert!(p.len() > 20, "alpha {alpha}: {}", p.len());
     }
+    // and with 45 modes (the larger set; the 207-order grid is the ignored test)
+    for alpha in [0.7904, 0.123456] {
+        let m = tk_model(
+            "timoshenko-kv-arm.toml",
+            45,
+            alpha,
+            &["joint.damping=0.5", "joint.stiffness=2"],
+        );
+        let p = tk_checked_poles(&m);
+        assert!(p.len() > 45, "45 modes, alpha {alpha}: {}", p.len());
+    }
 }
 
 #[test]
