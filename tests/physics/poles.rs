@@ -356,6 +356,35 @@ fn timoshenko_poles_at_the_orders_of_issue_18_with_5_and_20_modes() {
 }
 
 #[test]
+fn timoshenko_zeros_next_to_the_cut_are_counted_once() {
+    // the review's case (c = 2, d = 0.5, 20 modes, orders 0.76-0.9): five zeros 1e-9 to 5e-8 of
+    // |s| outside the cut near |s| = 1.1e4 fooled the bank sampling of the argument principle
+    // (32 counted, 30 found); now counted with breakpoints at them, found by the homotopy,
+    // each verified on Z(s) by its smallest singular value
+    for alpha in [0.7904, 0.76, 0.8, 0.85, 0.9] {
+        let m = tk_model(
+            "timoshenko-kv-arm.toml",
+            20,
+            alpha,
+            &["joint.damping=0.5", "joint.stiffness=2"],
+        );
+        let p = tk_checked_poles(&m);
+        assert!(p.len() > 20, "alpha {alpha}: {}", p.len());
+    }
+    // and with 45 modes (the issue's larger set; the 207-order grid is the ignored test)
+    for alpha in [0.7904, 0.123456] {
+        let m = tk_model(
+            "timoshenko-kv-arm.toml",
+            45,
+            alpha,
+            &["joint.damping=0.5", "joint.stiffness=2"],
+        );
+        let p = tk_checked_poles(&m);
+        assert!(p.len() > 45, "45 modes, alpha {alpha}: {}", p.len());
+    }
+}
+
+#[test]
 fn timoshenko_free_joint_spring_leaves_one_pole_at_the_origin() {
     let m = tk_model("timoshenko-kv-arm.toml", 5, 0.7904, &["joint.stiffness=0"]);
     let all = Arm::TimoshenkoKv(m.clone()).try_poles().unwrap();
@@ -411,23 +440,29 @@ fn timoshenko_poles_at_commensurate_orders_are_the_eigenvalues_of_the_exported_a
 }
 
 #[test]
-#[ignore = "heavy: 3 x 200 orders; run in release"]
+#[ignore = "heavy: 7 x 207 orders; run in release"]
 fn timoshenko_poles_on_a_200_order_grid_are_verified_counted_and_continuous() {
     let mut grid: Vec<f64> = (1..=199).map(|i| i as f64 / 200.0).collect();
     grid.extend([0.4, 0.8, 0.79, 0.7904, 0.61, 0.123456, 0.999, 0.9999]);
     grid.sort_by(f64::total_cmp);
     grid.dedup();
-    for (file, count) in [
-        ("timoshenko-kv-arm.toml", 5),
-        ("timoshenko-kv-arm.toml", 20),
-        ("template-timoshenko-kv.toml", 20),
+    // the golden joint (c = 2, d = 0.1) and the review's (d = 0.5, zeros next to the cut)
+    for (file, count, extra) in [
+        ("timoshenko-kv-arm.toml", 5, &[][..]),
+        ("timoshenko-kv-arm.toml", 20, &[]),
+        ("timoshenko-kv-arm.toml", 45, &[]),
+        ("timoshenko-kv-arm.toml", 5, &["joint.damping=0.5"]),
+        ("timoshenko-kv-arm.toml", 20, &["joint.damping=0.5"]),
+        ("timoshenko-kv-arm.toml", 45, &["joint.damping=0.5"]),
+        ("template-timoshenko-kv.toml", 20, &[]),
     ] {
         let mut last: Option<(f64, Vec<Complex64>)> = None;
         for &alpha in &grid {
-            let p = tk_checked_poles(&tk_model(file, count, alpha, &[]));
+            let p = tk_checked_poles(&tk_model(file, count, alpha, extra));
             if let Some((a0, q)) = &last {
-                continuous(q, &p, 0.1)
-                    .unwrap_or_else(|e| panic!("{file}, {count} modes, {a0} -> {alpha}: {e}"));
+                continuous(q, &p, 0.1).unwrap_or_else(|e| {
+                    panic!("{file}, {count} modes, {extra:?}, {a0} -> {alpha}: {e}")
+                });
             }
             last = Some((alpha, p));
         }
