@@ -504,8 +504,9 @@ impl Arm {
     /// ([`crate::integrate::eb_fractional::simulate_controlled`]), timoshenko-kv linear with a
     /// fractional damper inside its `trapezoidal` stepper
     /// ([`crate::integrate::timoshenko_kv::simulate_controlled`]).
-    /// The rotating model with a pinned hub (nonlinear dynamics) closes it inside its implicit
-    /// midpoint step ([`nonlinear::simulate_pinned_controlled`]).
+    /// The rotating model with a pinned hub (nonlinear dynamics, a viscous joint or a
+    /// fractional damper) closes it inside its implicit midpoint step
+    /// ([`nonlinear::simulate_pinned_controlled`]).
     ///
     /// # Errors
     /// [`SimulationError::Unsupported`] for the rotating model with a clamped hub,
@@ -520,8 +521,9 @@ impl Arm {
         opts: &StepOptions,
         observer: &mut dyn Observer,
     ) -> Result<Series, SimulationError> {
-        if let Arm::EbFractional(m) = self {
-            if m.joint.order != 1.0 && m.joint.damping != 0.0 {
+        let fractional = |j: &FractionalJoint| j.order != 1.0 && j.damping != 0.0;
+        let (mut series, trace) = match self {
+            Arm::EbFractional(m) if fractional(&m.joint) => {
                 // a fractional damper: the loop closes inside the fractional stepper
                 let (traj, trace) = integrate::eb_fractional::simulate_controlled(
                     m,
@@ -532,20 +534,24 @@ impl Arm {
                     opts,
                     observer,
                 )?;
-                let mut series = Series::linear(
-                    traj,
-                    m.length,
-                    |q| m.hub_angle(q),
-                    |q| m.tip_position(q),
-                    |q, dq, tj| m.acceleration(q, dq, tj),
-                );
-                series.control = Some(trace);
-                return Ok(series);
+                (self.linear_series(traj), trace)
             }
-        }
-        if let Arm::Rotating(m) = self {
-            if m.root == RootBoundary::Pinned {
-                // nonlinear dynamics: the loop closes inside the implicit midpoint step
+            Arm::TimoshenkoKv(m) if fractional(&m.joint) => {
+                // a fractional damper: the loop closes inside the trapezoidal stepper
+                let (traj, trace) = integrate::timoshenko_kv::simulate_controlled(
+                    m,
+                    controller,
+                    reference,
+                    disturbance,
+                    initial,
+                    opts,
+                    observer,
+                )?;
+                (self.linear_series(traj), trace)
+            }
+            Arm::Rotating(m) if m.root == RootBoundary::Pinned => {
+                // nonlinear dynamics (a viscous joint or a fractional damper): the loop closes
+                // inside the implicit midpoint step
                 let init = RotatingInitial::from_modal(m.root, initial, m.mode_count());
                 let (rt, trace) = nonlinear::simulate_pinned_controlled(
                     m,
@@ -557,16 +563,27 @@ impl Arm {
                     observer,
                 )?;
                 rt.verify(m, opts.step)?;
-                let mut series = Series::rotating(rt, m.root, m.length);
-                series.control = Some(trace);
-                return Ok(series);
+                (Series::rotating(rt, m.root, m.length), trace)
             }
-        }
-        if let Arm::TimoshenkoKv(m) = self {
-            if m.joint.order != 1.0 && m.joint.damping != 0.0 {
-                // a fractional damper: the loop closes inside the trapezoidal stepper
-                let (traj, trace) = integrate::timoshenko_kv::simulate_controlled(
-                    m,
+            _ => {
+                let (a, b, joint, sigma) =
+                    self.ode_plant()
+                        .map_err(|why| SimulationError::Unsupported {
+                            method: opts.method.name(),
+                            reason: format!(
+                                "a controller in the loop ([control]) is available for the \
+                                 linear models with a viscous joint (joint.order = 1, or \
+                                 joint.damping = 0) so far; {why}"
+                            ),
+                        })?;
+                let plant = Plant {
+                    a: &a,
+                    b: &b,
+                    joint,
+                    sigma: &sigma,
+                };
+                let (traj, trace) = closed_loop::simulate(
+                    plant,
                     controller,
                     reference,
                     disturbance,
@@ -574,43 +591,19 @@ impl Arm {
                     opts,
                     observer,
                 )?;
-                let mut series = Series::linear(
-                    traj,
-                    m.length,
-                    |q| m.hub_angle(q),
-                    |q| m.tip_position(q),
-                    |q, dq, tj| m.acceleration(q, dq, tj),
-                );
-                series.control = Some(trace);
-                return Ok(series);
+                (self.linear_series(traj), trace)
             }
-        }
-        let (a, b, joint, sigma) =
-            self.ode_plant()
-                .map_err(|why| SimulationError::Unsupported {
-                    method: opts.method.name(),
-                    reason: format!(
-                        "a controller in the loop ([control]) is available for the linear \
-                         models with a viscous joint (joint.order = 1, or joint.damping = 0) \
-                         so far; {why}"
-                    ),
-                })?;
-        let plant = Plant {
-            a: &a,
-            b: &b,
-            joint,
-            sigma: &sigma,
         };
-        let (traj, trace) = closed_loop::simulate(
-            plant,
-            controller,
-            reference,
-            disturbance,
-            initial,
-            opts,
-            observer,
-        )?;
-        let mut series = match self {
+        series.control = Some(trace);
+        Ok(series)
+    }
+
+    /// The kept samples of a linear model's run as a [`Series`] ([`Series::linear`] with the
+    /// model's hub angle, tip position and accelerations). Only for the linear models: the
+    /// rotating model's runs are [`Series::rotating`] (its closed loop never reaches here,
+    /// [`Arm::ode_plant`] refuses it first).
+    fn linear_series(&self, traj: Trajectory) -> Series {
+        match self {
             Arm::TimoshenkoKv(m) => Series::linear(
                 traj,
                 m.length,
@@ -625,10 +618,8 @@ impl Arm {
                 |q| m.tip_position(q),
                 |q, dq, tj| m.acceleration(q, dq, tj),
             ),
-            Arm::Rotating(_) => unreachable!("refused above"),
-        };
-        series.control = Some(trace);
-        Ok(series)
+            Arm::Rotating(_) => unreachable!("the rotating model's series is Series::rotating"),
+        }
     }
 
     /// The arm as the ODE plant of a closed loop: `dx/dt = A x + B tau` on `x = [q, q']` with a

@@ -576,16 +576,18 @@ pub fn simulate_pinned_nonlinear(
 /// 2; a sampled law held over whole steps; saturation with anti-windup), plus the disturbance
 /// torque `disturbance` (`[input]`). The trajectory's input and motor torque are the total hub
 /// torque (controller after saturation plus disturbance); the energy balance counts the
-/// controller's work `u theta'` with the disturbance's. A motor's back-EMF is in the joint's
-/// `d` ([`crate::build::joint`]); a [`Controller::hub_damping`] is added to a viscous joint.
+/// controller's work `u theta'` with the disturbance's. A motor's back-EMF is in a viscous
+/// joint's `d` ([`crate::build::joint`]); on a fractional damper it is the
+/// [`Controller::hub_damping`] `d_v`, a viscous hub damper in parallel with the damper's
+/// convolution quadrature: `T_j = tau + u - c theta - d D^alpha theta - d_v theta'` at the
+/// step's midpoint (MODEL.md section 6), its work counted with the damper's in the balance.
 ///
 /// Cost: as [`simulate_pinned_nonlinear`], plus O(n) per Newton iteration for the law and, on a
 /// step that saturates, the step solved a second time.
 ///
 /// # Errors
 /// [`SimulationError::Invalid`] (`control.gains`) if the controller's state gains do not fit the
-/// model's `2 (n + 1)` coordinates; [`SimulationError::Unsupported`] for a back-EMF on a
-/// fractional joint damper; else as [`simulate_pinned_nonlinear`].
+/// model's `2 (n + 1)` coordinates; else as [`simulate_pinned_nonlinear`].
 pub fn simulate_pinned_controlled(
     model: &RotatingModel,
     controller: &Controller,
@@ -784,25 +786,21 @@ fn pinned(
         ..Default::default()
     };
     let joint = model.joint();
-    let (c, mut d) = (joint.stiffness, joint.damping);
-    if let Some(l) = ctl.as_ref().filter(|l| l.hub_damping() != 0.0) {
-        if !joint.is_viscous() && d > 0.0 {
-            return Err(SimulationError::Unsupported {
-                method: METHOD,
-                reason: "a motor's back-EMF on a fractional joint damper is not in the rotating \
-                         model's loop; use joint.order = 1"
-                    .into(),
-            });
-        }
-        d += l.hub_damping();
-    }
+    let c = joint.stiffness;
+    // the fractional damper `d D^alpha theta` (its own scheme, [`damper`]) and the viscous hub
+    // damping `d_v theta'`: the joint's `d` for a viscous joint, plus a motor's back-EMF
+    // `eta k_t k_m K_g^2 / R` ([`Controller::hub_damping`]) on either joint
+    let fractional = !joint.is_viscous() && joint.damping > 0.0;
+    let d_frac = if fractional { joint.damping } else { 0.0 };
+    let d = if fractional { 0.0 } else { joint.damping }
+        + ctl.as_ref().map_or(0.0, |l| l.hub_damping());
     let hub = |y: &DVector<f64>| model.hub_angle(y[0], &y.rows(1, n).into_owned());
     let hub_rate = |y: &DVector<f64>| {
         let delta = y.rows(1, n).into_owned();
         y[n + 1] / model.frame_inertia(&delta) + model.root_rotation.dot(&y.rows(n + 2, n))
     };
     let theta0 = hub(&y);
-    let mut damper = (!joint.is_viscous() && d > 0.0).then(|| {
+    let mut damper = fractional.then(|| {
         FractionalDamper::new(
             joint,
             model.derivative,
@@ -814,7 +812,10 @@ fn pinned(
     });
     // the joint law at a grid point t (after the step ending there was accepted)
     let law_at = |damper: &Option<FractionalDamper>, t: f64, tau: f64| match damper {
-        Some(f) => f.law_at(t, tau, c),
+        Some(f) => JointLaw {
+            d,
+            ..f.law_at(t, tau, c)
+        },
         None => JointLaw { tau, c, d },
     };
     // `u`: the controller's applied torque at t (right limit), in `law.tau` already
@@ -859,7 +860,10 @@ fn pinned(
             energy: model.energy(y[0], eta_rate, &delta, &rate),
             input_left: (torque.left_value(t) + u.0) * theta_rate,
             input_right: (torque.value(t) + u.1) * theta_rate,
-            damper: d * dd.unwrap_or(theta_rate) * theta_rate,
+            damper: match dd {
+                Some(dd) => d_frac * dd * theta_rate + d * theta_rate * theta_rate,
+                None => d * theta_rate * theta_rate,
+            },
             modal: modal_power(model, eta_rate, &rate),
         }
     };
@@ -902,7 +906,10 @@ fn pinned(
         };
         let tau = torque.value(t0 + 0.5 * h) + held;
         let law = match damper.as_mut() {
-            Some(f) => f.midpoint_law(step, t0, tau, c, hub(&y)),
+            Some(f) => JointLaw {
+                d,
+                ..f.midpoint_law(step, t0, tau, c, hub(&y))
+            },
             None => JointLaw { tau, c, d },
         };
         let fail = |what: String, observer: &mut dyn Observer| {

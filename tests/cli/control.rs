@@ -72,7 +72,7 @@ fn a_closed_loop_run_writes_control_csv_and_a_scenario_that_reruns_it() {
 fn bad_control_values_exit_2_naming_the_key() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(dir.path().join("K3.csv"), "1.0, 2.0, 3.0\n").unwrap();
-    let cases: [(&str, &[&str], &[&str]); 11] = [
+    let cases: [(&str, &[&str], &[&str]); 10] = [
         ("[motor]\nresistance = 2.6\ntorque_constant = 1e-2\nback_emf_constant = 1e-2\ngear_ratio = 70.0\nefficiency = 1.5\n", &[], &["motor.efficiency", "(0, 1]"]),
         ("[motor]\ntorque_constant = 1e-2\nback_emf_constant = 1e-2\ngear_ratio = 70.0\n", &[], &["motor.resistance", "required"]),
         (
@@ -109,15 +109,6 @@ fn bad_control_values_exit_2_naming_the_key() {
             "[control]\nlaw = \"pd\"\nshaper = \"zz\"\n",
             &[],
             &["control.shaper", "zvd"],
-        ),
-        (
-            "[control]\nlaw = \"pd\"\n",
-            &[
-                "simulation.dynamics=\"nonlinear\"",
-                "joint.order=0.5",
-                "joint.damping=0.01",
-            ],
-            &["control.law", "fractional damper"],
         ),
         (
             "[sensors]\nstrain_gauge = 0.6\n",

@@ -16,7 +16,7 @@ use flexlink::integrate::{InitialState, Method, NoObserver, StepOptions, Traject
 use flexlink::model::eb_fractional::EbFractionalModel;
 
 use crate::common::arms::{joint, seed_arm};
-use crate::common::orders::observed_orders;
+use crate::common::orders::{assert_orders, assert_successive_orders};
 
 /// The seed arm (rigid + 3 modes, `xi = 0.01`) with the seed's joint `c = 2`, `d = 0.5` at
 /// order `alpha`.
@@ -135,11 +135,11 @@ fn pd_with_kd_converges_at_order_2() {
 
 fn converges_at_order_2(m: &EbFractionalModel, law: &str, ctl: &Controller) {
     let hs = [1e-3, 5e-4, 2.5e-4, 1.25e-4];
-    let runs: Vec<(Vec<f64>, Vec<f64>)> = hs
+    let runs: Vec<[Vec<f64>; 2]> = hs
         .iter()
         .map(|h| {
             let every = (1e-3_f64 / h).round() as usize;
-            outputs(
+            let (hub, tip) = outputs(
                 m,
                 &closed(
                     m,
@@ -147,27 +147,17 @@ fn converges_at_order_2(m: &EbFractionalModel, law: &str, ctl: &Controller) {
                     &step(0.1),
                     &opts(Method::Trapezoidal, *h, 0.5, every),
                 ),
-            )
+            );
+            [hub, tip]
         })
         .collect();
-    for (name, pick) in [("hub angle", 0usize), ("tip deflection", 1)] {
-        let diffs: Vec<f64> = runs
-            .windows(2)
-            .map(|w| {
-                let (a, b) = if pick == 0 {
-                    (&w[0].0, &w[1].0)
-                } else {
-                    (&w[0].1, &w[1].1)
-                };
-                max_diff(a, b) / peak(b)
-            })
-            .collect();
-        let orders = observed_orders(&diffs);
-        println!("{law}, alpha 0.5, {name}: differences {diffs:?}, orders {orders:.3?}");
-        for p in orders {
-            assert!((p - 2.0).abs() < 0.15, "{name}: {p}");
-        }
-    }
+    assert_successive_orders(
+        &format!("{law}, alpha 0.5"),
+        ["hub angle", "tip deflection"],
+        &runs,
+        2.0,
+        0.15,
+    );
 }
 
 /// The sampled loop (zero-order hold at `f_s`, the plant at `h`) converges to the continuous
@@ -191,11 +181,7 @@ fn the_sampled_loop_converges_to_the_continuous_loop_at_first_order() {
         let (th, _) = outputs(&m, &closed(&m, &s, &step(0.1), &o));
         errs.push(max_diff(&th, &th_c) / peak(&th_c));
     }
-    let orders = observed_orders(&errs);
-    println!("sampled vs continuous: {errs:?}, orders {orders:.3?}");
-    for p in orders {
-        assert!((p - 1.0).abs() < 0.1, "{p}: {errs:?}");
-    }
+    assert_orders(&errs, 1.0, 0.1, "sampled vs continuous");
 }
 
 /// A torque limit the command exceeds at first: while it saturates the loop applies the
@@ -378,9 +364,10 @@ fn the_sampled_saturated_pid_is_the_exact_discrete_loop() {
         let (th, _) = outputs(&m, &stepped);
         errs.push(max_diff(&th, &exact.hub_angle) / peak(&exact.hub_angle));
     }
-    let orders = observed_orders(&errs);
-    println!("sampled PID, stepper vs exact discrete loop: {errs:?}, orders {orders:.3?}");
-    for p in orders {
-        assert!((p - 2.0).abs() < 0.2, "{p}: {errs:?}");
-    }
+    assert_orders(
+        &errs,
+        2.0,
+        0.2,
+        "sampled PID, stepper vs exact discrete loop",
+    );
 }

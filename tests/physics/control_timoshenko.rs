@@ -18,7 +18,7 @@ use flexlink::integrate::{InitialState, Method, NoObserver, StepOptions, Traject
 use flexlink::joint::{Derivative, FractionalJoint};
 use flexlink::model::timoshenko_kv::TimoshenkoKvModel;
 
-use crate::common::orders::observed_orders;
+use crate::common::orders::{assert_orders, assert_successive_orders};
 
 /// The Timoshenko link of `scenarios/timoshenko-kv-arm.toml` (0.5 m aluminium strip, 0.1 kg
 /// tip) with 3 flexible modes, its Kelvin-Voigt damping, and the joint `c = 2`, `d = 0.1`
@@ -148,31 +148,21 @@ fn tk_pd_and_pid_with_kd_converge_at_order_2() {
         ("PID", pid(&m, 3.0, 2.0, 0.2)),
     ] {
         let hs = [1e-3, 5e-4, 2.5e-4, 1.25e-4];
-        let runs: Vec<(Vec<f64>, Vec<f64>)> = hs
+        let runs: Vec<[Vec<f64>; 2]> = hs
             .iter()
             .map(|h| {
                 let every = (1e-3_f64 / h).round() as usize;
-                outputs(&m, &closed(&m, &ctl, &opts(*h, 0.5, every)).q)
+                let (hub, tip) = outputs(&m, &closed(&m, &ctl, &opts(*h, 0.5, every)).q);
+                [hub, tip]
             })
             .collect();
-        for (name, pick) in [("hub angle", 0usize), ("tip deflection", 1)] {
-            let diffs: Vec<f64> = runs
-                .windows(2)
-                .map(|w| {
-                    let (a, b) = if pick == 0 {
-                        (&w[0].0, &w[1].0)
-                    } else {
-                        (&w[0].1, &w[1].1)
-                    };
-                    max_diff(a, b) / peak(b)
-                })
-                .collect();
-            let orders = observed_orders(&diffs);
-            println!("{law}, alpha 0.5, {name}: differences {diffs:?}, orders {orders:.3?}");
-            for p in orders {
-                assert!((p - 2.0).abs() < 0.15, "{law} {name}: {p}");
-            }
-        }
+        assert_successive_orders(
+            &format!("{law}, alpha 0.5"),
+            ["hub angle", "tip deflection"],
+            &runs,
+            2.0,
+            0.15,
+        );
     }
 }
 
@@ -195,11 +185,7 @@ fn tk_the_sampled_loop_converges_to_the_continuous_loop_at_first_order() {
         let (th, _) = outputs(&m, &closed(&m, &s, &o).q);
         errs.push(max_diff(&th, &th_c) / peak(&th_c));
     }
-    let orders = observed_orders(&errs);
-    println!("sampled vs continuous: {errs:?}, orders {orders:.3?}");
-    for p in orders {
-        assert!((p - 1.0).abs() < 0.1, "{p}: {errs:?}");
-    }
+    assert_orders(&errs, 1.0, 0.1, "sampled vs continuous");
 }
 
 /// At `alpha = 1` the fractional loop's stepper is the trapezoidal rule on the ODE loop that
@@ -229,12 +215,8 @@ fn tk_the_loop_at_alpha_1_is_the_exact_ode_loop_to_the_steppers_accuracy() {
         let (th_e, _) = outputs(&m, &exact.modal.q);
         errs.push(max_diff(&th, &th_e) / peak(&th_e));
     }
-    let orders = observed_orders(&errs);
-    println!("trapezoidal vs exact ODE loop: {errs:?}, orders {orders:.3?}");
     assert!(errs[0] < 1e-3, "{errs:?}");
-    for p in orders {
-        assert!((p - 2.0).abs() < 0.15, "{p}: {errs:?}");
-    }
+    assert_orders(&errs, 2.0, 0.15, "trapezoidal vs exact ODE loop");
 }
 
 /// The poles of a hub PD without kd on the fractional damper (`alpha = 1/2`) are those of the

@@ -13,9 +13,9 @@ use crate::scenario::{Control, ControlLaw, MethodChoice, ModelKind, ShaperSpec, 
 /// `trapezoidal` and `gl` steppers (MODEL.md section 6) but not in `gl-state-space` (it steps
 /// the fractional `A_r` states) or `exact` (the step-free response of the open loop).
 /// Nonlinear dynamics on a pinned hub closes inside the rotating model's implicit midpoint
-/// step; timoshenko-kv with a fractional damper and linear dynamics inside its `trapezoidal`
-/// stepper. The fractional damper with nonlinear dynamics and a clamped hub stay refused with
-/// `linear_ode`'s reason.
+/// step, with a viscous joint or a fractional damper (its convolution quadrature inside the
+/// same step); timoshenko-kv with a fractional damper and linear dynamics inside its
+/// `trapezoidal` stepper. A clamped hub stays refused with `linear_ode`'s reason.
 pub(super) fn loop_fits<'a>(
     model: ModelKind,
     linear_ode: Option<Result<(), &'a str>>,
@@ -31,10 +31,9 @@ pub(super) fn loop_fits<'a>(
         // linear dynamics: the loop closes inside the trapezoidal stepper (`auto` is it;
         // the methods of the other models are refused by simulation.method's own check)
         return simulation.map(|s| match (s.dynamics, s.method) {
-            (crate::scenario::Dynamics::Nonlinear, _) => Err(
-                "a fractional damper with simulation.dynamics = \"nonlinear\" (the nonlinear \
-                 loop takes a viscous joint: joint.order = 1 or joint.damping = 0)",
-            ),
+            // nonlinear dynamics: the loop closes inside the rotating model's implicit midpoint
+            // step, the damper's convolution quadrature in the same step (issue 12)
+            (crate::scenario::Dynamics::Nonlinear, _) => Ok(()),
             (_, MethodChoice::Exact) => Err(
                 "simulation.method = \"exact\" is the propagator of a viscous joint's ODE; the \
                  loop on timoshenko-kv's fractional damper closes inside \"trapezoidal\" (or \
@@ -67,8 +66,8 @@ pub(super) fn loop_fits<'a>(
 /// `reference_gain` finite; `sample_rate` positive with a sample period that is a whole
 /// number of `simulation.step`s (the plant integrates at the step, the controller holds its
 /// output over whole steps); `torque_limit` positive. A law on a model the closed loop does
-/// not cover (`linear_ode`, from [`loop_fits`], says why: the fractional damper with
-/// nonlinear dynamics, a method the fractional loop has not) is refused on `control.law`; on
+/// not cover (`linear_ode`, from [`loop_fits`], says why: a method the fractional loop has
+/// not) is refused on `control.law`; on
 /// a clamped hub for good (its angle is prescribed: there is no torque to command). The shaper keys are [`shaper`]'s.
 pub(super) fn control(
     ctx: &Ctx,
