@@ -15,6 +15,12 @@
 //! `alpha = 1/2` (trapezoidal CQ, `h = 1e-4`, 1 s = 1e4 steps), open loop under its bang-bang
 //! torque, a continuous PD, the PD sampled at 1 kHz with a torque limit: O(N n^2) for the
 //! steps (two dense products) plus the history sums.
+//!
+//! The nonlinear loop on the fractional damper: the timoshenko-kv arm with nonlinear dynamics
+//! and the same damper (implicit midpoint, `h = 1e-4`, 0.2 s = 2e3 steps), open loop under its
+//! bang-bang torque and a continuous PD (the bang-bang as its disturbance): per step a few
+//! simplified-Newton iterations of O(n^2), an O(n^3) LU only when the contraction slows, the
+//! damper's history sums and, closed, O(n) per iteration for the law.
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use flexlink::build;
@@ -23,6 +29,15 @@ use flexlink::scenario::{load, Source};
 use std::time::Duration;
 
 const PD: &str = "\n[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+/// The nonlinear (rotating-frame) pinned arm on the fractional joint damper, 0.2 s at its step.
+const NL_FRACTIONAL: [&str; 5] = [
+    "joint.order=0.5",
+    "joint.damping=0.1",
+    "joint.stiffness=2.0",
+    "simulation.dynamics=\"nonlinear\"",
+    "simulation.duration=0.2",
+];
 
 /// The fractional joint damper on the timoshenko-kv arm, 1 s at its step.
 const TK_FRACTIONAL: [&str; 5] = [
@@ -110,6 +125,14 @@ fn bench(c: &mut Criterion) {
                 ]
                 .concat(),
             ),
+        ),
+        (
+            "nonlinear fractional open loop",
+            simulation("", &NL_FRACTIONAL),
+        ),
+        (
+            "nonlinear fractional continuous PD",
+            simulation(PD, &NL_FRACTIONAL),
         ),
     ];
     let mut g = c.benchmark_group("control");

@@ -431,12 +431,10 @@ impl Pinned<'_> {
         let theta = eta + a.dot(&delta);
         let theta_rate = w + a.dot(&v);
         let u = fb.map_or(0.0, |f| {
-            let x: Vec<f64> = std::iter::once(eta)
-                .chain(delta.iter().copied())
-                .chain(std::iter::once(w))
-                .chain(v.iter().copied())
-                .collect();
-            f.torque(&x)
+            f.torque_of(
+                std::iter::once(eta).chain(delta.iter().copied()),
+                std::iter::once(w).chain(v.iter().copied()),
+            )
         });
         let tj = tau + u - c * theta - d * theta_rate;
         let mut f = DVector::zeros(2 * n + 2);
@@ -895,14 +893,19 @@ fn pinned(
         jac: DMatrix::zeros(dim, dim),
         lu: None,
     };
+    // the continuous law's gains, once per run (each step sets its `u0`)
+    let mut gains = ctl.as_ref().map(|l| l.feedback());
     for step in 1..=steps {
         let t0 = (step - 1) as f64 * h;
         let t1 = step as f64 * h;
         // the controller's law over the step: a held torque or the continuous feedback
-        let (held, fb) = match ctl.as_ref().map(|l| l.step_law(t0)) {
-            None => (0.0, None),
-            Some(Err(u)) => (u, None),
-            Some(Ok(f)) => (0.0, Some(f)),
+        let (held, fb) = match (ctl.as_ref().map(|l| l.step_law(t0)), gains.as_mut()) {
+            (Some(Ok(u0)), Some(g)) => {
+                g.u0 = u0;
+                (0.0, Some(&*g))
+            }
+            (Some(Err(u)), _) => (u, None),
+            _ => (0.0, None),
         };
         let tau = torque.value(t0 + 0.5 * h) + held;
         let law = match damper.as_mut() {
@@ -916,11 +919,11 @@ fn pinned(
             observer.observe_final();
             diverged(model, t1, step, &what)
         };
-        let mut y1 = match newton.solve(&sys, law, fb.as_ref(), &y, &scale, h, &mut out.newton) {
+        let mut y1 = match newton.solve(&sys, law, fb, &y, &scale, h, &mut out.newton) {
             Ok(y1) => y1,
             Err(what) => return Err(fail(what, observer)),
         };
-        if let (Some(l), Some(f)) = (ctl.as_mut(), fb.as_ref()) {
+        if let (Some(l), Some(f)) = (ctl.as_mut(), fb) {
             // a continuous law beyond its limit: the step again with the limit held
             let xm = loop_state(model, &((&y + &y1) * 0.5));
             if let Some(sat) = l.clip(f.torque(&xm)) {

@@ -51,8 +51,14 @@ impl Feedback {
     /// `u0 - k_q . q - k_v . q'` for `x = [q, q']`.
     pub fn torque(&self, x: &[f64]) -> f64 {
         let nm = self.kq.len();
-        let kq: f64 = self.kq.iter().zip(&x[..nm]).map(|(k, q)| k * q).sum();
-        let kv: f64 = self.kv.iter().zip(&x[nm..]).map(|(k, v)| k * v).sum();
+        self.torque_of(x[..nm].iter().copied(), x[nm..].iter().copied())
+    }
+
+    /// [`Self::torque`] of `q` and `q'` given as iterators (the Newton residual's coordinates,
+    /// without collecting `x`: O(n), no allocation; the same sums in the same order).
+    pub fn torque_of(&self, q: impl Iterator<Item = f64>, rate: impl Iterator<Item = f64>) -> f64 {
+        let kq: f64 = self.kq.iter().zip(q).map(|(k, q)| k * q).sum();
+        let kv: f64 = self.kv.iter().zip(rate).map(|(k, v)| k * v).sum();
         self.u0 - kq - kv
     }
 }
@@ -130,19 +136,26 @@ impl<'a> PinnedLoop<'a> {
         self.applied
     }
 
+    /// The gains of the continuous law ([`Feedback`] with `u0 = 0`), built once per run;
+    /// [`Self::step_law`] gives each step's `u0`.
+    pub fn feedback(&self) -> Feedback {
+        let nm = self.kq.len();
+        Feedback {
+            u0: 0.0,
+            kq: self.kq.clone(),
+            kv: self.ctl.state_gain[nm..].to_vec(),
+        }
+    }
+
     /// The law over the step from `t0`: `Err(u)`, a torque held over the step (a sampled law),
-    /// or `Ok(feedback)`, the continuous law at the step's midpoint.
-    pub fn step_law(&self, t0: f64) -> Result<Feedback, f64> {
+    /// or `Ok(u0)`, the constant term of the continuous law at the step's midpoint
+    /// ([`Feedback::u0`], the gains those of [`Self::feedback`]).
+    pub fn step_law(&self, t0: f64) -> Result<f64, f64> {
         if self.sampled() {
             return Err(self.applied);
         }
         let r = self.reference.value(t0 + 0.5 * self.h);
-        let nm = self.kq.len();
-        Ok(Feedback {
-            u0: self.ctl.reference_gain * r + self.ctl.integral_gain * (self.z + 0.5 * self.h * r),
-            kq: self.kq.clone(),
-            kv: self.ctl.state_gain[nm..].to_vec(),
-        })
+        Ok(self.ctl.reference_gain * r + self.ctl.integral_gain * (self.z + 0.5 * self.h * r))
     }
 
     /// The saturated torque of a continuous step whose midpoint torque was `u` (`None`: within
