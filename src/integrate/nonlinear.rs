@@ -625,6 +625,37 @@ fn loop_state(model: &RotatingModel, y: &DVector<f64>) -> Vec<f64> {
         .collect()
 }
 
+/// [`loop_state`] without allocation, for the controller's reads at every step: buffers for
+/// `delta` and `M_e delta`; the same operations in the same order (the same numbers).
+struct LoopView {
+    delta: DVector<f64>,
+    product: DVector<f64>,
+}
+
+impl LoopView {
+    fn new(n: usize) -> Self {
+        LoopView {
+            delta: DVector::zeros(n),
+            product: DVector::zeros(n),
+        }
+    }
+
+    /// `x = loop_state(model, y)`, O(n^2) for the product `M_e delta` of `m(delta)`.
+    fn state_into(&mut self, model: &RotatingModel, y: &DVector<f64>, x: &mut Vec<f64>) {
+        let n = model.mode_count();
+        self.delta.copy_from(&y.rows(1, n));
+        model
+            .effective_centrifugal
+            .mul_to(&self.delta, &mut self.product);
+        let w = y[n + 1] / (model.modal_mass + self.delta.dot(&self.product));
+        x.clear();
+        x.push(y[0]);
+        x.extend(self.delta.iter().copied());
+        x.push(w);
+        x.extend(y.rows(n + 2, n).iter().copied());
+    }
+}
+
 /// The simplified Newton iteration of the pinned midpoint step (module docs), its iteration
 /// matrix kept across steps.
 struct Newton {
@@ -893,8 +924,11 @@ fn pinned(
         jac: DMatrix::zeros(dim, dim),
         lu: None,
     };
-    // the continuous law's gains, once per run (each step sets its `u0`)
+    // the continuous law's gains, once per run (each step sets its `u0`), and the buffers of
+    // the controller's reads: the midpoint state, its view `xm` and the end's `x1`
     let mut gains = ctl.as_ref().map(|l| l.feedback());
+    let mut view = LoopView::new(n);
+    let (mut ym, mut xm, mut x1) = (DVector::zeros(dim), Vec::new(), Vec::new());
     for step in 1..=steps {
         let t0 = (step - 1) as f64 * h;
         let t1 = step as f64 * h;
@@ -923,9 +957,18 @@ fn pinned(
             Ok(y1) => y1,
             Err(what) => return Err(fail(what, observer)),
         };
+        // the controller's view of the step's midpoint, shared by the limit's test and the
+        // step's close (computed again only after a step solved again at the limit)
+        let mut midpoint = false;
+        let mut mid_of = |y1: &DVector<f64>, view: &mut LoopView, xm: &mut Vec<f64>| {
+            ym.copy_from(&y);
+            ym += y1;
+            ym *= 0.5;
+            view.state_into(model, &ym, xm);
+        };
         if let (Some(l), Some(f)) = (ctl.as_mut(), fb) {
             // a continuous law beyond its limit: the step again with the limit held
-            let xm = loop_state(model, &((&y + &y1) * 0.5));
+            mid_of(&y1, &mut view, &mut xm);
             if let Some(sat) = l.clip(f.torque(&xm)) {
                 let held = JointLaw {
                     tau: law.tau + sat,
@@ -935,12 +978,17 @@ fn pinned(
                     Ok(y1) => y1,
                     Err(what) => return Err(fail(what, observer)),
                 };
+            } else {
+                midpoint = true;
             }
         }
         let u = match ctl.as_mut() {
             Some(l) => {
-                let xm = loop_state(model, &((&y + &y1) * 0.5));
-                l.finish(step, t0, &xm, &loop_state(model, &y1))
+                if !midpoint {
+                    mid_of(&y1, &mut view, &mut xm);
+                }
+                view.state_into(model, &y1, &mut x1);
+                l.finish(step, t0, &xm, &x1)
             }
             None => (0.0, 0.0),
         };
