@@ -431,12 +431,10 @@ impl Pinned<'_> {
         let theta = eta + a.dot(&delta);
         let theta_rate = w + a.dot(&v);
         let u = fb.map_or(0.0, |f| {
-            let x: Vec<f64> = std::iter::once(eta)
-                .chain(delta.iter().copied())
-                .chain(std::iter::once(w))
-                .chain(v.iter().copied())
-                .collect();
-            f.torque(&x)
+            f.torque_of(
+                std::iter::once(eta).chain(delta.iter().copied()),
+                std::iter::once(w).chain(v.iter().copied()),
+            )
         });
         let tj = tau + u - c * theta - d * theta_rate;
         let mut f = DVector::zeros(2 * n + 2);
@@ -576,16 +574,18 @@ pub fn simulate_pinned_nonlinear(
 /// 2; a sampled law held over whole steps; saturation with anti-windup), plus the disturbance
 /// torque `disturbance` (`[input]`). The trajectory's input and motor torque are the total hub
 /// torque (controller after saturation plus disturbance); the energy balance counts the
-/// controller's work `u theta'` with the disturbance's. A motor's back-EMF is in the joint's
-/// `d` ([`crate::build::joint`]); a [`Controller::hub_damping`] is added to a viscous joint.
+/// controller's work `u theta'` with the disturbance's. A motor's back-EMF is in a viscous
+/// joint's `d` ([`crate::build::joint`]); on a fractional damper it is the
+/// [`Controller::hub_damping`] `d_v`, a viscous hub damper in parallel with the damper's
+/// convolution quadrature: `T_j = tau + u - c theta - d D^alpha theta - d_v theta'` at the
+/// step's midpoint (MODEL.md section 6), its work counted with the damper's in the balance.
 ///
 /// Cost: as [`simulate_pinned_nonlinear`], plus O(n) per Newton iteration for the law and, on a
 /// step that saturates, the step solved a second time.
 ///
 /// # Errors
 /// [`SimulationError::Invalid`] (`control.gains`) if the controller's state gains do not fit the
-/// model's `2 (n + 1)` coordinates; [`SimulationError::Unsupported`] for a back-EMF on a
-/// fractional joint damper; else as [`simulate_pinned_nonlinear`].
+/// model's `2 (n + 1)` coordinates; else as [`simulate_pinned_nonlinear`].
 pub fn simulate_pinned_controlled(
     model: &RotatingModel,
     controller: &Controller,
@@ -623,6 +623,37 @@ fn loop_state(model: &RotatingModel, y: &DVector<f64>) -> Vec<f64> {
         .chain(std::iter::once(w))
         .chain(y.rows(n + 2, n).iter().copied())
         .collect()
+}
+
+/// [`loop_state`] without allocation, for the controller's reads at every step: buffers for
+/// `delta` and `M_e delta`; the same operations in the same order (the same numbers).
+struct LoopView {
+    delta: DVector<f64>,
+    product: DVector<f64>,
+}
+
+impl LoopView {
+    fn new(n: usize) -> Self {
+        LoopView {
+            delta: DVector::zeros(n),
+            product: DVector::zeros(n),
+        }
+    }
+
+    /// `x = loop_state(model, y)`, O(n^2) for the product `M_e delta` of `m(delta)`.
+    fn state_into(&mut self, model: &RotatingModel, y: &DVector<f64>, x: &mut Vec<f64>) {
+        let n = model.mode_count();
+        self.delta.copy_from(&y.rows(1, n));
+        model
+            .effective_centrifugal
+            .mul_to(&self.delta, &mut self.product);
+        let w = y[n + 1] / (model.modal_mass + self.delta.dot(&self.product));
+        x.clear();
+        x.push(y[0]);
+        x.extend(self.delta.iter().copied());
+        x.push(w);
+        x.extend(y.rows(n + 2, n).iter().copied());
+    }
 }
 
 /// The simplified Newton iteration of the pinned midpoint step (module docs), its iteration
@@ -784,25 +815,21 @@ fn pinned(
         ..Default::default()
     };
     let joint = model.joint();
-    let (c, mut d) = (joint.stiffness, joint.damping);
-    if let Some(l) = ctl.as_ref().filter(|l| l.hub_damping() != 0.0) {
-        if !joint.is_viscous() && d > 0.0 {
-            return Err(SimulationError::Unsupported {
-                method: METHOD,
-                reason: "a motor's back-EMF on a fractional joint damper is not in the rotating \
-                         model's loop; use joint.order = 1"
-                    .into(),
-            });
-        }
-        d += l.hub_damping();
-    }
+    let c = joint.stiffness;
+    // the fractional damper `d D^alpha theta` (its own scheme, [`damper`]) and the viscous hub
+    // damping `d_v theta'`: the joint's `d` for a viscous joint, plus a motor's back-EMF
+    // `eta k_t k_m K_g^2 / R` ([`Controller::hub_damping`]) on either joint
+    let fractional = !joint.is_viscous() && joint.damping > 0.0;
+    let d_frac = if fractional { joint.damping } else { 0.0 };
+    let d = if fractional { 0.0 } else { joint.damping }
+        + ctl.as_ref().map_or(0.0, |l| l.hub_damping());
     let hub = |y: &DVector<f64>| model.hub_angle(y[0], &y.rows(1, n).into_owned());
     let hub_rate = |y: &DVector<f64>| {
         let delta = y.rows(1, n).into_owned();
         y[n + 1] / model.frame_inertia(&delta) + model.root_rotation.dot(&y.rows(n + 2, n))
     };
     let theta0 = hub(&y);
-    let mut damper = (!joint.is_viscous() && d > 0.0).then(|| {
+    let mut damper = fractional.then(|| {
         FractionalDamper::new(
             joint,
             model.derivative,
@@ -814,7 +841,10 @@ fn pinned(
     });
     // the joint law at a grid point t (after the step ending there was accepted)
     let law_at = |damper: &Option<FractionalDamper>, t: f64, tau: f64| match damper {
-        Some(f) => f.law_at(t, tau, c),
+        Some(f) => JointLaw {
+            d,
+            ..f.law_at(t, tau, c)
+        },
         None => JointLaw { tau, c, d },
     };
     // `u`: the controller's applied torque at t (right limit), in `law.tau` already
@@ -859,7 +889,10 @@ fn pinned(
             energy: model.energy(y[0], eta_rate, &delta, &rate),
             input_left: (torque.left_value(t) + u.0) * theta_rate,
             input_right: (torque.value(t) + u.1) * theta_rate,
-            damper: d * dd.unwrap_or(theta_rate) * theta_rate,
+            damper: match dd {
+                Some(dd) => d_frac * dd * theta_rate + d * theta_rate * theta_rate,
+                None => d * theta_rate * theta_rate,
+            },
             modal: modal_power(model, eta_rate, &rate),
         }
     };
@@ -891,31 +924,51 @@ fn pinned(
         jac: DMatrix::zeros(dim, dim),
         lu: None,
     };
+    // the continuous law's gains, once per run (each step sets its `u0`), and the buffers of
+    // the controller's reads: the midpoint state, its view `xm` and the end's `x1`
+    let mut gains = ctl.as_ref().map(|l| l.feedback());
+    let mut view = LoopView::new(n);
+    let (mut ym, mut xm, mut x1) = (DVector::zeros(dim), Vec::new(), Vec::new());
     for step in 1..=steps {
         let t0 = (step - 1) as f64 * h;
         let t1 = step as f64 * h;
         // the controller's law over the step: a held torque or the continuous feedback
-        let (held, fb) = match ctl.as_ref().map(|l| l.step_law(t0)) {
-            None => (0.0, None),
-            Some(Err(u)) => (u, None),
-            Some(Ok(f)) => (0.0, Some(f)),
+        let (held, fb) = match (ctl.as_ref().map(|l| l.step_law(t0)), gains.as_mut()) {
+            (Some(Ok(u0)), Some(g)) => {
+                g.u0 = u0;
+                (0.0, Some(&*g))
+            }
+            (Some(Err(u)), _) => (u, None),
+            _ => (0.0, None),
         };
         let tau = torque.value(t0 + 0.5 * h) + held;
         let law = match damper.as_mut() {
-            Some(f) => f.midpoint_law(step, t0, tau, c, hub(&y)),
+            Some(f) => JointLaw {
+                d,
+                ..f.midpoint_law(step, t0, tau, c, hub(&y))
+            },
             None => JointLaw { tau, c, d },
         };
         let fail = |what: String, observer: &mut dyn Observer| {
             observer.observe_final();
             diverged(model, t1, step, &what)
         };
-        let mut y1 = match newton.solve(&sys, law, fb.as_ref(), &y, &scale, h, &mut out.newton) {
+        let mut y1 = match newton.solve(&sys, law, fb, &y, &scale, h, &mut out.newton) {
             Ok(y1) => y1,
             Err(what) => return Err(fail(what, observer)),
         };
-        if let (Some(l), Some(f)) = (ctl.as_mut(), fb.as_ref()) {
+        // the controller's view of the step's midpoint, shared by the limit's test and the
+        // step's close (computed again only after a step solved again at the limit)
+        let mut midpoint = false;
+        let mut mid_of = |y1: &DVector<f64>, view: &mut LoopView, xm: &mut Vec<f64>| {
+            ym.copy_from(&y);
+            ym += y1;
+            ym *= 0.5;
+            view.state_into(model, &ym, xm);
+        };
+        if let (Some(l), Some(f)) = (ctl.as_mut(), fb) {
             // a continuous law beyond its limit: the step again with the limit held
-            let xm = loop_state(model, &((&y + &y1) * 0.5));
+            mid_of(&y1, &mut view, &mut xm);
             if let Some(sat) = l.clip(f.torque(&xm)) {
                 let held = JointLaw {
                     tau: law.tau + sat,
@@ -925,12 +978,17 @@ fn pinned(
                     Ok(y1) => y1,
                     Err(what) => return Err(fail(what, observer)),
                 };
+            } else {
+                midpoint = true;
             }
         }
         let u = match ctl.as_mut() {
             Some(l) => {
-                let xm = loop_state(model, &((&y + &y1) * 0.5));
-                l.finish(step, t0, &xm, &loop_state(model, &y1))
+                if !midpoint {
+                    mid_of(&y1, &mut view, &mut xm);
+                }
+                view.state_into(model, &y1, &mut x1);
+                l.finish(step, t0, &xm, &x1)
             }
             None => (0.0, 0.0),
         };
