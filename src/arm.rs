@@ -742,10 +742,11 @@ impl Arm {
     /// order ([`tk_try_poles_until`]).
     ///
     /// # Errors
-    /// Why they are not computed: a sampled or saturating controller; on a fractional damper a
-    /// law with a derivative, integral, tip, strain or state gain (the characteristic function
-    /// `1 + (c + kp + kd s + d s^alpha) G(s)` and its relatives are not in the pole finder,
-    /// which takes `(c, d, alpha)`); the pole finder's failure.
+    /// Why they are not computed: a sampled or saturating controller; on timoshenko-kv's
+    /// fractional damper a law with a derivative, integral, tip, strain or state gain (its
+    /// pole finder takes `(c, d, alpha)`); the pole finder's failure. On eb-fractional's
+    /// fractional damper any continuous law is taken: the zeros of the loop's characteristic
+    /// function `1 + K_L G + H` ([`eb_loop_poles_until`]).
     pub fn loop_poles(&self, controller: &Controller) -> Result<Vec<Pole>, String> {
         let joint = self.joint();
         // the hub-angle row b of the linear models (the rotating model has no such loop)
@@ -775,14 +776,20 @@ impl Arm {
                     && controller.state_gain[n..].iter().all(|k| *k == 0.0)
                     && (0..n).all(|i| controller.state_gain[i] == kp * b[i]);
                 if !hub_pd {
-                    return Err(format!(
-                        "the poles of a loop on a fractional damper (joint.order = {}) are \
-                         computed for a PD on the hub angle without kd (the arm with the joint \
-                         spring c + kp); a derivative, integral, tip, strain or state gain \
-                         (or a motor's back-EMF) makes the characteristic function 1 + (c + kp + kd s + d s^alpha) G(s) \
-                         or a relative, which the pole finder does not take",
-                        joint.order
-                    ));
+                    return match self {
+                        Arm::EbFractional(m) => {
+                            eb_loop_poles_until(m, controller, None).map_err(|e| e.to_string())
+                        }
+                        _ => Err(format!(
+                            "the poles of a timoshenko-kv loop on a fractional damper \
+                             (joint.order = {}) are computed for a PD on the hub angle without \
+                             kd (the arm with the joint spring c + kp); a derivative, integral, \
+                             tip, strain or state gain (or a motor's back-EMF) changes the \
+                             characteristic function det(Z_0 + K b b^T), whose pole finder \
+                             takes (c, d, alpha) only (the eb-fractional loop's is built)",
+                            joint.order
+                        )),
+                    };
                 }
                 match self {
                     Arm::EbFractional(m) => {
@@ -990,6 +997,63 @@ impl Arm {
             Arm::Rotating(_) => None,
         }
     }
+}
+
+/// The closed-loop gains of `controller` on an eb-fractional model in the terms of the
+/// characteristic function ([`crate::poles::LoopGains`]): `a_i = b_i K_q,i / J`,
+/// `g_i = b_i K_v,i / J` (`b_i = Phi_i'(0)`, `J` the modal mass, `K = [K_q, K_v]` the state
+/// gain), the integral gain `k_i` on the hub-angle error and the motor's back-EMF `b_e` as
+/// the hub rate term `e`.
+pub fn eb_loop_gains(
+    model: &EbFractionalModel,
+    controller: &Controller,
+) -> crate::poles::LoopGains {
+    let n = model.mode_count();
+    let jm = model.modal_mass;
+    let b = &model.root_slope;
+    let k = &controller.state_gain;
+    crate::poles::LoopGains {
+        rate: controller.hub_damping,
+        integral: controller.integral_gain,
+        stiffness: (0..n)
+            .map(|i| b[i] * k.get(i).copied().unwrap_or(0.0) / jm)
+            .collect(),
+        damping: (0..n)
+            .map(|i| b[i] * k.get(n + i).copied().unwrap_or(0.0) / jm)
+            .collect(),
+    }
+}
+
+/// The poles of the continuous, unsaturated loop of an eb-fractional model (any joint order)
+/// and `controller` (upper half plane and real axis, sorted by imaginary then real part; the
+/// origin once where the loop leaves the rigid rotation free): the principal-sheet zeros of
+/// `det(I + K(s) P(s)) = 1 + K_L(s) G(s) + H(s)` ([`crate::poles::LoopGains`], MODEL.md
+/// section 6), found by the joint's pole finder on the closed plant
+/// ([`crate::poles::loop_poles_until`]: homotopy from the free-joint poles, Newton,
+/// argument-principle count for `alpha < 1`; the rank-one closed-loop ODE's eigenvalues
+/// refined by Newton for `alpha = 1` or `d = 0`).
+///
+/// # Errors
+/// The [`PoleError`] naming the pole and the check it failed, or [`PoleError::Cancelled`].
+pub fn eb_loop_poles_until(
+    model: &EbFractionalModel,
+    controller: &Controller,
+    until: Option<std::time::Instant>,
+) -> Result<Vec<Pole>, PoleError> {
+    let mut m = model.clone();
+    if m.joint.damping == 0.0 {
+        m.joint.order = 1.0;
+    }
+    let gains = eb_loop_gains(&m, controller);
+    let (poles, free) = crate::poles::loop_poles_until(&m, gains, until)?;
+    let mut out: Vec<Pole> = poles.into_iter().map(|s| Pole { s }).collect();
+    if free {
+        out.push(Pole {
+            s: Complex64::new(0.0, 0.0),
+        });
+    }
+    out.sort_by(|a, b| a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re)));
+    Ok(out)
 }
 
 /// Closed-loop poles of an eb-fractional model, `None` where they cannot be verified

@@ -558,7 +558,10 @@ fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
         Ok(Some(poles)) => {
             return Ok(ClosedLoopPoles {
                 poles: Ok(poles),
-                how: "closed loop of a hub PD on the fractional damper: the arm with c + kp".into(),
+                how: "closed loop on the fractional damper: zeros of det(I + K P) = 1 + K_L G + H \
+                      (a hub PD without kd: the arm with c + kp), homotopy from the free joint, \
+                      Newton, argument-principle count"
+                    .into(),
             })
         }
         Ok(None) => {}
@@ -717,11 +720,43 @@ fn frf_table(
     frequency_response(scn, &set, &freqs)
 }
 
+/// The impulses `(t_i, A_i)` of `control.shaper` as the run applies them (designed on
+/// `shaper_frequency` or on the driven system's lowest lightly damped pole,
+/// [`build::shaper_mode`]), taken from the run's own assembly ([`build::simulation`]: the
+/// shaped reference of a loop, else the shaped input); `None` without a shaper.
+fn shaper_impulses(scn: &Scenario) -> Result<Option<Vec<(f64, f64)>>> {
+    if scn.shaper.is_none() {
+        return Ok(None);
+    }
+    let sim = build::simulation(scn).map_err(RunError::from)?;
+    let shaped = if sim.control.is_some() {
+        &sim.reference
+    } else {
+        &sim.input
+    };
+    Ok(match shaped {
+        flexlink::input::Input::Shaped { impulses, .. } => Some(impulses.clone()),
+        _ => None,
+    })
+}
+
 /// `frf.csv` of tip position over motor torque at `freqs` Hz, through the model interface
 /// ([`flexlink::arm::Arm::frf`]): timoshenko-kv from the matrices the simulator steps,
 /// `C (j omega I - A)^-1 B` (with the fractional damper's feedback for `alpha < 1`);
 /// eb-fractional from the modal closed loop of MODEL.md section 2.
+///
+/// With `control.shaper` the response includes the shaper's transfer function
+/// `S(s) = sum_i A_i exp(-s t_i)` ([`flexlink::input::Shaper::transfer`]) on the reference of
+/// a loop, or on the open-loop input: the impulses the run applies ([`shaper_impulses`]).
 fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Table> {
+    let impulses = shaper_impulses(scn)?;
+    let shaper = |s: num_complex::Complex64| {
+        impulses
+            .as_deref()
+            .map_or(num_complex::Complex64::new(1.0, 0.0), |imp| {
+                flexlink::input::Shaper::transfer(imp, s)
+            })
+    };
     let jw = |f: f64| num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
     // a clamped hub (hub angle prescribed) or a nonlinear arm has no motor-torque FRF: a bad
     // request, not a failed run
@@ -730,7 +765,7 @@ fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Ta
             // the loop on a fractional damper: tip position over the reference by algebra
             let table = records::frf_table(freqs, |f| {
                 arm.loop_response(&ctl, jw(f))
-                    .map_or(f64::NAN.into(), |y| y[1])
+                    .map_or(f64::NAN.into(), |y| y[1] * shaper(jw(f)))
             });
             flexlink::sanity::finite_table(&table, "frf.csv").map_err(RunError::from)?;
             return Ok(table);
@@ -741,7 +776,7 @@ fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Ta
     }
     if let Some(lp) = linear_loop(scn, set, "frf")? {
         // with a controller: tip position over the hub-angle reference, rad
-        let table = records::frf_table(freqs, |f| lp.frequency_response(jw(f))[1]);
+        let table = records::frf_table(freqs, |f| lp.frequency_response(jw(f))[1] * shaper(jw(f)));
         flexlink::sanity::finite_table(&table, "frf.csv").map_err(RunError::from)?;
         return Ok(table);
     }
@@ -753,7 +788,7 @@ fn frequency_response(scn: &Scenario, set: &ModeSet, freqs: &[f64]) -> Result<Ta
     let Some(frf) = arm.frf() else {
         return usage("frf: the arm is not linear time-invariant".into());
     };
-    let table = records::frf_table(freqs, |f| frf.eval(jw(f))[1]);
+    let table = records::frf_table(freqs, |f| frf.eval(jw(f))[1] * shaper(jw(f)));
     flexlink::sanity::finite_table(&table, "frf.csv").map_err(RunError::from)?;
     Ok(table)
 }

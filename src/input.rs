@@ -278,6 +278,14 @@ impl Shaper {
         }
     }
 
+    /// The transfer function of a shaper's impulse sequence at `s`,
+    /// `S(s) = sum_i A_i exp(-s t_i)` (the Laplace transform of the impulses the signal is
+    /// convolved with, MODEL.md section 6): a shaped input's response is `S(s)` times the
+    /// unshaped one. O(number of impulses).
+    pub fn transfer(impulses: &[(f64, f64)], s: num_complex::Complex64) -> num_complex::Complex64 {
+        impulses.iter().map(|(t, a)| *a * (-s * *t).exp()).sum()
+    }
+
     /// The residual vibration of an undamped mode of `r` times the design frequency after a
     /// shaped step, relative to the unshaped step: `|sum_i A_i exp(j r omega t_i)|`.
     pub fn sensitivity(self, r: f64) -> f64 {

@@ -10,6 +10,8 @@ mod contract;
 mod control;
 #[path = "cli/control_fractional.rs"]
 mod control_fractional;
+#[path = "cli/control_poles.rs"]
+mod control_poles;
 #[path = "cli/control_timoshenko.rs"]
 mod control_timoshenko;
 #[path = "cli/estimate.rs"]

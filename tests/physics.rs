@@ -11,6 +11,8 @@ mod approx;
 mod control;
 #[path = "physics/control_fractional.rs"]
 mod control_fractional;
+#[path = "physics/control_poles.rs"]
+mod control_poles;
 #[path = "physics/control_timoshenko.rs"]
 mod control_timoshenko;
 #[path = "physics/energy_balance.rs"]

@@ -23,7 +23,7 @@ mod poly;
 mod roots;
 pub mod timoshenko;
 
-pub use plant::{Eval, Plant};
+pub use plant::{Eval, LoopGains, Plant};
 pub use roots::{all_poles, all_poles_until, count_zeros, count_zeros_until, Root};
 
 use num_complex::Complex64;
@@ -113,6 +113,24 @@ pub fn poles_until(
 ) -> Result<Vec<Complex64>, PoleError> {
     let plant = Plant::new(model)?;
     Ok(upper_half(&plant, all_poles_until(&plant, until)?))
+}
+
+/// The poles of a closed loop on an eb-fractional model: the principal-sheet zeros (upper
+/// half plane and real axis, sorted by imaginary then real part) of
+/// `phi(s) = 1 + K_L(s) G(s) + H(s)` ([`LoopGains`], [`Plant::with_loop`]) by the joint's search
+/// ([`all_poles_until`]), and whether the loop keeps the free rigid rotation's pole at `s = 0`
+/// (not a zero of `phi`; the caller reports it).
+///
+/// # Errors
+/// As [`poles_until`], and [`PoleError::InvalidModel`] for gains that do not fit the plant.
+pub fn loop_poles_until(
+    model: &EbFractionalModel,
+    gains: LoopGains,
+    until: Option<std::time::Instant>,
+) -> Result<(Vec<Complex64>, bool), PoleError> {
+    let plant = Plant::new(model)?.with_loop(gains)?;
+    let free = roots::free_rotation(&plant);
+    Ok((upper_half(&plant, all_poles_until(&plant, until)?), free))
 }
 
 /// The poles of [`all_poles_until`] in the upper half plane and on the real axis, sorted by

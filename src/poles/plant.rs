@@ -54,6 +54,54 @@ pub struct Plant {
     /// The coefficient of `s` in the numerator of `G_tip`'s term `i`; empty (all zero) for
     /// eb-fractional.
     pub gamma_rate: Vec<f64>,
+    /// A controller's gains around the joint ([`LoopGains`]); zero (the default) for the arm
+    /// with its joint alone, whose evaluation is then the one above, bit for bit.
+    pub feedback: LoopGains,
+}
+
+/// A continuous, unsaturated controller closing the loop around the joint, in the terms of the
+/// characteristic function (MODEL.md section 6). The law
+/// `u = -K_q . q - K_v . q' + k_i (r - theta) / s + k_r r`, a viscous hub term `b_e theta'`
+/// (a motor's back-EMF) and the joint `c + d s^alpha` act on the modes through the one hub
+/// torque, `J D_i(s) q_i = b_i tau`; eliminating `tau` gives the scalar (rank-one)
+/// `det(I + K(s) P(s))` of the loop,
+/// ```text
+/// phi(s) = 1 + K_L(s) G(s) + H(s),   K_L(s) = c + d s^alpha + e s + k_i / s,
+/// H(s)   = sum_i (a_i + g_i s) / D_i(s),   a_i = b_i K_q,i / J,   g_i = b_i K_v,i / J
+/// ```
+/// (`e = b_e`). A PD/PID on the hub angle alone has `K_q = k_p b`, `K_v = k_d b`, so
+/// `H = (k_p + k_d s) G`: the scalar change `c -> c + k_p + k_d s + k_i / s` of the hub impedance;
+/// tip, strain and state gains are the non-collocated `H`.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LoopGains {
+    /// `e`, N m s/rad: viscous hub damping added to the joint's impedance (back-EMF).
+    pub rate: f64,
+    /// `k_i`, N m/(rad s): the integral gain on the hub-angle error.
+    pub integral: f64,
+    /// `a_i = b_i K_q,i / J`, 1/s^2 (empty: none).
+    pub stiffness: Vec<f64>,
+    /// `g_i = b_i K_v,i / J`, 1/s (empty: none).
+    pub damping: Vec<f64>,
+}
+
+impl LoopGains {
+    /// Whether every gain is zero (the arm with its joint alone).
+    pub fn is_zero(&self) -> bool {
+        self.rate == 0.0
+            && self.integral == 0.0
+            && self.stiffness.iter().all(|a| *a == 0.0)
+            && self.damping.iter().all(|g| *g == 0.0)
+    }
+
+    /// `a_i`, 0 where not given.
+    pub fn a(&self, i: usize) -> f64 {
+        self.stiffness.get(i).copied().unwrap_or(0.0)
+    }
+
+    /// `g_i`, 0 where not given.
+    pub fn g(&self, i: usize) -> f64 {
+        self.damping.get(i).copied().unwrap_or(0.0)
+    }
 }
 
 /// Values of the characteristic function and of the numerators at one point.
@@ -125,7 +173,172 @@ impl Plant {
             alpha,
             beta_rate: Vec::new(),
             gamma_rate: Vec::new(),
+            feedback: LoopGains::default(),
         })
+    }
+
+    /// The plant closed by a controller's `gains` ([`LoopGains`]): for eb-fractional plants
+    /// (no rate terms, no term on the cut) with finite gains of one per mode (or none), and an
+    /// integral gain only with a rigid mode (the integrator's pole then leaves the origin
+    /// with the rigid pair's).
+    ///
+    /// # Errors
+    /// [`PoleError::InvalidModel`] naming what does not fit.
+    pub fn with_loop(mut self, gains: LoopGains) -> Result<Self, PoleError> {
+        let n = self.modes();
+        if !(gains.stiffness.is_empty() || gains.stiffness.len() == n)
+            || !(gains.damping.is_empty() || gains.damping.len() == n)
+        {
+            return Err(PoleError::InvalidModel(format!(
+                "the loop has {} stiffness and {} damping gains for {n} modes",
+                gains.stiffness.len(),
+                gains.damping.len()
+            )));
+        }
+        let finite = gains.rate.is_finite()
+            && gains.integral.is_finite()
+            && gains
+                .stiffness
+                .iter()
+                .chain(&gains.damping)
+                .all(|x| x.is_finite());
+        if !finite {
+            return Err(PoleError::InvalidModel(
+                "the loop gains must be finite".into(),
+            ));
+        }
+        if self
+            .beta_rate
+            .iter()
+            .chain(&self.gamma_rate)
+            .any(|x| *x != 0.0)
+            || (0..n).any(|i| self.on_cut(i))
+        {
+            return Err(PoleError::InvalidModel(
+                "the loop's characteristic function is built for eb-fractional plants (no rate \
+                 terms, no open-loop pole on the cut)"
+                    .into(),
+            ));
+        }
+        if gains.integral != 0.0 && !self.omega2.contains(&0.0) {
+            return Err(PoleError::InvalidModel(
+                "an integral gain needs the rigid mode (omega = 0) of a pinned arm".into(),
+            ));
+        }
+        self.feedback = gains;
+        Ok(self)
+    }
+
+    /// Whether a controller closes the loop ([`Self::feedback`] not zero).
+    pub fn has_loop(&self) -> bool {
+        !self.feedback.is_zero()
+    }
+
+    /// `K_L(s) = c + d s^alpha + e s + k_i / s`, its derivative and the sum of the magnitudes
+    /// of its terms (its rounding scale), with `sa = s^alpha`, `dsa = d s^alpha / ds`.
+    fn loop_impedance(
+        &self,
+        s: Complex64,
+        sa: Complex64,
+        dsa: Complex64,
+    ) -> (Complex64, Complex64, f64) {
+        let f = &self.feedback;
+        let inv_s = 1.0 / s;
+        let k = self.c + self.d * sa + f.rate * s + f.integral * inv_s;
+        let dk = self.d * dsa + f.rate - f.integral * inv_s * inv_s;
+        let terms = self.c.abs()
+            + self.d.abs() * sa.norm()
+            + f.rate.abs() * s.norm()
+            + f.integral.abs() * inv_s.norm();
+        (k, dk, terms)
+    }
+
+    /// [`Self::eval_gain`] of a closed loop ([`Self::has_loop`]): `phi_t = 1 + t (K_L G + H)`
+    /// ([`LoopGains`]) or its regular form near mode `j`,
+    /// `psi_j = D_j + t (K_L (beta_j + D_j G_(j)) + a_j + g_j s + D_j H_(j))`. The numerators
+    /// are those of the open loop ([`Eval::num`]; the pole finder does not use them).
+    fn eval_loop(
+        &self,
+        s: Complex64,
+        sa: Complex64,
+        dsa: Complex64,
+        j: Option<usize>,
+        t: f64,
+    ) -> Eval {
+        let (k1, dk1, kt) = self.loop_impedance(s, sa, dsa);
+        let fb = &self.feedback;
+        let zero = Complex64::default();
+        let (mut g, mut gt, mut dg, mut h, mut dh) = (zero, zero, zero, zero, zero);
+        let (mut spread, mut spread_h) = (0.0, 0.0);
+        for i in 0..self.modes() {
+            if Some(i) == j {
+                continue;
+            }
+            let di = self.den(i, s);
+            let ddi = 2.0 * s + self.two_xi_omega[i];
+            let inv = 1.0 / di;
+            let q = ddi * inv * inv;
+            let (a, gi) = (fb.a(i), fb.g(i));
+            let m = a + gi * s;
+            g += self.beta[i] * inv;
+            gt += self.gamma[i] * inv;
+            dg -= self.beta[i] * q;
+            h += m * inv;
+            dh += gi * inv - m * q;
+            let w = self.den_terms(i, s) * inv.norm_sqr();
+            spread += self.beta[i].abs() * w;
+            spread_h += (a.abs() + gi.abs() * s.norm()) * w;
+        }
+        let ta = t.abs();
+        match j {
+            None => Eval {
+                psi: 1.0 + t * (k1 * g + h),
+                dpsi_ds: t * (dk1 * g + k1 * dg + dh),
+                num: [g, gt, Complex64::new(1.0, 0.0)],
+                scale: 1.0 + ta * (kt * g.norm() + kt * spread + h.norm() + spread_h),
+                dpsi_dt: k1 * g + h,
+            },
+            Some(j) => {
+                let dj = self.den(j, s);
+                let ddj = 2.0 * s + self.two_xi_omega[j];
+                let (a, gj) = (fb.a(j), fb.g(j));
+                let n = self.beta[j] + dj * g;
+                let dn = ddj * g + dj * dg;
+                let m = a + gj * s + dj * h;
+                let dm = gj + ddj * h + dj * dh;
+                Eval {
+                    psi: dj + t * (k1 * n + m),
+                    dpsi_ds: ddj + t * (dk1 * n + k1 * dn + dm),
+                    num: [n, self.gamma[j] + dj * gt, dj],
+                    scale: self.den_terms(j, s) * (1.0 + ta * (kt * g.norm() + h.norm()))
+                        + ta * (kt * n.norm() + m.norm())
+                        + ta * dj.norm() * (kt * spread + spread_h)
+                        + ta * (a.abs() + gj.abs() * s.norm()),
+                    dpsi_dt: k1 * n + m,
+                }
+            }
+        }
+    }
+
+    /// The monomials `(p, a_p)` of the rigid terms' numerator (modes with `omega = 0`,
+    /// `D = s^2`) of a closed loop, `sum_rigid (K_L beta_0 + a_0 + g_0 s) = sum_p a_p s^p`:
+    /// `p = -1` (`k_i beta_0`), `0` (`c beta_0 + a_0`), `alpha` (`d beta_0`), `1`
+    /// (`e beta_0 + g_0`); zero coefficients left out. The small-`|s|` behaviour of
+    /// `s^2 phi` (pole starts and the argument principle's inner radius).
+    pub(super) fn rigid_monomials(&self) -> Vec<(f64, f64)> {
+        let fb = &self.feedback;
+        let (mut m1, mut m0, mut ma, mut me) = (0.0, 0.0, 0.0, 0.0);
+        for i in (0..self.modes()).filter(|&i| self.omega2[i] == 0.0) {
+            let b = self.beta[i];
+            m1 += fb.integral * b;
+            m0 += self.c * b + fb.a(i);
+            ma += self.d * b;
+            me += fb.rate * b + fb.g(i);
+        }
+        [(-1.0, m1), (0.0, m0), (self.alpha, ma), (1.0, me)]
+            .into_iter()
+            .filter(|(_, a)| *a != 0.0)
+            .collect()
     }
 
     /// `eta_i` ([`Self::beta_rate`]), 0 where not given.
@@ -208,6 +421,9 @@ impl Plant {
         j: Option<usize>,
         t: f64,
     ) -> Eval {
+        if self.has_loop() {
+            return self.eval_loop(s, sa, dsa, j, t);
+        }
         let k1 = self.c + self.d * sa;
         let k = t * k1;
         let dk = t * self.d * dsa;
@@ -316,6 +532,20 @@ impl Plant {
         } else {
             (self.alpha * z).exp()
         };
+        if self.has_loop() {
+            // phi = 1 + K_L G + H as in eval_loop (t = 1); no term on the cut (with_loop)
+            let (k, _, _) = self.loop_impedance(s, sa, Complex64::default());
+            let (mut g, mut h) = (Complex64::default(), Complex64::default());
+            for i in 0..self.modes() {
+                let di = self.den(i, s);
+                out.push(di);
+                let inv = 1.0 / di;
+                g += self.beta[i] * inv;
+                h += (self.feedback.a(i) + self.feedback.g(i) * s) * inv;
+            }
+            out.push(1.0 + (k * g + h));
+            return;
+        }
         let k = 1.0 * (self.c + self.d * sa);
         let mut g = Complex64::default();
         let mut cut = false;
@@ -365,13 +595,21 @@ impl Plant {
 
     /// A radius beyond which `|K(s) G(s)| < 1/2` and no `D_i` vanishes, so `phi` has no zeros
     /// there: `|D_i(s)| >= |s|^2 - 2 xi omega |s| - omega^2`, `|beta_i + eta_i s| <= |beta_i| +
-    /// |eta_i| |s|` and `|K| <= |c| + |d| |s|^alpha`.
+    /// |eta_i| |s|` and `|K| <= |c| + |d| |s|^alpha`; with a loop ([`LoopGains`])
+    /// `|K_L G + H| < 1/2` by `|K_L| <= |c| + |d| |s|^alpha + |e| |s| + |k_i| / |s|` and
+    /// `|a_i + g_i s| <= |a_i| + |g_i| |s|`.
     pub fn outer_radius(&self) -> f64 {
         let wmax = self.omega2.iter().fold(0.0_f64, |a, &w| a.max(w.sqrt()));
         let mut r = 3.0 * wmax + 1.0;
+        let fb = &self.feedback;
         loop {
-            let k = self.c.abs() + self.d.abs() * r.powf(self.alpha);
+            // |K_L| <= |c| + |d| r^alpha + |e| r + |k_i| / r, |a_i + g_i s| <= |a_i| + |g_i| r
+            let k = self.c.abs()
+                + self.d.abs() * r.powf(self.alpha)
+                + fb.rate.abs() * r
+                + fb.integral.abs() / r;
             let mut g = 0.0;
+            let mut h = 0.0;
             let mut ok = true;
             for i in 0..self.modes() {
                 let lower = r * r - self.two_xi_omega[i] * r - self.omega2[i];
@@ -380,8 +618,9 @@ impl Plant {
                     break;
                 }
                 g += (self.beta[i].abs() + self.rate(i).abs() * r) / lower;
+                h += (fb.a(i).abs() + fb.g(i).abs() * r) / lower;
             }
-            if ok && k * g < 0.5 {
+            if ok && k * g + h < 0.5 {
                 return r;
             }
             r *= 2.0;

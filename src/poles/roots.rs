@@ -126,6 +126,9 @@ fn dedupe_check(mut zs: Vec<Complex64>) -> Result<Vec<Complex64>, PoleError> {
 /// decomposition capped at `1000 n` iterations (nalgebra's uncapped eigenvalue routine, like
 /// the companion matrix of the degree-`2N` polynomial, can loop for 45 modes and more).
 fn ode_eigenvalues(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
+    if plant.has_loop() {
+        return loop_ode_eigenvalues(plant);
+    }
     let n = plant.modes();
     let u: Vec<f64> = plant.beta.iter().map(|b| b.sqrt()).collect();
     let mut a = nalgebra::DMatrix::<f64>::zeros(2 * n, 2 * n);
@@ -147,6 +150,56 @@ fn ode_eigenvalues(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
             ))
         })?;
     Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
+
+/// The eigenvalues of a closed loop's ODE at `alpha = 1` ([`Plant::has_loop`]): with the loop
+/// broken at one common modal input `v`, `q_i'' + 2 xi_i omega_i q_i' + omega_i^2 q_i = v`,
+/// `z' = sum_i k_i beta_i q_i` (only with an integral gain) and
+/// `v = -sum_i (f_i q_i + h_i q_i') - z`, `f_i = c beta_i + a_i`, `h_i = (d + e) beta_i + g_i`,
+/// the loop gain is `sum_i (f_i + h_i s + k_i beta_i / s) / D_i(s) = K_L G + H`, so
+/// `det(s I - A) = s^[k_i != 0] prod_i D_i(s) phi(s)` (rank-one update): its eigenvalues are
+/// the zeros of `phi`. Balanced and solved as [`ode_eigenvalues`].
+fn loop_ode_eigenvalues(plant: &Plant) -> Result<Vec<Complex64>, PoleError> {
+    let n = plant.modes();
+    let fb = &plant.feedback;
+    let integ = fb.integral != 0.0;
+    let size = 2 * n + usize::from(integ);
+    let mut a = nalgebra::DMatrix::<f64>::zeros(size, size);
+    for i in 0..n {
+        a[(i, n + i)] = 1.0;
+        a[(n + i, i)] -= plant.omega2[i];
+        a[(n + i, n + i)] -= plant.two_xi_omega[i];
+        for j in 0..n {
+            a[(n + i, j)] -= plant.c * plant.beta[j] + fb.a(j);
+            a[(n + i, n + j)] -= (plant.d + fb.rate) * plant.beta[j] + fb.g(j);
+        }
+        if integ {
+            a[(n + i, 2 * n)] = -1.0;
+            a[(2 * n, i)] = fb.integral * plant.beta[i];
+        }
+    }
+    balance(&mut a);
+    let schur =
+        nalgebra::linalg::Schur::try_new(a, f64::EPSILON, 1000 * size).ok_or_else(|| {
+            PoleError::RootFinding(format!(
+                "the eigenvalues of the {size}-state closed-loop ODE (alpha = 1) did not converge"
+            ))
+        })?;
+    Ok(schur.complex_eigenvalues().iter().copied().collect())
+}
+
+/// Whether the closed loop keeps the free rigid rotation's pole at `s = 0`: a rigid mode and,
+/// without a loop, no joint spring; with one, no rigid monomial of power `<= 0`
+/// ([`Plant::rigid_monomials`]: no spring, no proportional and no integral action on it).
+pub(crate) fn free_rotation(plant: &Plant) -> bool {
+    if !plant.omega2.contains(&0.0) {
+        return false;
+    }
+    if plant.has_loop() {
+        plant.rigid_monomials().iter().all(|(p, _)| *p > 0.0)
+    } else {
+        plant.c == 0.0
+    }
 }
 
 /// All poles (both half planes) of the closed loop on the principal sheet.
@@ -171,7 +224,7 @@ pub fn all_poles_until(plant: &Plant, until: Option<Instant>) -> Result<Vec<Root
         // without a joint spring the rigid rotation is free: the eigenvalue at s = 0 (below
         // the solver's resolution, 1e-8 of the largest) is not a zero of phi; the callers
         // report it
-        let free = plant.c == 0.0 && plant.omega2.contains(&0.0);
+        let free = free_rotation(plant);
         let eig = ode_eigenvalues(plant)?;
         let top = eig.iter().fold(0.0_f64, |a, s| a.max(s.norm()));
         let mut out = Vec::new();
@@ -192,7 +245,13 @@ pub fn all_poles_until(plant: &Plant, until: Option<Instant>) -> Result<Vec<Root
     if 2 * upper.len() != counted {
         upper = homotopy(plant, 0.075, until)?;
     }
-    let mut zs: Vec<Complex64> = upper.iter().map(|z| z.conj()).collect();
+    // a real positive root (Im z = 0, an unstable loop's; only kept with a loop) is its own
+    // mirror image
+    let mut zs: Vec<Complex64> = upper
+        .iter()
+        .filter(|z| z.im != 0.0)
+        .map(|z| z.conj())
+        .collect();
     zs.extend(upper);
     let zs = dedupe_check(zs)?;
     if counted != zs.len() {
@@ -347,6 +406,10 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
         }
     }
     let alpha = plant.alpha;
+    if plant.has_loop() {
+        out.extend(loop_rigid_starts(plant, logw));
+        return out;
+    }
     for i in (0..plant.modes()).filter(|&i| plant.omega2[i] == 0.0) {
         let beta = plant.beta[i];
         if beta <= 0.0 {
@@ -402,6 +465,62 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
     out
 }
 
+/// The starts of the rigid mode's paths for a closed loop ([`Plant::has_loop`]), as in
+/// [`starts`]: at a small gain `t0` the zeros of `s^2 + t0 sum_p a_p s^p`
+/// ([`Plant::rigid_monomials`]; `3` of them with an integral gain, the integrator's pole among
+/// them), seeded from each balance `s^(2 - p) = -t0 a_p`, `z = (ln(t0 |a_p|) + i (arg(-a_p) +
+/// 2 pi l)) / (2 - p)` with `0 <= Im z < 2 pi`, refined by Newton on `phi_t0`, kept if distinct and
+/// within the reach of the rigid scale.
+fn loop_rigid_starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
+    use std::f64::consts::PI;
+    let mono = plant.rigid_monomials();
+    if mono.is_empty() || !plant.omega2.contains(&0.0) {
+        return Vec::new();
+    }
+    // final size of the rigid poles, from |s|^(2 - p) ~ |a_p|
+    let r1 = mono
+        .iter()
+        .map(|(p, a)| a.abs().powf(1.0 / (2.0 - p)))
+        .fold(0.0_f64, f64::max);
+    let lowest = logw.iter().fold(f64::INFINITY, |a, &l| a.min(l)).exp();
+    let r0 = 1e-3 * r1.min(lowest);
+    if !(r0 > 0.0 && r0.is_finite()) {
+        return Vec::new();
+    }
+    let k0 = mono
+        .iter()
+        .map(|(p, a)| a.abs() * r0.powf(*p))
+        .fold(0.0_f64, f64::max);
+    let t0 = (r0 * r0 / k0).min(1e-2);
+    let mut seeds = Vec::new();
+    for (p, a) in &mono {
+        let order = 2.0 - p;
+        let r = (t0 * a.abs()).ln() / order;
+        let arg0 = if *a > 0.0 { PI } else { 0.0 };
+        for l in 0..8 {
+            let im = (arg0 + 2.0 * PI * l as f64) / order;
+            if im < 2.0 * PI {
+                seeds.push(Complex64::new(r, im));
+            }
+        }
+    }
+    let reach = (r0 * lowest).sqrt();
+    let mut found: Vec<Complex64> = Vec::new();
+    for z0 in seeds {
+        if let Some((z, _)) = newton_gain(plant, t0, z0, 60, 1e-13 * z0.norm().max(1.0)) {
+            if (0.0..2.0 * PI).contains(&z.im)
+                && z.re <= reach.ln()
+                && found
+                    .iter()
+                    .all(|f| (f - z).norm() > 1e-6 * z.norm().max(1.0))
+            {
+                found.push(z);
+            }
+        }
+    }
+    found.into_iter().map(|z| (None, t0, z)).collect()
+}
+
 /// The zeros of `F(e^z)` with `0 < Im z < pi` (the upper half of the principal sheet) for
 /// `alpha < 1`, by tracking every start of [`starts`] along the homotopy `phi_t = 1 + t K G`,
 /// `t: 0 -> 1`, polishing at `t = 1` ([`newton_z`]), and keeping the distinct ones inside the
@@ -417,7 +536,7 @@ fn homotopy(
     for (own, t0, z0) in starts(plant, &logw) {
         match track(plant, &logw, own, t0, z0, fraction, until)? {
             Ok(z) => {
-                if z.im > 0.0 && z.im < PI {
+                if (z.im > 0.0 || (z.im == 0.0 && plant.has_loop())) && z.im < PI {
                     zs.push(newton_z(plant, z)?);
                 } else if z.im.abs() < PI + 1e-13 {
                     // a zero within rounding of the cut cannot be placed on a sheet (Newton
@@ -441,7 +560,10 @@ fn homotopy(
             Err(_) => {}
         }
     }
-    let zs: Vec<Complex64> = zs.into_iter().filter(|z| z.im > 0.0 && z.im < PI).collect();
+    let zs: Vec<Complex64> = zs
+        .into_iter()
+        .filter(|z| (z.im > 0.0 || (z.im == 0.0 && plant.has_loop())) && z.im < PI)
+        .collect();
     dedupe_check(zs)
 }
 
@@ -488,7 +610,9 @@ pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize,
         .sum();
     let free_spring = plant.c == 0.0 && rigid > 0.0;
     let mut eps: f64 = 1e-6;
-    if rigid > 0.0 && plant.c > 0.0 && plant.d >= 0.0 {
+    if plant.has_loop() {
+        eps = loop_inner_radius(plant)?;
+    } else if rigid > 0.0 && plant.c > 0.0 && plant.d >= 0.0 {
         // zero-free disk around the branch point, independent of d and alpha's smallness
         let flex = (0..plant.modes()).filter(|&i| plant.omega2[i] > 0.0);
         let w_min = flex
@@ -566,6 +690,101 @@ pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize,
         )));
     }
     Ok(rounded as usize)
+}
+
+/// The inner radius of the argument principle's contour for a closed loop
+/// ([`Plant::has_loop`]): an `eps` with no zero of `F` in `0 < |s| <= eps`. With a rigid mode,
+/// `s^2 phi = s^2 + sum_p a_p s^p + s^2 sum_flex N_j / D_j` ([`Plant::rigid_monomials`],
+/// `N_j = K_L beta_j + a_j + g_j s`). For `eps <= omega_min / 5` (and `<= 0.4 omega_j^2 /
+/// (2 xi_j omega_j)`) every flexible `|D_j| >= omega_j^2 / 2` ([`count_zeros`]), so with the
+/// lowest power `p*` and its coefficient `A`, every other term is bounded by a power of `|s|`
+/// above `p*` (the flexible ones by `2 |s|^2 sum_j |N_j|_max / omega_j^2`, at least `|s|^1`):
+/// their sum over `A |s|^p*` grows with `|s|`, and where it is below `1/2` at `|s| = eps`,
+/// `s^2 phi` has no zero on the whole punctured disk. `eps` is halved from
+/// `min(1e-6, ...)` until it is. Without a rigid mode (no integral gain, [`Plant::with_loop`])
+/// `phi(0) = 1 + sum_j (c beta_j + a_j) / omega_j^2` bounds the same way (`p* = 0`).
+///
+/// # Errors
+/// [`PoleError::RootFinding`] if no such `eps` above `1e-300` exists (`phi(0) = 0`).
+fn loop_inner_radius(plant: &Plant) -> Result<f64, PoleError> {
+    let fb = &plant.feedback;
+    let flex: Vec<usize> = (0..plant.modes())
+        .filter(|&i| plant.omega2[i] > 0.0)
+        .collect();
+    let mut eps: f64 = 1e-6;
+    for &i in &flex {
+        eps = eps.min(0.2 * plant.omega2[i].sqrt());
+        if plant.two_xi_omega[i] > 0.0 {
+            eps = eps.min(0.4 * plant.omega2[i] / plant.two_xi_omega[i]);
+        }
+    }
+    // the bound of s^2 sum_flex N_j / D_j at |s| = r: 2 r^2 sum_j |N_j|max / omega_j^2
+    let flex_bound = |r: f64| -> f64 {
+        let k = plant.c.abs()
+            + plant.d.abs() * r.powf(plant.alpha)
+            + fb.rate.abs() * r
+            + fb.integral.abs() / r;
+        let sum: f64 = flex
+            .iter()
+            .map(|&i| {
+                (plant.beta[i].abs() * k + fb.a(i).abs() + fb.g(i).abs() * r) / plant.omega2[i]
+            })
+            .sum();
+        2.0 * r * r * sum
+    };
+    let rigid = plant.omega2.contains(&0.0);
+    let mut mono = if rigid {
+        plant.rigid_monomials()
+    } else {
+        Vec::new()
+    };
+    if rigid {
+        mono.push((2.0, 1.0));
+    }
+    mono.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for _ in 0..1000 {
+        let ok = if rigid {
+            let (p0, a0) = mono[0];
+            let others: f64 = mono[1..]
+                .iter()
+                .map(|(p, a)| a.abs() * eps.powf(*p))
+                .sum::<f64>()
+                + flex_bound(eps);
+            others <= 0.5 * a0.abs() * eps.powf(p0)
+        } else {
+            let phi0: f64 = 1.0
+                + flex
+                    .iter()
+                    .map(|&i| (plant.c * plant.beta[i] + fb.a(i)) / plant.omega2[i])
+                    .sum::<f64>();
+            // |phi(s) - phi(0)| <= sum_j |N_j / D_j - N_j(0) / omega_j^2|
+            //   <= sum_j 2 |N_j - N_j(0)| / omega_j^2 + 2 |N_j(0)| |s^2 + 2 xi omega s| / omega_j^4
+            let dev: f64 = flex
+                .iter()
+                .map(|&i| {
+                    let w2 = plant.omega2[i];
+                    let n0 = (plant.c * plant.beta[i] + fb.a(i)).abs();
+                    let dn = plant.beta[i].abs()
+                        * (plant.d.abs() * eps.powf(plant.alpha) + fb.rate.abs() * eps)
+                        + fb.g(i).abs() * eps;
+                    2.0 * dn / w2 + 2.0 * n0 * (eps * eps + plant.two_xi_omega[i] * eps) / (w2 * w2)
+                })
+                .sum();
+            dev <= 0.5 * phi0.abs()
+        };
+        if ok {
+            return Ok(eps);
+        }
+        eps *= 0.5;
+        if eps < 1e-300 {
+            break;
+        }
+    }
+    Err(PoleError::RootFinding(
+        "the argument principle: the closed loop has a zero of its characteristic function at \
+         the origin (no zero-free inner radius)"
+            .into(),
+    ))
 }
 
 /// The change of `arg` of each factor from `za` to `zb` (values `fa`, `fb`), summed; bisected

@@ -226,6 +226,7 @@ pub fn timoshenko_plant(model: &TimoshenkoKvModel) -> Result<(Plant, Vec<f64>), 
             alpha,
             beta_rate: Vec::new(),
             gamma_rate: Vec::new(),
+            feedback: Default::default(),
         };
         let mut deflated = Vec::new();
         let mut push = |beta: f64, gamma: f64, p: f64, q: f64, eta: f64, tip_eta: f64| {

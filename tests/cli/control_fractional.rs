@@ -193,8 +193,8 @@ fn unavailable_loops_exit_2_saying_why() {
 
 /// `modes --poles` of a hub PD without kd on the fractional damper lists the poles of the arm
 /// with the joint spring `c + kp` (the same characteristic function `1 + (c + kp + d s^alpha)
-/// G(s)`, the same pole finder: the same CSV); with a kd it is exit 2 naming `control.law` and
-/// saying why (the pole finder takes `(c, d, alpha)`). `frf` answers (its static limit), and
+/// G(s)`, the same pole finder: the same CSV); with a kd they are computed too (the loop's
+/// characteristic function, tests/physics/control_poles.rs). `frf` answers (its static limit), and
 /// `statespace --closed-loop` is exit 2 (no finite state space).
 #[test]
 fn modes_poles_of_a_hub_pd_on_the_fractional_damper() {
@@ -220,12 +220,19 @@ fn modes_poles_of_a_hub_pd_on_the_fractional_damper() {
     ]);
     assert_eq!(code, Some(0), "{stderr}");
     assert_eq!(closed, open);
-    let (code, _, stderr) = run(&["modes", "--poles", p, "--set", "control.kd=0.1"]);
-    assert_eq!(code, Some(2), "{stderr}");
-    assert!(
-        stderr.contains("control.law") && stderr.contains("kd"),
-        "{stderr}"
-    );
+    // with a kd the poles are the zeros of 1 + (c + kp + kd s + d s^alpha) G(s)
+    // (tests/physics/control_poles.rs checks them; here: they are computed and differ)
+    let (code, with_kd, stderr) = run(&[
+        "modes",
+        "--poles",
+        "--format",
+        "csv",
+        p,
+        "--set",
+        "control.kd=0.1",
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert_ne!(with_kd, closed);
     // frf: tip over the reference; at 0.001 Hz the loop is static, theta = kp r / (c + kp), and
     // the tip follows L theta, up to the damper's |d s^alpha| / (c + kp) = 0.8 % there
     let (code, frf, stderr) = run(&[
