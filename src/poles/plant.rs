@@ -253,9 +253,10 @@ impl Plant {
         (k, dk, terms)
     }
 
-    /// [`Self::eval_gain`] of a closed loop ([`Self::has_loop`]): `phi_t = 1 + t (K_L G + H)`
+    /// [`Self::eval_gain`] of a closed loop ([`Self::has_loop`]): `phi_t = 1 + g(t) (K_L G + H)`
     /// ([`LoopGains`]) or its regular form near mode `j`,
-    /// `psi_j = D_j + t (K_L (beta_j + D_j G_(j)) + a_j + g_j s + D_j H_(j))`. The numerators
+    /// `psi_j = D_j + g(t) (K_L (beta_j + D_j G_(j)) + a_j + g_j s + D_j H_(j))`, along the
+    /// complex gain path `g(t)` of [`loop_gain_path`] (`dpsi_dt` is `g'(t)` times the bracket). The numerators
     /// are those of the open loop ([`Eval::num`]; the pole finder does not use them).
     fn eval_loop(
         &self,
@@ -289,14 +290,15 @@ impl Plant {
             spread += self.beta[i].abs() * w;
             spread_h += (a.abs() + gi.abs() * s.norm()) * w;
         }
-        let ta = t.abs();
+        let (gt_, dg_dt) = loop_gain_path(t);
+        let ta = gt_.norm();
         match j {
             None => Eval {
-                psi: 1.0 + t * (k1 * g + h),
-                dpsi_ds: t * (dk1 * g + k1 * dg + dh),
+                psi: 1.0 + gt_ * (k1 * g + h),
+                dpsi_ds: gt_ * (dk1 * g + k1 * dg + dh),
                 num: [g, gt, Complex64::new(1.0, 0.0)],
                 scale: 1.0 + ta * (kt * g.norm() + kt * spread + h.norm() + spread_h),
-                dpsi_dt: k1 * g + h,
+                dpsi_dt: dg_dt * (k1 * g + h),
             },
             Some(j) => {
                 let dj = self.den(j, s);
@@ -307,14 +309,14 @@ impl Plant {
                 let m = a + gj * s + dj * h;
                 let dm = gj + ddj * h + dj * dh;
                 Eval {
-                    psi: dj + t * (k1 * n + m),
-                    dpsi_ds: ddj + t * (dk1 * n + k1 * dn + dm),
+                    psi: dj + gt_ * (k1 * n + m),
+                    dpsi_ds: ddj + gt_ * (dk1 * n + k1 * dn + dm),
                     num: [n, self.gamma[j] + dj * gt, dj],
                     scale: self.den_terms(j, s) * (1.0 + ta * (kt * g.norm() + h.norm()))
                         + ta * (kt * n.norm() + m.norm())
                         + ta * dj.norm() * (kt * spread + spread_h)
                         + ta * (a.abs() + gj.abs() * s.norm()),
-                    dpsi_dt: k1 * n + m,
+                    dpsi_dt: dg_dt * (k1 * n + m),
                 }
             }
         }
@@ -626,6 +628,22 @@ impl Plant {
             r *= 2.0;
         }
     }
+}
+
+/// The complex gain path `g(t) = t + i kappa t (1 - t)`, `kappa = 0.618...`, of a closed
+/// loop's homotopy `phi = 1 + g(t) (K_L G + H)`, and `g'(t)`: `g(0) = 0` (the free joint),
+/// `g(1) = 1` exactly (the loop). A real gain path would meet the double roots a real
+/// one-parameter family has generically (two real poles merging into a pair, as the
+/// integrator's pole and its neighbours do); off the real axis a double root needs two real
+/// conditions, so the paths almost surely never meet (the "gamma trick" of polynomial
+/// homotopy continuation, Sommese and Wampler 2005, ch. 8). The paths are then not symmetric
+/// under conjugation: both halves of the strip are tracked.
+pub(super) fn loop_gain_path(t: f64) -> (Complex64, Complex64) {
+    const KAPPA: f64 = 0.618_033_988_749_894_8;
+    (
+        Complex64::new(t, KAPPA * t * (1.0 - t)),
+        Complex64::new(1.0, KAPPA * (1.0 - 2.0 * t)),
+    )
 }
 
 /// The joint and modal mass every plant needs: `0 < alpha <= 1`, finite `c` and `d`, and a

@@ -105,6 +105,17 @@ fn check(_plant: &Plant, s: Complex64, e: Eval, seed: Complex64) -> Result<Compl
     }
 }
 
+/// [`newton_z`] at the end of a loop's path; a root within `1e-10` of the positive real axis
+/// (the complex gain path leaves it a rounding-size imaginary part) is polished again from
+/// its real part, where the real iteration keeps it real (an unstable loop's real pole).
+fn loop_polish(plant: &Plant, z: Complex64) -> Result<Complex64, PoleError> {
+    let z = newton_z(plant, z)?;
+    if z.im != 0.0 && z.im.abs() <= 1e-10 {
+        return newton_z(plant, Complex64::new(z.re, 0.0));
+    }
+    Ok(z)
+}
+
 /// Sort and check that no two refined roots coincide (two seeds converging to one root would
 /// lose another root).
 fn dedupe_check(mut zs: Vec<Complex64>) -> Result<Vec<Complex64>, PoleError> {
@@ -241,17 +252,25 @@ pub fn all_poles_until(plant: &Plant, until: Option<Instant>) -> Result<Vec<Root
     // the upper half by the homotopy (a second pass with a four times finer step if the
     // count disagrees), the lower half by symmetry: F(conj s) = conj F(s)
     let counted = count_zeros_until(plant, until)?;
+    if plant.has_loop() {
+        // a loop's complex gain path tracks both halves (no mirror images)
+        let mut zs = homotopy(plant, 0.3, until)?;
+        if zs.len() != counted {
+            zs = homotopy(plant, 0.075, until)?;
+        }
+        if counted != zs.len() {
+            return Err(PoleError::PoleCount {
+                counted,
+                found: zs.len(),
+            });
+        }
+        return Ok(zs.into_iter().map(|z| Root { s: z.exp(), z }).collect());
+    }
     let mut upper = homotopy(plant, 0.3, until)?;
     if 2 * upper.len() != counted {
         upper = homotopy(plant, 0.075, until)?;
     }
-    // a real positive root (Im z = 0, an unstable loop's; only kept with a loop) is its own
-    // mirror image
-    let mut zs: Vec<Complex64> = upper
-        .iter()
-        .filter(|z| z.im != 0.0)
-        .map(|z| z.conj())
-        .collect();
+    let mut zs: Vec<Complex64> = upper.iter().map(|z| z.conj()).collect();
     zs.extend(upper);
     let zs = dedupe_check(zs)?;
     if counted != zs.len() {
@@ -466,11 +485,12 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
 }
 
 /// The starts of the rigid mode's paths for a closed loop ([`Plant::has_loop`]), as in
-/// [`starts`]: at a small gain `t0` the zeros of `s^2 + t0 sum_p a_p s^p`
+/// [`starts`]: at a small gain `t0` the zeros of `s^2 + g(t0) sum_p a_p s^p`
 /// ([`Plant::rigid_monomials`]; `3` of them with an integral gain, the integrator's pole among
-/// them), seeded from each balance `s^(2 - p) = -t0 a_p`, `z = (ln(t0 |a_p|) + i (arg(-a_p) +
-/// 2 pi l)) / (2 - p)` with `0 <= Im z < 2 pi`, refined by Newton on `phi_t0`, kept if distinct and
-/// within the reach of the rigid scale.
+/// them; `g` the complex gain path of [`super::plant::loop_gain_path`]), seeded from each
+/// balance `s^(2 - p) = -g(t0) a_p`, `z = (ln(|g| |a_p|) + i (arg(-a_p) + arg g + 2 pi l)) /
+/// (2 - p)` with `|Im z| < 2 pi` (both halves: the path is not conjugation-symmetric), refined
+/// by Newton on `phi_t0`, kept if distinct and within the reach of the rigid scale.
 fn loop_rigid_starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
     use std::f64::consts::PI;
     let mono = plant.rigid_monomials();
@@ -492,14 +512,23 @@ fn loop_rigid_starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Co
         .map(|(p, a)| a.abs() * r0.powf(*p))
         .fold(0.0_f64, f64::max);
     let t0 = (r0 * r0 / k0).min(1e-2);
+    let (g0, _) = super::plant::loop_gain_path(t0);
     let mut seeds = Vec::new();
     for (p, a) in &mono {
         let order = 2.0 - p;
-        let r = (t0 * a.abs()).ln() / order;
-        let arg0 = if *a > 0.0 { PI } else { 0.0 };
+        let r = (g0.norm() * a.abs()).ln() / order;
+        let arg0 = if *a > 0.0 { PI } else { 0.0 } + g0.arg();
         for l in 0..8 {
             let im = (arg0 + 2.0 * PI * l as f64) / order;
             if im < 2.0 * PI {
+                seeds.push(Complex64::new(r, im));
+            }
+        }
+        // the upper half's other seeds come from the lower half's mirror images in
+        // [`homotopy`]; the complex path breaks the symmetry, so seed below as well
+        for l in 1..8 {
+            let im = (arg0 - 2.0 * PI * l as f64) / order;
+            if im > -2.0 * PI {
                 seeds.push(Complex64::new(r, im));
             }
         }
@@ -508,7 +537,7 @@ fn loop_rigid_starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Co
     let mut found: Vec<Complex64> = Vec::new();
     for z0 in seeds {
         if let Some((z, _)) = newton_gain(plant, t0, z0, 60, 1e-13 * z0.norm().max(1.0)) {
-            if (0.0..2.0 * PI).contains(&z.im)
+            if z.im.abs() < 2.0 * PI
                 && z.re <= reach.ln()
                 && found
                     .iter()
@@ -533,10 +562,42 @@ fn homotopy(
     use std::f64::consts::PI;
     let logw = log_frequencies(plant);
     let mut zs = Vec::new();
-    for (own, t0, z0) in starts(plant, &logw) {
+    let looped = plant.has_loop();
+    let mut all = starts(plant, &logw);
+    if looped {
+        // the complex gain path: the lower half's free-joint starts too (mirror images of
+        // the upper's at t = 0; the rigid starts at g(t0) cover both halves already)
+        let lower: Vec<_> = all
+            .iter()
+            .filter(|s| s.1 == 0.0)
+            .map(|&(o, t0, z)| (o, t0, z.conj()))
+            .collect();
+        all.extend(lower);
+    }
+    for (own, t0, z0) in all {
+        if looped {
+            match track(plant, &logw, own, t0, z0, fraction, until)? {
+                Ok(z) if z.im.abs() < PI => zs.push(loop_polish(plant, z)?),
+                Ok(z) if z.im.abs() < PI + 1e-13 => {
+                    return Err(PoleError::Unverified {
+                        pole: z.exp(),
+                        check: "it lies on the branch cut (negative real axis) to rounding".into(),
+                    })
+                }
+                Ok(_) => {}
+                Err(t) if z0.im.abs() <= PI => {
+                    return Err(PoleError::TrackingFailed {
+                        seed: z0.exp(),
+                        gain: t,
+                    })
+                }
+                Err(_) => {}
+            }
+            continue;
+        }
         match track(plant, &logw, own, t0, z0, fraction, until)? {
             Ok(z) => {
-                if (z.im > 0.0 || (z.im == 0.0 && plant.has_loop())) && z.im < PI {
+                if z.im > 0.0 && z.im < PI {
                     zs.push(newton_z(plant, z)?);
                 } else if z.im.abs() < PI + 1e-13 {
                     // a zero within rounding of the cut cannot be placed on a sheet (Newton
@@ -562,7 +623,7 @@ fn homotopy(
     }
     let zs: Vec<Complex64> = zs
         .into_iter()
-        .filter(|z| (z.im > 0.0 || (z.im == 0.0 && plant.has_loop())) && z.im < PI)
+        .filter(|z| (z.im > 0.0 || looped) && z.im.abs() < PI)
         .collect();
     dedupe_check(zs)
 }

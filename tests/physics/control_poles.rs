@@ -55,6 +55,7 @@ fn laws(m: &EbFractionalModel) -> Vec<(&'static str, Controller)> {
         ("pid", pid([4.0, 3.0, 0.3, 0.0, 0.0])),
         ("pd-tip", pid([4.0, 0.0, 0.2, 20.0, 0.0])),
         ("pd-strain", pid([4.0, 0.0, 0.2, 0.0, 300.0])),
+        ("pid-tip", pid([4.0, 1.5, 0.3, 20.0, 0.0])),
         ("pid-tip-emf", emf),
         ("state", state),
     ]
@@ -264,4 +265,43 @@ fn a_pd_without_kd_has_the_poles_of_the_open_loop_with_c_plus_kp() {
             .collect();
         same_set(&format!("{alpha}"), &mine, &theirs, 1e-12);
     }
+}
+
+#[test]
+fn over_a_grid_of_gains_the_loop_poles_are_found_and_counted() {
+    // 2 orders x 3 kp x 3 ki x 2 kd x 2 tip gains = 72 loops: every pole zeroes phi (written
+    // here) to 1e-10 relative and the finder's count is the argument principle's (checked
+    // inside the finder; a disagreement is an error). A real-gain homotopy lost a path on the
+    // computed seed arm with kp = 4, ki = 1.5, kd = 0.3, tip 20 (tests/cli/control_poles.rs;
+    // a double root on the way); the complex gain path is meant to avoid such meetings.
+    let mut cases = 0;
+    for alpha in [0.5, 0.8] {
+        let m = arm(alpha);
+        for kp in [1.0, 4.0, 10.0] {
+            for ki in [0.5, 1.5, 5.0] {
+                for kd in [0.0, 0.3] {
+                    for kw in [0.0, 20.0] {
+                        let ctl = Controller::pid(
+                            [kp, ki, kd, kw, 0.0],
+                            &m.root_slope,
+                            &m.tip_displacement,
+                            m.length,
+                            &STRAIN,
+                            None,
+                            None,
+                        );
+                        let poles = eb_loop_poles_until(&m, &ctl, None).unwrap_or_else(|e| {
+                            panic!("alpha {alpha} kp {kp} ki {ki} kd {kd} kw {kw}: {e}")
+                        });
+                        for p in &poles {
+                            let (f, scale) = phi(&m, &ctl, p.s);
+                            assert!(f.norm() <= 1e-10 * scale, "{alpha} {kp} {ki} {kd} {kw}");
+                        }
+                        cases += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert_eq!(cases, 72);
 }
