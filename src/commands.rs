@@ -907,6 +907,8 @@ fn approximate_export(
             error_below_band: None,
             error_above_band: None,
             max_eigenvalue_real_part: max_real_eigenvalue(&approx.system.a),
+            filter_error_over_the_arm: None,
+            max_abs_a: Some(approx.system.a.amax()),
         };
         return Ok(StateSpaceExport::approximate(
             &scn.name,
@@ -959,6 +961,9 @@ fn approximate_export(
         error_below_band: Some(ou::worst_error(&frf, &exact, lo / 10.0, lo)),
         error_above_band: Some(ou::worst_error(&frf, &exact, hi, hi * 10.0)),
         max_eigenvalue_real_part: max_real_eigenvalue(&approx.system.a),
+        filter_error_over_the_arm: (arm_hi > arm_lo)
+            .then(|| ou::filter_error(&filter, scn.joint.damping, &exact, arm_lo, arm_hi)),
+        max_abs_a: Some(approx.system.a.amax()),
     };
     // a band where the arm's response under- or overflows cannot be measured: say so
     let errors = [
@@ -1016,6 +1021,20 @@ fn approximation_note(r: &flexlink::output::statespace::ApproximationReport) {
         e(&r.error_below_band),
         e(&r.error_above_band),
     );
+    // the measured errors pass through a dense resolvent of A: where they exceed the filter's
+    // own error (the identity, no resolvent) by 10x, they measure that evaluation's rounding
+    let (filter, measured) = (e(&r.filter_error_over_the_arm), e(&r.error_over_the_arm));
+    if measured > 10.0 * filter {
+        eprintln!(
+            "statespace --approximate: the filter's own error over the arm's frequencies is \
+             {filter:.3e} (identity Y_a/Y - 1 = -d (H - s^alpha) / (1/Y_theta + d (H - s^alpha))); \
+             the larger measured error is the rounding of a dense resolvent of A in double \
+             precision (max|A| = {:.3e}, u max|A| = {:.3e}): evaluate the exported model \
+             with care (balance it, or use its modal form)",
+            r.max_abs_a.unwrap_or(f64::NAN),
+            f64::EPSILON * r.max_abs_a.unwrap_or(f64::NAN),
+        );
+    }
 }
 
 /// The largest real part of the eigenvalues of `a` (`None` if they do not converge).

@@ -13,6 +13,8 @@ mod control;
 mod control_fractional;
 #[path = "physics/control_poles.rs"]
 mod control_poles;
+#[path = "physics/control_poles_approx.rs"]
+mod control_poles_approx;
 #[path = "physics/control_timoshenko.rs"]
 mod control_timoshenko;
 #[path = "physics/energy_balance.rs"]

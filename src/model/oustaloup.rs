@@ -514,6 +514,50 @@ pub fn worst_error(
     out
 }
 
+/// The worst relative FRF error of the approximated system itself (in exact arithmetic) on the
+/// grid of [`worst_error`], from the identity of the module docs: with `K_a - K = d (H - s^alpha)`,
+/// `Y_a / Y - 1 = -d (H - s^alpha) G_theta / (1 + K_a G_theta)
+///  = -d (H - s^alpha) / (1 / Y_theta + d (H - s^alpha))`
+/// (`1 / G_theta = 1 / Y_theta - K`), the same for every output, from the exact hub response
+/// `Y_theta` (`exact(s)[0]`, `Arm::transfer`) and the filter alone: no resolvent of the
+/// approximation's matrices, whose dense evaluation in double precision loses
+/// `~ u max|A| / |s|` relative (the filter's gain `K` times its top corners and `omega_N^2`
+/// make `max|A|` ~ 1e17 at 400 modes) and so measures its own rounding, not the filter
+/// ([`worst_error`] is that measurement). `O(points)` evaluations of `exact`.
+pub fn filter_error(
+    filter: &Oustaloup,
+    damping: f64,
+    exact: &dyn Fn(Complex64) -> Option<[Complex64; 3]>,
+    lo: f64,
+    hi: f64,
+) -> RangeError {
+    let points = ((hi / lo).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize + 1;
+    let mut out = RangeError {
+        from_rad_s: lo,
+        to_rad_s: hi,
+        worst: 0.0,
+        at_rad_s: lo,
+    };
+    for k in 0..points {
+        let w = lo * (hi / lo).powf(k as f64 / (points - 1).max(1) as f64);
+        let s = Complex64::new(0.0, w);
+        let Some(y) = exact(s) else {
+            out.worst = f64::NAN;
+            return out;
+        };
+        let shift = damping * (filter.eval(s) - s.powf(filter.alpha));
+        let e = (shift / (1.0 / y[0] + shift)).norm();
+        if e > out.worst || e.is_nan() {
+            out.worst = e;
+            out.at_rad_s = w;
+        }
+        if out.worst.is_nan() {
+            break;
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

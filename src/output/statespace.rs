@@ -147,8 +147,21 @@ pub struct ApproximationReport {
     /// ... over the decade above the band.
     pub error_above_band: Option<RangeError>,
     /// Largest real part of the eigenvalues of `A`, 1/s (negative: stable); `null` if the
-    /// eigenvalues did not converge.
+    /// eigenvalues did not converge. Computed in double precision: its rounding is
+    /// `~ u max|A|` ([`Self::max_abs_a`]).
     pub max_eigenvalue_real_part: Option<f64>,
+    /// The approximated system's own worst relative FRF error over the arm's frequencies, by
+    /// the identity `Y_a / Y - 1 = -d (H - s^alpha) / (1 / Y_theta + d (H - s^alpha))`
+    /// ([`crate::model::oustaloup::filter_error`]): what the filter costs. The `error_*`
+    /// fields measure the exported matrices through a dense resolvent, which adds its rounding
+    /// `~ u max|A| / omega`; where they exceed this, that rounding is what they measure.
+    /// `null` when exact (or not given).
+    #[serde(default)]
+    pub filter_error_over_the_arm: Option<RangeError>,
+    /// `max |A_ij|` of the exported `A` (the scale of the rounding of any dense evaluation of
+    /// it); `null` when not given.
+    #[serde(default)]
+    pub max_abs_a: Option<f64>,
 }
 
 impl StateSpaceExport {
