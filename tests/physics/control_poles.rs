@@ -305,3 +305,37 @@ fn over_a_grid_of_gains_the_loop_poles_are_found_and_counted() {
     }
     assert_eq!(cases, 72);
 }
+
+#[test]
+fn near_order_one_the_loop_poles_approach_the_eigenvalues_of_the_ode_loop() {
+    // continuity in alpha: at alpha = 1 - 1e-7 (homotopy, argument principle) every complex
+    // pole lies within 1e-5 relative of a pole at alpha = 1 (the ODE loop's eigenvalues,
+    // Arm::loop_poles through the exported closed-loop matrices): the poles move by
+    // O(|d s^alpha ln s| 1e-7) relative. Real negative poles of alpha = 1 sit on the cut for
+    // alpha < 1 (none of them on the principal sheet), so only this direction is checked.
+    for (name, ctl) in laws(&arm(1.0)) {
+        let near = arm(1.0 - 1e-7);
+        // the ODE loop carries a back-EMF in the viscous joint's d (build.rs; its
+        // Controller::hub_damping is 0 there)
+        let mut viscous = arm(1.0);
+        viscous.joint.damping += ctl.hub_damping;
+        let mut ode_ctl = ctl.clone();
+        ode_ctl.hub_damping = 0.0;
+        let ode: Vec<Complex64> = Arm::EbFractional(viscous)
+            .loop_poles(&ode_ctl)
+            .unwrap()
+            .into_iter()
+            .map(|p| p.s)
+            .collect();
+        for s in loop_poles(&near, &ctl).iter().filter(|s| s.im > 0.0) {
+            let q = ode
+                .iter()
+                .min_by(|a, b| (*a - s).norm().total_cmp(&(*b - s).norm()))
+                .unwrap();
+            assert!(
+                (q - s).norm() <= 1e-5 * s.norm(),
+                "{name}: pole {s} at 1 - 1e-7 vs {q} at 1"
+            );
+        }
+    }
+}
