@@ -245,8 +245,7 @@ fn the_saturated_loop_is_the_open_loop_under_the_limit_torque() {
 
 /// The poles of the loop of a hub PD without kd on a fractional damper are the open-loop
 /// poles of the arm with the spring `c + kp` ([`Arm::loop_poles`]: the same pole finder on
-/// the same characteristic function, so to round-off). A kd makes the poles "not computed",
-/// with the reason.
+/// the same characteristic function, so to round-off). With a kd they are computed as well.
 #[test]
 fn loop_poles_of_a_hub_pd_are_the_arm_with_c_plus_kp() {
     let m = arm(0.5);
@@ -260,10 +259,12 @@ fn loop_poles_of_a_hub_pd_are_the_arm_with_c_plus_kp() {
     for (p, q) in poles.iter().zip(&open) {
         assert!((p.s - q.s).norm() <= 1e-12 * q.s.norm(), "{p:?} {q:?}");
     }
-    let why = Arm::EbFractional(m.clone())
+    // with a kd they are computed too, as the zeros of the loop's characteristic function
+    // (checked in tests/physics/control_poles.rs)
+    let with_kd = Arm::EbFractional(m.clone())
         .loop_poles(&pid(&m, kp, 0.0, 0.1))
-        .unwrap_err();
-    assert!(why.contains("kd"), "{why}");
+        .unwrap();
+    assert_ne!(with_kd, poles);
 }
 
 /// A motor's back-EMF on a fractional joint is the viscous hub damper `b_e = eta k_t k_m
