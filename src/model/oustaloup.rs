@@ -405,13 +405,61 @@ pub struct FastFrf {
 }
 
 impl FastFrf {
-    /// Prepare `system` (its fractional feedback, if any, is ignored: pass an ODE).
+    /// Prepare `system` (its fractional feedback, if any, is ignored: pass an ODE). `A` is
+    /// first balanced, `A_b = D^-1 A D` with `D` diagonal in powers of 2 (Parlett and Reinsch
+    /// 1969: row and column norms equalised; exact in floating point, the same transfer
+    /// function `C D (sI - A_b)^-1 D^-1 B`): the arm's `q` and `q'` rows differ by
+    /// `omega_N^2` and the filter's by its corners, and unbalanced the Hessenberg
+    /// elimination's rounding `~ u max|A| / |s|` swamped the response at 400 modes.
     pub fn new(system: &LinearStateSpace) -> Self {
-        let (q, h) = system.a.clone().hessenberg().unpack();
+        let mut a = system.a.clone();
+        let n = a.nrows();
+        let mut scale = vec![1.0f64; n];
+        for _ in 0..200 {
+            let mut done = true;
+            for i in 0..n {
+                let (mut c, mut r) = (0.0f64, 0.0f64);
+                for j in 0..n {
+                    if j != i {
+                        c += a[(j, i)].abs();
+                        r += a[(i, j)].abs();
+                    }
+                }
+                if c == 0.0 || r == 0.0 || !(c + r).is_finite() {
+                    continue;
+                }
+                let (sum, mut f) = (c + r, 1.0f64);
+                let (mut cc, mut rr) = (c, r);
+                while cc < rr / 2.0 {
+                    cc *= 2.0;
+                    rr /= 2.0;
+                    f *= 2.0;
+                }
+                while cc >= rr * 2.0 {
+                    cc /= 2.0;
+                    rr *= 2.0;
+                    f /= 2.0;
+                }
+                if cc + rr < 0.95 * sum {
+                    done = false;
+                    scale[i] *= f;
+                    for j in 0..n {
+                        a[(i, j)] /= f;
+                        a[(j, i)] *= f;
+                    }
+                }
+            }
+            if done {
+                break;
+            }
+        }
+        let b = DVector::from_fn(n, |i, _| system.b[i] / scale[i]);
+        let c = DMatrix::from_fn(system.c.nrows(), n, |r, j| system.c[(r, j)] * scale[j]);
+        let (q, h) = a.hessenberg().unpack();
         FastFrf {
             h,
-            qb: q.transpose() * &system.b,
-            cq: &system.c * &q,
+            qb: q.transpose() * &b,
+            cq: &c * &q,
             d: system.d.clone(),
         }
     }

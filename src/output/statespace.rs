@@ -153,8 +153,9 @@ pub struct ApproximationReport {
     /// The approximated system's own worst relative FRF error over the arm's frequencies, by
     /// the identity `Y_a / Y - 1 = -d (H - s^alpha) / (1 / Y_theta + d (H - s^alpha))`
     /// ([`crate::model::oustaloup::filter_error`]): what the filter costs. The `error_*`
-    /// fields measure the exported matrices through a dense resolvent, which adds its rounding
-    /// `~ u max|A| / omega`; where they exceed this, that rounding is what they measure.
+    /// fields measure the exported matrices through a (balanced) dense resolvent, which adds
+    /// its rounding; they agree with this where that rounding is small (400 modes: both
+    /// 3.5e-4).
     /// `null` when exact (or not given).
     #[serde(default)]
     pub filter_error_over_the_arm: Option<RangeError>,

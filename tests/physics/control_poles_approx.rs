@@ -70,3 +70,34 @@ fn the_filters_own_error_is_the_modal_approximated_arms() {
         }
     }
 }
+
+/// At 400 modes (831 states, `max|A|` = 7.4e17) the balanced resolvent measures the filter's
+/// own error (3.5e-4); unbalanced it measured its rounding, 972 at 3.2e6 rad/s. 1 %: the two
+/// grids are the same, the balanced resolvent's rounding is well below the error.
+/// Heavy (about 10 s in a debug build): `cargo test --release --test physics -- --ignored
+/// four_hundred`.
+#[test]
+#[ignore]
+fn four_hundred_modes_measure_the_filter_not_the_rounding() {
+    let arm = seed(400);
+    let Arm::EbFractional(m) = &arm else {
+        unreachable!()
+    };
+    let (plant, freqs) = arm.fractional_plant().unwrap();
+    let (lo, hi) = ou::default_band(&freqs).unwrap();
+    let n = ou::order_for_ripple(m.joint.order, lo, hi, ou::DEFAULT_RIPPLE);
+    let filter = ou::Oustaloup::new(m.joint.order, lo, hi, n).unwrap();
+    let approx = ou::approximate(&plant, filter.clone());
+    let frf = FastFrf::new(&approx.system);
+    let exact = |s| arm.transfer(s);
+    let (a_lo, a_hi) = (
+        freqs.iter().copied().fold(f64::INFINITY, f64::min),
+        freqs.iter().copied().fold(0.0, f64::max),
+    );
+    let measured = ou::worst_error(&frf, &exact, a_lo, a_hi).worst;
+    let own = ou::filter_error(&filter, m.joint.damping, &exact, a_lo, a_hi).worst;
+    assert!(
+        (measured / own - 1.0).abs() < 1e-2,
+        "measured {measured:e} vs own {own:e}"
+    );
+}
