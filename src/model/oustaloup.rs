@@ -452,13 +452,61 @@ pub struct FastFrf {
 }
 
 impl FastFrf {
-    /// Prepare `system` (its fractional feedback, if any, is ignored: pass an ODE).
+    /// Prepare `system` (its fractional feedback, if any, is ignored: pass an ODE). `A` is
+    /// first balanced, `A_b = D^-1 A D` with `D` diagonal in powers of 2 (Parlett and Reinsch
+    /// 1969: row and column norms equalised; exact in floating point, the same transfer
+    /// function `C D (sI - A_b)^-1 D^-1 B`): the arm's `q` and `q'` rows differ by
+    /// `omega_N^2` and the filter's by its corners, and unbalanced the Hessenberg
+    /// elimination's rounding `~ u max|A| / |s|` swamped the response at 400 modes.
     pub fn new(system: &LinearStateSpace) -> Self {
-        let (q, h) = system.a.clone().hessenberg().unpack();
+        let mut a = system.a.clone();
+        let n = a.nrows();
+        let mut scale = vec![1.0f64; n];
+        for _ in 0..200 {
+            let mut done = true;
+            for i in 0..n {
+                let (mut c, mut r) = (0.0f64, 0.0f64);
+                for j in 0..n {
+                    if j != i {
+                        c += a[(j, i)].abs();
+                        r += a[(i, j)].abs();
+                    }
+                }
+                if c == 0.0 || r == 0.0 || !(c + r).is_finite() {
+                    continue;
+                }
+                let (sum, mut f) = (c + r, 1.0f64);
+                let (mut cc, mut rr) = (c, r);
+                while cc < rr / 2.0 {
+                    cc *= 2.0;
+                    rr /= 2.0;
+                    f *= 2.0;
+                }
+                while cc >= rr * 2.0 {
+                    cc /= 2.0;
+                    rr *= 2.0;
+                    f /= 2.0;
+                }
+                if cc + rr < 0.95 * sum {
+                    done = false;
+                    scale[i] *= f;
+                    for j in 0..n {
+                        a[(i, j)] /= f;
+                        a[(j, i)] *= f;
+                    }
+                }
+            }
+            if done {
+                break;
+            }
+        }
+        let b = DVector::from_fn(n, |i, _| system.b[i] / scale[i]);
+        let c = DMatrix::from_fn(system.c.nrows(), n, |r, j| system.c[(r, j)] * scale[j]);
+        let (q, h) = a.hessenberg().unpack();
         FastFrf {
             h,
-            qb: q.transpose() * &system.b,
-            cq: &system.c * &q,
+            qb: q.transpose() * &b,
+            cq: &c * &q,
             d: system.d.clone(),
         }
     }
@@ -553,6 +601,50 @@ pub fn worst_error(
                     out.at_rad_s = w;
                 }
             }
+        }
+        if out.worst.is_nan() {
+            break;
+        }
+    }
+    out
+}
+
+/// The worst relative FRF error of the approximated system itself (in exact arithmetic) on the
+/// grid of [`worst_error`], from the identity of the module docs: with `K_a - K = d (H - s^alpha)`,
+/// `Y_a / Y - 1 = -d (H - s^alpha) G_theta / (1 + K_a G_theta)
+///  = -d (H - s^alpha) / (1 / Y_theta + d (H - s^alpha))`
+/// (`1 / G_theta = 1 / Y_theta - K`), the same for every output, from the exact hub response
+/// `Y_theta` (`exact(s)[0]`, `Arm::transfer`) and the filter alone: no resolvent of the
+/// approximation's matrices, whose dense evaluation in double precision loses
+/// `~ u max|A| / |s|` relative (the filter's gain `K` times its top corners and `omega_N^2`
+/// make `max|A|` ~ 1e17 at 400 modes) and so measures its own rounding, not the filter
+/// ([`worst_error`] is that measurement). `O(points)` evaluations of `exact`.
+pub fn filter_error(
+    filter: &Oustaloup,
+    damping: f64,
+    exact: &dyn Fn(Complex64) -> Option<[Complex64; 3]>,
+    lo: f64,
+    hi: f64,
+) -> RangeError {
+    let points = ((hi / lo).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize + 1;
+    let mut out = RangeError {
+        from_rad_s: lo,
+        to_rad_s: hi,
+        worst: 0.0,
+        at_rad_s: lo,
+    };
+    for k in 0..points {
+        let w = lo * (hi / lo).powf(k as f64 / (points - 1).max(1) as f64);
+        let s = Complex64::new(0.0, w);
+        let Some(y) = exact(s) else {
+            out.worst = f64::NAN;
+            return out;
+        };
+        let shift = damping * (filter.eval(s) - s.powf(filter.alpha));
+        let e = (shift / (1.0 / y[0] + shift)).norm();
+        if e > out.worst || e.is_nan() {
+            out.worst = e;
+            out.at_rad_s = w;
         }
         if out.worst.is_nan() {
             break;
