@@ -7,6 +7,12 @@
 //! cost must grow nearly linearly: at most 1.5x at 1e7), and the peak RSS with the size check's
 //! estimate before the run (`flexlink::run::memory_estimate_streamed`).
 //!
+//! Then (issue 14) the closed loop of a PD controller on the seed arm's fractional damper at
+//! 1e7 steps with the default `output.every` and with `output.every = 1` (about 3.5 GB of
+//! output), the rotating model's spin-up (3e5 steps of 0.01 s, every step kept) and a
+//! `--plot --animate` run of 1e6 steps. `FLEXLINK_BENCH_ONLY=LABEL` runs only the cases of one
+//! label (`open`, `loop`, `loop-every1`, `spin-up`, `plot`).
+//!
 //! `cargo bench --bench memory` (release). Each run writes into a temporary folder.
 
 use std::process::Command;
@@ -25,24 +31,37 @@ fn seed() -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/seed-eb-fractional.toml")
 }
 
+/// A PD loop on the hub angle of the seed arm's fractional damper (the loop closes inside the
+/// trapezoidal stepper), appended to the seed scenario.
+const PD: &str = "\n[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+/// One case of the bench: the scenario file, its `--set`s, extra arguments of `simulate`.
+struct Case {
+    label: &'static str,
+    file: std::path::PathBuf,
+    sets: Vec<String>,
+    plot: bool,
+}
+
 // (the child is reaped by `wait4`, which clippy does not see)
 #[allow(clippy::zombie_processes)]
-fn measure(duration: f64) -> Measured {
-    let set = format!("simulation.duration={duration}");
-    let src = Source::read(&seed()).expect("seed scenario");
-    let scn = scenario::load(&src, std::slice::from_ref(&set)).expect("scenario");
+fn measure(case: &Case) -> Measured {
+    let src = Source::read(&case.file).expect("scenario file");
+    let scn = scenario::load(&src, &case.sets).expect("scenario");
     let sim = flexlink::build::simulation(&scn).expect("build");
-    let estimate = flexlink::run::memory_estimate_streamed(&scn, &sim).total();
+    let estimate = flexlink::run::memory_estimate_streamed_with(&scn, &sim, case.plot).total();
     let tmp = tempfile::tempdir().expect("temporary folder");
     let out = tmp.path().join("out");
     let started = std::time::Instant::now();
-    let child = Command::new(env!("CARGO_BIN_EXE_flexlink"))
-        .args(["simulate", "-q", "-o"])
-        .arg(&out)
-        .arg(seed())
-        .args(["--set", &set])
-        .spawn()
-        .expect("spawn flexlink");
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_flexlink"));
+    cmd.args(["simulate", "-q", "-o"]).arg(&out).arg(&case.file);
+    for set in &case.sets {
+        cmd.args(["--set", set]);
+    }
+    if case.plot {
+        cmd.args(["--plot", "--animate"]);
+    }
+    let child = cmd.spawn().expect("spawn flexlink");
     let mut status = 0;
     // SAFETY: an all-zero rusage is a valid value; wait4 fills it for our own child.
     let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
@@ -63,20 +82,68 @@ fn measure(duration: f64) -> Measured {
 
 fn main() {
     // `cargo bench` passes --bench; a filter argument is ignored
-    let mut durations = vec![10.0, 100.0, 1000.0];
+    let duration = |d: f64| format!("simulation.duration={d}");
+    let seed_case = |label, d: f64| Case {
+        label,
+        file: seed(),
+        sets: vec![duration(d)],
+        plot: false,
+    };
+    let mut cases = vec![
+        seed_case("open", 10.0),
+        seed_case("open", 100.0),
+        seed_case("open", 1000.0),
+    ];
     if std::env::var("FLEXLINK_BENCH_1E8").is_ok_and(|v| v == "1") {
-        durations.push(10_000.0);
+        cases.push(seed_case("open", 10_000.0));
     }
+    // issue 14: the closed loop (every = 1 and default), the rotating model, --plot
+    let looped =
+        std::env::temp_dir().join(format!("flexlink-bench-loop-{}.toml", std::process::id()));
+    let text = std::fs::read_to_string(seed()).expect("seed scenario") + PD;
+    std::fs::write(&looped, text).expect("loop scenario");
+    let only = std::env::var("FLEXLINK_BENCH_ONLY").ok();
+    let spin = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios/spin-up.toml");
+    cases.extend([
+        Case {
+            label: "loop",
+            file: looped.clone(),
+            sets: vec![duration(1000.0)],
+            plot: false,
+        },
+        Case {
+            label: "loop-every1",
+            file: looped.clone(),
+            sets: vec![duration(1000.0), "output.every=1".into()],
+            plot: false,
+        },
+        Case {
+            label: "spin-up",
+            file: spin.clone(),
+            sets: vec![duration(3000.0), "output.every=1".into()],
+            plot: false,
+        },
+        Case {
+            label: "plot",
+            file: seed(),
+            sets: vec![duration(100.0)],
+            plot: true,
+        },
+    ]);
     println!(
-        "steps      peak_rss_MB  estimate_MB  estimate/rss  cpu_s    wall_s   cpu_us/step  vs_1e5"
+        "case         steps      peak_rss_MB  estimate_MB  estimate/rss  cpu_s    wall_s   cpu_us/step  vs_1e5"
     );
     let mut base = None;
-    for d in durations {
-        let m = measure(d);
+    for case in &cases {
+        if only.as_deref().is_some_and(|o| o != case.label) {
+            continue;
+        }
+        let m = measure(case);
         let per_step = m.cpu_s / m.steps as f64 * 1e6;
         let base_step = *base.get_or_insert(per_step);
         println!(
-            "{:<10} {:>11.1} {:>12.1} {:>13.2} {:>7.2} {:>9.2} {:>12.3} {:>7.2}",
+            "{:<12} {:<10} {:>11.1} {:>12.1} {:>13.2} {:>7.2} {:>9.2} {:>12.3} {:>7.2}",
+            case.label,
             m.steps,
             m.rss_mb,
             m.estimate_mb,
@@ -87,4 +154,5 @@ fn main() {
             per_step / base_step
         );
     }
+    let _ = std::fs::remove_file(&looped);
 }

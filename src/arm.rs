@@ -428,7 +428,8 @@ impl Arm {
     /// the recorder's sink as it is stepped ([`crate::integrate::with_sink`]), so its outputs
     /// can be streamed: the linear arms, except eb-fractional's step-free `exact` (evaluated at
     /// the output times) and its Riemann-Liouville run from `theta(0) != 0` (a Caputo run
-    /// corrected afterwards by superposition). The others are run in memory.
+    /// corrected afterwards by superposition), which are run in memory; and the rotating model
+    /// (its outputs from its own state, [`crate::integrate::nonlinear`]'s recorder).
     pub fn streams(&self, initial: &InitialState, method: integrate::Method) -> bool {
         match self {
             Arm::EbFractional(m) => {
@@ -440,7 +441,8 @@ impl Arm {
                 method != integrate::Method::Exact && !superposed
             }
             Arm::TimoshenkoKv(_) => true,
-            Arm::Rotating(_) => false,
+            // its own recorder hands every kept sample over with its outputs
+            Arm::Rotating(_) => true,
         }
     }
 

@@ -1043,18 +1043,11 @@ fn simulate(
         dir.display()
     ));
     let mut progress = ProgressObserver::new("simulate", quiet);
-    // without plots the time series are streamed into the set as the run goes (bounded
-    // memory); the plots need them in memory
-    let result = if plots.0 {
-        let result = run::run(&scn, &mut progress)?;
-        progress.finish();
-        result.write_with(&dir, plots.0, plots.1)?;
-        result
-    } else {
-        let result = run::run_into(&scn, &mut progress, &dir);
-        progress.finish();
-        result?
-    };
+    // the time series are streamed into the set as the run goes (bounded memory), the plots
+    // drawn from a bounded copy built on the way
+    let result = run::run_into_with(&scn, &mut progress, &dir, plots);
+    progress.finish();
+    let result = result?;
     if !quiet {
         for w in &result.warnings {
             eprintln!("warning: {w}");

@@ -87,7 +87,7 @@ pub fn run_order(sim: &Simulation) -> Option<i32> {
 /// none: the coarse run would sample at another period, a different discrete loop). 5 before
 /// 3 and 2: the cost is `1 / r` of the run's steps (a period of 10 steps, the shipped
 /// `quanser-closed-loop.toml`, was at `r = 2`, 50 % of the steps again).
-fn coarsening(sim: &Simulation) -> Option<usize> {
+pub fn coarsening(sim: &Simulation) -> Option<usize> {
     match sim.control.as_ref().and_then(|c| c.sample_steps) {
         Some(s) => [COARSENING, 5, 3, 2]
             .into_iter()

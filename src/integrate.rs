@@ -20,6 +20,7 @@ pub mod timoshenko_kv;
 
 pub use eb_fractional::simulate;
 
+use crate::control::ControlTrace;
 use crate::fractional::HistoryMode;
 
 /// The time stepper of a run, resolved from `simulation.method` by the builder
@@ -237,7 +238,34 @@ pub struct Sample<'a> {
     pub input: f64,
     /// Joint torque, as [`Trajectory::joint_torque`].
     pub joint_torque: f64,
+    /// The outputs where the stepper computes them from its own state (the rotating model,
+    /// [`nonlinear`]); `None` for the linear arms, whose outputs are
+    /// [`crate::arm::Arm::sample_outputs`] of `q, q', T_j`.
+    pub outputs: Option<&'a crate::arm::SampleOutputs>,
 }
+
+/// The controller's values at one kept sample of a closed-loop run (`control.csv` after its
+/// time): `r`, `r - theta`, the command before saturation (N m, or V with a motor) and the
+/// applied torque, N m, as [`ControlTrace`] holds them.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlSample {
+    /// `r(t)`, rad.
+    pub reference: f64,
+    /// `r - theta`, rad.
+    pub error: f64,
+    /// The command before saturation, as [`ControlTrace::command`].
+    pub command: f64,
+    /// The applied torque, N m.
+    pub applied: f64,
+}
+
+/// Why [`with_sink`] ended its stepper early: the sink asked to stop ([`SampleSink::stop`]),
+/// e.g. at the first failed write of a streamed run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Stopped;
+
+/// The unwinding payload that carries [`Stopped`] out of a stepper ([`stop_if_asked`]).
+struct StopPayload;
 
 /// A receiver of a run's samples as they are stepped ([`with_sink`]): the energy balance
 /// ([`crate::sanity::EnergyAccumulator`], every step) and the streaming output of `simulate`
@@ -251,6 +279,14 @@ pub trait SampleSink {
     /// A sample, in step order; `kept` whether it is one of the kept samples (`n mod every = 0`
     /// or the last step).
     fn sample(&mut self, sample: &Sample<'_>, kept: bool);
+    /// The controller's values at the kept sample handed to [`Self::sample`] just before or
+    /// just after this call (closed-loop runs; [`record_control`]).
+    fn control(&mut self, _values: &ControlSample) {}
+    /// Whether the run is to stop now (a streamed file could not be written): the stepper is
+    /// then left at once and [`with_sink`] returns [`Stopped`].
+    fn stop(&self) -> bool {
+        false
+    }
 }
 
 thread_local! {
@@ -264,7 +300,16 @@ thread_local! {
 /// `record`); the sink is found by the recorder, so a stepper needs no parameter for it. The
 /// sink is installed for the duration of `f` only (restored when `f` returns or unwinds), and
 /// a recorder never outlives the stepper that made it.
-pub fn with_sink<R>(sink: &mut dyn SampleSink, f: impl FnOnce() -> R) -> R {
+///
+/// A sink that asks to stop ([`SampleSink::stop`], checked after every sample it is handed)
+/// ends the stepper at that sample: the recorder unwinds out of it with a private payload
+/// ([`std::panic::resume_unwind`], which runs no panic hook and prints nothing), caught here,
+/// so no stepper needs an error path for it; `f`'s state is dropped as on any early return.
+/// Any other panic of `f` goes on unwinding.
+///
+/// # Errors
+/// [`Stopped`] when the sink stopped the run.
+pub fn with_sink<R>(sink: &mut dyn SampleSink, f: impl FnOnce() -> R) -> Result<R, Stopped> {
     struct Restore(Option<*mut (dyn SampleSink + 'static)>);
     impl Drop for Restore {
         fn drop(&mut self) {
@@ -277,7 +322,61 @@ pub fn with_sink<R>(sink: &mut dyn SampleSink, f: impl FnOnce() -> R) -> R {
     // is dereferenced only by the recorders of `f` on this thread, one access at a time.
     let ptr: *mut (dyn SampleSink + 'static) = unsafe { std::mem::transmute(ptr) };
     let _restore = Restore(SINK.with(|s| s.replace(Some(ptr))));
-    f()
+    match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
+        Ok(r) => Ok(r),
+        Err(payload) if payload.is::<StopPayload>() => Err(Stopped),
+        Err(payload) => std::panic::resume_unwind(payload),
+    }
+}
+
+/// The sink installed on this thread ([`with_sink`]), if any.
+fn installed() -> Option<*mut (dyn SampleSink + 'static)> {
+    SINK.with(|s| s.get())
+}
+
+/// Leave the stepper if the installed sink asks to ([`with_sink`]).
+fn stop_if_asked(p: *mut (dyn SampleSink + 'static)) {
+    // SAFETY: as in `Recorder::record`
+    if unsafe { (*p).stop() } {
+        std::panic::resume_unwind(Box::new(StopPayload));
+    }
+}
+
+/// Whether the kept samples of the stepper about to run go into its own arrays: no sink is
+/// installed, or the installed one does not take them ([`SampleSink::keeps_in_memory`]).
+pub(crate) fn keeps_in_memory() -> bool {
+    // SAFETY: a pointer in the slot is live for the whole stepper ([`with_sink`])
+    installed().is_none_or(|p| unsafe { (*p).keeps_in_memory() })
+}
+
+/// A kept sample computed by a stepper outside [`Recorder`] (the rotating model, which has
+/// its own trajectory, [`nonlinear::RotatingTrajectory`]) handed to the installed sink; `false`
+/// (nothing done) without one.
+pub(crate) fn sink_sample(sample: &Sample<'_>) -> bool {
+    let Some(p) = installed() else {
+        return false;
+    };
+    // SAFETY: as in `Recorder::record`; no other reference to the sink is live during the call
+    unsafe { (*p).sample(sample, true) };
+    stop_if_asked(p);
+    true
+}
+
+/// The controller's values at a kept sample of a closed-loop stepper: handed to the installed
+/// sink ([`SampleSink::control`]), and appended to `trace` where the kept samples are kept in
+/// memory ([`keeps_in_memory`]). Memory `O(1)` per sample with a streaming sink.
+pub(crate) fn record_control(trace: &mut ControlTrace, values: ControlSample) {
+    if let Some(p) = installed() {
+        // SAFETY: as in `Recorder::record`
+        unsafe { (*p).control(&values) };
+        stop_if_asked(p);
+    }
+    if keeps_in_memory() {
+        trace.reference.push(values.reference);
+        trace.error.push(values.error);
+        trace.command.push(values.command);
+        trace.applied.push(values.applied);
+    }
 }
 
 /// Collects the kept steps (every `every`-th, plus `t = 0` and the last) into its
@@ -345,13 +444,13 @@ impl Recorder {
                 dq,
                 input,
                 joint_torque: torque,
+                outputs: None,
             };
-            // SAFETY: as in `new`; no other reference to the sink is live during the call
-            SINK.with(|s| {
-                if let Some(p) = s.get() {
-                    unsafe { (*p).sample(&sample, kept) }
-                }
-            });
+            if let Some(p) = installed() {
+                // SAFETY: as in `new`; no other reference to the sink is live during the call
+                unsafe { (*p).sample(&sample, kept) };
+                stop_if_asked(p);
+            }
         }
         if kept && self.memory {
             self.traj.time.push(t);

@@ -677,46 +677,94 @@ pub fn run_title(scenario: &str, model: &str, method: &str) -> String {
 /// prescribed hub angle (`input` is then the hub angle, already drawn). When `|theta|` exceeds
 /// [`LARGE_ROTATION_RAD`] the tip position panel is left out (an arc length, see there).
 pub fn tip_svg(tip: &Table, title: &str, input: InputKind) -> Result<String, PlotError> {
-    const WHAT: &str = "tip.svg";
-    if tip.rows.is_empty() {
-        return Err(PlotError::Empty { what: WHAT });
+    tip_curves_svg(&TipCurves::of(tip)?, title, input)
+}
+
+/// The width of `tip.svg`, px.
+const TIP_WIDTH: u32 = 1000;
+/// The pixel columns `tip.svg`'s curves are thinned to ([`thin`]).
+const TIP_BUCKETS: usize = (TIP_WIDTH * S) as usize;
+
+/// What [`tip_svg`] draws of `tip.csv`: the time range, the number of samples, whether the hub
+/// angle exceeds [`LARGE_ROTATION_RAD`], and the five curves (tip position, tip deflection, hub
+/// angle, input, joint torque) each thinned to [`TIP_BUCKETS`] pixel columns ([`thin`]). Built
+/// from the whole table ([`Self::of`]) or while a run streams ([`PlotCopy`]): the same curves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TipCurves {
+    t_lo: f64,
+    t_hi: f64,
+    count: usize,
+    large: bool,
+    curves: [Vec<(f64, f64)>; 5],
+}
+
+impl TipCurves {
+    /// The curves of a `tip.csv` table (columns by name).
+    ///
+    /// # Errors
+    /// [`PlotError`] for an empty table, a missing column, a ragged row, a non-finite value.
+    pub fn of(tip: &Table) -> Result<Self, PlotError> {
+        const WHAT: &str = "tip.svg";
+        if tip.rows.is_empty() {
+            return Err(PlotError::Empty { what: WHAT });
+        }
+        let t = column(tip, tip::TIME.name, WHAT)?;
+        let pos = column(tip, tip::TIP_POSITION.name, WHAT)?;
+        let defl = column(tip, tip::TIP_DEFLECTION.name, WHAT)?;
+        let hub = column(tip, tip::HUB_ANGLE.name, WHAT)?;
+        let tau = column(tip, tip::INPUT.name, WHAT)?;
+        let joint = column(tip, tip::JOINT_TORQUE.name, WHAT)?;
+        let (t_lo, t_hi) = t
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                (a.min(*v), b.max(*v))
+            });
+        Ok(TipCurves {
+            t_lo,
+            t_hi,
+            count: t.len(),
+            large: hub.iter().any(|h| h.abs() > LARGE_ROTATION_RAD),
+            curves: [&pos, &defl, &hub, &tau, &joint].map(|y| xy(&t, y, TIP_BUCKETS)),
+        })
     }
-    let t = column(tip, tip::TIME.name, WHAT)?;
-    let pos = column(tip, tip::TIP_POSITION.name, WHAT)?;
-    let defl = column(tip, tip::TIP_DEFLECTION.name, WHAT)?;
-    let hub = column(tip, tip::HUB_ANGLE.name, WHAT)?;
-    let tau = column(tip, tip::INPUT.name, WHAT)?;
-    let joint = column(tip, tip::JOINT_TORQUE.name, WHAT)?;
-    let x_axis = axis(t.iter().copied(), tip::TIME.name, WHAT, true)?;
+}
+
+/// [`tip_svg`] of the curves `c`.
+///
+/// # Errors
+/// [`PlotError`] of the time axis or of drawing.
+pub fn tip_curves_svg(c: &TipCurves, title: &str, input: InputKind) -> Result<String, PlotError> {
+    const WHAT: &str = "tip.svg";
+    let x_axis = axis([c.t_lo, c.t_hi], tip::TIME.name, WHAT, true)?;
     let x_fmt = tick_formatter(&x_axis, 10);
-    let large = hub.iter().any(|h| h.abs() > LARGE_ROTATION_RAD);
-    let w = 1000;
-    let buckets = (w * S) as usize;
-    let line = |label: Option<&str>, y: &[f64], color| Series {
+    let large = c.large;
+    let w = TIP_WIDTH;
+    let [pos, defl, hub, tau, joint] = &c.curves;
+    let line = |label: Option<&str>, y: &Vec<(f64, f64)>, color| Series {
         label: label.map(str::to_owned),
-        points: xy(&t, y, buckets),
+        points: y.clone(),
         color,
-        markers: t.len() == 1,
+        markers: c.count == 1,
     };
     let mut panels: Vec<(&str, Vec<Series>)> = Vec::new();
     if !large {
-        panels.push(("tip position (m)", vec![line(None, &pos, PALETTE[0])]));
+        panels.push(("tip position (m)", vec![line(None, pos, PALETTE[0])]));
     }
-    panels.push(("tip deflection (m)", vec![line(None, &defl, PALETTE[1])]));
+    panels.push(("tip deflection (m)", vec![line(None, defl, PALETTE[1])]));
     let hub_desc = match input {
         InputKind::MotorTorque => "hub angle (rad)",
         InputKind::HubAngle => "hub angle, prescribed (rad)",
     };
-    panels.push((hub_desc, vec![line(None, &hub, PALETTE[2])]));
+    panels.push((hub_desc, vec![line(None, hub, PALETTE[2])]));
     panels.push(match input {
         InputKind::MotorTorque => (
             "torque (N m)",
             vec![
-                line(Some("motor torque (input)"), &tau, PALETTE[3]),
-                line(Some("joint torque"), &joint, PALETTE[6]),
+                line(Some("motor torque (input)"), tau, PALETTE[3]),
+                line(Some("joint torque"), joint, PALETTE[6]),
             ],
         ),
-        InputKind::HubAngle => ("joint torque (N m)", vec![line(None, &joint, PALETTE[6])]),
+        InputKind::HubAngle => ("joint torque (N m)", vec![line(None, joint, PALETTE[6])]),
     });
     let n = panels.len();
     let h = 60 + 230 * n as u32;
@@ -740,6 +788,186 @@ pub fn tip_svg(tip: &Table, title: &str, input: InputKind) -> Result<String, Plo
         }
         Ok(())
     })
+}
+
+/// [`thin`] of a series handed over point by point, for a series whose first and last `x` are
+/// known in advance (`x0`, `x1`): the same pixel columns `floor((x - x0) / w)`,
+/// `w = (x1 - x0) / buckets`, and per run of one column its first, smallest (first of equal),
+/// largest and last point; and every point while there are at most `4 buckets` (where [`thin`]
+/// keeps them all). Memory `O(buckets)`, `O(1)` work per point.
+#[derive(Clone, Debug)]
+struct Thinner {
+    x0: f64,
+    w: f64,
+    buckets: usize,
+    count: usize,
+    /// Every point while `count <= 4 buckets`.
+    all: Option<Vec<(f64, f64)>>,
+    /// The kept points of the closed columns.
+    out: Vec<(f64, f64)>,
+    /// The open column: its index, and the `(index, point)` of its first, minimum, maximum and
+    /// last point.
+    open: Option<(usize, [Indexed; 4])>,
+}
+
+/// A point of a [`Thinner`]'s series with its index.
+type Indexed = (usize, (f64, f64));
+
+impl Thinner {
+    fn new(x0: f64, x1: f64, buckets: usize) -> Self {
+        Thinner {
+            x0,
+            w: (x1 - x0) / buckets as f64,
+            buckets,
+            count: 0,
+            all: Some(Vec::new()),
+            out: Vec::new(),
+            open: None,
+        }
+    }
+
+    fn push(&mut self, p: (f64, f64)) {
+        let k = self.count;
+        self.count += 1;
+        if let Some(all) = &mut self.all {
+            if self.count > 4 * self.buckets {
+                self.all = None;
+            } else {
+                all.push(p);
+            }
+        }
+        if self.w.is_nan() || self.w <= 0.0 || self.buckets == 0 {
+            return;
+        }
+        let b = (((p.0 - self.x0) / self.w) as usize).min(self.buckets - 1);
+        match &mut self.open {
+            Some((ob, keep)) if *ob == b => {
+                if p.1 < keep[1].1 .1 {
+                    keep[1] = (k, p);
+                }
+                if p.1 > keep[2].1 .1 {
+                    keep[2] = (k, p);
+                }
+                keep[3] = (k, p);
+            }
+            _ => {
+                self.close();
+                self.open = Some((b, [(k, p); 4]));
+            }
+        }
+    }
+
+    fn close(&mut self) {
+        if let Some((_, mut keep)) = self.open.take() {
+            keep.sort_by_key(|e| e.0);
+            let mut last = usize::MAX;
+            for (i, p) in keep {
+                if i != last {
+                    self.out.push(p);
+                    last = i;
+                }
+            }
+        }
+    }
+
+    /// The thinned series ([`thin`] of all the points pushed).
+    fn finish(mut self) -> Vec<(f64, f64)> {
+        match self.all.take() {
+            Some(all) => all,
+            None if self.w.is_nan() || self.w <= 0.0 => Vec::new(),
+            None => {
+                self.close();
+                self.out
+            }
+        }
+    }
+}
+
+/// The bounded copy of a streamed run that its plots are drawn from
+/// ([`crate::run::run_into_with`]): [`TipCurves`] built point by point ([`Thinner`], at most
+/// `4 x 2000` points a curve), and the rows of `tip.csv` (time, hub angle) and `modal.csv` at
+/// the frames [`link_svg`] picks of the `kept` samples (at most [`LINK_FRAMES`]). Memory
+/// `O(buckets + frames n)` whatever the run's length; `O(1)` work per kept sample (`O(n)` at a
+/// frame).
+#[derive(Clone, Debug)]
+pub struct PlotCopy {
+    curves: Vec<Thinner>,
+    count: usize,
+    t_lo: f64,
+    t_hi: f64,
+    large: bool,
+    /// The kept-sample indices of the animation's frames, ascending.
+    frames: Vec<usize>,
+    frame_tip: Table,
+    frame_modal: Option<Table>,
+}
+
+impl PlotCopy {
+    /// The copy of a run of `kept` kept samples whose last is at `t_last` s (the first at 0).
+    pub fn new(kept: usize, t_last: f64) -> Self {
+        let nf = LINK_FRAMES.min(kept);
+        let frames = (0..nf)
+            .map(|k| k * (kept.max(1) - 1) / (nf.max(1) - 1).max(1))
+            .collect();
+        PlotCopy {
+            curves: (0..5)
+                .map(|_| Thinner::new(0.0, t_last, TIP_BUCKETS))
+                .collect(),
+            count: 0,
+            t_lo: f64::INFINITY,
+            t_hi: f64::NEG_INFINITY,
+            large: false,
+            frames,
+            frame_tip: Table::new(vec![tip::TIME.name, tip::HUB_ANGLE.name]),
+            frame_modal: None,
+        }
+    }
+
+    /// The next kept sample: its `tip.csv` values (time, tip position, tip deflection, hub
+    /// angle, input, joint torque) and its modal state `q, q'`.
+    pub fn push(&mut self, t: f64, values: [f64; 5], q: &[f64], dq: &[f64]) {
+        let k = self.count;
+        self.count += 1;
+        self.t_lo = self.t_lo.min(t);
+        self.t_hi = self.t_hi.max(t);
+        self.large |= values[2].abs() > LARGE_ROTATION_RAD;
+        for (c, y) in self.curves.iter_mut().zip(values) {
+            c.push((t, y));
+        }
+        if self.frames.binary_search(&k).is_ok() {
+            self.frame_tip.rows.push(vec![t, values[2]]);
+            let modal = self
+                .frame_modal
+                .get_or_insert_with(|| Table::new(columns::modal_header(q.len())));
+            let mut row = Vec::with_capacity(1 + q.len() + dq.len());
+            row.push(t);
+            row.extend_from_slice(q);
+            row.extend_from_slice(dq);
+            modal.rows.push(row);
+        }
+    }
+
+    /// The curves of [`tip_svg`] (`None` before the first sample).
+    pub fn curves(&self) -> Option<TipCurves> {
+        if self.count == 0 {
+            return None;
+        }
+        let mut curves = self.curves.iter().cloned().map(Thinner::finish);
+        let mut next = || curves.next().unwrap_or_default();
+        Some(TipCurves {
+            t_lo: self.t_lo,
+            t_hi: self.t_hi,
+            count: self.count,
+            large: self.large,
+            curves: [next(), next(), next(), next(), next()],
+        })
+    }
+
+    /// The `tip.csv` (time, hub angle) and `modal.csv` rows of the animation's frames, for
+    /// [`link_svg`] (which then takes every row as a frame).
+    pub fn frames(&self) -> (&Table, Option<&Table>) {
+        (&self.frame_tip, self.frame_modal.as_ref())
+    }
 }
 
 /// A frequency for a legend: 4 significant digits, `0` exactly for the rigid mode.

@@ -27,17 +27,108 @@ pub const POLE_BUDGET: std::time::Duration = std::time::Duration::from_secs(10);
 pub trait KeptSink {
     /// A kept sample, in order, with the arm's outputs at it.
     fn kept(&mut self, sample: &integrate::Sample<'_>, outputs: &SampleOutputs);
+    /// The controller's values at the kept sample of time `time` (closed loop).
+    fn control(&mut self, _time: f64, _values: &integrate::ControlSample) {}
+    /// Whether a write has failed: the run stops at once ([`integrate::SampleSink::stop`]).
+    fn failed(&self) -> bool {
+        false
+    }
+}
+
+/// The kept sample and the controller's values at it, which a closed-loop stepper hands over
+/// in either order (the sample first, or the trace first), paired up: at most one of each
+/// waits.
+#[derive(Debug, Default)]
+struct Pairing {
+    sample: Option<(f64, f64, f64)>,
+    control: Option<integrate::ControlSample>,
+}
+
+impl Pairing {
+    /// `(time, hub angle, tip deflection)` of a kept sample; the pair if its values came first.
+    fn sample(
+        &mut self,
+        x: (f64, f64, f64),
+    ) -> Option<((f64, f64, f64), integrate::ControlSample)> {
+        match self.control.take() {
+            Some(c) => Some((x, c)),
+            None => {
+                self.sample = Some(x);
+                None
+            }
+        }
+    }
+
+    /// The controller's values; the pair if its sample came first.
+    fn control(
+        &mut self,
+        c: integrate::ControlSample,
+    ) -> Option<((f64, f64, f64), integrate::ControlSample)> {
+        match self.sample.take() {
+            Some(x) => Some((x, c)),
+            None => {
+                self.control = Some(c);
+                None
+            }
+        }
+    }
+}
+
+/// The closed-loop side of a streamed run: the pairing of samples and controller values, and
+/// the loop metrics accumulated over them ([`LoopAccumulator`], the pushes of
+/// [`Series::loop_metrics`]).
+struct LoopStream {
+    pairing: Pairing,
+    acc: crate::control::metrics::LoopAccumulator,
+    command_unit: f64,
+}
+
+/// The largest `|tip deflection|` over the kept samples and the time of the first sample that
+/// reaches it ([`validity_warnings`]' fold, kept on the fly for the rotating model).
+#[derive(Clone, Copy, Debug, Default)]
+struct LargestDeflection {
+    value: f64,
+    time: f64,
 }
 
 /// The sink of a run ([`integrate::with_sink`]): the energy balance fed at every step, and
 /// the streamed output of the kept samples with the estimate's shared samples and the highest
-/// mode's share ([`crate::convergence::ModeShare`]).
+/// mode's share ([`crate::convergence::ModeShare`]), the closed loop's control rows and metrics,
+/// the rotating model's validity check and the plots' bounded copy.
 struct RunSink<'a> {
     arm: &'a Arm,
     energy: Option<sanity::EnergyAccumulator<'a>>,
     stream: Option<&'a mut dyn KeptSink>,
     shared: Option<SharedCopy>,
     share: Option<crate::convergence::ModeShare>,
+    closed: Option<LoopStream>,
+    largest: Option<LargestDeflection>,
+    plot: Option<crate::plot::PlotCopy>,
+}
+
+impl<'a> RunSink<'a> {
+    /// A sink that keeps nothing but what `energy` takes.
+    fn bare(arm: &'a Arm, energy: Option<sanity::EnergyAccumulator<'a>>) -> Self {
+        RunSink {
+            arm,
+            energy,
+            stream: None,
+            shared: None,
+            share: None,
+            closed: None,
+            largest: None,
+            plot: None,
+        }
+    }
+
+    fn streams(&self) -> bool {
+        self.stream.is_some()
+            || self.shared.is_some()
+            || self.share.is_some()
+            || self.closed.is_some()
+            || self.largest.is_some()
+            || self.plot.is_some()
+    }
 }
 
 impl integrate::SampleSink for RunSink<'_> {
@@ -53,11 +144,15 @@ impl integrate::SampleSink for RunSink<'_> {
         if let Some(e) = &mut self.energy {
             e.push(s.time, s.q, s.dq, s.input, s.joint_torque);
         }
-        if !(kept && (self.stream.is_some() || self.shared.is_some() || self.share.is_some())) {
+        if !(kept && self.streams()) {
             return;
         }
-        let Some(o) = self.arm.sample_outputs(s.q, s.dq, s.joint_torque) else {
-            return;
+        let o = match s.outputs {
+            Some(o) => *o,
+            None => match self.arm.sample_outputs(s.q, s.dq, s.joint_torque) {
+                Some(o) => o,
+                None => return,
+            },
         };
         if let Some(out) = self.stream.as_deref_mut() {
             out.kept(s, &o);
@@ -67,6 +162,67 @@ impl integrate::SampleSink for RunSink<'_> {
         }
         if let Some(m) = &mut self.share {
             m.observe(s.q, o.tip_deflection);
+        }
+        if let Some(l) = &mut self.largest {
+            if o.tip_deflection.abs() > l.value {
+                *l = LargestDeflection {
+                    value: o.tip_deflection.abs(),
+                    time: s.time,
+                };
+            }
+        }
+        if let Some(p) = &mut self.plot {
+            let values = [
+                o.tip_position,
+                o.tip_deflection,
+                o.hub_angle,
+                s.input,
+                s.joint_torque,
+            ];
+            p.push(s.time, values, s.q, s.dq);
+        }
+        let paired = self
+            .closed
+            .as_mut()
+            .and_then(|c| c.pairing.sample((s.time, o.hub_angle, o.tip_deflection)));
+        if let Some(pair) = paired {
+            self.control_pair(pair);
+        }
+    }
+
+    fn control(&mut self, values: &integrate::ControlSample) {
+        let paired = self
+            .closed
+            .as_mut()
+            .and_then(|c| c.pairing.control(*values));
+        if let Some(pair) = paired {
+            self.control_pair(pair);
+        }
+    }
+
+    fn stop(&self) -> bool {
+        self.stream.as_deref().is_some_and(|s| s.failed())
+    }
+}
+
+impl RunSink<'_> {
+    /// A kept sample of a closed loop with the controller's values at it: its `control.csv`
+    /// row and the loop metrics' push (the command in N m as [`Series::loop_metrics`] takes it).
+    fn control_pair(
+        &mut self,
+        ((time, hub_angle, tip_deflection), c): ((f64, f64, f64), integrate::ControlSample),
+    ) {
+        if let Some(out) = self.stream.as_deref_mut() {
+            out.control(time, &c);
+        }
+        if let Some(l) = &mut self.closed {
+            l.acc.push(crate::control::metrics::LoopSample {
+                time,
+                hub_angle,
+                tip_deflection,
+                command_nm: c.command / l.command_unit,
+                applied_nm: c.applied,
+            });
         }
     }
 }
@@ -176,14 +332,30 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
 
 /// The peak memory of [`run_into`]'s streamed run of `sim`, estimated before anything is
 /// allocated (the parts of [`memory_estimate`]; `O(1)` in the number of kept samples except
-/// the estimate's shared samples):
+/// the estimate's shared samples): [`memory_estimate_streamed_with`] without plots.
+pub fn memory_estimate_streamed(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
+    memory_estimate_streamed_with(scn, sim, false)
+}
+
+/// Bytes of the plots of a streamed run ([`crate::plot::PlotCopy`] and the drawing): 5 curves
+/// of at most `4 x 2000` points kept whole and as many thinned (16 B each, twice for the
+/// `Vec`s' doubling: 2.6 MB), the SVG text of `tip.svg` (about 30 B a drawn point, built and
+/// then copied once by the width rewrite: 2.4 MB) and of `link.svg` (200 frames of 41 points:
+/// 0.3 MB), 6 MiB in all; the frames' modal rows are counted apart (`8 (2 n + 1)` B each).
+pub const PLOT_BYTES: u64 = 6 << 20;
+
+/// [`memory_estimate_streamed`], with `plots` the bounded copy the plots are drawn from
+/// ([`PLOT_BYTES`] and `200` frames of `modal.csv` rows). Any run that streams ([`streams`]:
+/// open and closed loops, the rotating model):
 /// - history: as [`memory_estimate`] (the coarse run's, at most the run's own, is built after
-///   it is freed);
+///   it is freed), the rotating model's fractional damper included;
 /// - samples: the metrics' bounded copy (3 columns of at most
 ///   [`crate::metrics::METRIC_SAMPLES`] values, twice while a copy is halved) and the spectrum
 ///   of the dominant frequency over it (36 B per point of the padded FFT, as in
-///   [`memory_estimate`]), the two 8 KiB file buffers; and the error estimate's shared samples
-///   (16 B every `lcm(every, 4)` steps, [`SharedCopy`]);
+///   [`memory_estimate`]), the 8 KiB buffers of `tip.csv`, `modal.csv` and a closed loop's
+///   `control.csv`; the error estimate's shared samples (16 B every `lcm(every, r)` steps,
+///   [`SharedCopy`]); the plots' copy. A closed loop's pairing of samples and controller
+///   values and its loop metrics are `O(1)` ([`crate::control::metrics::LoopAccumulator`]).
 /// - check: the energy balance's failing samples (at most 2 [`sanity::MAX_CANDIDATES`] of
 ///   24 B; none in a valid run);
 /// - base: [`BASE_BYTES`].
@@ -192,20 +364,32 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
 /// `cargo bench --bench memory`): 1e5 steps estimate 27.6 MB, RSS 18.1 MB (1.53x); 1e6
 /// 44.4 MB, 33.4 MB (1.33x); 1e7 53.1 MB, 34.7 MB (1.53x); 1e8 125.1 MB, 88.5 MB (1.41x). The
 /// margin is mostly the base (the process holds 6-9 MB before a run) and the balance's
-/// candidate room, which a valid run does not use.
-pub fn memory_estimate_streamed(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
+/// candidate room, which a valid run does not use. The closed loop, rotating and plot runs:
+/// see `benches/memory.rs` and the README's Speed section.
+pub fn memory_estimate_streamed_with(
+    scn: &Scenario,
+    sim: &build::Simulation,
+    plots: bool,
+) -> MemoryEstimate {
     let steps = sim.options.steps() as u64;
     let every = sim.options.every.max(1) as u64;
     let kept = steps / every + 2;
     let copy = kept.min(crate::metrics::METRIC_SAMPLES as u64);
     let size = (4 * copy).next_power_of_two();
-    let metrics = 2 * 3 * 8 * copy + 36 * size + 2 * 8192;
-    let r = crate::estimate::COARSENING as u64;
+    let files = if sim.control.is_some() { 3 } else { 2 };
+    let metrics = 2 * 3 * 8 * copy + 36 * size + files * 8192;
+    let r = crate::estimate::coarsening(sim).unwrap_or(crate::estimate::COARSENING) as u64;
     let shared = 16 * (steps / (every / gcd(every, r) * r) + 3);
+    let n = sim.arm.coordinates() as u64;
+    let plot = if plots {
+        PLOT_BYTES + crate::plot::LINK_FRAMES as u64 * (8 * (2 * n + 3) + 2 * (24 + 16))
+    } else {
+        0
+    };
     let check = 2 * 24 * sanity::MAX_CANDIDATES as u64;
     MemoryEstimate {
         history: history_estimate(scn, sim),
-        samples: metrics + shared,
+        samples: metrics + shared + plot,
         check,
         base: BASE_BYTES,
     }
@@ -346,9 +530,9 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_));
     let checked = open_loop && !step_free;
     let samples = sim.options.steps() + 1;
-    let mut sink = RunSink {
-        arm: &sim.arm,
-        energy: checked
+    let mut sink = RunSink::bare(
+        &sim.arm,
+        checked
             .then(|| {
                 sanity::EnergyAccumulator::of(
                     &sim.arm,
@@ -358,11 +542,14 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
                 )
             })
             .flatten(),
-        stream: None,
-        shared: None,
-        share: None,
-    };
-    let series = integrate::with_sink(&mut sink, || sim.run(observer))?;
+    );
+    // (a sink without a stream never stops the run)
+    let series = integrate::with_sink(&mut sink, || sim.run(observer)).unwrap_or(Err(
+        integrate::SimulationError::Invalid {
+            key: "output",
+            reason: "the run was stopped".into(),
+        },
+    ))?;
     let RunSink { energy, .. } = sink;
     // the a-posteriori error estimate against a run at 4 h ([`crate::estimate`]), at the
     // samples the user keeps (the coarse run records only those)
@@ -467,10 +654,11 @@ fn finite_metrics(metrics: &Metrics) -> Result<(), RunError> {
     Ok(())
 }
 
-/// Whether `run_into` streams the run of `sim`: open loop, on an arm whose stepper hands
-/// every sample to the recorder ([`Arm::streams`]).
+/// Whether `run_into` streams the run of `sim`: a closed loop (every closed-loop stepper
+/// hands its kept samples and controller values to the recorder), or an open loop on an arm
+/// whose stepper hands every sample to the recorder ([`Arm::streams`]).
 pub fn streams(sim: &build::Simulation) -> bool {
-    sim.control.is_none() && sim.arm.streams(&sim.initial, sim.options.method)
+    sim.control.is_some() || sim.arm.streams(&sim.initial, sim.options.method)
 }
 
 /// Run a scenario and write its set of files into `dir` (as [`RunResult::write`]), the time
@@ -483,9 +671,12 @@ pub fn streams(sim: &build::Simulation) -> bool {
 /// `lcm(every, 4)` steps). The result holds the metrics and
 /// everything of `summary.json`, but its `tip` and `modal` tables only their headers.
 ///
-/// A run that does not stream ([`streams`]: a controller, the rotating model, eb-fractional's
-/// step-free `exact`, Riemann-Liouville from `theta(0) != 0`) is [`run`] in memory and
-/// written.
+/// A closed loop streams `control.csv` too, its loop metrics accumulated on the way; the
+/// rotating model streams from its own recorder. A write that fails stops the run at that
+/// sample ([`integrate::SampleSink::stop`]): the error names the file, the OS error and the
+/// time, and the folder keeps its old set. A run that does not stream ([`streams`]:
+/// eb-fractional's step-free `exact`, Riemann-Liouville from `theta(0) != 0` in open loop) is
+/// [`run`] in memory and written.
 ///
 /// # Errors
 /// As [`run`], and [`RunError::Output`] for a file that cannot be written (the folder is then
@@ -495,19 +686,48 @@ pub fn run_into(
     observer: &mut dyn Observer,
     dir: &std::path::Path,
 ) -> Result<RunResult, RunError> {
+    run_into_with(scn, observer, dir, (false, false))
+}
+
+/// [`run_into`], and with `plots.0` also `tip.svg` and `modes.svg`, with `plots.1` (and
+/// `plots.0`) `link.svg`, as [`RunResult::write_with`]: a streamed run draws them from the
+/// bounded copy built while it streams ([`crate::plot::PlotCopy`]: per pixel column of the
+/// time axis the first, smallest, largest and last sample of each drawn column, and the
+/// animation's frames), the same figures as from the whole series.
+///
+/// # Errors
+/// As [`run_into`]; a plot that cannot be drawn is [`RunError::Output`] (the folder is then
+/// as before).
+pub fn run_into_with(
+    scn: &Scenario,
+    observer: &mut dyn Observer,
+    dir: &std::path::Path,
+    plots: (bool, bool),
+) -> Result<RunResult, RunError> {
     let started = Instant::now();
     let sim = build::simulation(scn)?;
     if !streams(&sim) {
         let result = run(scn, observer)?;
-        result.write(dir, false)?;
+        result.write_with(dir, plots.0, plots.1)?;
         return Ok(result);
     }
-    check_fits(&memory_estimate_streamed(scn, &sim), available_memory())?;
+    check_fits(
+        &memory_estimate_streamed_with(scn, &sim, plots.0),
+        available_memory(),
+    )?;
     let mut outcome = None;
     let written = output::write_set(dir, |d| {
-        match stream(scn, &sim, observer, d, started) {
-            Ok(result) => {
+        match stream(scn, &sim, observer, d, started, plots.0) {
+            Ok((result, plot)) => {
+                // drawn before the other files are written (as `write_with`), written after
+                let svgs = match &plot {
+                    Some(p) => result.plots(Some(p), plots.1)?,
+                    None => Vec::new(),
+                };
                 for (name, text) in result.other_files()? {
+                    output::write_new(d, name, |w| w.write_all(text.as_bytes()))?;
+                }
+                for (name, text) in &svgs {
                     output::write_new(d, name, |w| w.write_all(text.as_bytes()))?;
                 }
                 outcome = Some(Ok(result));
@@ -539,37 +759,88 @@ pub fn run_into(
     }
 }
 
-/// The streamed run of [`run_into`] into the fresh folder `d`.
+/// The streamed run of [`run_into`] into the fresh folder `d` (with `plots`, the plots' bounded
+/// copy is built on the way and returned with the result). Work `O(N)` for `N` steps besides
+/// the stepper's own, memory independent of `N` but for the estimate's shared samples.
 fn stream(
     scn: &Scenario,
     sim: &build::Simulation,
     observer: &mut dyn Observer,
     d: &std::path::Path,
     started: Instant,
-) -> Result<RunResult, RunError> {
+    plots: bool,
+) -> Result<(RunResult, Option<crate::plot::PlotCopy>), RunError> {
     let every = sim.options.every;
     let steps = sim.options.steps();
     let dt = scn.simulation.step * scn.output.every as f64;
-    let mut writer = SeriesWriter::create(d, sim.arm.coordinates(), &sim.sensors, dt)?;
+    let control = sim.control.as_ref();
+    let mut writer = SeriesWriter::create(
+        d,
+        sim.arm.coordinates(),
+        &sim.sensors,
+        dt,
+        control.is_some(),
+    )?;
+    // the energy balance of an open loop (a closed loop's needs the controller's work)
+    let energy = control
+        .is_none()
+        .then(|| {
+            sanity::EnergyAccumulator::of(
+                &sim.arm,
+                sim.options.method,
+                scn.simulation.step,
+                steps + 1,
+            )
+        })
+        .flatten();
     let mut sink = RunSink {
         arm: &sim.arm,
-        energy: sanity::EnergyAccumulator::of(
-            &sim.arm,
-            sim.options.method,
-            scn.simulation.step,
-            steps + 1,
-        ),
+        energy,
         stream: Some(&mut writer),
-        shared: Some(SharedCopy::new(steps, every)),
+        shared: Some(SharedCopy::new(
+            steps,
+            every,
+            crate::estimate::coarsening(sim).unwrap_or(crate::estimate::COARSENING),
+        )),
         share: crate::convergence::ModeShare::of(&sim.arm),
+        closed: control.map(|c| LoopStream {
+            pairing: Pairing::default(),
+            acc: crate::control::metrics::LoopAccumulator::new(
+                sim.reference.value(scn.simulation.duration),
+                c.limit,
+                c.motor.then_some(c.command_unit),
+            ),
+            command_unit: c.command_unit,
+        }),
+        largest: matches!(sim.arm, Arm::Rotating(_)).then(LargestDeflection::default),
+        plot: plots.then(|| {
+            crate::plot::PlotCopy::new(kept_count(steps, every), steps as f64 * sim.options.step)
+        }),
     };
-    let stepped = integrate::with_sink(&mut sink, || sim.run(observer))?;
+    let stepped = integrate::with_sink(&mut sink, || sim.run(observer));
     let RunSink {
         energy,
         shared,
         share,
+        closed,
+        largest,
+        plot,
         ..
     } = sink;
+    let stepped = match stepped {
+        Ok(stepped) => stepped?,
+        // the sink stopped the run: a file could not be written (the writer says which)
+        Err(integrate::Stopped) => {
+            return Err(match writer.finish() {
+                Err(StreamError::Output(e)) => RunError::Output(e),
+                Err(StreamError::Sanity(e)) => RunError::Sanity(e),
+                Ok(_) => RunError::Output(output::OutputError::Io {
+                    path: d.to_owned(),
+                    reason: "the run was stopped".into(),
+                }),
+            });
+        }
+    };
     let estimated_error = shared.and_then(|c| c.estimate(sim));
     let highest_mode_share = share.and_then(|m| m.share());
     if let Some(e) = energy {
@@ -579,31 +850,52 @@ fn stream(
         StreamError::Output(e) => RunError::Output(e),
         StreamError::Sanity(e) => RunError::Sanity(e),
     })?;
-    let warnings: Vec<String> = crate::estimate::warning(
+    let mut warnings: Vec<String> = match (&sim.arm, largest) {
+        (Arm::Rotating(m), Some(l)) => {
+            crate::model::rotating::validity_warning(l.value, l.time, m.length)
+                .into_iter()
+                .collect()
+        }
+        _ => Vec::new(),
+    };
+    warnings.extend(crate::estimate::warning(
         estimated_error,
         sim.options.step,
         crate::estimate::run_order(sim),
-    )
-    .into_iter()
-    .collect();
-    let poles = poles_within(&sim.arm, POLE_BUDGET);
-    let metrics = accumulated.finish(min_damping_ratio(poles.as_deref()));
+    ));
+    // a closed loop's poles are its own (none where it is sampled or saturates), never the arm's
+    let poles = match control {
+        Some(_) => sim.closed_loop_poles(),
+        None => poles_within(&sim.arm, POLE_BUDGET),
+    };
+    let mut metrics = accumulated.finish(min_damping_ratio(poles.as_deref()));
+    if let Some(l) = closed {
+        metrics = metrics.with_loop(l.acc.finish());
+    }
     finite_metrics(&metrics)?;
-    Ok(RunResult {
+    let result = RunResult {
         scenario: scn.clone(),
         modes: sim.modes.clone(),
         poles,
         method: sim.options.method.name(),
         tip: Table::of(crate::output::columns::tip::COLUMNS),
         modal: Table::new(crate::output::columns::modal_header(sim.arm.coordinates())),
-        control: None,
+        control: control.map(|_| Table::of(crate::output::columns::control::COLUMNS)),
         metrics,
         steps: stepped.steps(),
         wall_s: started.elapsed().as_secs_f64(),
         warnings,
         estimated_error,
         highest_mode_share,
-    })
+    };
+    Ok((result, plot))
+}
+
+/// The number of kept samples of a run of `steps` steps kept every `every`: the multiples of
+/// `every` from 0, and the last step where it is not one.
+pub fn kept_count(steps: usize, every: usize) -> usize {
+    let every = every.max(1);
+    steps / every + 1 + usize::from(!steps.is_multiple_of(every))
 }
 
 /// The samples of a streamed run that its error estimate compares with the coarse run at
@@ -616,19 +908,21 @@ fn stream(
 struct SharedCopy {
     steps: usize,
     lcm: usize,
+    /// The coarsening `r` ([`crate::estimate::coarsening`]).
+    r: usize,
     values: Vec<[f64; 2]>,
     at_last: [f64; 2],
     peak: [f64; 2],
 }
 
 impl SharedCopy {
-    fn new(steps: usize, every: usize) -> Self {
+    fn new(steps: usize, every: usize, r: usize) -> Self {
         let every = every.max(1);
-        let r = crate::estimate::COARSENING;
         let lcm = every / gcd(every as u64, r as u64) as usize * r;
         SharedCopy {
             steps,
             lcm,
+            r,
             values: Vec::with_capacity(steps / lcm + 1),
             at_last: [0.0; 2],
             peak: [0.0; 2],
@@ -658,14 +952,16 @@ impl SharedCopy {
         }
     }
 
-    /// The estimate of [`crate::estimate::estimated_error`] (open loop, `r = 4`) with the
+    /// The estimate of [`crate::estimate::estimated_error`] (`r` of its coarsening) with the
     /// coarse run streamed too: `max_o max_t |y_h - y_rh| / ((r^p - 1) peak_o)` over the
     /// coarse samples the fine run kept, the same numbers as the in-memory comparison.
     fn estimate(&self, sim: &build::Simulation) -> Option<f64> {
         let Some(p) = crate::estimate::run_order(sim) else {
             return Some(crate::estimate::EXACT_ACCURACY);
         };
-        let r = crate::estimate::COARSENING;
+        // (no coarsening for a sampled loop whose period has no factor 2 to 5: no estimate)
+        crate::estimate::coarsening(sim)?;
+        let r = self.r;
         let h = sim.options.step;
         let coarse_steps = self.steps / r;
         if coarse_steps < 2 {
@@ -678,19 +974,20 @@ impl SharedCopy {
             every: self.lcm / r,
             ..sim.options
         };
+        if let Some(c) = coarse.control.as_mut() {
+            // the same sample period in coarse steps (as [`crate::estimate`])
+            c.sample_steps = c.sample_steps.map(|s| s / r);
+        }
         let mut cmp = CoarseCompare {
             copy: self,
             h,
             diff: [0.0; 2],
         };
-        let mut sink = RunSink {
-            arm: &coarse.arm,
-            energy: None,
-            stream: Some(&mut cmp),
-            shared: None,
-            share: None,
-        };
-        integrate::with_sink(&mut sink, || coarse.run(&mut integrate::NoObserver)).ok()?;
+        let mut sink = RunSink::bare(&coarse.arm, None);
+        sink.stream = Some(&mut cmp);
+        integrate::with_sink(&mut sink, || coarse.run(&mut integrate::NoObserver))
+            .ok()?
+            .ok()?;
         let diff = cmp.diff;
         let denominator = (r as f64).powi(p) - 1.0;
         let mut worst = 0.0f64;
@@ -741,6 +1038,9 @@ fn history_estimate(scn: &Scenario, sim: &build::Simulation) -> u64 {
         (Arm::EbFractional(_), Method::Trapezoidal) => gl_history(2, false),
         // timoshenko-kv passes the whole weight vector in, also where it keeps only NEAR
         (Arm::TimoshenkoKv(_), Method::Trapezoidal) => gl_history(2, true),
+        // the nonlinear model's damper: two values a step, and its starting weights' vector
+        // of `N + 1` trapezoidal weights where the hub starts turning
+        (Arm::Rotating(_), Method::ImplicitMidpoint) => gl_history(2, true),
         (Arm::EbFractional(_), Method::GlStateSpace) => {
             let m = commensurate_order(alpha, 10).map_or(1, |(_, m)| u64::from(m));
             history_bytes(steps + 1, 2 * m * n, HistoryMode::Fft)

@@ -242,10 +242,15 @@ fn run(
             total,
             joint.torque(total, th, rate),
         );
-        trace.reference.push(r);
-        trace.error.push(r - th);
-        trace.command.push(command * ctl.command_unit);
-        trace.applied.push(applied);
+        crate::integrate::record_control(
+            &mut trace,
+            crate::integrate::ControlSample {
+                reference: r,
+                error: r - th,
+                command: command * ctl.command_unit,
+                applied,
+            },
+        );
     };
     let non_finite = |t: f64, n: usize| SimulationError::NonFinite {
         time: t,
@@ -601,11 +606,14 @@ impl<'a> StepController<'a> {
     /// Append the kept sample at `t` of the state `q` to the trace.
     pub fn record(&mut self, t: f64, q: &[f64]) {
         let r = self.reference.value(t);
-        self.trace.reference.push(r);
-        self.trace.error.push(r - self.ctl.hub_angle(q));
-        self.trace
-            .command
-            .push(self.command * self.ctl.command_unit);
-        self.trace.applied.push(self.applied);
+        crate::integrate::record_control(
+            &mut self.trace,
+            crate::integrate::ControlSample {
+                reference: r,
+                error: r - self.ctl.hub_angle(q),
+                command: self.command * self.ctl.command_unit,
+                applied: self.applied,
+            },
+        );
     }
 }

@@ -286,6 +286,8 @@ impl RotatingTrajectory {
 /// One kept sample.
 struct Sample<'a> {
     t: f64,
+    /// The step `h`, s (the sample's step index is `round(t / h)`).
+    h: f64,
     eta: f64,
     eta_rate: f64,
     delta: &'a DVector<f64>,
@@ -299,11 +301,54 @@ struct Sample<'a> {
     delta_accel: DVector<f64>,
 }
 
+/// Keep the sample `s` in `out`, or hand it to the sink of a streamed run
+/// ([`crate::integrate::with_sink`]) as the linear layout and the outputs of
+/// [`crate::arm::Series`]'s rotating series (`q = [eta, delta]`, `q = delta` for a clamped hub;
+/// the input; the joint torque, the motor torque for a clamped hub; the same expressions as
+/// below and in `Series::rotating`), so a streamed run writes the numbers of the in-memory one
+/// in `O(n)` memory.
 fn record(out: &mut RotatingTrajectory, model: &RotatingModel, s: Sample<'_>) {
     let theta = model.hub_angle(s.eta, s.delta);
     let theta_rate = s.eta_rate + model.root_rotation.dot(s.rate);
     let w = model.frame_tip_deflection(s.delta);
     let tip = model.length * s.eta + w;
+    let tip_acceleration = model.length * s.eta_accel + model.tip_displacement.dot(&s.delta_accel)
+        - s.eta_rate * s.eta_rate * w;
+    if !crate::integrate::keeps_in_memory() {
+        let pinned = model.root == RootBoundary::Pinned;
+        let stack = |a: f64, v: &DVector<f64>| -> Vec<f64> {
+            pinned
+                .then_some(a)
+                .into_iter()
+                .chain(v.iter().copied())
+                .collect()
+        };
+        let (q, dq) = (stack(s.eta, s.delta), stack(s.eta_rate, s.rate));
+        let (tip_x, tip_y) = crate::arm::tip_xy(model.length, s.eta, w);
+        let outputs = crate::arm::SampleOutputs {
+            hub_angle: theta,
+            hub_rate: theta_rate,
+            tip_position: tip,
+            tip_deflection: tip - model.length * theta,
+            tip_x,
+            tip_y,
+            tip_acceleration,
+        };
+        crate::integrate::sink_sample(&crate::integrate::Sample {
+            step: (s.t / s.h).round() as usize,
+            time: s.t,
+            q: &q,
+            dq: &dq,
+            input: s.input,
+            joint_torque: if pinned {
+                s.joint_torque
+            } else {
+                s.motor_torque
+            },
+            outputs: Some(&outputs),
+        });
+        return;
+    }
     out.time.push(s.t);
     out.hub_angle.push(theta);
     out.hub_rate.push(theta_rate);
@@ -319,10 +364,7 @@ fn record(out: &mut RotatingTrajectory, model: &RotatingModel, s: Sample<'_>) {
         .push(model.energy(s.eta, s.eta_rate, s.delta, s.rate));
     out.angular_momentum
         .push(model.angular_momentum(s.eta_rate, s.delta, s.rate));
-    out.tip_acceleration.push(
-        model.length * s.eta_accel + model.tip_displacement.dot(&s.delta_accel)
-            - s.eta_rate * s.eta_rate * w,
-    );
+    out.tip_acceleration.push(tip_acceleration);
     out.delta.push(s.delta.iter().copied().collect());
     out.delta_rate.push(s.rate.iter().copied().collect());
 }
@@ -836,6 +878,7 @@ fn pinned(
             model,
             Sample {
                 t,
+                h,
                 eta: y[0],
                 eta_rate,
                 delta: &delta,
@@ -1098,6 +1141,7 @@ pub fn simulate_clamped(
             model,
             Sample {
                 t,
+                h,
                 eta: th[0],
                 eta_rate: th[1],
                 delta,

@@ -214,11 +214,23 @@ pub fn remove_stale(dir: &Path) {
 /// Fault injection for the tests (debug builds only, README "Guarantees"):
 /// `FLEXLINK_FAIL_WRITE_AT=N` makes the N-th file written by this process (1-based) fail with
 /// ENOSPC after its first bytes; `FLEXLINK_PAUSE_WRITE_AT=N` pauses 3 s inside the N-th file,
-/// so that a test can signal the process while it writes.
+/// so that a test can signal the process while it writes; `FLEXLINK_FAIL_WRITE_CALL=K` makes
+/// the K-th write call (1-based, over every file of this process: a header or a row of a
+/// streamed table is one) fail with ENOSPC, a disk that fills in the middle of a run.
 mod inject {
     use std::sync::atomic::{AtomicUsize, Ordering};
 
     static FILES: AtomicUsize = AtomicUsize::new(0);
+    static WRITES: AtomicUsize = AtomicUsize::new(0);
+
+    /// Whether this write call is the one to fail (`FLEXLINK_FAIL_WRITE_CALL`).
+    pub fn write_fails() -> bool {
+        static AT: std::sync::OnceLock<Option<usize>> = std::sync::OnceLock::new();
+        match *AT.get_or_init(|| env("FLEXLINK_FAIL_WRITE_CALL")) {
+            Some(k) => WRITES.fetch_add(1, Ordering::SeqCst) + 1 == k,
+            None => false,
+        }
+    }
 
     fn env(name: &str) -> Option<usize> {
         if !cfg!(debug_assertions) {
@@ -262,7 +274,7 @@ impl<W: Write> Injected<W> {
 
 impl<W: Write> Write for Injected<W> {
     fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
-        if self.fail {
+        if self.fail || inject::write_fails() {
             // a partial write, then the disk is full
             let _ = self.inner.write(&buf[..buf.len().min(8)]);
             let _ = self.inner.flush();

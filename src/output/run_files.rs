@@ -155,32 +155,10 @@ impl RunResult {
     /// As [`Self::write`].
     pub fn write_with(&self, dir: &Path, plots: bool, animate: bool) -> Result<(), OutputError> {
         // draw before writing anything
-        let link = if plots && animate {
-            let (scn, modes) = (&self.scenario, &self.modes);
-            let title = crate::plot::run_title(&scn.name, scn.model.name(), self.method);
-            let shapes = records::shape_table(modes, 201);
-            let input = crate::plot::InputKind::of(modes);
-            Some(crate::plot::link_svg(
-                &self.tip,
-                &self.modal,
-                &shapes,
-                &title,
-                input,
-            )?)
-        } else {
-            None
-        };
         let svgs = if plots {
-            use crate::plot::{mode_frequencies_hz, run_title, InputKind};
-            let (scn, modes) = (&self.scenario, &self.modes);
-            let title = &run_title(&scn.name, scn.model.name(), self.method);
-            let tip = crate::plot::tip_svg(&self.tip, title, InputKind::of(modes))?;
-            let shapes = records::shape_table(modes, 201);
-            let freqs = mode_frequencies_hz(modes);
-            let rigid = modes.has_rigid_mode();
-            Some((tip, crate::plot::modes_svg(&shapes, title, &freqs, rigid)?))
+            self.plots(None, animate)?
         } else {
-            None
+            Vec::new()
         };
         let others = self.other_files()?;
         write_set(dir, |d| {
@@ -193,15 +171,63 @@ impl RunResult {
             for (name, t) in &others {
                 text(name, t)?;
             }
-            if let Some((tip, modes)) = &svgs {
-                text("tip.svg", tip)?;
-                text("modes.svg", modes)?;
-            }
-            if let Some(link) = &link {
-                text("link.svg", link)?;
+            for (name, t) in &svgs {
+                text(name, t)?;
             }
             Ok(())
         })
+    }
+
+    /// The plots of `--plot`, in the order they are written: `tip.svg` (tip position, tip
+    /// deflection and hub angle over time), `modes.svg` (the mode shapes), and with `animate`
+    /// `link.svg` (the animated deflected link, [`crate::plot::link_svg`]; drawn first). The
+    /// time series come from the result's tables, or for a streamed run (whose tables hold
+    /// their headers only) from the bounded copy built while it streamed
+    /// ([`crate::plot::PlotCopy`]): the same curves and frames.
+    ///
+    /// # Errors
+    /// [`OutputError`] of the first figure that cannot be drawn.
+    pub fn plots(
+        &self,
+        copy: Option<&crate::plot::PlotCopy>,
+        animate: bool,
+    ) -> Result<Vec<(&'static str, String)>, OutputError> {
+        use crate::plot::{mode_frequencies_hz, run_title, InputKind};
+        let (scn, modes) = (&self.scenario, &self.modes);
+        let title = &run_title(&scn.name, scn.model.name(), self.method);
+        let input = InputKind::of(modes);
+        let shapes = records::shape_table(modes, 201);
+        let empty_modal = Table::new(columns::modal_header(0));
+        let link = if animate {
+            let (tip, modal) = match copy {
+                Some(c) => {
+                    let (tip, modal) = c.frames();
+                    (tip, modal.unwrap_or(&empty_modal))
+                }
+                None => (&self.tip, &self.modal),
+            };
+            Some(crate::plot::link_svg(tip, modal, &shapes, title, input)?)
+        } else {
+            None
+        };
+        let curves = match copy {
+            Some(c) => c
+                .curves()
+                .ok_or(crate::plot::PlotError::Empty { what: "tip.svg" })?,
+            None => crate::plot::TipCurves::of(&self.tip)?,
+        };
+        let tip = crate::plot::tip_curves_svg(&curves, title, input)?;
+        let freqs = mode_frequencies_hz(modes);
+        let rigid = modes.has_rigid_mode();
+        let mut out = vec![
+            ("tip.svg", tip),
+            (
+                "modes.svg",
+                crate::plot::modes_svg(&shapes, title, &freqs, rigid)?,
+            ),
+        ];
+        out.extend(link.map(|l| ("link.svg", l)));
+        Ok(out)
     }
 
     /// The files of the set after the time series, rendered: `modes.csv`, `poles.csv`,
@@ -232,6 +258,8 @@ impl RunResult {
 pub struct SeriesWriter<'a> {
     tip: NewFile,
     modal: NewFile,
+    /// `control.csv` of a closed loop.
+    control: Option<NewFile>,
     sensors: &'a Sensors,
     tip_integer: Vec<usize>,
     line: String,
@@ -251,8 +279,9 @@ pub enum StreamError {
 }
 
 impl<'a> SeriesWriter<'a> {
-    /// Create `tip.csv` (then `modal.csv`, the order of [`RunResult::write`]) in the fresh
-    /// folder `dir` for `n` modal coordinates; `dt = step * every` for the spectrum.
+    /// Create `tip.csv` (then `modal.csv`, then with `control` `control.csv`: the order of
+    /// [`RunResult::write`]) in the fresh folder `dir` for `n` modal coordinates;
+    /// `dt = step * every` for the spectrum.
     ///
     /// # Errors
     /// [`OutputError`] of creating or starting a file.
@@ -261,15 +290,25 @@ impl<'a> SeriesWriter<'a> {
         n: usize,
         sensors: &'a Sensors,
         dt: f64,
+        control: bool,
     ) -> Result<Self, OutputError> {
         let tip_table = Table::of(tip::COLUMNS);
         let mut tip_file = NewFile::create(dir, "tip.csv")?;
         let mut modal = NewFile::create(dir, "modal.csv")?;
         writeln!(tip_file, "{}", tip_table.header.join(",")).map_err(|e| tip_file.error(e))?;
         writeln!(modal, "{}", columns::modal_header(n).join(",")).map_err(|e| modal.error(e))?;
+        let control = if control {
+            let mut f = NewFile::create(dir, "control.csv")?;
+            let header = Table::of(columns::control::COLUMNS).header.join(",");
+            writeln!(f, "{header}").map_err(|e| f.error(e))?;
+            Some(f)
+        } else {
+            None
+        };
         Ok(SeriesWriter {
             tip: tip_file,
             modal,
+            control,
             sensors,
             tip_integer: tip_table.integer_columns,
             line: String::new(),
@@ -317,9 +356,9 @@ impl<'a> SeriesWriter<'a> {
             }));
         }
         format::csv::write_row(&mut self.tip, &values, &self.tip_integer, &mut self.line)
-            .map_err(|e| StreamError::Output(self.tip.error(e)))?;
+            .map_err(|e| stopped(&self.tip, e, s.time))?;
         format::csv::write_row(&mut self.modal, &self.row, &[], &mut self.line)
-            .map_err(|e| StreamError::Output(self.modal.error(e)))?;
+            .map_err(|e| stopped(&self.modal, e, s.time))?;
         self.metrics.push(s.time, o.hub_angle, o.tip_deflection);
         Ok(())
     }
@@ -334,8 +373,26 @@ impl<'a> SeriesWriter<'a> {
         }
         self.tip.finish(Ok(())).map_err(StreamError::Output)?;
         self.modal.finish(Ok(())).map_err(StreamError::Output)?;
+        if let Some(c) = self.control {
+            c.finish(Ok(())).map_err(StreamError::Output)?;
+        }
         Ok(self.metrics)
     }
+}
+
+/// The error of a streamed write into `file` at the sample of time `t`: the file, the OS
+/// error, and that the run stopped there.
+fn stopped(file: &NewFile, e: std::io::Error, t: f64) -> StreamError {
+    StreamError::Output(match file.error(e) {
+        OutputError::Io { path, reason } => OutputError::Io {
+            path,
+            reason: format!(
+                "{reason}; the run was stopped at t = {t} s, at this first failed write \
+                 (free space on the device or choose another output folder with -o)"
+            ),
+        },
+        other => other,
+    })
 }
 
 impl KeptSink for SeriesWriter<'_> {
@@ -346,6 +403,34 @@ impl KeptSink for SeriesWriter<'_> {
         if let Err(e) = self.write(sample, outputs) {
             self.failure = Some(e);
         }
+    }
+
+    /// The `control.csv` row of the kept sample at `time`.
+    fn control(&mut self, time: f64, c: &crate::integrate::ControlSample) {
+        use super::columns::control::ControlRow;
+        if self.failure.is_some() {
+            return;
+        }
+        let Some(file) = self.control.as_mut() else {
+            return;
+        };
+        let values = ControlRow {
+            time_s: time,
+            reference_rad: c.reference,
+            error_rad: c.error,
+            command: c.command,
+            applied_torque_nm: c.applied,
+        }
+        .values();
+        if let Err(e) = format::csv::write_row(file, &values, &[], &mut self.line) {
+            self.failure = Some(stopped(file, e, time));
+        }
+    }
+
+    /// A write failed: the run is stopped ([`crate::integrate::SampleSink::stop`]). A
+    /// non-finite value is reported at the end, as the in-memory run's check does.
+    fn failed(&self) -> bool {
+        matches!(self.failure, Some(StreamError::Output(_)))
     }
 }
 

@@ -29,11 +29,17 @@ fn summary(dir: &Path) -> serde_json::Value {
 
 /// Run `scn` both ways into two folders and compare every file.
 fn same_files(scn: &Scenario) {
+    same_files_with(scn, (false, false));
+}
+
+/// [`same_files`] with `--plot` (`plots.0`) and `--animate` (`plots.1`): the streamed run's
+/// SVGs, drawn from its bounded copy, are the in-memory run's, byte for byte.
+fn same_files_with(scn: &Scenario, plots: (bool, bool)) {
     let tmp = tempfile::tempdir().unwrap();
     let (mem, streamed) = (tmp.path().join("memory"), tmp.path().join("streamed"));
     let a = run::run(scn, &mut NoObserver).unwrap();
-    a.write(&mem, false).unwrap();
-    let b = run::run_into(scn, &mut NoObserver, &streamed).unwrap();
+    a.write_with(&mem, plots.0, plots.1).unwrap();
+    let b = run::run_into_with(scn, &mut NoObserver, &streamed, plots).unwrap();
     // (Debug: a settling time that never comes is NaN in both)
     assert_eq!(
         format!("{:?}", a.metrics),
@@ -42,37 +48,46 @@ fn same_files(scn: &Scenario) {
         scn.name
     );
     assert_eq!(a.estimated_error, b.estimated_error);
+    assert_eq!(a.highest_mode_share, b.highest_mode_share);
+    assert_eq!(a.warnings, b.warnings);
     assert_eq!(a.steps, b.steps);
-    for name in [
-        "tip.csv",
+    let mut expected = vec![
         "modal.csv",
         "modes.csv",
         "poles.csv",
         "scenario.toml",
-    ] {
+        "summary.json",
+        "tip.csv",
+    ];
+    if a.control.is_some() {
+        expected.push("control.csv");
+    }
+    if plots.0 {
+        expected.extend(["tip.svg", "modes.svg"]);
+    }
+    if plots.0 && plots.1 {
+        expected.push("link.svg");
+    }
+    expected.sort_unstable();
+    for name in expected.iter().filter(|n| **n != "summary.json") {
         let (x, y) = (
             std::fs::read(mem.join(name)).unwrap(),
             std::fs::read(streamed.join(name)).unwrap(),
         );
-        assert!(x == y, "{name} differs");
+        assert!(x == y, "{name} differs ({})", scn.name);
     }
     assert_eq!(summary(&mem), summary(&streamed));
     let mut names: Vec<_> = std::fs::read_dir(&streamed)
         .unwrap()
-        .map(|e| e.unwrap().file_name())
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
         .collect();
     names.sort();
-    assert_eq!(
-        names,
-        [
-            "modal.csv",
-            "modes.csv",
-            "poles.csv",
-            "scenario.toml",
-            "summary.json",
-            "tip.csv"
-        ]
-    );
+    assert_eq!(names, expected);
+}
+
+/// The shipped scenario `file` with the TOML tables `extra` appended, loaded with `sets`.
+fn load_with(dir: &Path, file: &str, extra: &str, sets: &[&str]) -> Scenario {
+    load(&crate::common::bin::scenario_with(dir, file, extra), sets)
 }
 
 #[test]
@@ -147,5 +162,190 @@ fn the_estimate_is_taken_at_the_kept_samples() {
         if !sets.iter().any(|s| s.contains("riemann")) {
             same_files(&scn);
         }
+    }
+}
+
+/// A PD loop on the hub angle (tests/physics/control.rs).
+const PD: &str = "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.05\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+/// The same loop sampled at 500 Hz and saturating at 0.15 N m, with an integral gain.
+const PID_SAMPLED: &str = "[control]\nlaw = \"pid\"\nkp = 2.0\nki = 1.0\nkd = 0.05\nsample_rate = 500.0\ntorque_limit = 0.15\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+/// Issue 14: closed loops stream (`control.csv` too, the loop metrics accumulated on the way)
+/// and write the in-memory run's files byte for byte, on every closed-loop stepper: the exact
+/// ODE loop (viscous joint, continuous and sampled with a motor and a strain gauge), the
+/// fractional damper inside eb-fractional's trapezoidal and gl steppers and timoshenko-kv's
+/// trapezoidal one, and the nonlinear pinned arm's implicit midpoint step.
+#[test]
+fn a_streamed_closed_loop_writes_the_files_of_the_in_memory_run() {
+    let tmp = tempfile::tempdir().unwrap();
+    let d = tmp.path();
+    let timo = "timoshenko-kv-arm.toml";
+    let seed = "seed-eb-fractional.toml";
+    let fractional = [
+        "joint.stiffness=2.0",
+        "joint.damping=0.1",
+        "joint.order=0.5",
+    ];
+    let cases: Vec<Scenario> = vec![
+        load(
+            &shipped("quanser-closed-loop.toml"),
+            &["simulation.duration=0.3", "output.every=7"],
+        ),
+        load_with(d, seed, PD, &["simulation.duration=0.3", "joint.order=1.0"]),
+        load_with(d, seed, PD, &["simulation.duration=0.3", "output.every=3"]),
+        load_with(
+            d,
+            seed,
+            PID_SAMPLED,
+            &["simulation.duration=0.3", "simulation.method=\"gl\""],
+        ),
+        load_with(
+            d,
+            timo,
+            PID_SAMPLED,
+            &[
+                &fractional[..],
+                &["simulation.duration=0.2", "output.every=9"],
+            ]
+            .concat(),
+        ),
+        load_with(
+            d,
+            timo,
+            PD,
+            &[
+                "simulation.dynamics=\"nonlinear\"",
+                "simulation.duration=0.2",
+                "output.every=4",
+            ],
+        ),
+    ];
+    for scn in &cases {
+        assert!(scn.control.is_some(), "{}", scn.name);
+        same_files(scn);
+    }
+}
+
+/// Issue 14: the rotating model streams (its own recorder hands the samples over with its
+/// outputs): the spin-up of a clamped hub, linear and nonlinear, and the nonlinear pinned arm
+/// with its validity warning, byte for byte the in-memory run's files.
+#[test]
+fn a_streamed_rotating_run_writes_the_files_of_the_in_memory_run() {
+    for sets in [
+        &["simulation.duration=3.0", "output.every=7"][..],
+        &["simulation.duration=3.0", "simulation.dynamics=\"linear\""][..],
+    ] {
+        same_files(&load(&shipped("spin-up.toml"), sets));
+    }
+    same_files(&load(
+        &shipped("timoshenko-kv-arm.toml"),
+        &[
+            "simulation.dynamics=\"nonlinear\"",
+            "simulation.duration=0.3",
+            "output.every=3",
+        ],
+    ));
+}
+
+/// Issue 14: `--plot --animate` of a streamed run draws from the bounded copy built while it
+/// streams, and the figures are those drawn from the whole series, byte for byte: past the
+/// 8000 points where `tip.svg` thins its curves (10 001 kept samples of the seed arm; the
+/// spin-up, whose hub angle exceeds 1 rad, drops the tip position panel) and past the 200
+/// frames of `link.svg`; a closed loop too.
+#[test]
+fn a_streamed_plot_is_the_in_memory_plot() {
+    let tmp = tempfile::tempdir().unwrap();
+    same_files_with(
+        &load(&seed(), &["simulation.duration=1.0", "output.every=1"]),
+        (true, true),
+    );
+    same_files_with(
+        &load(
+            &shipped("spin-up.toml"),
+            &["simulation.duration=20.0", "output.every=1"],
+        ),
+        (true, true),
+    );
+    same_files_with(
+        &load_with(
+            tmp.path(),
+            "seed-eb-fractional.toml",
+            PD,
+            &["simulation.duration=0.05"],
+        ),
+        (true, false),
+    );
+}
+
+/// Issue 14 item 4: a write that fails in the middle of a streamed run (the disk fills at the
+/// K-th write call, `FLEXLINK_FAIL_WRITE_CALL`, debug builds) stops the run there: exit 1, the
+/// message names the file, the OS error and the time the run stopped at (before its end), and
+/// the folder keeps its previous complete set; open loop, closed loop and rotating.
+#[test]
+fn a_failed_write_stops_a_streamed_run_at_once() {
+    let tmp = tempfile::tempdir().unwrap();
+    let looped = crate::common::bin::scenario_with(tmp.path(), "seed-eb-fractional.toml", PD);
+    let seed = seed();
+    let spin = shipped("spin-up.toml");
+    for (k, (file, duration)) in [(&seed, 2.0), (&looped, 2.0), (&spin, 30.0)]
+        .into_iter()
+        .enumerate()
+    {
+        let out = tmp.path().join(format!("out{k}"));
+        let args = |extra: &[&str]| {
+            let mut a: Vec<String> = vec!["simulate".into(), "-q".into(), "-o".into()];
+            a.push(out.display().to_string());
+            a.push(file.display().to_string());
+            for s in [
+                format!("simulation.duration={duration}"),
+                "output.every=1".into(),
+            ] {
+                a.extend(["--set".into(), s]);
+            }
+            a.extend(extra.iter().map(|s| s.to_string()));
+            a
+        };
+        let ok = crate::common::bin::flexlink()
+            .args(args(&[]))
+            .output()
+            .unwrap();
+        assert!(
+            ok.status.success(),
+            "{}",
+            String::from_utf8_lossy(&ok.stderr)
+        );
+        let before: Vec<_> = ["tip.csv", "modal.csv", "summary.json"]
+            .iter()
+            .map(|n| std::fs::read(out.join(n)).unwrap())
+            .collect();
+        // the 2000th write call: a row about a third of the way into the series
+        let failed = crate::common::bin::flexlink()
+            .args(args(&[]))
+            .env("FLEXLINK_FAIL_WRITE_CALL", "2000")
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&failed.stderr);
+        assert_eq!(failed.status.code(), Some(1), "{err}");
+        assert!(err.contains(".csv"), "{err}");
+        assert!(err.contains("No space left on device"), "{err}");
+        let at: f64 = err
+            .split("stopped at t = ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("no time in {err}"));
+        assert!(at > 0.0 && at < 0.9 * duration, "{err}");
+        assert!(!err.contains("panicked"), "{err}");
+        let after: Vec<_> = ["tip.csv", "modal.csv", "summary.json"]
+            .iter()
+            .map(|n| std::fs::read(out.join(n)).unwrap())
+            .collect();
+        assert!(before == after, "the old set changed");
+        let names: Vec<_> = std::fs::read_dir(tmp.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .filter(|n| n.contains(".flexlink-"))
+            .collect();
+        assert!(names.is_empty(), "left behind: {names:?}");
     }
 }

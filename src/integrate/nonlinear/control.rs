@@ -183,11 +183,14 @@ impl<'a> PinnedLoop<'a> {
     /// Append the kept sample at `t` of the state `x` to the trace.
     pub fn record(&mut self, t: f64, x: &[f64]) {
         let r = self.reference.value(t);
-        self.trace.reference.push(r);
-        self.trace.error.push(r - self.ctl.hub_angle(x));
-        self.trace
-            .command
-            .push(self.command * self.ctl.command_unit);
-        self.trace.applied.push(self.applied);
+        crate::integrate::record_control(
+            &mut self.trace,
+            crate::integrate::ControlSample {
+                reference: r,
+                error: r - self.ctl.hub_angle(x),
+                command: self.command * self.ctl.command_unit,
+                applied: self.applied,
+            },
+        );
     }
 }
