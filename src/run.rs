@@ -331,8 +331,8 @@ pub fn memory_estimate(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimat
 }
 
 /// The peak memory of [`run_into`]'s streamed run of `sim`, estimated before anything is
-/// allocated (the parts of [`memory_estimate`]; `O(1)` in the number of kept samples except
-/// the estimate's shared samples): [`memory_estimate_streamed_with`] without plots.
+/// allocated (the parts of [`memory_estimate`]; `O(1)` in the number of kept samples):
+/// [`memory_estimate_streamed_with`] without plots.
 pub fn memory_estimate_streamed(scn: &Scenario, sim: &build::Simulation) -> MemoryEstimate {
     memory_estimate_streamed_with(scn, sim, false)
 }
@@ -347,14 +347,15 @@ pub const PLOT_BYTES: u64 = 6 << 20;
 /// [`memory_estimate_streamed`], with `plots` the bounded copy the plots are drawn from
 /// ([`PLOT_BYTES`] and `200` frames of `modal.csv` rows). Any run that streams ([`streams`]:
 /// open and closed loops, the rotating model):
-/// - history: as [`memory_estimate`] (the coarse run's, at most the run's own, is built after
-///   it is freed), the rotating model's fractional damper included;
+/// - history: as [`memory_estimate`], the rotating model's fractional damper included, plus
+///   that of the error estimate's coarse run of `N / r` steps, which runs beside the run
+///   ([`SharedCopy`]);
 /// - samples: the metrics' bounded copy (3 columns of at most
 ///   [`crate::metrics::METRIC_SAMPLES`] values, twice while a copy is halved) and the spectrum
 ///   of the dominant frequency over it (36 B per point of the padded FFT, as in
 ///   [`memory_estimate`]), the 8 KiB buffers of `tip.csv`, `modal.csv` and a closed loop's
-///   `control.csv`; the error estimate's shared samples (16 B every `lcm(every, r)` steps,
-///   [`SharedCopy`]); the plots' copy. A closed loop's pairing of samples and controller
+///   `control.csv`; the error estimate's channel of [`COARSE_CHANNEL`] coarse samples and
+///   its thread's stack (256 KiB touched) ([`SharedCopy`]); the plots' copy. A closed loop's pairing of samples and controller
 ///   values and its loop metrics are `O(1)` ([`crate::control::metrics::LoopAccumulator`]).
 /// - check: the energy balance's failing samples (at most 2 [`sanity::MAX_CANDIDATES`] of
 ///   24 B; none in a valid run);
@@ -378,8 +379,15 @@ pub fn memory_estimate_streamed_with(
     let size = (4 * copy).next_power_of_two();
     let files = if sim.control.is_some() { 3 } else { 2 };
     let metrics = 2 * 3 * 8 * copy + 36 * size + files * 8192;
-    let r = crate::estimate::coarsening(sim).unwrap_or(crate::estimate::COARSENING) as u64;
-    let shared = 16 * (steps / (every / gcd(every, r) * r) + 3);
+    // the estimate's coarse run beside the run: its channel, its thread (the stack it
+    // touches), its history (that of N / r steps) and the buffers of its stepper
+    let (shared, coarse_history) = match coarse_simulation(sim) {
+        Some((coarse, _, _)) => (
+            COARSE_CHANNEL as u64 * 32 + (256 << 10),
+            history_estimate(scn, &coarse),
+        ),
+        None => (0, 0),
+    };
     let n = sim.arm.coordinates() as u64;
     let plot = if plots {
         PLOT_BYTES + crate::plot::LINK_FRAMES as u64 * (8 * (2 * n + 3) + 2 * (24 + 16))
@@ -388,7 +396,7 @@ pub fn memory_estimate_streamed_with(
     };
     let check = 2 * 24 * sanity::MAX_CANDIDATES as u64;
     MemoryEstimate {
-        history: history_estimate(scn, sim),
+        history: history_estimate(scn, sim) + coarse_history,
         samples: metrics + shared + plot,
         check,
         base: BASE_BYTES,
@@ -667,8 +675,8 @@ pub fn streams(sim: &build::Simulation) -> bool {
 /// ([`crate::metrics::MetricsAccumulator`]), the energy balance fed at every step, then the
 /// other files written and the set swapped in ([`output::write_set`]: all-new or all-old,
 /// also when the run fails or is interrupted midway). Memory does not grow with the number of
-/// kept samples, except the error estimate's copy of its shared samples (16 B each, one every
-/// `lcm(every, 4)` steps). The result holds the metrics and
+/// kept samples: the error estimate's coarse run runs beside it and is compared in lockstep
+/// ([`SharedCopy`]). The result holds the metrics and
 /// everything of `summary.json`, but its `tip` and `modal` tables only their headers.
 ///
 /// A closed loop streams `control.csv` too, its loop metrics accumulated on the way; the
@@ -761,7 +769,7 @@ pub fn run_into_with(
 
 /// The streamed run of [`run_into`] into the fresh folder `d` (with `plots`, the plots' bounded
 /// copy is built on the way and returned with the result). Work `O(N)` for `N` steps besides
-/// the stepper's own, memory independent of `N` but for the estimate's shared samples.
+/// the stepper's own, memory independent of `N` (the estimate's coarse run beside it).
 fn stream(
     scn: &Scenario,
     sim: &build::Simulation,
@@ -797,11 +805,7 @@ fn stream(
         arm: &sim.arm,
         energy,
         stream: Some(&mut writer),
-        shared: Some(SharedCopy::new(
-            steps,
-            every,
-            crate::estimate::coarsening(sim).unwrap_or(crate::estimate::COARSENING),
-        )),
+        shared: Some(SharedCopy::new(sim)),
         share: crate::convergence::ModeShare::of(&sim.arm),
         closed: control.map(|c| LoopStream {
             pairing: Pairing::default(),
@@ -898,34 +902,111 @@ pub fn kept_count(steps: usize, every: usize) -> usize {
     steps / every + 1 + usize::from(!steps.is_multiple_of(every))
 }
 
-/// The samples of a streamed run that its error estimate compares with the coarse run at
-/// `4 h` ([`crate::estimate`]): the hub angle and tip
-/// deflection at the steps that are multiples of `lcm(every, 4)` and at the last step (the
-/// coarse samples the run keeps: the coarse run keeps every `lcm / 4`-th coarse step and its
-/// last, a multiple of 4 that the fine run keeps only if it is one of `lcm` or the last), and
-/// their peaks over all kept samples. `16 (N / lcm + 1)` bytes, allocated once.
+/// The coarse run of the error estimate of `sim` ([`crate::estimate`]: `N / r` steps of
+/// `r h`, kept every `lcm(every, r) / r` coarse steps, a sampled controller's period in coarse
+/// steps), or `None` where no estimate is taken by a coarse run (a step-free run, a sampled
+/// loop without a coarsening, fewer than 2 coarse steps).
+fn coarse_simulation(sim: &build::Simulation) -> Option<(build::Simulation, usize, usize)> {
+    crate::estimate::run_order(sim)?;
+    let r = crate::estimate::coarsening(sim)?;
+    let h = sim.options.step;
+    let steps = sim.options.steps();
+    let coarse_steps = steps / r;
+    if coarse_steps < 2 {
+        return None;
+    }
+    let every = sim.options.every.max(1);
+    let lcm = every / gcd(every as u64, r as u64) as usize * r;
+    let mut coarse = sim.clone();
+    coarse.options = integrate::StepOptions {
+        step: r as f64 * h,
+        duration: (coarse_steps * r) as f64 * h,
+        every: lcm / r,
+        ..sim.options
+    };
+    if let Some(c) = coarse.control.as_mut() {
+        // the same sample period in coarse steps (as [`crate::estimate`])
+        c.sample_steps = c.sample_steps.map(|s| s / r);
+    }
+    Some((coarse, r, lcm))
+}
+
+/// Coarse samples in flight between the coarse run's thread and the fine run
+/// ([`SharedCopy`]): at most this many (24 B each).
+const COARSE_CHANNEL: usize = 1024;
+
+/// The error estimate of a streamed run ([`crate::estimate::estimated_error`]'s numbers),
+/// taken in lockstep with the run: the coarse run at `r h` runs on a thread of its own
+/// ([`coarse_simulation`]) and sends its kept samples (fine step index `k = round(t / h)`,
+/// hub angle, tip deflection) through a channel of [`COARSE_CHANNEL`]; the fine run, at each
+/// kept sample the comparison uses (`k` a multiple of `lcm(every, r)`, or the last step: the
+/// coarse samples the in-memory comparison finds in the fine series), takes the coarse samples
+/// up to `k` and keeps `max |y_h - y_rh|` per output, and the peaks `max |y_h|` over all kept
+/// samples. Memory `O(1)` whatever `N` (the channel, and the coarse run's own history, at most
+/// that of `N / r` steps); the coarse run, `1 / r` of the work, runs beside the fine one.
+/// A fine run that fails drops the receiver, and the coarse run stops at its next sample.
 #[derive(Debug)]
 struct SharedCopy {
     steps: usize,
     lcm: usize,
-    /// The coarsening `r` ([`crate::estimate::coarsening`]).
     r: usize,
-    values: Vec<[f64; 2]>,
-    at_last: [f64; 2],
     peak: [f64; 2],
+    diff: [f64; 2],
+    coarse: Option<CoarseThread>,
+    /// A coarse sample received beyond the fine run's current step.
+    pending: Option<(usize, [f64; 2])>,
+}
+
+/// The coarse run's thread and the receiving end of its samples.
+#[derive(Debug)]
+struct CoarseThread {
+    rx: Option<std::sync::mpsc::Receiver<(usize, [f64; 2])>>,
+    handle: std::thread::JoinHandle<bool>,
 }
 
 impl SharedCopy {
-    fn new(steps: usize, every: usize, r: usize) -> Self {
-        let every = every.max(1);
-        let lcm = every / gcd(every as u64, r as u64) as usize * r;
+    /// Start the coarse run of `sim` (where an estimate is taken by one).
+    fn new(sim: &build::Simulation) -> Self {
+        let steps = sim.options.steps();
+        let coarse = coarse_simulation(sim).and_then(|(coarse, r, lcm)| {
+            let h = sim.options.step;
+            let (tx, rx) = std::sync::mpsc::sync_channel(COARSE_CHANNEL);
+            let handle = std::thread::Builder::new()
+                .name("estimate".into())
+                .spawn(move || {
+                    let mut send = CoarseSend {
+                        tx,
+                        h,
+                        closed: false,
+                    };
+                    let mut sink = RunSink::bare(&coarse.arm, None);
+                    sink.stream = Some(&mut send);
+                    let ran =
+                        integrate::with_sink(&mut sink, || coarse.run(&mut integrate::NoObserver));
+                    matches!(ran, Ok(Ok(_)))
+                })
+                .ok()?;
+            Some((
+                CoarseThread {
+                    rx: Some(rx),
+                    handle,
+                },
+                r,
+                lcm,
+            ))
+        });
+        let (coarse, r, lcm) = match coarse {
+            Some((c, r, lcm)) => (Some(c), r, lcm),
+            None => (None, crate::estimate::COARSENING, usize::MAX),
+        };
         SharedCopy {
             steps,
             lcm,
             r,
-            values: Vec::with_capacity(steps / lcm + 1),
-            at_last: [0.0; 2],
             peak: [0.0; 2],
+            diff: [0.0; 2],
+            coarse,
+            pending: None,
         }
     }
 
@@ -933,65 +1014,54 @@ impl SharedCopy {
     fn push(&mut self, k: usize, hub_angle: f64, tip_deflection: f64) {
         let v = [hub_angle, tip_deflection];
         self.peak = [self.peak[0].max(v[0].abs()), self.peak[1].max(v[1].abs())];
-        if k.is_multiple_of(self.lcm) {
-            self.values.push(v);
+        if !(k == self.steps || k.is_multiple_of(self.lcm)) {
+            return;
         }
-        if k == self.steps {
-            self.at_last = v;
+        let Some(rx) = self.coarse.as_mut().and_then(|c| c.rx.as_ref()) else {
+            return;
+        };
+        loop {
+            let next = match self.pending.take() {
+                Some(c) => c,
+                None => match rx.recv() {
+                    Ok(c) => c,
+                    // the coarse run has ended
+                    Err(_) => return,
+                },
+            };
+            match next.0.cmp(&k) {
+                // a coarse sample the fine run does not keep
+                std::cmp::Ordering::Less => continue,
+                std::cmp::Ordering::Equal => {
+                    let c = next.1;
+                    self.diff[0] = self.diff[0].max((v[0] - c[0]).abs());
+                    self.diff[1] = self.diff[1].max((v[1] - c[1]).abs());
+                    return;
+                }
+                std::cmp::Ordering::Greater => {
+                    self.pending = Some(next);
+                    return;
+                }
+            }
         }
     }
 
-    /// The fine sample of step `k` ([`crate::estimate`]'s rule: the last, or a kept one).
-    fn at(&self, k: usize) -> Option<[f64; 2]> {
-        if k == self.steps {
-            Some(self.at_last)
-        } else if k.is_multiple_of(self.lcm) {
-            self.values.get(k / self.lcm).copied()
-        } else {
-            None
-        }
-    }
-
-    /// The estimate of [`crate::estimate::estimated_error`] (`r` of its coarsening) with the
-    /// coarse run streamed too: `max_o max_t |y_h - y_rh| / ((r^p - 1) peak_o)` over the
-    /// coarse samples the fine run kept, the same numbers as the in-memory comparison.
-    fn estimate(&self, sim: &build::Simulation) -> Option<f64> {
+    /// The estimate of [`crate::estimate::estimated_error`] (`r` of its coarsening):
+    /// `max_o max_t |y_h - y_rh| / ((r^p - 1) peak_o)` over the coarse samples the fine run
+    /// kept, the same numbers as the in-memory comparison; `None` where the coarse run failed.
+    fn estimate(mut self, sim: &build::Simulation) -> Option<f64> {
         let Some(p) = crate::estimate::run_order(sim) else {
             return Some(crate::estimate::EXACT_ACCURACY);
         };
-        // (no coarsening for a sampled loop whose period has no factor 2 to 5: no estimate)
-        crate::estimate::coarsening(sim)?;
-        let r = self.r;
-        let h = sim.options.step;
-        let coarse_steps = self.steps / r;
-        if coarse_steps < 2 {
+        let mut coarse = self.coarse.take()?;
+        // (the last fine sample has drained the coarse run's samples: it has ended)
+        drop(coarse.rx.take());
+        if !coarse.handle.join().unwrap_or(false) {
             return None;
         }
-        let mut coarse = sim.clone();
-        coarse.options = integrate::StepOptions {
-            step: r as f64 * h,
-            duration: (coarse_steps * r) as f64 * h,
-            every: self.lcm / r,
-            ..sim.options
-        };
-        if let Some(c) = coarse.control.as_mut() {
-            // the same sample period in coarse steps (as [`crate::estimate`])
-            c.sample_steps = c.sample_steps.map(|s| s / r);
-        }
-        let mut cmp = CoarseCompare {
-            copy: self,
-            h,
-            diff: [0.0; 2],
-        };
-        let mut sink = RunSink::bare(&coarse.arm, None);
-        sink.stream = Some(&mut cmp);
-        integrate::with_sink(&mut sink, || coarse.run(&mut integrate::NoObserver))
-            .ok()?
-            .ok()?;
-        let diff = cmp.diff;
-        let denominator = (r as f64).powi(p) - 1.0;
+        let denominator = (self.r as f64).powi(p) - 1.0;
         let mut worst = 0.0f64;
-        for (d, peak) in diff.iter().zip(self.peak) {
+        for (d, peak) in self.diff.iter().zip(self.peak) {
             if peak == 0.0 {
                 continue;
             }
@@ -1001,20 +1071,24 @@ impl SharedCopy {
     }
 }
 
-/// The coarse run's side of [`SharedCopy::estimate`].
-struct CoarseCompare<'a> {
-    copy: &'a SharedCopy,
+/// The coarse run's side of [`SharedCopy`]: its kept samples sent to the fine run; a closed
+/// channel (the fine run has ended or failed) stops the coarse run.
+struct CoarseSend {
+    tx: std::sync::mpsc::SyncSender<(usize, [f64; 2])>,
     h: f64,
-    diff: [f64; 2],
+    closed: bool,
 }
 
-impl KeptSink for CoarseCompare<'_> {
+impl KeptSink for CoarseSend {
     fn kept(&mut self, s: &integrate::Sample<'_>, o: &SampleOutputs) {
         let k = (s.time / self.h).round() as usize;
-        if let Some(f) = self.copy.at(k) {
-            self.diff[0] = self.diff[0].max((f[0] - o.hub_angle).abs());
-            self.diff[1] = self.diff[1].max((f[1] - o.tip_deflection).abs());
+        if self.tx.send((k, [o.hub_angle, o.tip_deflection])).is_err() {
+            self.closed = true;
         }
+    }
+
+    fn failed(&self) -> bool {
+        self.closed
     }
 }
 
