@@ -362,11 +362,12 @@ pub const PLOT_BYTES: u64 = 6 << 20;
 /// - base: [`BASE_BYTES`].
 ///
 /// Measured against peak RSS (release, seed arm, default `every = 10`, `wait4` of the child,
-/// `cargo bench --bench memory`): 1e5 steps estimate 27.6 MB, RSS 18.1 MB (1.53x); 1e6
-/// 44.4 MB, 33.4 MB (1.33x); 1e7 53.1 MB, 34.7 MB (1.53x); 1e8 125.1 MB, 88.5 MB (1.41x). The
+/// `cargo bench --bench memory`): 1e5 steps estimate 30.1 MB, RSS 12.7 MB (2.36x); 1e6
+/// 43.9 MB, 34.7 MB (1.26x); 1e7 45.4 MB, 35.5 MB (1.28x); 1e8 45.4 MB, 35.7 MB (1.27x); a PD
+/// loop at 1e7 steps 45.4 MB, 35.8 MB (`every = 1`: 35.7 MB); the spin-up at 3e5 steps kept
+/// every step 45.4 MB, 35.2 MB; `--plot --animate` at 1e6 steps 50.3 MB, 35.1 MB (1.43x). The
 /// margin is mostly the base (the process holds 6-9 MB before a run) and the balance's
-/// candidate room, which a valid run does not use. The closed loop, rotating and plot runs:
-/// see `benches/memory.rs` and the README's Speed section.
+/// candidate room, which a valid run does not use.
 pub fn memory_estimate_streamed_with(
     scn: &Scenario,
     sim: &build::Simulation,
