@@ -94,19 +94,7 @@ pub enum Output {
     TipY,
 }
 
-/// The inertial Cartesian tip position `(x, y)` of a link of length `L` whose tip is displaced
-/// by `w` normal to a line through the hub at angle `angle`:
-/// `x = L cos(angle) - w sin(angle)`, `y = L sin(angle) + w cos(angle)` (the tip at `(L, w)` in
-/// the turned frame; MODEL.md section 1). Linear models: `angle` the hub angle `theta`, `w` the
-/// tip deflection `w(L) - L theta` (relative to the hub tangent). Rotating model: `angle` the
-/// frame angle `eta`, `w = sum_i Phi_i(L) delta_i` the deflection in that frame; the axial
-/// foreshortening `u(L) = -1/2 ∫ w'^2` (second order in the deflection) is not included, so
-/// `x^2 + y^2 = L^2 + w^2` exactly. Unlike `tip_position_m` (`w(L)`, an arc length `L theta + w`
-/// for large angles) these stay within `sqrt(L^2 + w^2)` of the hub.
-pub fn tip_xy(length: f64, angle: f64, w: f64) -> (f64, f64) {
-    let (sin, cos) = angle.sin_cos();
-    (length * cos - w * sin, length * sin + w * cos)
-}
+pub use crate::model::rotating::tip_xy;
 
 /// The sensors of a run: the strain gauge's gain on each modal coordinate,
 /// `g_i = (h/2) Psi_i'(x_s)` (MODEL.md section 6), so that `eps = g . q`.
@@ -123,26 +111,7 @@ impl Sensors {
     }
 }
 
-/// The outputs of a linear arm at one sample ([`Arm::sample_outputs`]): what [`Series`] holds
-/// per kept sample besides the modal state, computed by the same expressions, so a streamed
-/// run ([`crate::run::run_into`]) writes the numbers of the in-memory one.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct SampleOutputs {
-    /// [`Output::HubAngle`].
-    pub hub_angle: f64,
-    /// [`Output::HubRate`].
-    pub hub_rate: f64,
-    /// [`Output::TipPosition`].
-    pub tip_position: f64,
-    /// [`Output::TipDeflection`].
-    pub tip_deflection: f64,
-    /// [`Output::TipX`].
-    pub tip_x: f64,
-    /// [`Output::TipY`].
-    pub tip_y: f64,
-    /// [`Output::TipAcceleration`].
-    pub tip_acceleration: f64,
-}
+pub use crate::integrate::SampleOutputs;
 
 impl SampleOutputs {
     /// `theta = theta(q)`, hub rate `theta(q')`, `w(L) = tip(q)`, deflection `w(L) - L theta`,

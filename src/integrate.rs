@@ -240,8 +240,30 @@ pub struct Sample<'a> {
     pub joint_torque: f64,
     /// The outputs where the stepper computes them from its own state (the rotating model,
     /// [`nonlinear`]); `None` for the linear arms, whose outputs are
-    /// [`crate::arm::Arm::sample_outputs`] of `q, q', T_j`.
-    pub outputs: Option<&'a crate::arm::SampleOutputs>,
+    /// `Arm::sample_outputs` of `q, q', T_j`.
+    pub outputs: Option<&'a SampleOutputs>,
+}
+
+/// The outputs of a linear arm at one sample ([`crate::arm::Arm::sample_outputs`]): what
+/// [`crate::arm::Series`] holds
+/// per kept sample besides the modal state, computed by the same expressions, so a streamed
+/// run ([`crate::run::run_into`]) writes the numbers of the in-memory one.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SampleOutputs {
+    /// `Output::HubAngle`.
+    pub hub_angle: f64,
+    /// `Output::HubRate`.
+    pub hub_rate: f64,
+    /// `Output::TipPosition`.
+    pub tip_position: f64,
+    /// `Output::TipDeflection`.
+    pub tip_deflection: f64,
+    /// `Output::TipX`.
+    pub tip_x: f64,
+    /// `Output::TipY`.
+    pub tip_y: f64,
+    /// `Output::TipAcceleration`.
+    pub tip_acceleration: f64,
 }
 
 /// The controller's values at one kept sample of a closed-loop run (`control.csv` after its

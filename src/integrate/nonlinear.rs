@@ -303,7 +303,7 @@ struct Sample<'a> {
 
 /// Keep the sample `s` in `out`, or hand it to the sink of a streamed run
 /// ([`crate::integrate::with_sink`]) as the linear layout and the outputs of
-/// [`crate::arm::Series`]'s rotating series (`q = [eta, delta]`, `q = delta` for a clamped hub;
+/// the arm's rotating series (`q = [eta, delta]`, `q = delta` for a clamped hub;
 /// the input; the joint torque, the motor torque for a clamped hub; the same expressions as
 /// below and in `Series::rotating`), so a streamed run writes the numbers of the in-memory one
 /// in `O(n)` memory.
@@ -324,8 +324,8 @@ fn record(out: &mut RotatingTrajectory, model: &RotatingModel, s: Sample<'_>) {
                 .collect()
         };
         let (q, dq) = (stack(s.eta, s.delta), stack(s.eta_rate, s.rate));
-        let (tip_x, tip_y) = crate::arm::tip_xy(model.length, s.eta, w);
-        let outputs = crate::arm::SampleOutputs {
+        let (tip_x, tip_y) = crate::model::rotating::tip_xy(model.length, s.eta, w);
+        let outputs = crate::integrate::SampleOutputs {
             hub_angle: theta,
             hub_rate: theta_rate,
             tip_position: tip,

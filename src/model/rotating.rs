@@ -425,6 +425,20 @@ pub fn validity_warning(deflection: f64, time: f64, length: f64) -> Option<Strin
     })
 }
 
+/// The inertial Cartesian tip position `(x, y)` of a link of length `L` whose tip is displaced
+/// by `w` normal to a line through the hub at angle `angle`:
+/// `x = L cos(angle) - w sin(angle)`, `y = L sin(angle) + w cos(angle)` (the tip at `(L, w)` in
+/// the turned frame; MODEL.md section 1). Linear models: `angle` the hub angle `theta`, `w` the
+/// tip deflection `w(L) - L theta` (relative to the hub tangent). Rotating model: `angle` the
+/// frame angle `eta`, `w = sum_i Phi_i(L) delta_i` the deflection in that frame; the axial
+/// foreshortening `u(L) = -1/2 ∫ w'^2` (second order in the deflection) is not included, so
+/// `x^2 + y^2 = L^2 + w^2` exactly. Unlike `tip_position_m` (`w(L)`, an arc length `L theta + w`
+/// for large angles) these stay within `sqrt(L^2 + w^2)` of the hub.
+pub fn tip_xy(length: f64, angle: f64, w: f64) -> (f64, f64) {
+    let (sin, cos) = angle.sin_cos();
+    (length * cos - w * sin, length * sin + w * cos)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
