@@ -93,7 +93,7 @@ pub fn run_order(sim: &Simulation) -> Option<i32> {
 /// none: the coarse run would sample at another period, a different discrete loop). 5 before
 /// 3 and 2: the cost is `1 / r` of the run's steps (a period of 10 steps, the shipped
 /// `quanser-closed-loop.toml`, was at `r = 2`, 50 % of the steps again).
-fn coarsening(sim: &Simulation) -> Option<usize> {
+pub fn coarsening(sim: &Simulation) -> Option<usize> {
     match sim.control.as_ref().and_then(|c| c.sample_steps) {
         Some(s) => [COARSENING, 5, 3, 2]
             .into_iter()
@@ -161,7 +161,7 @@ pub fn estimated_error_kept(sim: &Simulation, series: &Series, kept: usize) -> O
 /// only where the error peaks between them: over a run of many periods of each mode the
 /// sub-grid's phases cover the oscillation, so the maximum is within a few per cent of the
 /// full grid's (measured in `tests/physics/fidelity_estimate.rs` against the true error).
-fn loop_thinning(sim: &Simulation, n: usize, lcm: usize) -> usize {
+pub fn loop_thinning(sim: &Simulation, n: usize, lcm: usize) -> usize {
     if sim.control.is_none() {
         return 1;
     }
