@@ -559,7 +559,7 @@ fn closed_loop_poles(scn: &Scenario, set: &ModeSet) -> Result<ClosedLoopPoles> {
             return Ok(ClosedLoopPoles {
                 poles: Ok(poles),
                 how: "closed loop on the fractional damper: zeros of det(I + K P) = 1 + K_L G + H \
-                      (a hub PD without kd: the arm with c + kp), homotopy from the free joint, \
+                      (for a hub PD without kd, the arm with c + kp), homotopy from the free joint, \
                       Newton, argument-principle count"
                     .into(),
             })
