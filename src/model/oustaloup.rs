@@ -576,6 +576,29 @@ pub fn worst_error(
     lo: f64,
     hi: f64,
 ) -> RangeError {
+    worst_on_grid(lo, hi, |s| {
+        let y = exact(s)?;
+        // hub angle and tip position: the relative error is the same factor `1 - T_d eps` for
+        // every output (module docs), and the tip deflection `w(L) - L theta` loses digits to
+        // cancellation at low frequency (rigid motion) in any evaluation
+        let mut worst = 0.0f64;
+        for (ya, y) in frf.eval(s).iter().zip(y).take(2) {
+            if y.norm() > 0.0 {
+                let e = (ya - y).norm() / y.norm();
+                if e.is_nan() {
+                    return Some(e);
+                }
+                worst = worst.max(e);
+            }
+        }
+        Some(worst)
+    })
+}
+
+/// The largest `err(s)` at `s = i w` over the log grid of [`POINTS_PER_DECADE`] of `[lo, hi]`
+/// rad/s, and where it is ([`worst_error`], [`filter_error`]); `None` (no exact response) or a
+/// NaN is the worst and ends the scan. `O(points)` calls of `err`.
+fn worst_on_grid(lo: f64, hi: f64, mut err: impl FnMut(Complex64) -> Option<f64>) -> RangeError {
     let points = ((hi / lo).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize + 1;
     let mut out = RangeError {
         from_rad_s: lo,
@@ -585,22 +608,13 @@ pub fn worst_error(
     };
     for k in 0..points {
         let w = lo * (hi / lo).powf(k as f64 / (points - 1).max(1) as f64);
-        let s = Complex64::new(0.0, w);
-        let Some(y) = exact(s) else {
+        let Some(e) = err(Complex64::new(0.0, w)) else {
             out.worst = f64::NAN;
             return out;
         };
-        // hub angle and tip position: the relative error is the same factor `1 - T_d eps` for
-        // every output (module docs), and the tip deflection `w(L) - L theta` loses digits to
-        // cancellation at low frequency (rigid motion) in any evaluation
-        for (ya, y) in frf.eval(s).iter().zip(y).take(2) {
-            if y.norm() > 0.0 {
-                let e = (ya - y).norm() / y.norm();
-                if e > out.worst || e.is_nan() {
-                    out.worst = e;
-                    out.at_rad_s = w;
-                }
-            }
+        if e > out.worst || e.is_nan() {
+            out.worst = e;
+            out.at_rad_s = w;
         }
         if out.worst.is_nan() {
             break;
@@ -626,31 +640,11 @@ pub fn filter_error(
     lo: f64,
     hi: f64,
 ) -> RangeError {
-    let points = ((hi / lo).log10() * POINTS_PER_DECADE).ceil().max(1.0) as usize + 1;
-    let mut out = RangeError {
-        from_rad_s: lo,
-        to_rad_s: hi,
-        worst: 0.0,
-        at_rad_s: lo,
-    };
-    for k in 0..points {
-        let w = lo * (hi / lo).powf(k as f64 / (points - 1).max(1) as f64);
-        let s = Complex64::new(0.0, w);
-        let Some(y) = exact(s) else {
-            out.worst = f64::NAN;
-            return out;
-        };
+    worst_on_grid(lo, hi, |s| {
+        let y = exact(s)?;
         let shift = damping * (filter.eval(s) - s.powf(filter.alpha));
-        let e = (shift / (1.0 / y[0] + shift)).norm();
-        if e > out.worst || e.is_nan() {
-            out.worst = e;
-            out.at_rad_s = w;
-        }
-        if out.worst.is_nan() {
-            break;
-        }
-    }
-    out
+        Some((shift / (1.0 / y[0] + shift)).norm())
+    })
 }
 
 #[cfg(test)]
