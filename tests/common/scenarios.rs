@@ -25,3 +25,35 @@ pub fn series(scn: &Scenario) -> Series {
         .run(&mut NoObserver)
         .unwrap()
 }
+
+/// `max_t |a - b|` of two series of the same length.
+pub fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+}
+
+/// `max_t |a|`.
+pub fn peak(a: &[f64]) -> f64 {
+    a.iter().fold(0.0f64, |m, x| m.max(x.abs()))
+}
+
+/// A loop that starts saturated: its applied torque never exceeds `limit`, it stays at the
+/// limit for more than 10 samples, and while it does the hub angle equals that of `open` (the
+/// open-loop arm under the constant limit torque) to `1e-9` of its peak (the callers' Newton
+/// tolerance over the saturated steps); the torque leaves the limit later.
+pub fn assert_saturated_phase_is_open_loop(closed: &Series, open: &Series, limit: f64) {
+    use flexlink::arm::Output;
+    let trace = closed.control.as_ref().unwrap();
+    assert!(trace.applied.iter().all(|u| u.abs() <= limit));
+    // the saturated phase: from t = 0 to the first sample below the limit
+    let end = trace.applied.iter().position(|u| *u < limit).unwrap();
+    assert!(end > 10, "saturated for {end} samples");
+    let th_c = &closed.output(Output::HubAngle)[..end];
+    let th_o = &open.output(Output::HubAngle)[..end];
+    let d = max_abs_diff(th_c, th_o) / peak(th_o);
+    println!("saturated for {end} samples: hub angle vs open loop {d:.2e}");
+    assert!(d < 1e-9, "{d:e}");
+    assert!(trace.applied.iter().skip(end).any(|u| u.abs() < limit));
+}

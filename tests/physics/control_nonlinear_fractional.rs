@@ -14,7 +14,9 @@ use flexlink::build;
 use flexlink::integrate::NoObserver;
 
 use crate::common::orders::assert_orders;
-use crate::common::scenarios::{scenario_in, series};
+use crate::common::scenarios::{
+    assert_saturated_phase_is_open_loop, max_abs_diff, peak, scenario_in, series,
+};
 
 const FILE: &str = "timoshenko-kv-arm.toml";
 const NONLINEAR: &str = "simulation.dynamics=\"nonlinear\"";
@@ -51,17 +53,6 @@ fn scenario(dir: &std::path::Path, extra: &str, sets: &[&str]) -> flexlink::scen
 fn run(extra: &str, sets: &[&str]) -> Series {
     let dir = tempfile::tempdir().unwrap();
     series(&scenario(dir.path(), extra, sets))
-}
-
-fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
-}
-
-fn peak(a: &[f64]) -> f64 {
-    a.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
 fn rel(a: &Series, b: &Series, o: Output) -> f64 {
@@ -287,16 +278,7 @@ fn saturated_phase_is_the_open_loop_arm_under_the_limit_torque() {
             &format!("input.amplitude={limit}"),
         ],
     );
-    let trace = closed.control.as_ref().unwrap();
-    assert!(trace.applied.iter().all(|u| u.abs() <= limit));
-    let end = trace.applied.iter().position(|u| *u < limit).unwrap();
-    assert!(end > 10, "saturated for {end} samples");
-    let th_c = &closed.output(Output::HubAngle)[..end];
-    let th_o = &open.output(Output::HubAngle)[..end];
-    let d = max_abs_diff(th_c, th_o) / peak(th_o);
-    println!("saturated for {end} samples: hub angle vs open loop {d:.2e}");
-    assert!(d < 1e-9, "{d:e}");
-    assert!(trace.applied.iter().skip(end).any(|u| u.abs() < limit));
+    assert_saturated_phase_is_open_loop(&closed, &open, limit);
 }
 
 /// A motor's back-EMF on the fractional joint is the viscous hub damper `b_e` in parallel with

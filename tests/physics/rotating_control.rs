@@ -10,7 +10,9 @@ use flexlink::arm::{Output, Series};
 use flexlink::build;
 
 use crate::common::orders::observed_orders;
-use crate::common::scenarios::{scenario_in, series};
+use crate::common::scenarios::{
+    assert_saturated_phase_is_open_loop, max_abs_diff, peak, scenario_in, series,
+};
 
 const FILE: &str = "timoshenko-kv-arm.toml";
 
@@ -38,17 +40,6 @@ fn run(extra: &str, sets: &[&str]) -> Series {
     let mut all = vec!["modes.count=2", "input.amplitude=0.0"];
     all.extend_from_slice(sets);
     series(&scenario_in(dir.path(), FILE, extra, &all))
-}
-
-fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
-    assert_eq!(a.len(), b.len());
-    a.iter()
-        .zip(b)
-        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
-}
-
-fn peak(a: &[f64]) -> f64 {
-    a.iter().fold(0.0f64, |m, x| m.max(x.abs()))
 }
 
 const NONLINEAR: &str = "simulation.dynamics=\"nonlinear\"";
@@ -205,17 +196,7 @@ fn saturated_phase_is_the_open_loop_arm_under_the_limit_torque() {
             &format!("input.amplitude={limit}"),
         ],
     );
-    let trace = closed.control.as_ref().unwrap();
-    assert!(trace.applied.iter().all(|u| u.abs() <= limit));
-    // the saturated phase: from t = 0 to the first sample below the limit
-    let end = trace.applied.iter().position(|u| *u < limit).unwrap();
-    assert!(end > 10, "saturated for {end} samples");
-    let th_c = &closed.output(Output::HubAngle)[..end];
-    let th_o = &open.output(Output::HubAngle)[..end];
-    let d = max_abs_diff(th_c, th_o) / peak(th_o);
-    println!("saturated for {end} samples: hub angle vs open loop {d:.2e}");
-    assert!(d < 1e-9, "{d:e}");
-    assert!(trace.applied.iter().skip(end).any(|u| u.abs() < limit));
+    assert_saturated_phase_is_open_loop(&closed, &open, limit);
 }
 
 /// The closed loop of a nonlinear arm as a linear system is its linearisation about rest: the
