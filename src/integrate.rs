@@ -317,6 +317,13 @@ thread_local! {
         const { std::cell::Cell::new(None) };
 }
 
+// [`with_sink`] stops a stepper by unwinding out of it: with `panic = "abort"` a failed write
+// would abort the process instead of ending the run with its error, so refuse to build so.
+#[cfg(panic = "abort")]
+compile_error!(
+    "flexlink needs panic = \"unwind\": a streamed run stops by unwinding (integrate::with_sink)"
+);
+
 /// Run `f` (a stepper) with `sink` receiving the samples of every [`Recorder`] created inside
 /// it on this thread. The steppers keep their call shape (`Recorder::new`, `wants`,
 /// `record`); the sink is found by the recorder, so a stepper needs no parameter for it. The
