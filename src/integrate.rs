@@ -315,6 +315,11 @@ thread_local! {
     /// The sink of the run being stepped on this thread ([`with_sink`]); `None` outside.
     static SINK: std::cell::Cell<Option<*mut (dyn SampleSink + 'static)>> =
         const { std::cell::Cell::new(None) };
+    /// Whether the sample a closed-loop stepper is recording is a kept one (set by
+    /// [`Recorder::new`] and [`Recorder::wants`]; `true` outside a stepper): with a sink that
+    /// takes every step (the energy balance) the steppers record every step, their
+    /// controller's values only at the kept ones ([`record_control`]).
+    static KEPT: std::cell::Cell<bool> = const { std::cell::Cell::new(true) };
 }
 
 /// Run `f` (a stepper) with `sink` receiving the samples of every [`Recorder`] created inside
@@ -332,10 +337,11 @@ thread_local! {
 /// # Errors
 /// [`Stopped`] when the sink stopped the run.
 pub fn with_sink<R>(sink: &mut dyn SampleSink, f: impl FnOnce() -> R) -> Result<R, Stopped> {
-    struct Restore(Option<*mut (dyn SampleSink + 'static)>);
+    struct Restore(Option<*mut (dyn SampleSink + 'static)>, bool);
     impl Drop for Restore {
         fn drop(&mut self) {
             SINK.with(|s| s.set(self.0));
+            KEPT.with(|k| k.set(self.1));
         }
     }
     let ptr: *mut (dyn SampleSink + '_) = sink;
@@ -343,7 +349,10 @@ pub fn with_sink<R>(sink: &mut dyn SampleSink, f: impl FnOnce() -> R) -> Result<
     // before `with_sink` returns, while `sink` is still mutably borrowed by this call, and it
     // is dereferenced only by the recorders of `f` on this thread, one access at a time.
     let ptr: *mut (dyn SampleSink + 'static) = unsafe { std::mem::transmute(ptr) };
-    let _restore = Restore(SINK.with(|s| s.replace(Some(ptr))));
+    let _restore = Restore(
+        SINK.with(|s| s.replace(Some(ptr))),
+        KEPT.with(|k| k.replace(true)),
+    );
     match std::panic::catch_unwind(std::panic::AssertUnwindSafe(f)) {
         Ok(r) => Ok(r),
         Err(payload) if payload.is::<StopPayload>() => Err(Stopped),
@@ -386,8 +395,14 @@ pub(crate) fn sink_sample(sample: &Sample<'_>) -> bool {
 
 /// The controller's values at a kept sample of a closed-loop stepper: handed to the installed
 /// sink ([`SampleSink::control`]), and appended to `trace` where the kept samples are kept in
-/// memory ([`keeps_in_memory`]). Memory `O(1)` per sample with a streaming sink.
+/// memory ([`keeps_in_memory`]). Memory `O(1)` per sample with a streaming sink. Nothing is
+/// done at a step that is not kept (recorded only for a sink that takes every step, the
+/// energy balance): the trace and the sink's controller values stay paired with the kept
+/// samples.
 pub(crate) fn record_control(trace: &mut ControlTrace, values: ControlSample) {
+    if !KEPT.with(|k| k.get()) {
+        return;
+    }
     if let Some(p) = installed() {
         // SAFETY: as in `Recorder::record`
         unsafe { (*p).control(&values) };
@@ -428,6 +443,8 @@ impl Recorder {
             ((*p).every_step(), (*p).keeps_in_memory())
         });
         let kept = if memory { last / every + 2 } else { 0 };
+        // (step 0, recorded without `wants`, is kept)
+        KEPT.with(|k| k.set(true));
         Recorder {
             every,
             last,
@@ -452,7 +469,11 @@ impl Recorder {
 
     fn wants(&mut self, n: usize) -> bool {
         self.pending = n;
-        self.all || self.kept(n)
+        let kept = self.kept(n);
+        if self.all {
+            KEPT.with(|k| k.set(kept));
+        }
+        self.all || kept
     }
 
     fn record(&mut self, t: f64, q: &[f64], dq: &[f64], input: f64, torque: f64) {

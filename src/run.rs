@@ -531,13 +531,16 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     let sim = build::simulation(scn)?;
     check_fits(&memory_estimate(scn, &sim), available_memory())?;
     // the energy balance needs every step (kept samples alias the high modes): an accumulator
-    // fed at every step ([`sanity::EnergyAccumulator`]; open loop only: the balance of a closed
-    // loop needs the controller's work)
-    let open_loop = sim.control.is_none();
-    // (not for eb-fractional's step-free `exact`: its samples are the output times only)
-    let step_free =
-        sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_));
-    let checked = open_loop && !step_free;
+    // fed at every step ([`sanity::EnergyAccumulator`]), open and closed loops alike (a closed
+    // loop's input is the total hub torque, controller included, so the controller's work
+    // `u theta'` is counted as input; its controller values are recorded at the kept samples
+    // only, [`integrate::record_control`])
+    // (not for eb-fractional's open-loop step-free `exact`: its samples are the output times
+    // only; its closed loop steps)
+    let step_free = sim.control.is_none()
+        && sim.options.method == integrate::Method::Exact
+        && matches!(sim.arm, Arm::EbFractional(_));
+    let checked = !step_free;
     let samples = sim.options.steps() + 1;
     let mut sink = RunSink::bare(
         &sim.arm,
@@ -566,9 +569,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     if let Some(e) = energy {
         e.finish()?;
     } else if sim.options.every == 1 {
-        // (step-free `exact` kept at every step: its trajectory is the balance's input; a
-        // closed loop kept at every step: its input is the total hub torque, controller
-        // included, so the controller's work `u theta'` is counted)
+        // (step-free `exact` kept at every step: its trajectory is the balance's input)
         sanity::check_energy(
             &sim.arm,
             &series.modal,
@@ -792,18 +793,10 @@ fn stream(
         dt,
         control.is_some(),
     )?;
-    // the energy balance of an open loop (a closed loop's needs the controller's work)
-    let energy = control
-        .is_none()
-        .then(|| {
-            sanity::EnergyAccumulator::of(
-                &sim.arm,
-                sim.options.method,
-                scn.simulation.step,
-                steps + 1,
-            )
-        })
-        .flatten();
+    // the energy balance at every step, of open and closed loops ([`run`]: a closed loop's
+    // input is the total hub torque, the controller's work counted)
+    let energy =
+        sanity::EnergyAccumulator::of(&sim.arm, sim.options.method, scn.simulation.step, steps + 1);
     let mut sink = RunSink {
         arm: &sim.arm,
         energy,
