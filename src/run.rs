@@ -535,9 +535,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     // loop needs the controller's work)
     let open_loop = sim.control.is_none();
     // (not for eb-fractional's step-free `exact`: its samples are the output times only)
-    let step_free =
-        sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_));
-    let checked = open_loop && !step_free;
+    let checked = open_loop && !step_free(&sim);
     let samples = sim.options.steps() + 1;
     let mut sink = RunSink::bare(
         &sim.arm,
@@ -669,7 +667,13 @@ fn finite_metrics(metrics: &Metrics) -> Result<(), RunError> {
 /// hands its kept samples and controller values to the recorder), or an open loop on an arm
 /// whose stepper hands every sample to the recorder ([`Arm::streams`]).
 pub fn streams(sim: &build::Simulation) -> bool {
-    sim.control.is_some() || sim.arm.streams(&sim.initial, sim.options.method)
+    sim.control.is_some() || step_free(sim) || sim.arm.streams(&sim.initial, sim.options.method)
+}
+
+/// Whether `sim` is eb-fractional's step-free `exact` run ([`crate::exact::simulate`]): its
+/// samples are the output times only, each handed to a streaming sink as it is evaluated.
+fn step_free(sim: &build::Simulation) -> bool {
+    sim.options.method == integrate::Method::Exact && matches!(sim.arm, Arm::EbFractional(_))
 }
 
 /// Run a scenario and write its set of files into `dir` (as [`RunResult::write`]), the time
@@ -792,9 +796,10 @@ fn stream(
         dt,
         control.is_some(),
     )?;
-    // the energy balance of an open loop (a closed loop's needs the controller's work)
-    let energy = control
-        .is_none()
+    // the energy balance of an open loop (a closed loop's needs the controller's work); of the
+    // step-free `exact` only where it keeps every step (its samples are the output times), as
+    // [`run`]'s balance over its trajectory
+    let energy = (control.is_none() && (!step_free(sim) || every == 1))
         .then(|| {
             sanity::EnergyAccumulator::of(
                 &sim.arm,

@@ -607,7 +607,10 @@ fn static_term(plant: &Plant, gain: &[f64]) -> Result<Vec<f64>, ExactError> {
 /// `t = n h` (`n` a multiple of `opts.every`, and the last step) of a run from rest.
 ///
 /// Cost: `O(K x pieces x (poles + nodes) x n)` for `K = N / every + 1` kept samples (module
-/// docs); no loop over the `N` time steps.
+/// docs); no loop over the `N` time steps. Memory `O(K n)` kept in the trajectory, or `O(n)`
+/// where a streaming sink is installed ([`crate::integrate::with_sink`]: each sample is handed
+/// to it as it is evaluated, [`crate::integrate::sink_sample`], and the trajectory holds only
+/// `steps`).
 ///
 /// # Errors
 /// [`SimulationError::Unsupported`] naming `exact` with the [`ExactError`] and the advice to use
@@ -656,21 +659,30 @@ fn run(
         }
     }
     let n = model.mode_count();
-    let kept: Vec<usize> = (0..=steps)
-        .filter(|k| k % opts.every == 0 || *k == steps)
-        .collect();
-    observer.observe_init(kept.len());
+    // the kept steps in order: every `every`-th and the last (`kept_count` of them), never
+    // collected (memory independent of their number)
+    let every = opts.every.max(1);
+    let kept_count = steps / every + 1 + usize::from(!steps.is_multiple_of(every));
+    let kept = (0..=steps).filter(|k| k % every == 0 || *k == steps);
+    // a streaming sink takes each sample as it is evaluated ([`crate::integrate::with_sink`]):
+    // the trajectory then holds only `steps`
+    let memory = crate::integrate::keeps_in_memory();
+    let room = if memory { kept_count } else { 0 };
+    observer.observe_init(kept_count);
     let mut traj = Trajectory {
-        time: Vec::with_capacity(kept.len()),
-        q: Vec::with_capacity(kept.len()),
-        dq: Vec::with_capacity(kept.len()),
-        input: Vec::with_capacity(kept.len()),
-        joint_torque: Vec::with_capacity(kept.len()),
+        time: Vec::with_capacity(room),
+        q: Vec::with_capacity(room),
+        dq: Vec::with_capacity(room),
+        input: Vec::with_capacity(room),
+        joint_torque: Vec::with_capacity(room),
         steps,
     };
-    for (count, &k) in kept.iter().enumerate() {
+    let (mut q, mut dq) = (vec![0.0; n], vec![0.0; n]);
+    for (count, k) in kept.enumerate() {
         let t = k as f64 * h;
-        let (mut q, mut dq, mut torque) = (vec![0.0; n], vec![0.0; n], 0.0);
+        q.fill(0.0);
+        dq.fill(0.0);
+        let mut torque = 0.0;
         for (piece, y) in pieces.iter().zip(&steady) {
             let tau = t - piece.start();
             if tau < 0.0 {
@@ -688,11 +700,24 @@ fn run(
             observer.observe_final();
             return Err(ExactError::SelfCheck(f64::INFINITY));
         }
-        traj.time.push(t);
-        traj.q.push(q);
-        traj.dq.push(dq);
-        traj.input.push(input.value(t));
-        traj.joint_torque.push(torque);
+        let u = input.value(t);
+        if memory {
+            traj.time.push(t);
+            traj.q.push(q.clone());
+            traj.dq.push(dq.clone());
+            traj.input.push(u);
+            traj.joint_torque.push(torque);
+        } else {
+            crate::integrate::sink_sample(&crate::integrate::Sample {
+                step: k,
+                time: t,
+                q: &q,
+                dq: &dq,
+                input: u,
+                joint_torque: torque,
+                outputs: None,
+            });
+        }
         if count % 64 == 63 {
             observer.observe_step(k);
         }

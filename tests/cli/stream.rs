@@ -349,3 +349,35 @@ fn a_failed_write_stops_a_streamed_run_at_once() {
         assert!(names.is_empty(), "left behind: {names:?}");
     }
 }
+
+/// eb-fractional's step-free `exact` streams its output times as they are evaluated: the
+/// in-memory run's files byte for byte, with the default thinning, off the step grid
+/// (`every = 7`, the last step kept), and at every step (`every = 1`: the energy balance fed
+/// as the samples go, as the in-memory balance over the trajectory), and for a sine input.
+#[test]
+fn a_streamed_exact_run_writes_the_files_of_the_in_memory_run() {
+    let seed = seed();
+    for sets in [
+        &["simulation.duration=0.3", "simulation.method=\"exact\""][..],
+        &[
+            "simulation.duration=0.25",
+            "simulation.method=\"exact\"",
+            "output.every=7",
+        ][..],
+        &[
+            "simulation.duration=0.1",
+            "simulation.method=\"exact\"",
+            "output.every=1",
+        ][..],
+        &[
+            "simulation.duration=0.2",
+            "simulation.method=\"exact\"",
+            "input.kind=\"sine\"",
+            "input.frequency=3.0",
+        ][..],
+    ] {
+        let scn = load(&seed, sets);
+        assert!(run::streams(&flexlink::build::simulation(&scn).unwrap()));
+        same_files(&scn);
+    }
+}
