@@ -365,7 +365,9 @@ pub const PLOT_BYTES: u64 = 6 << 20;
 /// `cargo bench --bench memory`): 1e5 steps estimate 30.1 MB, RSS 12.7 MB (2.36x); 1e6
 /// 43.9 MB, 34.7 MB (1.26x); 1e7 45.4 MB, 35.5 MB (1.28x); 1e8 45.4 MB, 35.7 MB (1.27x); a PD
 /// loop at 1e7 steps 45.4 MB, 35.8 MB (`every = 1`: 35.7 MB); the spin-up at 3e5 steps kept
-/// every step 45.4 MB, 35.2 MB; `--plot --animate` at 1e6 steps 50.3 MB, 35.1 MB (1.43x). The
+/// every step 45.4 MB, 35.2 MB; `--plot --animate` at 1e6 steps 50.3 MB, 35.1 MB (1.43x);
+/// eb-fractional's step-free `exact`, 1e6 output samples (`every = 1`, `/usr/bin/time -v`):
+/// 45.1 MB (no history, no coarse run), 35.1 MB (1.28x; 452 MB in memory before). The
 /// margin is mostly the base (the process holds 6-9 MB before a run) and the balance's
 /// candidate room, which a valid run does not use.
 pub fn memory_estimate_streamed_with(
@@ -689,9 +691,10 @@ fn step_free(sim: &build::Simulation) -> bool {
 /// A closed loop streams `control.csv` too, its loop metrics accumulated on the way; the
 /// rotating model streams from its own recorder. A write that fails stops the run at that
 /// sample ([`integrate::SampleSink::stop`]): the error names the file, the OS error and the
-/// time, and the folder keeps its old set. A run that does not stream ([`streams`]:
-/// eb-fractional's step-free `exact`, Riemann-Liouville from `theta(0) != 0` in open loop) is
-/// [`run`] in memory and written.
+/// time, and the folder keeps its old set. eb-fractional's step-free `exact` streams its output
+/// times as they are evaluated ([`crate::exact::simulate`]). A run that does not stream
+/// ([`streams`]: Riemann-Liouville from `theta(0) != 0` in open loop) is [`run`] in memory and
+/// written.
 ///
 /// # Errors
 /// As [`run`], and [`RunError::Output`] for a file that cannot be written (the folder is then
