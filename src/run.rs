@@ -365,7 +365,9 @@ pub const PLOT_BYTES: u64 = 6 << 20;
 /// `cargo bench --bench memory`): 1e5 steps estimate 30.1 MB, RSS 12.7 MB (2.36x); 1e6
 /// 43.9 MB, 34.7 MB (1.26x); 1e7 45.4 MB, 35.5 MB (1.28x); 1e8 45.4 MB, 35.7 MB (1.27x); a PD
 /// loop at 1e7 steps 45.4 MB, 35.8 MB (`every = 1`: 35.7 MB); the spin-up at 3e5 steps kept
-/// every step 45.4 MB, 35.2 MB; `--plot --animate` at 1e6 steps 50.3 MB, 35.1 MB (1.43x). The
+/// every step 45.4 MB, 35.2 MB; `--plot --animate` at 1e6 steps 50.3 MB, 35.1 MB (1.43x);
+/// eb-fractional's step-free `exact`, 1e6 output samples (`every = 1`, `/usr/bin/time -v`):
+/// 45.1 MB (no history, no coarse run), 35.1 MB (1.28x; 452 MB in memory before). The
 /// margin is mostly the base (the process holds 6-9 MB before a run) and the balance's
 /// candidate room, which a valid run does not use.
 pub fn memory_estimate_streamed_with(
@@ -537,10 +539,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     // only, [`integrate::record_control`])
     // (not for eb-fractional's open-loop step-free `exact`: its samples are the output times
     // only; its closed loop steps)
-    let step_free = sim.control.is_none()
-        && sim.options.method == integrate::Method::Exact
-        && matches!(sim.arm, Arm::EbFractional(_));
-    let checked = !step_free;
+    let checked = !step_free(&sim);
     let samples = sim.options.steps() + 1;
     let mut sink = RunSink::bare(
         &sim.arm,
@@ -670,7 +669,16 @@ fn finite_metrics(metrics: &Metrics) -> Result<(), RunError> {
 /// hands its kept samples and controller values to the recorder), or an open loop on an arm
 /// whose stepper hands every sample to the recorder ([`Arm::streams`]).
 pub fn streams(sim: &build::Simulation) -> bool {
-    sim.control.is_some() || sim.arm.streams(&sim.initial, sim.options.method)
+    sim.control.is_some() || step_free(sim) || sim.arm.streams(&sim.initial, sim.options.method)
+}
+
+/// Whether `sim` is eb-fractional's open-loop step-free `exact` run
+/// ([`crate::exact::simulate`]): its samples are the output times only, each handed to a
+/// streaming sink as it is evaluated (its closed loop steps).
+fn step_free(sim: &build::Simulation) -> bool {
+    sim.control.is_none()
+        && sim.options.method == integrate::Method::Exact
+        && matches!(sim.arm, Arm::EbFractional(_))
 }
 
 /// Run a scenario and write its set of files into `dir` (as [`RunResult::write`]), the time
@@ -686,9 +694,10 @@ pub fn streams(sim: &build::Simulation) -> bool {
 /// A closed loop streams `control.csv` too, its loop metrics accumulated on the way; the
 /// rotating model streams from its own recorder. A write that fails stops the run at that
 /// sample ([`integrate::SampleSink::stop`]): the error names the file, the OS error and the
-/// time, and the folder keeps its old set. A run that does not stream ([`streams`]:
-/// eb-fractional's step-free `exact`, Riemann-Liouville from `theta(0) != 0` in open loop) is
-/// [`run`] in memory and written.
+/// time, and the folder keeps its old set. eb-fractional's step-free `exact` streams its output
+/// times as they are evaluated ([`crate::exact::simulate`]). A run that does not stream
+/// ([`streams`]: Riemann-Liouville from `theta(0) != 0` in open loop) is [`run`] in memory and
+/// written.
 ///
 /// # Errors
 /// As [`run`], and [`RunError::Output`] for a file that cannot be written (the folder is then
@@ -794,9 +803,19 @@ fn stream(
         control.is_some(),
     )?;
     // the energy balance at every step, of open and closed loops ([`run`]: a closed loop's
-    // input is the total hub torque, the controller's work counted)
-    let energy =
-        sanity::EnergyAccumulator::of(&sim.arm, sim.options.method, scn.simulation.step, steps + 1);
+    // input is the total hub torque, the controller's work counted); of the step-free `exact`
+    // only where it keeps every step (its samples are the output times), as [`run`]'s balance
+    // over its trajectory
+    let energy = (!step_free(sim) || every == 1)
+        .then(|| {
+            sanity::EnergyAccumulator::of(
+                &sim.arm,
+                sim.options.method,
+                scn.simulation.step,
+                steps + 1,
+            )
+        })
+        .flatten();
     let mut sink = RunSink {
         arm: &sim.arm,
         energy,
