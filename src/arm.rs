@@ -396,9 +396,10 @@ impl Arm {
     /// Whether an open-loop run of the arm from `initial` with `method` hands every sample to
     /// the recorder's sink as it is stepped ([`crate::integrate::with_sink`]), so its outputs
     /// can be streamed: the linear arms, except eb-fractional's step-free `exact` (evaluated at
-    /// the output times) and its Riemann-Liouville run from `theta(0) != 0` (a Caputo run
-    /// corrected afterwards by superposition), which are run in memory; and the rotating model
-    /// (its outputs from its own state, [`crate::integrate::nonlinear`]'s recorder).
+    /// the output times; it hands each to the sink itself, so [`crate::run::streams`] takes it
+    /// first) and its Riemann-Liouville run from `theta(0) != 0` (a Caputo run corrected
+    /// afterwards by superposition, run in memory); and the rotating model (its outputs from
+    /// its own state, [`crate::integrate::nonlinear`]'s recorder).
     pub fn streams(&self, initial: &InitialState, method: integrate::Method) -> bool {
         match self {
             Arm::EbFractional(m) => {
