@@ -36,6 +36,14 @@ pub const MAX_MODES: usize = 400;
 pub const MAX_STEP_STATES: f64 = 2.0e9;
 /// Upper bound on the number of time steps of one run.
 pub const MAX_STEPS: f64 = 1.0e8;
+/// Upper bound on the states `2 m (n + 1)` of `simulation.method = "gl-state-space"` (the
+/// commensurate `A_r` of order `1/m`, dense; documented in the README). Its set-up factorises
+/// the dense `A_r` system (`O(N^3)`) and each step is `O(N^2)`: measured (release, this
+/// 2-core machine) 7.2 s of set-up at 3220 states (161 modes, `m = 10`) and 57 s at 6420 (the
+/// fuzzer's case: 321 modes, `m = 10`, 82 s for 500 steps); 5.2 s for 500 steps at 2040 states
+/// (101 modes, `m = 10`). Beyond it `gl` (the same scheme on the modal equations, `O(n)` per step)
+/// or `trapezoidal` covers the run.
+pub const MAX_STATE_SPACE_STATES: usize = 2048;
 
 /// The two models.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -160,6 +160,41 @@ fn duration_not_a_multiple_of_the_step_is_refused() {
     );
 }
 
+/// The 30-minute fuzz run (issue 15) found `gl-state-space` at `joint.order = 0.9` (`m = 10`)
+/// with 320 modes: 6420 dense states, 82 s for 500 steps (57 s of it the set-up's `O(N^3)`
+/// factorisation). It is refused before the run, naming `simulation.method` and the way out;
+/// the largest state space it takes (2040 states: 101 modes at `m = 10`) and `m = 2` at the
+/// 400-mode cap (1604 states) pass the check.
+#[test]
+fn a_gl_state_space_beyond_its_state_limit_is_refused() {
+    let seed = crate::common::bin::seed();
+    let check = |modes: &str, order: &str| {
+        run(&[
+            "check",
+            "--set",
+            "simulation.method=gl-state-space",
+            "--set",
+            modes,
+            "--set",
+            order,
+            seed.to_str().unwrap(),
+        ])
+    };
+    let (code, _, err) = check("modes.count=320", "joint.order=0.9");
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("simulation.method") && err.contains("6420 states") && err.contains("\"gl\""),
+        "{err}"
+    );
+    for (modes, order) in [
+        ("modes.count=101", "joint.order=0.9"),
+        ("modes.count=400", "joint.order=0.5"),
+    ] {
+        let (code, _, err) = check(modes, order);
+        assert_eq!(code, Some(0), "{modes} {order}: {err}");
+    }
+}
+
 #[test]
 fn frf_refuses_absurd_points_and_frequencies_and_clamped_hubs() {
     for args in [

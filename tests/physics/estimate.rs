@@ -26,8 +26,9 @@ fn scenario_run(file: Option<&str>, sets: &[&str]) -> RunResult {
     run(&scn, &mut NoObserver).unwrap()
 }
 
-/// `max_o max_t |a_o - b_o| / max_t |b_o|` over hub angle and tip deflection.
-fn true_error(a: &RunResult, b: &RunResult) -> f64 {
+/// `max_o max_t |a_o - b_o| / max_t |b_o|` over hub angle and tip deflection (also the truth of
+/// `fidelity_estimate.rs`).
+pub(crate) fn true_error(a: &RunResult, b: &RunResult) -> f64 {
     assert_eq!(a.tip.rows.len(), b.tip.rows.len());
     ["hub_angle_rad", "tip_deflection_m"]
         .iter()

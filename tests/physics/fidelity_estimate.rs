@@ -7,29 +7,13 @@
 //! (`flexlink::run::run`) and the streamed one (`run_into`, what `simulate` does) are checked.
 
 use flexlink::integrate::NoObserver;
-use flexlink::run::{run, run_into, RunResult};
+use flexlink::run::{run, run_into};
 use flexlink::scenario::{load, Scenario, Source};
+
+use crate::estimate::true_error;
 
 fn scenario(sets: &[String]) -> Scenario {
     load(&Source::builtin(), sets).unwrap()
-}
-
-/// `max_o max_t |a_o - b_o| / max_t |b_o|` over hub angle and tip deflection.
-fn true_error(a: &RunResult, b: &RunResult) -> f64 {
-    assert_eq!(a.tip.rows.len(), b.tip.rows.len());
-    ["hub_angle_rad", "tip_deflection_m"]
-        .iter()
-        .map(|name| {
-            let (ja, jb) = (a.tip.position(name).unwrap(), b.tip.position(name).unwrap());
-            let peak = b.tip.rows.iter().fold(0.0f64, |m, r| m.max(r[jb].abs()));
-            a.tip
-                .rows
-                .iter()
-                .zip(&b.tip.rows)
-                .fold(0.0f64, |m, (x, y)| m.max((x[ja] - y[jb]).abs()))
-                / peak
-        })
-        .fold(0.0, f64::max)
 }
 
 /// The few-samples estimate compares two coarse runs, at `2 h` and `4 h`: the same steps in the

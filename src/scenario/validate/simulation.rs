@@ -5,7 +5,7 @@ use crate::fractional::{commensurate_order, MAX_STATE_SPACE_DENOMINATOR};
 use crate::scenario::raw::RawSimulation;
 use crate::scenario::{
     Derivative, Dynamics, HistoryMode, InputKind, MethodChoice, ModelKind, Scenario, Simulation,
-    MAX_STEPS, MAX_STEP_STATES,
+    MAX_STATE_SPACE_STATES, MAX_STEPS, MAX_STEP_STATES,
 };
 
 /// `[simulation]`: `duration` and `step` positive (defaults 5 s, 1e-4 s), step at most the
@@ -144,6 +144,12 @@ fn limits(
         2
     };
     let states_per_step = per_coordinate * coordinates;
+    if method == MethodChoice::GlStateSpace && states_per_step > MAX_STATE_SPACE_STATES {
+        return Err(ctx.err("simulation.method", format!(
+            "\"gl-state-space\" at joint.order = {order} has {states_per_step} states (2 m (n + 1) with m = {}, n + 1 = {coordinates} modes), more than its limit of {MAX_STATE_SPACE_STATES} (a dense A_r: O(N^3) set-up, O(N^2) per step); use \"gl\" (the same scheme on the modal equations, O(n) per step), \"trapezoidal\", or fewer modes",
+            per_coordinate / 2
+        )));
+    }
     if steps > MAX_STEPS {
         return Err(ctx.err("simulation.step", format!(
             "{duration} s in steps of {step} s is {steps:.3e} steps, more than the limit of {MAX_STEPS:.0e}; use a larger step"
