@@ -19,16 +19,23 @@ use crate::common::bin::scenario_with;
 const PD: &str = "[control]\nlaw = \"pd\"\nkp = 3.0\nkd = 0.2\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
 const MOTOR: &str = "[motor]\nresistance = 2.6\ntorque_constant = 7.68e-3\nback_emf_constant = 7.68e-3\ngear_ratio = 70.0\nefficiency = 0.621\n";
 
-/// The run of the seed arm (fractional damper) with `extra` appended and `sets`, 0.5 s, every
-/// step kept.
-fn every_step(file: &str, extra: &str, sets: &[&str]) -> (build::Simulation, Trajectory) {
+/// The seed arm's simulation (fractional damper) with `extra` appended and `sets`, 0.5 s,
+/// every `every`-th step kept.
+fn simulation(file: &str, extra: &str, sets: &[&str], every: usize) -> build::Simulation {
     let tmp = tempfile::tempdir().unwrap();
     let path = scenario_with(tmp.path(), file, extra);
     let mut all = vec!["simulation.duration=0.5".to_string()];
     all.extend(sets.iter().map(|s| s.to_string()));
     let scn = scenario::load(&Source::read(&path).unwrap(), &all).unwrap();
     let mut sim = build::simulation(&scn).unwrap();
-    sim.options.every = 1;
+    sim.options.every = every;
+    sim
+}
+
+/// The run of the seed arm (fractional damper) with `extra` appended and `sets`, 0.5 s, every
+/// step kept.
+fn every_step(file: &str, extra: &str, sets: &[&str]) -> (build::Simulation, Trajectory) {
+    let sim = simulation(file, extra, sets, 1);
     let series = sim.run(&mut NoObserver).unwrap();
     (sim, series.modal)
 }
@@ -127,13 +134,7 @@ fn every_ten(
     sets: &[&str],
     sink: &mut dyn SampleSink,
 ) -> build::Simulation {
-    let tmp = tempfile::tempdir().unwrap();
-    let path = scenario_with(tmp.path(), file, extra);
-    let mut all = vec!["simulation.duration=0.5".to_string()];
-    all.extend(sets.iter().map(|s| s.to_string()));
-    let scn = scenario::load(&Source::read(&path).unwrap(), &all).unwrap();
-    let mut sim = build::simulation(&scn).unwrap();
-    sim.options.every = 10;
+    let sim = simulation(file, extra, sets, 10);
     let series = with_sink(sink, || sim.run(&mut NoObserver))
         .unwrap()
         .unwrap();
