@@ -4,6 +4,8 @@
 
 mod common;
 
+#[path = "cli/audit12.rs"]
+mod audit12;
 #[path = "cli/contract.rs"]
 mod contract;
 #[path = "cli/control.rs"]

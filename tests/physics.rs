@@ -7,6 +7,8 @@ mod common;
 
 #[path = "physics/approx.rs"]
 mod approx;
+#[path = "physics/audit12.rs"]
+mod audit12;
 #[path = "physics/control.rs"]
 mod control;
 #[path = "physics/control_fractional.rs"]

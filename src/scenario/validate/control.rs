@@ -264,10 +264,20 @@ pub(super) fn shaper(ctx: &Ctx, raw: Option<&RawControl>) -> Checked<Option<Shap
 /// (lines starting with `#` and a header line of names are skipped); `2 n` of them for `n`
 /// modal coordinates.
 fn gains(ctx: &Ctx, path: &Path, coordinates: Option<usize>) -> Checked<Vec<f64>> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
+    // a regular file of at most 64 MiB only, as `input.file`: a FIFO would block the run
+    let bytes = super::input::read_capped(path).map_err(|e| {
+        let why = match e {
+            crate::scenario::diagnostic::TableError::Open(io) => {
+                format!("cannot read {}: {io}", path.display())
+            }
+            other => format!("{} {other}", path.display()),
+        };
+        ctx.err("control.gains", why)
+    })?;
+    let text = String::from_utf8(bytes).map_err(|e| {
         ctx.err(
             "control.gains",
-            format!("cannot read {}: {e}", path.display()),
+            format!("cannot read {}: not UTF-8 text ({e})", path.display()),
         )
     })?;
     let mut rows = text

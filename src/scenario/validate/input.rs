@@ -245,7 +245,7 @@ fn excerpt(text: &str, cell: bool) -> Option<String> {
 /// such as `/dev/zero` never ends); the file is opened non-blocking (Linux) and checked again
 /// after opening, so a path swapped for a FIFO in between does not block either. The contents
 /// are read with the size cap, so a file that grows while read is cut and refused.
-fn read_capped(path: &Path) -> Result<Vec<u8>, TableError> {
+pub(super) fn read_capped(path: &Path) -> Result<Vec<u8>, TableError> {
     use std::io::Read;
     let meta = std::fs::metadata(path).map_err(TableError::Open)?;
     let regular = |m: &std::fs::Metadata| -> Result<(), TableError> {
