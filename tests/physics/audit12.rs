@@ -311,3 +311,79 @@ fn root_strain_of_a_tube_is_read_at_its_outer_fibre() {
     );
     assert!(err < 0.02, "{err:e}");
 }
+
+/// The amplitude of the lowest mode of an undamped arm about the equilibrium of the constant
+/// torque `u` at the end of a run (as `control::modal_amplitudes`): `A = [[0, I], [-W, 0]]`,
+/// `W` symmetric, its orthonormal eigenvector `v` of the least eigenvalue `omega^2`,
+/// amplitude `sqrt((v . (q - q_eq))^2 + (v . q' / omega)^2)`, `W q_eq = B_q u`.
+fn lowest_mode_amplitude(
+    a: &nalgebra::DMatrix<f64>,
+    b: &nalgebra::DVector<f64>,
+    s: &flexlink::arm::Series,
+    u: f64,
+) -> (f64, f64) {
+    let n = a.nrows() / 2;
+    let w = -a.view((n, 0), (n, n)).into_owned();
+    let w = 0.5 * (&w + w.transpose());
+    let q_eq = w.clone().lu().solve(&(b.rows(n, n) * u)).unwrap();
+    let q = nalgebra::DVector::from_row_slice(s.modal.q.last().unwrap());
+    let dq = nalgebra::DVector::from_row_slice(s.modal.dq.last().unwrap());
+    let eig = nalgebra::SymmetricEigen::new(w);
+    let k = eig.eigenvalues.imin();
+    let v = eig.eigenvectors.column(k);
+    let om = eig.eigenvalues[k].sqrt();
+    (om, v.dot(&(&q - &q_eq)).hypot(v.dot(&dq) / om))
+}
+
+/// `control.shaper = "zv"` in a closed loop, designed automatically on the lowest lightly
+/// damped pole of the loop (not of the open-loop arm): a hub P loop (`kd = 0`) on the undamped
+/// arm is the open-loop arm with the joint spring `kp` driven by `kp r` (MODEL.md section 6),
+/// so its lowest mode is that arm's, from `W` of its exported `A` here. The ZV-shaped step
+/// reference must leave that mode's residual at least 1000x below the unshaped step's (issue
+/// 12), within the exact stepper's `omega h / 2` for a jump inside a step
+/// (`control::shaped_moves_cancel_the_shaped_mode`). A shaper designed on the open loop's
+/// lowest pole (the rigid mode: none; here the first flexible one) would leave `|cos(pi r/2)|`.
+#[test]
+fn a_zv_shaped_reference_cancels_the_closed_loops_lowest_mode() {
+    let dir = tempfile::tempdir().unwrap();
+    let (kp, r) = (6.0, 0.1);
+    let sets = [
+        "beam.kelvin_voigt=0.0",
+        "modes.count=2",
+        "input.amplitude=0.0",
+        "simulation.duration=1.5",
+        "output.every=100",
+    ];
+    let pd = |shaper: &str| {
+        format!("[control]\nlaw = \"pd\"\nkp = {kp:?}\n{shaper}\n[reference]\nkind = \"step\"\namplitude = {r:?}\n")
+    };
+    let run = |extra: &str| {
+        let scn = scenario_in(dir.path(), "timoshenko-kv-arm.toml", extra, &sets);
+        build::simulation(&scn)
+            .unwrap()
+            .run(&mut NoObserver)
+            .unwrap()
+    };
+    let unshaped = run(&pd(""));
+    let shaped = run(&pd("shaper = \"zv\"\n"));
+    let mut spring_sets = sets.to_vec();
+    let spring = format!("joint.stiffness={kp:?}");
+    spring_sets.push(&spring);
+    let arm = scenario_in(dir.path(), "timoshenko-kv-arm.toml", "", &spring_sets);
+    let sim = build::simulation(&arm).unwrap();
+    let flexlink::arm::StateSpace::Ode(ss) = sim.arm.state_space(100).unwrap() else {
+        panic!("timoshenko-kv exports an ODE")
+    };
+    let (om, before) = lowest_mode_amplitude(&ss.a, &ss.b, &unshaped, kp * r);
+    let (_, after) = lowest_mode_amplitude(&ss.a, &ss.b, &shaped, kp * r);
+    let bound = om * arm.simulation.step / 2.0;
+    println!(
+        "closed-loop ZV: lowest loop mode {om:.4} rad/s, residual {after:.3e} vs unshaped {before:.3e}: ratio {:.2e} (bound {bound:.2e})",
+        after / before
+    );
+    assert!(
+        after / before <= bound && after / before < 1e-3,
+        "{}",
+        after / before
+    );
+}
