@@ -1142,13 +1142,128 @@ const LOOP_POLISH_STEPS: usize = 8;
 /// `super::timoshenko_loop_poles_until`).
 const LOOP_POLISH_MOVE: f64 = 1e-3;
 
-/// [`near_cut_pole`] for a closed loop: Newton's method on `f = phi / G` ([`loop_direct`])
-/// from the upper bank `lambda + i0` of an overdamped free-joint eigenvalue left out of the
-/// loop's plant ([`timoshenko_loop_plant`]); the first step says the side (into `Im s > 0`: on
-/// the principal sheet, followed and verified by [`loop_polish_and_verify`]; into `Im s < 0`:
-/// through the cut, `None`; within `4 u |s|` of the axis: the real pole to rounding, followed
-/// along the axis (the loop's real shift `-(K_L r + rho)` can be large where its imaginary
-/// part is not) and verified).
+/// `Z_L(s) = Z_0(s) + b (K_L(s) b + K_q + s K_v)^T` ([`HubLoop`]) and `Z_L'(s) = 2 J s I + H +
+/// b (K_L'(s) b + K_v)^T`, dense from the model's matrices and gains.
+fn loop_matrix(
+    model: &TimoshenkoKvModel,
+    hub: &HubLoop,
+    s: Complex64,
+) -> (DMatrix<Complex64>, DMatrix<Complex64>) {
+    let n = model.mode_count();
+    let jm = model.modal_mass;
+    let b = &model.root_rotation;
+    let (k, dk) = loop_impedance(model, hub, s);
+    let z = DMatrix::from_fn(n, n, |i, j| {
+        let diag = if i == j {
+            jm * (s * s + model.omega[i] * model.omega[i])
+        } else {
+            Complex64::default()
+        };
+        diag + s * model.damping[(i, j)] + b[i] * (k * b[j] + hub.position[j] + s * hub.velocity[j])
+    });
+    let dz = DMatrix::from_fn(n, n, |i, j| {
+        let diag = if i == j {
+            2.0 * jm * s
+        } else {
+            Complex64::default()
+        };
+        diag + model.damping[(i, j)] + b[i] * (dk * b[j] + hub.velocity[j])
+    });
+    (z, dz)
+}
+
+/// The borders `(a, c)` of [`loop_bordered`] at an overdamped free-joint eigenvalue `lambda`:
+/// one step of inverse iteration on `Z_L(lambda)` and on its transpose from the vector of ones
+/// (at `lambda` the loop's pole is within [`LOOP_SHIFT`]` |lambda|`, so `Z_L(lambda)` is
+/// nearly singular and the steps give its right and left null vectors `x`, `y`), `c =
+/// conj(x)`, `a = conj(y)`: then `c^T x = |x|^2` and `y^T a = |y|^2` are far from zero and
+/// the bordered matrix is regular near the pole. `None` if a solve is not finite.
+fn loop_borders(
+    model: &TimoshenkoKvModel,
+    hub: &HubLoop,
+    lambda: f64,
+) -> Option<(DVector<Complex64>, DVector<Complex64>)> {
+    let n = model.mode_count();
+    let s = Complex64::new(lambda, 0.0);
+    let ones = DVector::from_element(n, Complex64::new(1.0, 0.0));
+    let unit = |v: DVector<Complex64>| {
+        let norm = v.norm();
+        (norm.is_finite() && norm > 0.0).then(|| v.map(|c| c.conj() / norm))
+    };
+    let near = |s: Complex64| {
+        let (z, _) = loop_matrix(model, hub, s);
+        let x = z.clone().lu().solve(&ones)?;
+        let y = z.transpose().lu().solve(&ones)?;
+        Some((unit(y)?, unit(x)?))
+    };
+    near(s).or_else(|| near(s * (1.0 + 1e-12)))
+}
+
+/// The bordered characteristic function of the loop (Govaerts, *Numerical Methods for
+/// Bifurcations of Dynamical Equilibria*, SIAM 2000, section 3.3): with
+/// ```text
+/// M(s) = [[Z_L(s), a], [c^T, 0]],   M(s) [x; g] = [0; 1],
+/// ```
+/// `g(s) = det Z_L(s) / det M(s)` (Cramer's rule) vanishes exactly at the loop's poles where
+/// `M` is regular, and `g' = -y^T Z_L'(s) x` with `M^T [y; h] = [0; 1]` (differentiating `M w =
+/// e`). Unlike `f = phi / G` ([`loop_direct`]) it has no pole next to an overdamped free-joint
+/// eigenvalue of tiny residue `r` (`G` vanishes within `|r / G_rest|` of it, a pole of `f`
+/// that threw Newton's method from `lambda` to `-5327` or `49 + 17i` with a strain gain on 20
+/// modes of the shipped arm). Returns `(g, g', x)`, `x` the null vector of `Z_L` at a pole
+/// (`Z_L x = -g a`); two LUs of the `(n + 1) x (n + 1)` matrix, O(n^3).
+fn loop_bordered(
+    model: &TimoshenkoKvModel,
+    hub: &HubLoop,
+    borders: &(DVector<Complex64>, DVector<Complex64>),
+    s: Complex64,
+) -> Option<(Complex64, Complex64, DVector<Complex64>)> {
+    let n = model.mode_count();
+    let (a, c) = borders;
+    let (z, dz) = loop_matrix(model, hub, s);
+    let mut m = DMatrix::<Complex64>::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&z);
+    for i in 0..n {
+        m[(i, n)] = a[i];
+        m[(n, i)] = c[i];
+    }
+    let mut e = DVector::<Complex64>::zeros(n + 1);
+    e[n] = Complex64::new(1.0, 0.0);
+    let w = m.clone().lu().solve(&e)?;
+    let yh = m.transpose().lu().solve(&e)?;
+    let x = w.rows(0, n).into_owned();
+    let y = yh.rows(0, n).into_owned();
+    let g = w[n];
+    let dg = -(y.transpose() * (&dz * &x))[(0, 0)];
+    (g.is_finite() && dg.is_finite() && dg != Complex64::default()).then_some((g, dg, x))
+}
+
+/// Accepts the loop's pole `s` found by [`loop_bordered`] with its null vector `x`: at a
+/// [`loop_backward_error`] of at most [`BACKWARD_TOL`], else after [`loop_polish_and_verify`]
+/// (which uses `x = Z_0(s)^-1 b`).
+fn loop_accept(
+    model: &TimoshenkoKvModel,
+    hub: &HubLoop,
+    s: Complex64,
+    x: &DVector<Complex64>,
+) -> Result<Complex64, PoleError> {
+    if loop_backward_error(model, hub, s, x) <= BACKWARD_TOL {
+        Ok(s)
+    } else {
+        loop_polish_and_verify(model, hub, s)
+    }
+}
+
+/// [`near_cut_pole`] for a closed loop: Newton's method on the bordered function `g` of
+/// [`loop_bordered`] from the upper bank `lambda + i0` of an overdamped free-joint eigenvalue
+/// left out of the loop's plant ([`timoshenko_loop_plant`]), whose pole is within
+/// [`LOOP_SHIFT`]` |lambda|` of it (first-order shift), far closer than its neighbours (the
+/// Kelvin-Voigt cluster near `-E / K_D` of the shipped arm is spaced ~1e-3 `|lambda|`), so
+/// Newton converges to it quadratically from `lambda`. The first step says the side (into
+/// `Im s > 0`: on the principal sheet, followed and verified ([`loop_accept`]); into
+/// `Im s < 0`: through the cut, `None`; within `4 u |s|` of the axis: the real pole to
+/// rounding, followed along the axis ([`loop_axis_pole`]) and verified). Every iterate stays
+/// within [`LOOP_POLISH_MOVE`]` |lambda|` of `lambda`. At most 30 steps, each two LUs of
+/// order `n + 1`.
 ///
 /// # Errors
 /// [`PoleError::Unverified`]: Newton did not converge, or the backward error is too large.
@@ -1158,28 +1273,31 @@ pub fn loop_near_cut_pole(
     lambda: f64,
 ) -> Result<Option<Complex64>, PoleError> {
     let mut s = Complex64::new(lambda, 0.0);
-    for it in 0..30 {
-        let Some((f, df, _)) = loop_direct(model, hub, s) else {
-            break;
-        };
-        let step = f / df;
-        if !step.is_finite() {
-            break;
-        }
-        let next = s - step;
-        let axis = 4.0 * f64::EPSILON * next.norm();
-        if it == 0 && next.im < -axis {
-            return Ok(None);
-        }
-        if it == 0 && next.im.abs() <= axis {
-            return loop_axis_pole(model, hub, lambda).map(Some);
-        }
-        if next.im <= 0.0 {
-            break;
-        }
-        s = next;
-        if step.norm() <= 4.0 * f64::EPSILON * s.norm() {
-            return loop_polish_and_verify(model, hub, s).map(Some);
+    if let Some(borders) = loop_borders(model, hub, lambda) {
+        for it in 0..30 {
+            let Some((g, dg, x)) = loop_bordered(model, hub, &borders, s) else {
+                break;
+            };
+            let step = g / dg;
+            if step == Complex64::default() {
+                return loop_accept(model, hub, s, &x).map(Some);
+            }
+            let next = s - step;
+            let axis = 4.0 * f64::EPSILON * next.norm();
+            if it == 0 && next.im < -axis {
+                return Ok(None);
+            }
+            if it == 0 && next.im.abs() <= axis {
+                return loop_axis_pole(model, hub, &borders, lambda).map(Some);
+            }
+            if next.im <= 0.0 || (next - lambda).norm() > LOOP_POLISH_MOVE * lambda.abs() {
+                break;
+            }
+            s = next;
+            if step.norm() <= 4.0 * f64::EPSILON * s.norm() {
+                let x = loop_bordered(model, hub, &borders, s).map_or(x, |(_, _, x)| x);
+                return loop_accept(model, hub, s, &x).map(Some);
+            }
         }
     }
     Err(PoleError::Unverified {
@@ -1192,35 +1310,35 @@ pub fn loop_near_cut_pole(
 }
 
 /// The real pole of [`loop_near_cut_pole`] (within rounding of the axis): Newton's method on
-/// `f = phi / G` along the upper bank from `lambda` (the real part of each step, at most 30
-/// steps, converged below `4 u |s|`, within [`LOOP_POLISH_MOVE`]` |lambda|` of `lambda`: its
-/// first-order shift is below [`LOOP_SHIFT`]), then [`loop_polish_and_verify`]. Measured: with
-/// a strain gain on 20 or more modes of the shipped arm, whose Kelvin-Voigt roots cluster near
-/// `-1.07e4`, the iteration leaves that reach and the loop's poles are refused (exit 2 naming
-/// the pole), not found.
+/// the bordered `g` ([`loop_bordered`]) along the upper bank from `lambda` (the real part of
+/// each step, at most 30 steps, converged below `4 u |s|`, within [`LOOP_POLISH_MOVE`]`
+/// |lambda|` of `lambda`: its first-order shift is below [`LOOP_SHIFT`]), then
+/// [`loop_accept`].
 ///
 /// # Errors
 /// [`PoleError::Unverified`]: Newton did not converge, or the backward error is too large.
 fn loop_axis_pole(
     model: &TimoshenkoKvModel,
     hub: &HubLoop,
+    borders: &(DVector<Complex64>, DVector<Complex64>),
     lambda: f64,
 ) -> Result<Complex64, PoleError> {
     let mut s = Complex64::new(lambda, 0.0);
     for _ in 0..30 {
-        let Some((f, df, _)) = loop_direct(model, hub, s) else {
+        let Some((g, dg, x)) = loop_bordered(model, hub, borders, s) else {
             break;
         };
-        let step = (f / df).re;
+        let step = (g / dg).re;
         if !step.is_finite() {
             break;
         }
         s.re -= step;
         if (s.re - lambda).abs() > LOOP_POLISH_MOVE * lambda.abs() {
-            break; // wandered off (a cluster of Kelvin-Voigt roots): not this pole
+            break; // wandered off: not this pole
         }
         if step.abs() <= 4.0 * f64::EPSILON * s.norm() {
-            return loop_polish_and_verify(model, hub, s);
+            let x = loop_bordered(model, hub, borders, s).map_or(x, |(_, _, x)| x);
+            return loop_accept(model, hub, s, &x);
         }
     }
     Err(PoleError::Unverified {

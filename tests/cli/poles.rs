@@ -238,3 +238,33 @@ fn loop_poles_with_air_damping_are_refused_and_simulate_still_runs() {
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(summary.contains("\"poles_computed\": false"), "{summary}");
 }
+
+#[test]
+fn a_strain_loop_on_twenty_timoshenko_modes_gives_its_poles() {
+    // the reproduction of issue 12's defect (it exited 2: "the pole s = -5327.03+0i is not
+    // verified"): a PD with a strain gain of 300 on 20 modes at orders 0.5 and 0.7904 exits 0
+    // with a stable loop (tests/physics/control_poles_timoshenko.rs checks its poles)
+    for order in ["0.5", "0.7904"] {
+        let file = scenario("timoshenko-kv-arm.toml");
+        let text = ok(&[
+            "modes",
+            file.to_str().unwrap(),
+            "--poles",
+            "--set",
+            "modes.count=20",
+            "--set",
+            &format!("joint.order={order}"),
+            "--set",
+            "joint.damping=0.5",
+            "--set",
+            "control.law=pd",
+            "--set",
+            "control.kp=4",
+            "--set",
+            "control.kd=0.2",
+            "--set",
+            "control.strain_gain=300",
+        ]);
+        assert!(text.lines().next().unwrap().ends_with(": stable"), "{text}");
+    }
+}

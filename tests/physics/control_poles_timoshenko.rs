@@ -393,3 +393,223 @@ fn a_closed_loop_pole_search_is_given_up_at_its_budget() {
         flexlink::run::loop_poles_within(&the_arm, &ctl, flexlink::run::POLE_BUDGET).unwrap();
     assert_eq!(within, the_arm.loop_poles(&ctl).unwrap());
 }
+
+/// The shipped arm with `count` modes, the joint `d = 0.5` at order `alpha` and the PD of the
+/// defect of issue 12 (`kp = 4`, `kd = 0.2`) with `control.strain_gain = gain` on the arm's
+/// own strain row (`sensors.strain_gauge`, `build::sensors`), built as the CLI builds it.
+fn strain_loop(count: usize, alpha: f64, gain: f64) -> (TimoshenkoKvModel, Controller) {
+    let sets = vec![
+        format!("modes.count={count}"),
+        format!("joint.order={alpha}"),
+        "joint.damping=0.5".to_string(),
+        "control.law=pd".to_string(),
+        "control.kp=4".to_string(),
+        "control.kd=0.2".to_string(),
+        format!("control.strain_gain={gain}"),
+    ];
+    let file = scenario("timoshenko-kv-arm.toml");
+    let scn = scenario::load(&Source::read(&file).unwrap(), &sets).unwrap();
+    let set = build::mode_set(&scn).unwrap();
+    let m = match build::linear_arm(&scn, &set).unwrap() {
+        Arm::TimoshenkoKv(m) => m,
+        other => panic!("not timoshenko-kv: {other:?}"),
+    };
+    let ctl = build::controller(
+        scn.control.as_ref().unwrap(),
+        &set,
+        &build::sensors(&scn, &set),
+        scn.simulation.step,
+    );
+    (m, ctl)
+}
+
+/// The eigenvalues (upper half plane and real axis) of `A - B K` at `alpha = 1` from the
+/// exported ODE `(A, B)` and the law's state gain `K = [K_q, K_v + b_e b]` (no integrator),
+/// balanced by the modal frequencies, and the Frobenius norm of the balanced matrix.
+fn a_minus_bk(m: &TimoshenkoKvModel, ctl: &Controller) -> (Vec<Complex64>, f64) {
+    assert_eq!(ctl.integral_gain, 0.0);
+    let ss = m.state_space();
+    let n = m.mode_count();
+    let sigma = m.balancing_scale();
+    let scale: Vec<f64> = (0..2 * n)
+        .map(|k| if k < n { sigma[k] } else { 1.0 })
+        .collect();
+    let bal = DMatrix::from_fn(2 * n, 2 * n, |r, c| {
+        let mut k = ctl.state_gain[c];
+        if c >= n {
+            k += ctl.hub_damping * m.root_rotation[c - n];
+        }
+        (ss.a[(r, c)] - ss.b[r] * k) * scale[r] / scale[c]
+    });
+    let norm = bal.norm();
+    let eig = bal
+        .complex_eigenvalues()
+        .iter()
+        .copied()
+        .filter(|s| s.im >= 0.0)
+        .collect();
+    (eig, norm)
+}
+
+/// The poles (upper half plane and real axis) of the commensurate closed loop `A_r - b K_r^T`
+/// at `alpha = 1/2` (as the order-one-half test above, no integrator), `s = mu^2`.
+fn commensurate_loop(m: &TimoshenkoKvModel, ctl: &Controller) -> Vec<Complex64> {
+    let ss = m.commensurate_state_space(10).unwrap();
+    let n = m.mode_count();
+    let per = 4;
+    let size = per * n;
+    let mut acl = ss.a_r.clone();
+    for i in 0..n {
+        let kq = ctl.state_gain[i];
+        let kv = ctl.state_gain[n + i] + ctl.hub_damping * m.root_rotation[i];
+        for r in 0..size {
+            acl[(r, per * i)] -= ss.b[r] * kq;
+            acl[(r, per * i + 2)] -= ss.b[r] * kv;
+        }
+    }
+    let sigma = m.balancing_scale();
+    let scale: Vec<f64> = (0..size)
+        .map(|k| sigma[k / per].powf(-((k % per) as f64) / 2.0))
+        .collect();
+    let bal = DMatrix::from_fn(size, size, |i, j| acl[(i, j)] * scale[i] / scale[j]);
+    bal.complex_eigenvalues()
+        .iter()
+        .filter(|mu| mu.arg().abs() < std::f64::consts::FRAC_PI_2)
+        .map(|mu| mu * mu)
+        .filter(|s| s.im >= 0.0)
+        .collect()
+}
+
+/// The argument principle's count (both half planes) of the loop's plant plus the near-cut
+/// poles found one by one on `Z_L`, and the finder's poles counted the same way.
+fn counted_and_found(
+    m: &TimoshenkoKvModel,
+    ctl: &Controller,
+    mine: &[Complex64],
+) -> (usize, usize) {
+    let hub = tk_loop_gains(m, ctl);
+    let (plant, near_cut) = timoshenko::timoshenko_loop_plant(m, &hub).unwrap();
+    let mut counted = count_zeros(&plant).unwrap();
+    for l in near_cut {
+        if let Some(s) = timoshenko::loop_near_cut_pole(m, &hub, l).unwrap() {
+            counted += if s.im == 0.0 { 1 } else { 2 };
+        }
+    }
+    let found = mine
+        .iter()
+        .filter(|s| s.norm() != 0.0)
+        .map(|s| if s.im > 0.0 { 2 } else { 1 })
+        .sum();
+    (counted, found)
+}
+
+/// The checks of one strain loop (the defect of issue 12 at `count` modes and order `alpha`):
+/// at `alpha = 1` the eigenvalues of `A - B K`, at `alpha = 1/2` the commensurate loop, at
+/// every order each pole singular in `Z_L` (SVD, 1e-10 as above) on the principal sheet and
+/// the argument principle's count. Returns the poles.
+fn check_strain_loop(count: usize, alpha: f64, gain: f64) -> Vec<Complex64> {
+    let (m, ctl) = strain_loop(count, alpha, gain);
+    let what = format!("{count} modes, alpha {alpha}, strain gain {gain}");
+    let mine = loop_poles(&m, &ctl);
+    for s in mine.iter().filter(|s| s.norm() != 0.0) {
+        let r = residual(&m, &ctl, *s);
+        assert!(r <= 1e-10, "{what}: pole {s} has residual {r:.2e}");
+        assert!(
+            s.arg().abs() < std::f64::consts::PI,
+            "{what}: {s} off the sheet"
+        );
+    }
+    if alpha == 1.0 {
+        // the eigenvalues of the balanced A - B K have errors ~ u ||A_bal|| cond(s) (Wilkinson);
+        // a pole of modulus |s| is compared to 1e4 u ||A_bal|| / |s| relative (a condition
+        // number up to 1e4: the Kelvin-Voigt cluster's eigenvalues are close), at least 1e-10
+        let (theirs, norm) = a_minus_bk(&m, &ctl);
+        assert_eq!(mine.len(), theirs.len(), "{what}: {mine:?} vs {theirs:?}");
+        for p in &mine {
+            let q = theirs
+                .iter()
+                .min_by(|a, b| (*a - p).norm().total_cmp(&(*b - p).norm()))
+                .unwrap();
+            let tol = (1e4 * f64::EPSILON * norm / p.norm()).max(1e-10);
+            let err = (q - p).norm() / p.norm();
+            assert!(
+                err <= tol,
+                "{what}: pole {p} vs {q} ({err:.2e} > {tol:.2e})"
+            );
+        }
+    } else {
+        if alpha == 0.5 {
+            // the commensurate form's eigenvalue condition (tolerance of the test above)
+            same_set(&what, &mine, &commensurate_loop(&m, &ctl), 1e-6);
+        }
+        let (counted, found) = counted_and_found(&m, &ctl, &mine);
+        assert_eq!(counted, found, "{what}: argument principle");
+    }
+    mine
+}
+
+/// Orders of the strain-loop checks (issue 12): the ODE, the commensurate order, the orders of
+/// the defect and of the review's near-cut zeros, and both ends.
+const STRAIN_ORDERS: [f64; 6] = [0.3, 0.5, 0.61, 0.7904, 0.99, 1.0];
+
+#[test]
+fn a_strain_loop_on_twenty_timoshenko_modes_has_verified_and_counted_poles() {
+    // the defect of issue 12: a strain gain of 300 on the arm's own strain row moves the high
+    // modes' Kelvin-Voigt roots (clustered near -E / K_D = -1.07e4) along the cut; the loop's
+    // poles were refused ("Newton's method ... did not converge"). Every order against the
+    // independent answers of check_strain_loop.
+    for alpha in STRAIN_ORDERS {
+        check_strain_loop(20, alpha, 300.0);
+    }
+}
+
+/// The poles of `from` with no pole of `to` within `tol |s|` (the cut excluded:
+/// `|arg s| < 0.99 pi`, where a pole may cross to the next sheet).
+fn unmatched(from: &[Complex64], to: &[Complex64], tol: f64) -> Vec<Complex64> {
+    from.iter()
+        .filter(|p| p.arg().abs() < 0.99 * std::f64::consts::PI)
+        .filter(|p| !to.iter().any(|q| (q - *p).norm() <= tol * p.norm()))
+        .copied()
+        .collect()
+}
+
+/// Continuity in the strain gain: on a grid `0 -> 300` every pole off the cut at one gain has
+/// a pole within `tol |s|` at the next (no pole appears or vanishes between them), each grid
+/// point checked as [`check_strain_loop`].
+fn strain_gain_continuity(count: usize, alpha: f64, steps: usize, tol: f64) {
+    let grid: Vec<f64> = (0..=steps)
+        .map(|k| 300.0 * k as f64 / steps as f64)
+        .collect();
+    let poles: Vec<Vec<Complex64>> = grid
+        .iter()
+        .map(|&g| check_strain_loop(count, alpha, g))
+        .collect();
+    for k in 1..grid.len() {
+        let (a, b) = (&poles[k - 1], &poles[k]);
+        let lost = unmatched(a, b, tol);
+        let new = unmatched(b, a, tol);
+        assert!(
+            lost.is_empty() && new.is_empty(),
+            "{count} modes, alpha {alpha}, strain gain {} -> {}: lost {lost:?}, new {new:?}",
+            grid[k - 1],
+            grid[k]
+        );
+    }
+}
+
+#[test]
+fn the_strain_loop_poles_move_continuously_with_the_strain_gain() {
+    strain_gain_continuity(20, 0.7904, 6, 0.05);
+}
+
+#[test]
+#[ignore = "release: 45 modes at every order and a finer gain grid (cargo test --release -- --ignored strain)"]
+fn a_strain_loop_on_forty_five_timoshenko_modes_has_verified_and_counted_poles() {
+    for alpha in STRAIN_ORDERS {
+        check_strain_loop(45, alpha, 300.0);
+    }
+    for alpha in [0.3, 0.61, 0.99] {
+        strain_gain_continuity(20, alpha, 12, 0.05);
+    }
+    strain_gain_continuity(45, 0.7904, 12, 0.05);
+}
