@@ -514,8 +514,9 @@ fn check_strain_loop(count: usize, alpha: f64, gain: f64) -> Vec<Complex64> {
     for s in mine.iter().filter(|s| s.norm() != 0.0) {
         let r = residual(&m, &ctl, *s);
         assert!(r <= 1e-10, "{what}: pole {s} has residual {r:.2e}");
+        // (alpha = 1: no cut, a real negative pole is on the only sheet)
         assert!(
-            s.arg().abs() < std::f64::consts::PI,
+            alpha == 1.0 || s.arg().abs() < std::f64::consts::PI,
             "{what}: {s} off the sheet"
         );
     }
