@@ -514,9 +514,11 @@ fn check_strain_loop(count: usize, alpha: f64, gain: f64) -> Vec<Complex64> {
     for s in mine.iter().filter(|s| s.norm() != 0.0) {
         let r = residual(&m, &ctl, *s);
         assert!(r <= 1e-10, "{what}: pole {s} has residual {r:.2e}");
-        // (alpha = 1: no cut, a real negative pole is on the only sheet)
+        // (alpha = 1: no cut, a real negative pole is on the only sheet; alpha < 1: a pole
+        // within rounding of the cut is reported on its upper bank, `im = +0`, where its
+        // residual above was evaluated: the principal branch of `s^alpha` there)
         assert!(
-            alpha == 1.0 || s.arg().abs() < std::f64::consts::PI,
+            alpha == 1.0 || s.im == 0.0 || s.arg().abs() < std::f64::consts::PI,
             "{what}: {s} off the sheet"
         );
     }
@@ -540,8 +542,18 @@ fn check_strain_loop(count: usize, alpha: f64, gain: f64) -> Vec<Complex64> {
         }
     } else {
         if alpha == 0.5 {
-            // the commensurate form's eigenvalue condition (tolerance of the test above)
-            same_set(&what, &mine, &commensurate_loop(&m, &ctl), 1e-6);
+            // the commensurate form's eigenvalue condition (tolerance of the test above), on
+            // the poles clear of the cut by 1e-12 |s| (about 1e4 u): at 45 modes the largest
+            // overdamped poles are on the cut to rounding (the finder puts them on its upper
+            // bank, im = +0), where the sign of arg mu - pi/2 of the companion's eigenvalue
+            // is rounding and it drops them; those are left to the count below
+            let off = |v: &[Complex64]| -> Vec<Complex64> {
+                v.iter()
+                    .filter(|s| s.im > 1e-12 * s.norm())
+                    .copied()
+                    .collect()
+            };
+            same_set(&what, &off(&mine), &off(&commensurate_loop(&m, &ctl)), 1e-6);
         }
         let (counted, found) = counted_and_found(&m, &ctl, &mine);
         assert_eq!(counted, found, "{what}: argument principle");
