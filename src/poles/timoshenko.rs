@@ -56,6 +56,16 @@
 //! of a relative perturbation of the matrices of at most [`BACKWARD_TOL`]: the backward error
 //! of Tisseur (2000), `||Z(s) x|| / ((J |s|^2 + ||H|| |s| + J omega_max^2 + |K| ||b||^2) ||x||)`,
 //! `Z(s) x` multiplied out from the matrices.
+//!
+//! **A controller's loop** ([`HubLoop`]) is the same search on `phi = 1 + K_L G + H`; its
+//! overdamped free-joint roots left out of the plant (next to the cut, first-order shift below
+//! [`LOOP_SHIFT`]` |lambda|`) are found one by one by Newton's method on the bordered
+//! `det Z_L(s) / det M(s)` ([`loop_bordered`]), not on `phi / G`: a root of tiny residue `r`
+//! (the Kelvin-Voigt cluster near `-E / K_D`) has a zero of `G`, a pole of `phi / G`, within
+//! `|r / G_rest|` of it, which threw Newton's method off (a strain gain on 15 or more modes
+//! of the shipped arm). The cluster's roots are ~1e-3 `|lambda|` apart and the shift below
+//! 1e-6 `|lambda|`, so Newton on a function regular there converges from `lambda` to its own
+//! pole; the count stays the argument principle's on the plant plus these poles.
 
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
