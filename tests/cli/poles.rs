@@ -268,3 +268,56 @@ fn a_strain_loop_on_twenty_timoshenko_modes_gives_its_poles() {
         assert!(text.lines().next().unwrap().ends_with(": stable"), "{text}");
     }
 }
+
+#[test]
+fn the_strain_loop_that_was_refused_decays_in_simulate() {
+    // the independent answer to "is 49 + 17i (the refused pole at order 0.7904) a real
+    // unstable pole?": the loop's poles say stable (max Re s = -7.23 at 20 modes), and the time
+    // response of the same loop (bang-bang disturbance for 0.4 s, then free) decays: its tip
+    // deflection's peak over [0.85, 0.95) s is below that over [0.45, 0.55) s (measured ratio
+    // 0.03, a mean rate of -8.8 /s; a pole at Re s = 49 would grow it by e^20)
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("run");
+    ok(&[
+        "simulate",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+        scenario("timoshenko-kv-arm.toml").to_str().unwrap(),
+        "--set",
+        "modes.count=20",
+        "--set",
+        "joint.order=0.7904",
+        "--set",
+        "joint.damping=0.5",
+        "--set",
+        "control.law=pd",
+        "--set",
+        "control.kp=4",
+        "--set",
+        "control.kd=0.2",
+        "--set",
+        "control.strain_gain=300",
+        "--set",
+        "simulation.duration=1.0",
+    ]);
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"poles_computed\": true"), "{summary}");
+    let tip = std::fs::read_to_string(out.join("tip.csv")).unwrap();
+    let mut lines = tip.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = head.iter().position(|c| *c == "tip_deflection_m").unwrap();
+    let rows: Vec<(f64, f64)> = lines
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            (v[0], v[col])
+        })
+        .collect();
+    let peak = |from: f64| {
+        rows.iter()
+            .filter(|(t, _)| *t >= from && *t < from + 0.1)
+            .fold(0.0_f64, |a, (_, y)| a.max(y.abs()))
+    };
+    let (early, late) = (peak(0.45), peak(0.85));
+    assert!(early > 0.0 && late < early, "{early:e} -> {late:e}");
+}
