@@ -37,6 +37,8 @@ mod fidelity_rl;
 mod fidelity_rl_eb_loop;
 #[path = "physics/fidelity_rl_tk.rs"]
 mod fidelity_rl_tk;
+#[path = "physics/fidelity_sampled_frac.rs"]
+mod fidelity_sampled_frac;
 #[path = "physics/fit.rs"]
 mod fit;
 #[path = "physics/fractional.rs"]

@@ -54,7 +54,7 @@ const SINE: Input = Input::Sine {
 /// scenarios/timoshenko-kv-arm.toml's link (aluminium 0.5 m, 20 x 5 mm) with a tip mass, 3
 /// modes (the rigid one and two flexible), Kelvin-Voigt and air damping (a dense `H` that also
 /// acts on the rigid mode), the joint `(c, 0.5, alpha)` under Riemann-Liouville.
-fn rl_arm(c: f64, alpha: f64) -> TimoshenkoKvModel {
+pub(crate) fn rl_arm(c: f64, alpha: f64) -> TimoshenkoKvModel {
     let link = Link {
         length: 0.5,
         density: 2700.0,

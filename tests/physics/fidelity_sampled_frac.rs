@@ -1,0 +1,589 @@
+//! Sampled and saturated loops on the FRACTIONAL joint against an exact answer (issue 12:
+//! `control.sample_rate`, `control.torque_limit`; MODEL.md section 6), eb-fractional and
+//! timoshenko-kv linear, Caputo and Riemann-Liouville (`joint.derivative`, SPEC.md).
+//!
+//! **The independent answer.** The plant is linear and time-invariant (its memory included),
+//! and with a zero-order hold its torque is piecewise constant, `u_k` on `[kT, (k+1)T)`. So at
+//! the sample instants, by superposition of torque steps,
+//! ```text
+//! y(kT) = y_free(kT) + sum_{j<k} (u_j - u_{j-1}) y_step((k-j)T),     u_{-1} = 0,
+//! ```
+//! for `y = theta` and `y = theta'`, with `y_free` the zero-input response from `theta(0) =
+//! theta_0` (a rigid rotation, `q'(0) = 0`) and `y_step` the unit torque-step response from
+//! rest, each at multiples of `T` only. Both come from the Laplace transform of the open-loop
+//! plant (the joint `K(s) = c + d s^alpha` included, `G_p = Theta / U`): `G_p = G / (1 + K G)`
+//! with eb-fractional's modal `G` (`EbFractionalModel::open_loop`), timoshenko-kv's
+//! `TimoshenkoKvModel::transfer` (as `fidelity_rl.rs`, `fidelity_rl_tk.rs`, whose oracles were
+//! validated on these transforms), and
+//! ```text
+//! L[theta_step] = G_p / s,    L[theta_step'] = G_p,
+//! L[theta_free] = theta_0 / s + G_p (I - K theta_0 / s),   L[theta_free'] = G_p (s I - K theta_0),
+//! ```
+//! `I = d s^(alpha - 1) theta_0` for Caputo (`L[D^alpha theta] = s^alpha Theta - s^(alpha-1)
+//! theta_0`), `0` for Riemann-Liouville (a bounded `theta` has no initial term), each inverted by
+//! the Fourier series on the Bromwich line (`common::oracle::pde::fourier_inverse`) with its
+//! leading terms (`G_p ~ beta / s^2`, `beta = b.b / J`) taken out as powers of `s + a` and added
+//! back in closed form. No time stepping, no poles, no residues.
+//!
+//! The controller then gives `u_k` from the samples, by the words of SPEC.md / MODEL.md section
+//! 6: `u_k = sat(kp e_k - kd theta'_k + ki z_k)`, `e_k = r(kT) - theta(kT)` (derivative on the
+//! measurement: the measured `theta'`), the clip `clamp(u, -u_max, u_max)`, and the integral
+//! held "while saturated and the error would drive it further" (`u_k != cmd_k` and `e_k cmd_k >
+//! 0`), else `z_{k+1} = z_k + T e_k` (the rectangle sum: the one freedom MODEL.md leaves, the
+//! rule `src/integrate/closed_loop.rs` documents; were it another rule, the `alpha = 1` check
+//! against flexlink's exact loop below would fail at the first sample after saturation). This
+//! covers saturation and anti-windup exactly; a decision is safe when its margin (`| |cmd| -
+//! u_max |`, `|e|` where saturated) exceeds the compared torque error, asserted below.
+//!
+//! **Validation of the oracle.** At `alpha = 1` (a viscous joint: finite state) against the
+//! exact discrete loop computed here, `x_{k+1} = e^{AT} x_k + int_0^T e^{As} ds B u_k` from the
+//! exported state space (`ode_state_space`, `state_space`) by a matrix exponential (Van Loan),
+//! the same law on the samples; and against flexlink's own exact sampled loop
+//! (`Method::Exact`, `closed_loop`): both to 1e-9 of `theta_0`. At each `alpha < 1` by its
+//! truncation (terms `K/2` against `K`).
+//!
+//! **The claim.** flexlink's `trapezoidal` loop (samples aligned: `T / h` whole) converges to
+//! the oracle at the stepper's order 2 (observed orders in [1.75, 2.6], the band of
+//! tests/physics/steppers_vs_oracle.rs), saturated and with the integrator held, for Caputo
+//! from rest under a reference step and Riemann-Liouville from `theta(0) = 0.1`.
+
+use crate::common::arms::{joint, seed_arm};
+use crate::common::oracle::pde::fourier_inverse;
+use crate::common::orders::observed_orders;
+use crate::fidelity_rl_tk::rl_arm;
+use flexlink::arm::Arm;
+use flexlink::control::Controller;
+use flexlink::fractional::{gamma, HistoryMode};
+use flexlink::integrate::{
+    eb_fractional, timoshenko_kv, InitialState, Method, NoObserver, StepOptions,
+};
+use flexlink::model::eb_fractional::{Derivative, EbFractionalModel, FractionalJoint};
+use flexlink::model::input::Input;
+use flexlink::model::timoshenko_kv::TimoshenkoKvModel;
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+
+/// The run, and the Bromwich series' `t_max`, s.
+const DURATION: f64 = 0.4;
+/// The sample period `T` (100 Hz), s.
+const PERIOD: f64 = 0.01;
+/// Samples after `t = 0` in the run.
+const SAMPLES: usize = 40;
+/// `theta(0)` of the Riemann-Liouville case, and the reference step of the Caputo case, rad.
+const THETA0: f64 = 0.1;
+/// The torque limit, N m: below the loop's first command `kp * 0.1 = 0.5`.
+const LIMIT: f64 = 0.3;
+/// The shift `a` of the subtracted asymptotes, 1/s.
+const DECAY: f64 = 25.0;
+/// The Bromwich series' terms (validated by the truncation test at half of them).
+const TERMS: usize = 100_000;
+/// The PID `(kp, ki, kd)`: N m/rad, N m/(rad s), N m s/rad.
+const GAINS: (f64, f64, f64) = (5.0, 20.0, 0.02);
+
+/// The plant seen by the held torque.
+#[derive(Clone)]
+enum Plant {
+    Eb(EbFractionalModel),
+    Tk(TimoshenkoKvModel),
+}
+
+impl Plant {
+    /// The seed arm (rigid + 3 modes, 1 % modal damping) with the joint `(2, 0.5, alpha)`.
+    fn eb(alpha: f64, derivative: Derivative) -> Self {
+        let mut m = seed_arm([0.0, 0.01, 0.01, 0.01], joint(2.0, 0.5, alpha));
+        m.derivative = derivative;
+        Plant::Eb(m)
+    }
+    /// `fidelity_rl_tk.rs`'s Timoshenko arm (3 modes, Kelvin-Voigt and air damping), `c = 2`.
+    fn tk(alpha: f64, derivative: Derivative) -> Self {
+        let mut m = rl_arm(2.0, alpha);
+        m.derivative = derivative;
+        Plant::Tk(m)
+    }
+    fn name(&self) -> &'static str {
+        match self {
+            Plant::Eb(_) => "eb-fractional",
+            Plant::Tk(_) => "timoshenko-kv",
+        }
+    }
+    fn joint(&self) -> FractionalJoint {
+        match self {
+            Plant::Eb(m) => m.joint,
+            Plant::Tk(m) => m.joint,
+        }
+    }
+    /// Whether the initial term is Caputo's (also every `alpha = 1`).
+    fn caputo(&self) -> bool {
+        let d = match self {
+            Plant::Eb(m) => m.derivative,
+            Plant::Tk(m) => m.derivative,
+        };
+        d == Derivative::Caputo || self.joint().order == 1.0
+    }
+    /// The hub gains `b`, the tip gains, the length, the modal mass `J`.
+    fn gains(&self) -> (&[f64], &[f64], f64, f64) {
+        match self {
+            Plant::Eb(m) => (&m.root_slope, &m.tip_displacement, m.length, m.modal_mass),
+            Plant::Tk(m) => (
+                &m.root_rotation,
+                &m.tip_displacement,
+                m.length,
+                m.modal_mass,
+            ),
+        }
+    }
+    /// `beta = b.b / J`: `G_p ~ beta / s^2`.
+    fn beta(&self) -> f64 {
+        let (b, _, _, jm) = self.gains();
+        b.iter().map(|x| x * x).sum::<f64>() / jm
+    }
+    /// `G_p(s)`: the motor torque to the hub angle, joint included.
+    fn gp(&self, s: Complex64) -> Complex64 {
+        match self {
+            Plant::Eb(m) => {
+                let (g, _) = m.open_loop(s);
+                g / (1.0 + m.joint.impedance(s) * g)
+            }
+            Plant::Tk(m) => m.transfer(s)[0],
+        }
+    }
+    /// The exported state space `x' = A x + B tau` (`alpha = 1`).
+    fn state_space(&self) -> (DMatrix<f64>, DVector<f64>) {
+        match self {
+            Plant::Eb(m) => m.ode_state_space().expect("a viscous joint"),
+            Plant::Tk(m) => {
+                let ss = m.state_space();
+                (ss.a, ss.b)
+            }
+        }
+    }
+    fn arm(&self) -> Arm {
+        match self {
+            Plant::Eb(m) => Arm::EbFractional(m.clone()),
+            Plant::Tk(m) => Arm::TimoshenkoKv(m.clone()),
+        }
+    }
+    fn mode_count(&self) -> usize {
+        self.gains().0.len()
+    }
+}
+
+/// A plant's constructor from `alpha` and the derivative ([`Plant::eb`], [`Plant::tk`]).
+type MakePlant = fn(f64, Derivative) -> Plant;
+
+/// A case: the plant, `theta(0)` and the reference step (from `t = 0`).
+struct Case {
+    plant: Plant,
+    theta0: f64,
+    reference: f64,
+}
+
+impl Case {
+    fn label(&self) -> String {
+        let j = self.plant.joint();
+        let d = if self.plant.caputo() { "Caputo" } else { "RL" };
+        format!(
+            "{} alpha {} {d}, theta0 {}, r {}",
+            self.plant.name(),
+            j.order,
+            self.theta0,
+            self.reference
+        )
+    }
+    /// The reference as flexlink's input.
+    fn reference_input(&self) -> Input {
+        if self.reference == 0.0 {
+            Input::None
+        } else {
+            Input::Step {
+                amplitude: self.reference,
+                start: 0.0,
+            }
+        }
+    }
+}
+
+/// `[theta, theta']` at `t_k = k T`, `k = 0..=SAMPLES`, of the free and the unit-step responses.
+struct Responses {
+    free: Vec<[f64; 2]>,
+    step: Vec<[f64; 2]>,
+}
+
+fn sample_times() -> Vec<f64> {
+    (0..=SAMPLES).map(|k| k as f64 * PERIOD).collect()
+}
+
+/// The responses of the module docs by the Bromwich series with `terms` terms. Subtracted
+/// (shift `a`) and added back in closed form: `beta (s+a)^-3 -> beta t^2 e^(-at) / 2` and
+/// `beta (s+a)^-2 -> beta t e^(-at)` (the step); `-beta theta_0 (d_RL (s+a)^(alpha-3) + c
+/// (s+a)^-3)` and `-beta theta_0 (d_RL (s+a)^(alpha-2) + c (s+a)^-2)` (the free response,
+/// `d_RL = d` for Riemann-Liouville, 0 for Caputo, where `I - K theta_0 / s = -c theta_0 / s`),
+/// `(s+a)^-p -> t^(p-1) e^(-at) / Gamma(p)`. The remainders decay like `s^-3` or faster (the
+/// next terms of `G_p`: the modal damping `s^-3`, the joint's `-d beta^2 s^(alpha-4)`).
+fn responses(plant: &Plant, theta0: f64, terms: usize) -> Responses {
+    let j = plant.joint();
+    let (c, d, alpha) = (j.stiffness, j.damping, j.order);
+    let caputo = plant.caputo();
+    let d_rl = if caputo { 0.0 } else { d };
+    let beta = plant.beta();
+    let shifted = |s: Complex64, p: f64| (s + DECAY).powf(-p);
+    let back = |t: f64, p: f64| t.powf(p - 1.0) * (-DECAY * t).exp() / gamma(p);
+    let f = |s: Complex64| {
+        let g = plant.gp(s);
+        let k = j.impedance(s);
+        let initial = if caputo {
+            d * s.powf(alpha - 1.0) * theta0
+        } else {
+            Complex64::new(0.0, 0.0)
+        };
+        [
+            g / s - beta * shifted(s, 3.0),
+            g - beta * shifted(s, 2.0),
+            g * (initial - k * theta0 / s)
+                + beta * theta0 * (d_rl * shifted(s, 3.0 - alpha) + c * shifted(s, 3.0)),
+            g * (s * initial - k * theta0)
+                + beta * theta0 * (d_rl * shifted(s, 2.0 - alpha) + c * shifted(s, 2.0)),
+        ]
+    };
+    let times = sample_times();
+    let v = fourier_inverse(f, &times, DURATION, terms);
+    let mut free = Vec::with_capacity(times.len());
+    let mut step = Vec::with_capacity(times.len());
+    for (&t, v) in times.iter().zip(&v) {
+        if t == 0.0 {
+            free.push([theta0, 0.0]);
+            step.push([0.0, 0.0]);
+            continue;
+        }
+        step.push([beta * back(t, 3.0) + v[0], beta * back(t, 2.0) + v[1]]);
+        free.push([
+            theta0 - beta * theta0 * (d_rl * back(t, 3.0 - alpha) + c * back(t, 3.0)) + v[2],
+            -beta * theta0 * (d_rl * back(t, 2.0 - alpha) + c * back(t, 2.0)) + v[3],
+        ]);
+    }
+    Responses { free, step }
+}
+
+/// The sampled PID of SPEC.md / MODEL.md section 6 (module docs), written from their words.
+struct Law {
+    kp: f64,
+    ki: f64,
+    kd: f64,
+    limit: f64,
+    reference: f64,
+    /// `z_k`.
+    z: f64,
+}
+
+/// One sample of [`Law`].
+struct Sample {
+    command: f64,
+    applied: f64,
+    saturated: bool,
+    /// The smallest distance of a decision from its switch: `| |cmd| - u_max |`, and `|e|`
+    /// where saturated with an integrator.
+    margin: f64,
+}
+
+impl Law {
+    fn new(reference: f64) -> Self {
+        let (kp, ki, kd) = GAINS;
+        Law {
+            kp,
+            ki,
+            kd,
+            limit: LIMIT,
+            reference,
+            z: 0.0,
+        }
+    }
+    /// `u_k` from `theta(kT)`, `theta'(kT)`; then `z` advanced (or held: anti-windup).
+    fn sample(&mut self, theta: f64, rate: f64) -> Sample {
+        let e = self.reference - theta;
+        let cmd = self.kp * e - self.kd * rate + self.ki * self.z;
+        let applied = cmd.clamp(-self.limit, self.limit);
+        let saturated = applied != cmd;
+        let mut margin = (cmd.abs() - self.limit).abs();
+        if saturated && self.ki != 0.0 {
+            margin = margin.min(e.abs());
+        }
+        if !(saturated && e * cmd > 0.0) {
+            self.z += PERIOD * e;
+        }
+        Sample {
+            command: cmd,
+            applied,
+            saturated,
+            margin,
+        }
+    }
+}
+
+/// The sampled loop's outputs at `t_k`.
+#[derive(Debug)]
+struct Loop {
+    theta: Vec<f64>,
+    command: Vec<f64>,
+    applied: Vec<f64>,
+    saturated: Vec<bool>,
+    margin: f64,
+}
+
+impl Loop {
+    fn record(&mut self, theta: f64, s: &Sample) {
+        self.theta.push(theta);
+        self.command.push(s.command);
+        self.applied.push(s.applied);
+        self.saturated.push(s.saturated);
+        self.margin = self.margin.min(s.margin);
+    }
+    fn new() -> Self {
+        Loop {
+            theta: Vec::new(),
+            command: Vec::new(),
+            applied: Vec::new(),
+            saturated: Vec::new(),
+            margin: f64::INFINITY,
+        }
+    }
+}
+
+/// The oracle: the law on the superposed responses (module docs). O(K^2) for `K` samples.
+fn superposed_loop(resp: &Responses, reference: f64) -> Loop {
+    let mut law = Law::new(reference);
+    let mut out = Loop::new();
+    let mut jumps: Vec<f64> = Vec::new();
+    let mut previous = 0.0;
+    for k in 0..resp.free.len() {
+        let [mut theta, mut rate] = resp.free[k];
+        for (j, du) in jumps.iter().enumerate() {
+            theta += du * resp.step[k - j][0];
+            rate += du * resp.step[k - j][1];
+        }
+        let s = law.sample(theta, rate);
+        jumps.push(s.applied - previous);
+        previous = s.applied;
+        out.record(theta, &s);
+    }
+    out
+}
+
+/// The exact discrete loop at `alpha = 1`: `x_{k+1} = Phi x_k + Gamma u_k`, `[Phi, Gamma]` the
+/// top block row of `exp([[A, B], [0, 0]] T)` (Van Loan 1978), `x_0 = theta_0 e_0`.
+fn exponential_loop(plant: &Plant, theta0: f64, reference: f64) -> Loop {
+    let (a, b) = plant.state_space();
+    let n = a.nrows();
+    let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&(&a * PERIOD));
+    m.view_mut((0, n), (n, 1)).copy_from(&(&b * PERIOD));
+    let e = m.exp();
+    let phi = e.view((0, 0), (n, n)).into_owned();
+    let gam = e.view((0, n), (n, 1)).into_owned();
+    let hub = plant.gains().0;
+    let nm = hub.len();
+    let mut x = DVector::<f64>::zeros(n);
+    x[0] = theta0;
+    let mut law = Law::new(reference);
+    let mut out = Loop::new();
+    for _ in 0..=SAMPLES {
+        let theta: f64 = (0..nm).map(|i| hub[i] * x[i]).sum();
+        let rate: f64 = (0..nm).map(|i| hub[i] * x[nm + i]).sum();
+        let s = law.sample(theta, rate);
+        out.record(theta, &s);
+        x = &phi * &x + &gam * s.applied;
+    }
+    out
+}
+
+/// flexlink's sampled, saturated PID on `case` at step `h` (`T / h` whole), method `method`:
+/// the hub angle, the command and the applied torque at the samples.
+fn flexlink_loop(case: &Case, h: f64, method: Method) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    let every = (PERIOD / h).round() as usize;
+    assert!((every as f64 * h - PERIOD).abs() < 1e-15, "samples aligned");
+    let (b, tip, length, _) = case.plant.gains();
+    let n = b.len();
+    let (kp, ki, kd) = GAINS;
+    let ctl = Controller::pid(
+        [kp, ki, kd, 0.0, 0.0],
+        b,
+        tip,
+        length,
+        &vec![0.0; n],
+        Some(every),
+        Some(LIMIT),
+    );
+    let mut initial = InitialState::at_rest(case.plant.mode_count());
+    initial.q[0] = case.theta0;
+    let opts = StepOptions {
+        step: h,
+        duration: DURATION,
+        method,
+        history: HistoryMode::Fast,
+        every,
+    };
+    let reference = case.reference_input();
+    let none = Input::None;
+    let mut obs = NoObserver;
+    // the trapezoidal stepper itself (the arm would take the exact loop at `alpha = 1`); the
+    // arm's loop for `Method::Exact`
+    let (traj, trace) = match (&case.plant, method) {
+        (Plant::Eb(m), Method::Trapezoidal) => eb_fractional::simulate_controlled(
+            m, &ctl, &reference, &none, &initial, &opts, &mut obs,
+        ),
+        (Plant::Tk(m), Method::Trapezoidal) => timoshenko_kv::simulate_controlled(
+            m, &ctl, &reference, &none, &initial, &opts, &mut obs,
+        ),
+        _ => {
+            let series = case
+                .plant
+                .arm()
+                .simulate_controlled(&ctl, &reference, &none, &initial, &opts, &mut obs)
+                .unwrap();
+            Ok((series.modal, series.control.unwrap()))
+        }
+    }
+    .unwrap();
+    let (b, ..) = case.plant.gains();
+    let theta: Vec<f64> = traj
+        .q
+        .iter()
+        .map(|q| q.iter().zip(b).map(|(q, b)| q * b).sum())
+        .collect();
+    assert_eq!(theta.len(), SAMPLES + 1);
+    (theta, trace.command, trace.applied)
+}
+
+/// `max |a - b|`.
+fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+}
+
+/// The scale of the hub angle: `theta_0` or the reference step.
+fn scale(case: &Case) -> f64 {
+    case.theta0.abs().max(case.reference.abs())
+}
+
+/// The issue's cases at `alpha`'s of `plants`: Caputo from rest under the reference step
+/// `theta_0`, Riemann-Liouville from `theta(0) = theta_0` regulated to 0.
+fn cases(plants: &[(MakePlant, f64)]) -> Vec<Case> {
+    let mut out = Vec::new();
+    for &(make, alpha) in plants {
+        out.push(Case {
+            plant: make(alpha, Derivative::Caputo),
+            theta0: 0.0,
+            reference: THETA0,
+        });
+        out.push(Case {
+            plant: make(alpha, Derivative::RiemannLiouville),
+            theta0: THETA0,
+            reference: 0.0,
+        });
+    }
+    out
+}
+
+/// The issue's plants: eb-fractional at 0.5 and 0.7904, timoshenko-kv at 0.5.
+fn issue_plants() -> Vec<(MakePlant, f64)> {
+    vec![(Plant::eb, 0.5), (Plant::eb, 0.7904), (Plant::tk, 0.5)]
+}
+
+/// The oracle at `alpha = 1` (viscous joint) against the matrix exponential of the exported
+/// state space and against flexlink's exact sampled loop (`Method::Exact` at `h = T / 10`), both
+/// cases, both models: to 1e-9 of the scale. The bound: each Bromwich response is good to
+/// about 1e-11 of its peak (aliasing `1.4e-11`, the truncation measured at `alpha < 1` in
+/// [`sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two`]), and `theta(kT)`
+/// superposes at most `1 + sum_j |u_j - u_(j-1)| / u_max` (below 10 here: `u` swings between
+/// the limits a few times) of them, each scaled by `u_max` rad per N m of step response (below
+/// 1 rad/(N m): the joint spring `c = 2` bounds the step response by `2/c`), so 1e-10 with a
+/// margin of 10. Saturation must be active, the same samples saturated in both, and the
+/// decision margins above the command's difference (else a flipped decision could hide).
+#[test]
+fn the_superposition_oracle_is_the_exact_discrete_loop_at_alpha_one() {
+    for case in cases(&[(Plant::eb, 1.0), (Plant::tk, 1.0)]) {
+        let label = case.label();
+        let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), case.reference);
+        let expm = exponential_loop(&case.plant, case.theta0, case.reference);
+        let (exact, command, _) = flexlink_loop(&case, PERIOD / 10.0, Method::Exact);
+        let sc = scale(&case);
+        let e1 = max_diff(&oracle.theta, &expm.theta) / sc;
+        let e2 = max_diff(&oracle.theta, &exact) / sc;
+        let eu = max_diff(&oracle.command, &command);
+        let sat = oracle.saturated.iter().filter(|s| **s).count();
+        eprintln!(
+            "{label}: Bromwich superposition - expm loop {e1:.2e}, - flexlink exact {e2:.2e}, \
+             command {eu:.2e} N m; saturated {sat}/{} samples, margin {:.2e} N m",
+            SAMPLES + 1,
+            oracle.margin
+        );
+        assert!(e1 < 1e-9 && e2 < 1e-9, "{label}: {e1:e} {e2:e}");
+        assert!(sat > 0 && oracle.saturated == expm.saturated, "{label}");
+        assert!(oracle.margin > eu, "{label}: margin");
+    }
+}
+
+/// The steps `h = T / k` of the order test: `T/20 .. T/160` (at `T/10` a saturation decision
+/// of the eb-fractional Riemann-Liouville case at 0.5 flips: its command error, 1.4e-2 N m, is
+/// above that decision's margin, 2.7e-3 N m).
+const DIVISIONS: [f64; 4] = [20.0, 40.0, 80.0, 160.0];
+
+/// flexlink's trapezoidal sampled, saturated PID at `h = T/20 .. T/160` against the oracle, each
+/// case of the issue: observed orders in [1.75, 2.6]; at every step the same samples saturated
+/// as the oracle's and the command's error below every decision's margin (so the compared runs
+/// take the oracle's branches). The oracle's truncation (`K/2` against `K` terms) must be below
+/// 1e-3 of the smallest compared error: it then moves an observed order by less than
+/// `log2(1.001 / 0.999) = 3e-3`. The viscous joint (`alpha = 1`, where the oracle is the exact
+/// loop) is run alongside through the same stepper, for the size of the stepper's error.
+#[test]
+fn sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two() {
+    let mut bad = Vec::new();
+    let mut plants = issue_plants();
+    plants.push((Plant::eb, 1.0));
+    for case in cases(&plants) {
+        let label = case.label();
+        let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), case.reference);
+        let half = superposed_loop(
+            &responses(&case.plant, case.theta0, TERMS / 2),
+            case.reference,
+        );
+        let truncation = max_diff(&half.theta, &oracle.theta) / scale(&case);
+        let sat = oracle.saturated.iter().filter(|s| **s).count();
+        let mut errors = Vec::new();
+        let mut command_error: f64 = 0.0;
+        for k in DIVISIONS {
+            let (theta, command, applied) = flexlink_loop(&case, PERIOD / k, Method::Trapezoidal);
+            errors.push(max_diff(&theta, &oracle.theta) / scale(&case));
+            command_error = command_error.max(max_diff(&command, &oracle.command));
+            let flex_sat: Vec<bool> = applied.iter().map(|u| u.abs() == LIMIT).collect();
+            if flex_sat != oracle.saturated {
+                bad.push(format!("{label}: saturated samples differ at h = T/{k}"));
+            }
+        }
+        let orders = observed_orders(&errors);
+        eprintln!(
+            "{label}: errors {errors:?}, orders {orders:.3?}; oracle K/2 -> K {truncation:.1e}; \
+             saturated {sat}/{} samples, margin {:.2e} N m, command error {command_error:.2e} N m",
+            SAMPLES + 1,
+            oracle.margin
+        );
+        if !orders.iter().all(|o| (1.75..=2.6).contains(o)) {
+            bad.push(format!("{label}: orders {orders:?}"));
+        }
+        if sat == 0 || oracle.margin < command_error {
+            bad.push(format!(
+                "{label}: saturated {sat}, margin {} < {command_error}",
+                oracle.margin
+            ));
+        }
+        let smallest = errors.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+        if truncation > 1e-3 * smallest {
+            bad.push(format!(
+                "{label}: truncation {truncation:e} vs {smallest:e}"
+            ));
+        }
+    }
+    assert!(bad.is_empty(), "{bad:#?}");
+}
