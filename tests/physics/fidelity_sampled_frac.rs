@@ -22,8 +22,9 @@
 //! `I = d s^(alpha - 1) theta_0` for Caputo (`L[D^alpha theta] = s^alpha Theta - s^(alpha-1)
 //! theta_0`), `0` for Riemann-Liouville (a bounded `theta` has no initial term), each inverted by
 //! the Fourier series on the Bromwich line (`common::oracle::pde::fourier_inverse`) with its
-//! leading terms (`G_p ~ beta / s^2`, `beta = b.b / J`) taken out as powers of `s + a` and added
-//! back in closed form. No time stepping, no poles, no residues.
+//! asymptotic series (`G_p ~ beta / s^2 + gamma / s^3`, `beta = b.b / J`, and the joint's
+//! fractional powers) taken out as powers of `s + a` and added back in closed form
+//! ([`Asymptote`]). No time stepping, no poles, no residues.
 //!
 //! The controller then gives `u_k` from the samples, by the words of SPEC.md / MODEL.md section
 //! 6: `u_k = sat(kp e_k - kd theta'_k + ki z_k)`, `e_k = r(kT) - theta(kT)` (derivative on the
@@ -33,19 +34,31 @@
 //! rule `src/integrate/closed_loop.rs` documents; were it another rule, the `alpha = 1` check
 //! against flexlink's exact loop below would fail at the first sample after saturation). This
 //! covers saturation and anti-windup exactly; a decision is safe when its margin (`| |cmd| -
-//! u_max |`, `|e|` where saturated) exceeds the compared torque error, asserted below.
+//! u_max |`, `|e|` where saturated) exceeds the compared command's error, asserted below.
 //!
 //! **Validation of the oracle.** At `alpha = 1` (a viscous joint: finite state) against the
 //! exact discrete loop computed here, `x_{k+1} = e^{AT} x_k + int_0^T e^{As} ds B u_k` from the
 //! exported state space (`ode_state_space`, `state_space`) by a matrix exponential (Van Loan),
 //! the same law on the samples; and against flexlink's own exact sampled loop
-//! (`Method::Exact`, `closed_loop`): both to 1e-9 of `theta_0`. At each `alpha < 1` by its
-//! truncation (terms `K/2` against `K`).
+//! (`Method::Exact`, `closed_loop`): both to 1e-9 of `theta_0` (measured 2.1e-11 .. 4.1e-11,
+//! the law's commands to 1e-11 N m). At each `alpha < 1` by its truncation (terms `K/2` against
+//! `K`: at most 1.1e-10 of the scale, measured; below 1e-3 of every compared error, asserted).
 //!
 //! **The claim.** flexlink's `trapezoidal` loop (samples aligned: `T / h` whole) converges to
 //! the oracle at the stepper's order 2 (observed orders in [1.75, 2.6], the band of
 //! tests/physics/steppers_vs_oracle.rs), saturated and with the integrator held, for Caputo
-//! from rest under a reference step and Riemann-Liouville from `theta(0) = 0.1`.
+//! from rest under a reference step and Riemann-Liouville from `theta(0) = 0.1`. Measured at
+//! `h = T/20 .. T/160`: 1.99 .. 2.05 (eb-fractional 0.5, 0.7904, timoshenko-kv 0.5), 11 to 27 of
+//! the 41 samples saturated; in release at 0.3, 0.7, 0.9 (both models) and 0.7904
+//! (timoshenko-kv), `h = T/40 .. T/640`: 1.986 .. 2.021 (eb-fractional RL at 0.9 the lowest,
+//! 1.987 rising to 1.992).
+//!
+//! **The size of the error** (4e-4 of `theta_0` at `T/20`, `alpha = 0.5`, against 2e-5 at
+//! `alpha = 1` through the same stepper) is the trapezoidal convolution quadrature's on a torque
+//! step: measured once on the open-loop unit step of the seed arm at `h = T/20`, 1.33e-4 rad/(N m)
+//! at `alpha = 0.5`, 2.3e-5 at 0.7904, 6.3e-6 at 1, the same to 2e-12 (relative) whether the step is at
+//! `t = 0` or at `t = 0.1 s` (an interior jump costs the scheme nothing more), superposed over the
+//! loop's torque jumps (their sum `sum |u_j - u_(j-1)|`, N m, is printed by the order tests).
 
 use crate::common::arms::{joint, seed_arm};
 use crate::common::oracle::pde::fourier_inverse;
@@ -137,6 +150,27 @@ impl Plant {
         let (b, _, _, jm) = self.gains();
         b.iter().map(|x| x * x).sum::<f64>() / jm
     }
+    /// `gamma = -b.H.b / J^2` of `G = beta s^-2 + gamma s^-3 + ...` (the arm without its joint;
+    /// `H` the damping matrix of the modal equations `J q'' + H q' + J W2 q`).
+    fn gamma(&self) -> f64 {
+        match self {
+            Plant::Eb(m) => {
+                -(0..m.mode_count())
+                    .map(|i| m.root_slope[i].powi(2) * 2.0 * m.damping_ratio[i] * m.omega[i])
+                    .sum::<f64>()
+                    / m.modal_mass
+            }
+            Plant::Tk(m) => {
+                let b = &m.root_rotation;
+                let n = b.len();
+                let bhb: f64 = (0..n)
+                    .flat_map(|i| (0..n).map(move |k| (i, k)))
+                    .map(|(i, k)| b[i] * m.damping[(i, k)] * b[k])
+                    .sum();
+                -bhb / (m.modal_mass * m.modal_mass)
+            }
+        }
+    }
     /// `G_p(s)`: the motor torque to the hub angle, joint included.
     fn gp(&self, s: Complex64) -> Complex64 {
         match self {
@@ -213,21 +247,74 @@ fn sample_times() -> Vec<f64> {
     (0..=SAMPLES).map(|k| k as f64 * PERIOD).collect()
 }
 
-/// The responses of the module docs by the Bromwich series with `terms` terms. Subtracted
-/// (shift `a`) and added back in closed form: `beta (s+a)^-3 -> beta t^2 e^(-at) / 2` and
-/// `beta (s+a)^-2 -> beta t e^(-at)` (the step); `-beta theta_0 (d_RL (s+a)^(alpha-3) + c
-/// (s+a)^-3)` and `-beta theta_0 (d_RL (s+a)^(alpha-2) + c (s+a)^-2)` (the free response,
-/// `d_RL = d` for Riemann-Liouville, 0 for Caputo, where `I - K theta_0 / s = -c theta_0 / s`),
-/// `(s+a)^-p -> t^(p-1) e^(-at) / Gamma(p)`. The remainders decay like `s^-3` or faster (the
-/// next terms of `G_p`: the modal damping `s^-3`, the joint's `-d beta^2 s^(alpha-4)`).
+/// An asymptotic series `sum c_m s^(p_m)` (`p_m < 0`) of a transform, taken out of the Bromwich
+/// series and added back in closed form. Each power is written in shifted powers, `s^p = (s+a)^p
+/// (1 - a/(s+a))^p = sum_n binom(p, n) (-a)^n (s+a)^(p-n)` (`n <= 2`, the rest `O(s^(p-3))`),
+/// bounded in time (`L^-1[(s+a)^q] = t^(-q-1) e^(-at) / Gamma(-q)`), so it does not alias.
+/// Whatever the coefficients, the subtraction and the addition cancel: they only speed up the
+/// series (its truncation is measured, [`assert_converges`]).
+struct Asymptote(Vec<(f64, f64)>);
+
+impl Asymptote {
+    /// The shifted terms `(coefficient, q)`.
+    fn shifted(&self) -> Vec<(f64, f64)> {
+        let mut out = Vec::new();
+        for &(c, p) in &self.0 {
+            if c == 0.0 {
+                continue;
+            }
+            let mut binom = 1.0;
+            for n in 0..3 {
+                out.push((c * binom * (-DECAY).powi(n), p - n as f64));
+                binom *= (p - n as f64) / (n as f64 + 1.0);
+            }
+        }
+        out
+    }
+    fn transform(terms: &[(f64, f64)], s: Complex64) -> Complex64 {
+        terms.iter().map(|&(c, q)| c * (s + DECAY).powf(q)).sum()
+    }
+    fn inverse(terms: &[(f64, f64)], t: f64) -> f64 {
+        terms
+            .iter()
+            .map(|&(c, q)| c * t.powf(-q - 1.0) * (-DECAY * t).exp() / gamma(-q))
+            .sum()
+    }
+}
+
+/// The responses of the module docs by the Bromwich series with `terms` terms, each less its
+/// asymptotic series ([`Asymptote`]). With `G = beta s^-2 + gamma s^-3 + ...` the arm without the
+/// joint (`gamma = -b.H.b / J^2`, `H` the damping matrix: `2 xi omega J` on eb-fractional's
+/// diagonal) and `K_e = K` for Riemann-Liouville, `c` for Caputo (where `I - K theta_0 / s = -c
+/// theta_0 / s`), the free rate is `-theta_0 K_e G_p` and `K_e G_p = K_e G - K G K_e G + ...`:
+/// ```text
+/// K_e G_p = d_e beta s^(alpha-2) + c beta s^-2 + d_e gamma s^(alpha-3) + c gamma s^-3
+///           - d_e^2 beta^2 s^(2 alpha-4) + O(s^(alpha-4)),      d_e = d (RL), 0 (Caputo),
+/// ```
+/// the free angle's the same over `s`; the step's `G_p = beta s^-2 + gamma s^-3 +
+/// O(s^(alpha-4))` and `G_p / s`. The remainders decay like `s^-3` or faster.
 fn responses(plant: &Plant, theta0: f64, terms: usize) -> Responses {
     let j = plant.joint();
     let (c, d, alpha) = (j.stiffness, j.damping, j.order);
     let caputo = plant.caputo();
-    let d_rl = if caputo { 0.0 } else { d };
+    let d_e = if caputo { 0.0 } else { d };
     let beta = plant.beta();
-    let shifted = |s: Complex64, p: f64| (s + DECAY).powf(-p);
-    let back = |t: f64, p: f64| t.powf(p - 1.0) * (-DECAY * t).exp() / gamma(p);
+    let gamma_3 = plant.gamma();
+    let rate = [
+        (d_e * beta, alpha - 2.0),
+        (c * beta, -2.0),
+        (d_e * gamma_3, alpha - 3.0),
+        (c * gamma_3, -3.0),
+        (-d_e * d_e * beta * beta, 2.0 * alpha - 4.0),
+    ];
+    let free_rate: Vec<(f64, f64)> = rate.iter().map(|&(k, p)| (-theta0 * k, p)).collect();
+    let free_angle: Vec<(f64, f64)> = free_rate.iter().map(|&(k, p)| (k, p - 1.0)).collect();
+    let series = [
+        Asymptote(vec![(beta, -3.0), (gamma_3, -4.0)]).shifted(),
+        Asymptote(vec![(beta, -2.0), (gamma_3, -3.0)]).shifted(),
+        Asymptote(free_angle).shifted(),
+        Asymptote(free_rate).shifted(),
+    ];
     let f = |s: Complex64| {
         let g = plant.gp(s);
         let k = j.impedance(s);
@@ -236,14 +323,13 @@ fn responses(plant: &Plant, theta0: f64, terms: usize) -> Responses {
         } else {
             Complex64::new(0.0, 0.0)
         };
-        [
-            g / s - beta * shifted(s, 3.0),
-            g - beta * shifted(s, 2.0),
-            g * (initial - k * theta0 / s)
-                + beta * theta0 * (d_rl * shifted(s, 3.0 - alpha) + c * shifted(s, 3.0)),
-            g * (s * initial - k * theta0)
-                + beta * theta0 * (d_rl * shifted(s, 2.0 - alpha) + c * shifted(s, 2.0)),
-        ]
+        let exact = [
+            g / s,
+            g,
+            g * (initial - k * theta0 / s),
+            g * (s * initial - k * theta0),
+        ];
+        std::array::from_fn::<Complex64, 4, _>(|o| exact[o] - Asymptote::transform(&series[o], s))
     };
     let times = sample_times();
     let v = fourier_inverse(f, &times, DURATION, terms);
@@ -255,11 +341,9 @@ fn responses(plant: &Plant, theta0: f64, terms: usize) -> Responses {
             step.push([0.0, 0.0]);
             continue;
         }
-        step.push([beta * back(t, 3.0) + v[0], beta * back(t, 2.0) + v[1]]);
-        free.push([
-            theta0 - beta * theta0 * (d_rl * back(t, 3.0 - alpha) + c * back(t, 3.0)) + v[2],
-            -beta * theta0 * (d_rl * back(t, 2.0 - alpha) + c * back(t, 2.0)) + v[3],
-        ]);
+        let back = |o: usize| v[o] + Asymptote::inverse(&series[o], t);
+        step.push([back(0), back(1)]);
+        free.push([theta0 + back(2), back(3)]);
     }
     Responses { free, step }
 }
@@ -539,10 +623,33 @@ const DIVISIONS: [f64; 4] = [20.0, 40.0, 80.0, 160.0];
 /// loop) is run alongside through the same stepper, for the size of the stepper's error.
 #[test]
 fn sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two() {
-    let mut bad = Vec::new();
     let mut plants = issue_plants();
     plants.push((Plant::eb, 1.0));
-    for case in cases(&plants) {
+    assert_converges(&plants, &DIVISIONS);
+}
+
+/// The orders at more joint orders (0.3, 0.7, 0.9 on both models, 0.7904 on timoshenko-kv) and
+/// steps `h = T/40 .. T/640` (at `T/20` the command error of timoshenko-kv's RL cases at 0.7 and
+/// 0.9, 1.4e-3 and 3.5e-3 N m, is above a decision margin, 1.2e-3 and 1.8e-3 N m), with the checks of
+/// [`sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two`]. Release
+/// (`cargo test --release --test physics -- --ignored sampled_saturated`).
+#[test]
+#[ignore = "release: 7 plants x 2 cases x 5 steps"]
+fn sampled_saturated_loops_at_more_orders_converge_at_order_two() {
+    let mut plants: Vec<(MakePlant, f64)> = Vec::new();
+    for alpha in [0.3, 0.7, 0.9] {
+        plants.push((Plant::eb, alpha));
+        plants.push((Plant::tk, alpha));
+    }
+    plants.push((Plant::tk, 0.7904));
+    assert_converges(&plants, &[40.0, 80.0, 160.0, 320.0, 640.0]);
+}
+
+/// The checks of the order tests (their docs) for both cases of each plant, at `h = T / k` for
+/// `k` in `divisions`.
+fn assert_converges(plants: &[(MakePlant, f64)], divisions: &[f64]) {
+    let mut bad = Vec::new();
+    for case in cases(plants) {
         let label = case.label();
         let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), case.reference);
         let half = superposed_loop(
@@ -551,9 +658,12 @@ fn sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two(
         );
         let truncation = max_diff(&half.theta, &oracle.theta) / scale(&case);
         let sat = oracle.saturated.iter().filter(|s| **s).count();
+        let variation: f64 = (0..oracle.applied.len())
+            .map(|k| (oracle.applied[k] - if k == 0 { 0.0 } else { oracle.applied[k - 1] }).abs())
+            .sum();
         let mut errors = Vec::new();
         let mut command_error: f64 = 0.0;
-        for k in DIVISIONS {
+        for &k in divisions {
             let (theta, command, applied) = flexlink_loop(&case, PERIOD / k, Method::Trapezoidal);
             errors.push(max_diff(&theta, &oracle.theta) / scale(&case));
             command_error = command_error.max(max_diff(&command, &oracle.command));
@@ -565,7 +675,8 @@ fn sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two(
         let orders = observed_orders(&errors);
         eprintln!(
             "{label}: errors {errors:?}, orders {orders:.3?}; oracle K/2 -> K {truncation:.1e}; \
-             saturated {sat}/{} samples, margin {:.2e} N m, command error {command_error:.2e} N m",
+             saturated {sat}/{} samples, sum |du| {variation:.2} N m, margin {:.2e} N m, \
+             command error {command_error:.2e} N m",
             SAMPLES + 1,
             oracle.margin
         );
