@@ -147,38 +147,39 @@ impl Plant {
     }
     /// `beta = b.b / J`: `G_p ~ beta / s^2`.
     fn beta(&self) -> f64 {
-        let (b, _, _, jm) = self.gains();
-        b.iter().map(|x| x * x).sum::<f64>() / jm
+        self.coefficients(self.gains().0).0
     }
-    /// `gamma = -b.H.b / J^2` of `G = beta s^-2 + gamma s^-3 + ...` (the arm without its joint;
-    /// `H` the damping matrix of the modal equations `J q'' + H q' + J W2 q`).
-    fn gamma(&self) -> f64 {
+    /// `(beta_y, gamma_y)` of `G_y = beta_y s^-2 + gamma_y s^-3 + ...`, the arm without its joint
+    /// from the torque to the output `y = o . q` (`o = b`: the hub angle; `Phi(L)`: the tip):
+    /// `beta_y = o.b / J`, `gamma_y = -o.H.b / J^2`, `H` the damping matrix of the modal
+    /// equations `J q'' + H q' + J W2 q = b T` (`2 xi omega J` on eb-fractional's diagonal).
+    fn coefficients(&self, o: &[f64]) -> (f64, f64) {
+        let (b, _, _, jm) = self.gains();
+        let n = b.len();
+        let h = |i: usize, k: usize| match self {
+            Plant::Eb(m) if i == k => 2.0 * m.damping_ratio[i] * m.omega[i] * jm,
+            Plant::Eb(_) => 0.0,
+            Plant::Tk(m) => m.damping[(i, k)],
+        };
+        let ob: f64 = (0..n).map(|i| o[i] * b[i]).sum();
+        let ohb: f64 = (0..n)
+            .flat_map(|i| (0..n).map(move |k| (i, k)))
+            .map(|(i, k)| o[i] * h(i, k) * b[k])
+            .sum();
+        (ob / jm, -ohb / (jm * jm))
+    }
+    /// `G_p(s)`: the motor torque to the hub angle and to the tip position, joint included.
+    fn gp(&self, s: Complex64) -> [Complex64; 2] {
         match self {
             Plant::Eb(m) => {
-                -(0..m.mode_count())
-                    .map(|i| m.root_slope[i].powi(2) * 2.0 * m.damping_ratio[i] * m.omega[i])
-                    .sum::<f64>()
-                    / m.modal_mass
+                let (g, g_tip) = m.open_loop(s);
+                let phi = 1.0 + m.joint.impedance(s) * g;
+                [g / phi, g_tip / phi]
             }
             Plant::Tk(m) => {
-                let b = &m.root_rotation;
-                let n = b.len();
-                let bhb: f64 = (0..n)
-                    .flat_map(|i| (0..n).map(move |k| (i, k)))
-                    .map(|(i, k)| b[i] * m.damping[(i, k)] * b[k])
-                    .sum();
-                -bhb / (m.modal_mass * m.modal_mass)
+                let t = m.transfer(s);
+                [t[0], t[1]]
             }
-        }
-    }
-    /// `G_p(s)`: the motor torque to the hub angle, joint included.
-    fn gp(&self, s: Complex64) -> Complex64 {
-        match self {
-            Plant::Eb(m) => {
-                let (g, _) = m.open_loop(s);
-                g / (1.0 + m.joint.impedance(s) * g)
-            }
-            Plant::Tk(m) => m.transfer(s)[0],
         }
     }
     /// The exported state space `x' = A x + B tau` (`alpha = 1`).
@@ -237,10 +238,11 @@ impl Case {
     }
 }
 
-/// `[theta, theta']` at `t_k = k T`, `k = 0..=SAMPLES`, of the free and the unit-step responses.
+/// `[theta, theta', w(L)]` at `t_k = k T`, `k = 0..=SAMPLES`, of the free and the unit-step
+/// responses.
 struct Responses {
-    free: Vec<[f64; 2]>,
-    step: Vec<[f64; 2]>,
+    free: Vec<[f64; 3]>,
+    step: Vec<[f64; 3]>,
 }
 
 fn sample_times() -> Vec<f64> {
@@ -299,24 +301,30 @@ fn responses(plant: &Plant, theta0: f64, terms: usize) -> Responses {
     let caputo = plant.caputo();
     let d_e = if caputo { 0.0 } else { d };
     let beta = plant.beta();
-    let gamma_3 = plant.gamma();
-    let rate = [
-        (d_e * beta, alpha - 2.0),
-        (c * beta, -2.0),
-        (d_e * gamma_3, alpha - 3.0),
-        (c * gamma_3, -3.0),
-        (-d_e * d_e * beta * beta, 2.0 * alpha - 4.0),
-    ];
-    let free_rate: Vec<(f64, f64)> = rate.iter().map(|&(k, p)| (-theta0 * k, p)).collect();
-    let free_angle: Vec<(f64, f64)> = free_rate.iter().map(|&(k, p)| (k, p - 1.0)).collect();
-    let series = [
-        Asymptote(vec![(beta, -3.0), (gamma_3, -4.0)]).shifted(),
-        Asymptote(vec![(beta, -2.0), (gamma_3, -3.0)]).shifted(),
-        Asymptote(free_angle).shifted(),
-        Asymptote(free_rate).shifted(),
-    ];
+    let (hub, tip, ..) = plant.gains();
+    // the rigid rotation's tip, `Phi_0(L) theta_0`
+    let tip0 = tip[0] * theta0;
+    // per output (hub angle, tip): the step's `G_p / s`, `G_p` (rate), the free response's
+    // `-theta_0 K_e G_p / s`, and the free rate `-theta_0 K_e G_p` (the hub's only)
+    let mut series: Vec<Vec<(f64, f64)>> = Vec::new();
+    for o in [hub, tip] {
+        let (b_y, g_y) = plant.coefficients(o);
+        let rate = [
+            (-theta0 * d_e * b_y, alpha - 2.0),
+            (-theta0 * c * b_y, -2.0),
+            (-theta0 * d_e * g_y, alpha - 3.0),
+            (-theta0 * c * g_y, -3.0),
+            (theta0 * d_e * d_e * beta * b_y, 2.0 * alpha - 4.0),
+        ];
+        series.push(Asymptote(vec![(b_y, -3.0), (g_y, -4.0)]).shifted());
+        series.push(Asymptote(vec![(b_y, -2.0), (g_y, -3.0)]).shifted());
+        series.push(Asymptote(rate.iter().map(|&(k, p)| (k, p - 1.0)).collect()).shifted());
+        series.push(Asymptote(rate.to_vec()).shifted());
+    }
+    // outputs: step theta, theta', tip; free theta, theta', tip (series index of each)
+    let index = [0, 1, 4, 2, 3, 6];
     let f = |s: Complex64| {
-        let g = plant.gp(s);
+        let [g, g_tip] = plant.gp(s);
         let k = j.impedance(s);
         let initial = if caputo {
             d * s.powf(alpha - 1.0) * theta0
@@ -326,10 +334,14 @@ fn responses(plant: &Plant, theta0: f64, terms: usize) -> Responses {
         let exact = [
             g / s,
             g,
+            g_tip / s,
             g * (initial - k * theta0 / s),
             g * (s * initial - k * theta0),
+            g_tip * (initial - k * theta0 / s),
         ];
-        std::array::from_fn::<Complex64, 4, _>(|o| exact[o] - Asymptote::transform(&series[o], s))
+        std::array::from_fn::<Complex64, 6, _>(|o| {
+            exact[o] - Asymptote::transform(&series[index[o]], s)
+        })
     };
     let times = sample_times();
     let v = fourier_inverse(f, &times, DURATION, terms);
@@ -337,13 +349,13 @@ fn responses(plant: &Plant, theta0: f64, terms: usize) -> Responses {
     let mut step = Vec::with_capacity(times.len());
     for (&t, v) in times.iter().zip(&v) {
         if t == 0.0 {
-            free.push([theta0, 0.0]);
-            step.push([0.0, 0.0]);
+            free.push([theta0, 0.0, tip0]);
+            step.push([0.0; 3]);
             continue;
         }
-        let back = |o: usize| v[o] + Asymptote::inverse(&series[o], t);
-        step.push([back(0), back(1)]);
-        free.push([theta0 + back(2), back(3)]);
+        let back = |o: usize| v[o] + Asymptote::inverse(&series[index[o]], t);
+        step.push([back(0), back(1), back(2)]);
+        free.push([theta0 + back(3), back(4), tip0 + back(5)]);
     }
     Responses { free, step }
 }
@@ -407,6 +419,7 @@ impl Law {
 #[derive(Debug)]
 struct Loop {
     theta: Vec<f64>,
+    tip: Vec<f64>,
     command: Vec<f64>,
     applied: Vec<f64>,
     saturated: Vec<bool>,
@@ -414,8 +427,9 @@ struct Loop {
 }
 
 impl Loop {
-    fn record(&mut self, theta: f64, s: &Sample) {
+    fn record(&mut self, theta: f64, tip: f64, s: &Sample) {
         self.theta.push(theta);
+        self.tip.push(tip);
         self.command.push(s.command);
         self.applied.push(s.applied);
         self.saturated.push(s.saturated);
@@ -424,6 +438,7 @@ impl Loop {
     fn new() -> Self {
         Loop {
             theta: Vec::new(),
+            tip: Vec::new(),
             command: Vec::new(),
             applied: Vec::new(),
             saturated: Vec::new(),
@@ -439,15 +454,16 @@ fn superposed_loop(resp: &Responses, reference: f64) -> Loop {
     let mut jumps: Vec<f64> = Vec::new();
     let mut previous = 0.0;
     for k in 0..resp.free.len() {
-        let [mut theta, mut rate] = resp.free[k];
+        let [mut theta, mut rate, mut tip] = resp.free[k];
         for (j, du) in jumps.iter().enumerate() {
             theta += du * resp.step[k - j][0];
             rate += du * resp.step[k - j][1];
+            tip += du * resp.step[k - j][2];
         }
         let s = law.sample(theta, rate);
         jumps.push(s.applied - previous);
         previous = s.applied;
-        out.record(theta, &s);
+        out.record(theta, tip, &s);
     }
     out
 }
@@ -463,7 +479,7 @@ fn exponential_loop(plant: &Plant, theta0: f64, reference: f64) -> Loop {
     let e = m.exp();
     let phi = e.view((0, 0), (n, n)).into_owned();
     let gam = e.view((0, n), (n, 1)).into_owned();
-    let hub = plant.gains().0;
+    let (hub, phi_l, ..) = plant.gains();
     let nm = hub.len();
     let mut x = DVector::<f64>::zeros(n);
     x[0] = theta0;
@@ -472,16 +488,17 @@ fn exponential_loop(plant: &Plant, theta0: f64, reference: f64) -> Loop {
     for _ in 0..=SAMPLES {
         let theta: f64 = (0..nm).map(|i| hub[i] * x[i]).sum();
         let rate: f64 = (0..nm).map(|i| hub[i] * x[nm + i]).sum();
+        let tip: f64 = (0..nm).map(|i| phi_l[i] * x[i]).sum();
         let s = law.sample(theta, rate);
-        out.record(theta, &s);
+        out.record(theta, tip, &s);
         x = &phi * &x + &gam * s.applied;
     }
     out
 }
 
 /// flexlink's sampled, saturated PID on `case` at step `h` (`T / h` whole), method `method`:
-/// the hub angle, the command and the applied torque at the samples.
-fn flexlink_loop(case: &Case, h: f64, method: Method) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+/// the hub angle, the tip position, the command and the applied torque at the samples.
+fn flexlink_loop(case: &Case, h: f64, method: Method) -> [Vec<f64>; 4] {
     let every = (PERIOD / h).round() as usize;
     assert!((every as f64 * h - PERIOD).abs() < 1e-15, "samples aligned");
     let (b, tip, length, _) = case.plant.gains();
@@ -527,14 +544,16 @@ fn flexlink_loop(case: &Case, h: f64, method: Method) -> (Vec<f64>, Vec<f64>, Ve
         }
     }
     .unwrap();
-    let (b, ..) = case.plant.gains();
-    let theta: Vec<f64> = traj
-        .q
-        .iter()
-        .map(|q| q.iter().zip(b).map(|(q, b)| q * b).sum())
-        .collect();
+    let (b, phi_l, ..) = case.plant.gains();
+    let output = |o: &[f64]| -> Vec<f64> {
+        traj.q
+            .iter()
+            .map(|q| q.iter().zip(o).map(|(q, o)| q * o).sum())
+            .collect()
+    };
+    let (theta, tip) = (output(b), output(phi_l));
     assert_eq!(theta.len(), SAMPLES + 1);
-    (theta, trace.command, trace.applied)
+    [theta, tip, trace.command, trace.applied]
 }
 
 /// `max |a - b|`.
@@ -544,6 +563,11 @@ fn max_diff(a: &[f64], b: &[f64]) -> f64 {
         .zip(b)
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max)
+}
+
+/// `max |a|`: the scale of the tip.
+fn peak(a: &[f64]) -> f64 {
+    a.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// The scale of the hub angle: `theta_0` or the reference step.
@@ -591,10 +615,12 @@ fn the_superposition_oracle_is_the_exact_discrete_loop_at_alpha_one() {
         let label = case.label();
         let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), case.reference);
         let expm = exponential_loop(&case.plant, case.theta0, case.reference);
-        let (exact, command, _) = flexlink_loop(&case, PERIOD / 10.0, Method::Exact);
+        let [exact, tip, command, _] = flexlink_loop(&case, PERIOD / 10.0, Method::Exact);
         let sc = scale(&case);
-        let e1 = max_diff(&oracle.theta, &expm.theta) / sc;
-        let e2 = max_diff(&oracle.theta, &exact) / sc;
+        let tip_sc = peak(&oracle.tip);
+        let e1 = (max_diff(&oracle.theta, &expm.theta) / sc)
+            .max(max_diff(&oracle.tip, &expm.tip) / tip_sc);
+        let e2 = (max_diff(&oracle.theta, &exact) / sc).max(max_diff(&oracle.tip, &tip) / tip_sc);
         let eu = max_diff(&oracle.command, &command);
         let sat = oracle.saturated.iter().filter(|s| **s).count();
         eprintln!(
@@ -656,16 +682,20 @@ fn assert_converges(plants: &[(MakePlant, f64)], divisions: &[f64]) {
             &responses(&case.plant, case.theta0, TERMS / 2),
             case.reference,
         );
-        let truncation = max_diff(&half.theta, &oracle.theta) / scale(&case);
+        let tip_sc = peak(&oracle.tip);
+        let truncation = (max_diff(&half.theta, &oracle.theta) / scale(&case))
+            .max(max_diff(&half.tip, &oracle.tip) / tip_sc);
         let sat = oracle.saturated.iter().filter(|s| **s).count();
         let variation: f64 = (0..oracle.applied.len())
             .map(|k| (oracle.applied[k] - if k == 0 { 0.0 } else { oracle.applied[k - 1] }).abs())
             .sum();
-        let mut errors = Vec::new();
+        let (mut errors, mut tip_errors) = (Vec::new(), Vec::new());
         let mut command_error: f64 = 0.0;
         for &k in divisions {
-            let (theta, command, applied) = flexlink_loop(&case, PERIOD / k, Method::Trapezoidal);
+            let [theta, tip, command, applied] =
+                flexlink_loop(&case, PERIOD / k, Method::Trapezoidal);
             errors.push(max_diff(&theta, &oracle.theta) / scale(&case));
+            tip_errors.push(max_diff(&tip, &oracle.tip) / tip_sc);
             command_error = command_error.max(max_diff(&command, &oracle.command));
             let flex_sat: Vec<bool> = applied.iter().map(|u| u.abs() == LIMIT).collect();
             if flex_sat != oracle.saturated {
@@ -673,15 +703,21 @@ fn assert_converges(plants: &[(MakePlant, f64)], divisions: &[f64]) {
             }
         }
         let orders = observed_orders(&errors);
+        let tip_orders = observed_orders(&tip_errors);
         eprintln!(
-            "{label}: errors {errors:?}, orders {orders:.3?}; oracle K/2 -> K {truncation:.1e}; \
+            "{label}: errors {errors:?}, orders {orders:.3?}, tip errors {tip_errors:?}, tip \
+             orders {tip_orders:.3?}; oracle K/2 -> K {truncation:.1e}; \
              saturated {sat}/{} samples, sum |du| {variation:.2} N m, margin {:.2e} N m, \
              command error {command_error:.2e} N m",
             SAMPLES + 1,
             oracle.margin
         );
-        if !orders.iter().all(|o| (1.75..=2.6).contains(o)) {
-            bad.push(format!("{label}: orders {orders:?}"));
+        if !orders
+            .iter()
+            .chain(&tip_orders)
+            .all(|o| (1.75..=2.6).contains(o))
+        {
+            bad.push(format!("{label}: orders {orders:?}, tip {tip_orders:?}"));
         }
         if sat == 0 || oracle.margin < command_error {
             bad.push(format!(
@@ -689,7 +725,10 @@ fn assert_converges(plants: &[(MakePlant, f64)], divisions: &[f64]) {
                 oracle.margin
             ));
         }
-        let smallest = errors.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+        let smallest = errors
+            .iter()
+            .chain(&tip_errors)
+            .fold(f64::INFINITY, |a, &b| a.min(b));
         if truncation > 1e-3 * smallest {
             bad.push(format!(
                 "{label}: truncation {truncation:e} vs {smallest:e}"
