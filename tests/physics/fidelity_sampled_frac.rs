@@ -8,7 +8,7 @@
 //! ```text
 //! y(kT) = y_free(kT) + sum_{j<k} (u_j - u_{j-1}) y_step((k-j)T),     u_{-1} = 0,
 //! ```
-//! for `y = theta` and `y = theta'`, with `y_free` the zero-input response from `theta(0) =
+//! for `y = theta`, `y = theta'` and the tip position `y = w(L)`, with `y_free` the zero-input response from `theta(0) =
 //! theta_0` (a rigid rotation, `q'(0) = 0`) and `y_step` the unit torque-step response from
 //! rest, each at multiples of `T` only. Both come from the Laplace transform of the open-loop
 //! plant (the joint `K(s) = c + d s^alpha` included, `G_p = Theta / U`): `G_p = G / (1 + K G)`
@@ -40,25 +40,28 @@
 //! exact discrete loop computed here, `x_{k+1} = e^{AT} x_k + int_0^T e^{As} ds B u_k` from the
 //! exported state space (`ode_state_space`, `state_space`) by a matrix exponential (Van Loan),
 //! the same law on the samples; and against flexlink's own exact sampled loop
-//! (`Method::Exact`, `closed_loop`): both to 1e-9 of `theta_0` (measured 2.1e-11 .. 4.1e-11,
-//! the law's commands to 1e-11 N m). At each `alpha < 1` by its truncation (terms `K/2` against
-//! `K`: at most 1.1e-10 of the scale, measured; below 1e-3 of every compared error, asserted).
+//! (`Method::Exact`, `closed_loop`): both to 1e-9 of `theta_0` and of the peak tip (measured
+//! 2.2e-11 .. 4.3e-11, the law's commands to 2e-11 N m). At each `alpha < 1` by its truncation
+//! (terms `K/2` against `K`: at most 1.1e-10 of the scale, measured; below 1e-3 of every
+//! compared error, asserted). A law without the anti-windup in the oracle leaves flexlink 2 %
+//! to 35 % of the scale away at every step (orders 0.00: measured once, by hand).
 //!
 //! **The claim.** flexlink's `trapezoidal` loop (samples aligned: `T / h` whole) converges to
 //! the oracle at the stepper's order 2 (observed orders in [1.75, 2.6], the band of
 //! tests/physics/steppers_vs_oracle.rs), saturated and with the integrator held, for Caputo
 //! from rest under a reference step and Riemann-Liouville from `theta(0) = 0.1`. Measured at
-//! `h = T/20 .. T/160`: 1.99 .. 2.05 (eb-fractional 0.5, 0.7904, timoshenko-kv 0.5), 11 to 27 of
-//! the 41 samples saturated; in release at 0.3, 0.7, 0.9 (both models) and 0.7904
-//! (timoshenko-kv), `h = T/40 .. T/640`: 1.986 .. 2.021 (eb-fractional RL at 0.9 the lowest,
-//! 1.987 rising to 1.992).
+//! `h = T/20 .. T/160`: hub angle 1.99 .. 2.05, tip 1.92 .. 2.01 (eb-fractional 0.5, 0.7904,
+//! timoshenko-kv 0.5), 11 to 27 of the 41 samples saturated; in release at 0.3, 0.7, 0.9 (both
+//! models) and 0.7904 (timoshenko-kv), `h = T/40 .. T/640`: hub 1.986 .. 2.021, tip 1.987 ..
+//! 2.016 (eb-fractional RL at 0.9 the lowest, 1.987 rising to 1.992).
 //!
 //! **The size of the error** (4e-4 of `theta_0` at `T/20`, `alpha = 0.5`, against 2e-5 at
 //! `alpha = 1` through the same stepper) is the trapezoidal convolution quadrature's on a torque
-//! step: measured once on the open-loop unit step of the seed arm at `h = T/20`, 1.33e-4 rad/(N m)
-//! at `alpha = 0.5`, 2.3e-5 at 0.7904, 6.3e-6 at 1, the same to 2e-12 (relative) whether the step is at
-//! `t = 0` or at `t = 0.1 s` (an interior jump costs the scheme nothing more), superposed over the
-//! loop's torque jumps (their sum `sum |u_j - u_(j-1)|`, N m, is printed by the order tests).
+//! step: measured once on the open-loop unit step of the seed arm at `h = T/20`, 1.33e-4
+//! rad/(N m) at `alpha = 0.5`, 2.3e-5 at 0.7904, 6.3e-6 at 1, the same to 2e-12 (relative)
+//! whether the step is at `t = 0` or at `t = 0.1 s` (an interior jump costs the scheme nothing
+//! more), superposed over the loop's torque jumps (their sum `sum |u_j - u_(j-1)|`, 0.33 to 1.40
+//! N m, is printed by the order tests).
 
 use crate::common::arms::{joint, seed_arm};
 use crate::common::oracle::pde::fourier_inverse;
