@@ -604,14 +604,15 @@ fn issue_plants() -> Vec<(MakePlant, f64)> {
 
 /// The oracle at `alpha = 1` (viscous joint) against the matrix exponential of the exported
 /// state space and against flexlink's exact sampled loop (`Method::Exact` at `h = T / 10`), both
-/// cases, both models: to 1e-9 of the scale. The bound: each Bromwich response is good to
-/// about 1e-11 of its peak (aliasing `1.4e-11`, the truncation measured at `alpha < 1` in
-/// [`sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two`]), and `theta(kT)`
-/// superposes at most `1 + sum_j |u_j - u_(j-1)| / u_max` (below 10 here: `u` swings between
-/// the limits a few times) of them, each scaled by `u_max` rad per N m of step response (below
-/// 1 rad/(N m): the joint spring `c = 2` bounds the step response by `2/c`), so 1e-10 with a
-/// margin of 10. Saturation must be active, the same samples saturated in both, and the
-/// decision margins above the command's difference (else a flipped decision could hide).
+/// cases, both models: hub angle and tip to 1e-9 of their scales (`theta_0` or the step; the
+/// peak tip). The bound: each Bromwich response is good to about 1e-11 of its peak (aliasing
+/// `1.4e-11`; the truncation, measured at `alpha < 1` by [`assert_converges`], is smaller), and a
+/// sample superposes the free response and the step responses weighted by the torque jumps,
+/// `sum_j |u_j - u_(j-1)|` at most 1.4 N m (printed by the order test), of a step response
+/// bounded by about `2/c = 1` rad/(N m) (the joint spring `c = 2`): at most some 1e-10 of the
+/// scale, 1e-9 with a margin of 10. Saturation must be active, the same samples saturated in
+/// both, and the decision margins above the command's difference (else a flipped decision could
+/// hide).
 #[test]
 fn the_superposition_oracle_is_the_exact_discrete_loop_at_alpha_one() {
     for case in cases(&[(Plant::eb, 1.0), (Plant::tk, 1.0)]) {
@@ -658,9 +659,10 @@ fn sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two(
 }
 
 /// The orders at more joint orders (0.3, 0.7, 0.9 on both models, 0.7904 on timoshenko-kv) and
-/// steps `h = T/40 .. T/640` (at `T/20` the command error of timoshenko-kv's RL cases at 0.7 and
-/// 0.9, 1.4e-3 and 3.5e-3 N m, is above a decision margin, 1.2e-3 and 1.8e-3 N m), with the checks of
-/// [`sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two`]. Release
+/// steps `h = T/40 .. T/640` (at `T/20` the command error of timoshenko-kv's RL cases at 0.7
+/// and 0.9, 1.4e-3 and 3.5e-3 N m, is above a decision margin, 1.2e-3 and 1.8e-3 N m), with the
+/// checks of [`sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two`].
+/// Release
 /// (`cargo test --release --test physics -- --ignored sampled_saturated`).
 #[test]
 #[ignore = "release: 7 plants x 2 cases x 5 steps"]
