@@ -93,6 +93,8 @@ const LIMIT: f64 = 0.3;
 const DECAY: f64 = 25.0;
 /// The Bromwich series' terms (validated by the truncation test at half of them).
 const TERMS: usize = 100_000;
+/// The tip gain `k_w` of the third case, N m/m, on `-(w(L) - L theta)`.
+const TIP_GAIN: f64 = 20.0;
 /// The PID `(kp, ki, kd)`: N m/rad, N m/(rad s), N m s/rad.
 const GAINS: (f64, f64, f64) = (5.0, 20.0, 0.02);
 
@@ -214,6 +216,8 @@ struct Case {
     plant: Plant,
     theta0: f64,
     reference: f64,
+    /// The law's tip gain `k_w`, N m/m.
+    tip_gain: f64,
 }
 
 impl Case {
@@ -221,11 +225,12 @@ impl Case {
         let j = self.plant.joint();
         let d = if self.plant.caputo() { "Caputo" } else { "RL" };
         format!(
-            "{} alpha {} {d}, theta0 {}, r {}",
+            "{} alpha {} {d}, theta0 {}, r {}, k_w {}",
             self.plant.name(),
             j.order,
             self.theta0,
-            self.reference
+            self.reference,
+            self.tip_gain
         )
     }
     /// The reference as flexlink's input.
@@ -370,6 +375,9 @@ struct Law {
     kd: f64,
     limit: f64,
     reference: f64,
+    /// `k_w`, N m/m, on `-(w(L) - L theta)` (the tip deflection), and `L`.
+    tip_gain: f64,
+    length: f64,
     /// `z_k`.
     z: f64,
 }
@@ -385,21 +393,25 @@ struct Sample {
 }
 
 impl Law {
-    fn new(reference: f64) -> Self {
+    fn new(case: &Case) -> Self {
         let (kp, ki, kd) = GAINS;
         Law {
             kp,
             ki,
             kd,
             limit: LIMIT,
-            reference,
+            reference: case.reference,
+            tip_gain: case.tip_gain,
+            length: case.plant.gains().2,
             z: 0.0,
         }
     }
-    /// `u_k` from `theta(kT)`, `theta'(kT)`; then `z` advanced (or held: anti-windup).
-    fn sample(&mut self, theta: f64, rate: f64) -> Sample {
+    /// `u_k` from `theta(kT)`, `theta'(kT)`, `w(L, kT)`; then `z` advanced (or held:
+    /// anti-windup).
+    fn sample(&mut self, theta: f64, rate: f64, tip: f64) -> Sample {
         let e = self.reference - theta;
-        let cmd = self.kp * e - self.kd * rate + self.ki * self.z;
+        let deflection = tip - self.length * theta;
+        let cmd = self.kp * e - self.kd * rate + self.ki * self.z - self.tip_gain * deflection;
         let applied = cmd.clamp(-self.limit, self.limit);
         let saturated = applied != cmd;
         let mut margin = (cmd.abs() - self.limit).abs();
@@ -451,8 +463,8 @@ impl Loop {
 }
 
 /// The oracle: the law on the superposed responses (module docs). O(K^2) for `K` samples.
-fn superposed_loop(resp: &Responses, reference: f64) -> Loop {
-    let mut law = Law::new(reference);
+fn superposed_loop(resp: &Responses, case: &Case) -> Loop {
+    let mut law = Law::new(case);
     let mut out = Loop::new();
     let mut jumps: Vec<f64> = Vec::new();
     let mut previous = 0.0;
@@ -463,7 +475,7 @@ fn superposed_loop(resp: &Responses, reference: f64) -> Loop {
             rate += du * resp.step[k - j][1];
             tip += du * resp.step[k - j][2];
         }
-        let s = law.sample(theta, rate);
+        let s = law.sample(theta, rate, tip);
         jumps.push(s.applied - previous);
         previous = s.applied;
         out.record(theta, tip, &s);
@@ -473,7 +485,8 @@ fn superposed_loop(resp: &Responses, reference: f64) -> Loop {
 
 /// The exact discrete loop at `alpha = 1`: `x_{k+1} = Phi x_k + Gamma u_k`, `[Phi, Gamma]` the
 /// top block row of `exp([[A, B], [0, 0]] T)` (Van Loan 1978), `x_0 = theta_0 e_0`.
-fn exponential_loop(plant: &Plant, theta0: f64, reference: f64) -> Loop {
+fn exponential_loop(case: &Case) -> Loop {
+    let (plant, theta0) = (&case.plant, case.theta0);
     let (a, b) = plant.state_space();
     let n = a.nrows();
     let mut m = DMatrix::<f64>::zeros(n + 1, n + 1);
@@ -486,13 +499,13 @@ fn exponential_loop(plant: &Plant, theta0: f64, reference: f64) -> Loop {
     let nm = hub.len();
     let mut x = DVector::<f64>::zeros(n);
     x[0] = theta0;
-    let mut law = Law::new(reference);
+    let mut law = Law::new(case);
     let mut out = Loop::new();
     for _ in 0..=SAMPLES {
         let theta: f64 = (0..nm).map(|i| hub[i] * x[i]).sum();
         let rate: f64 = (0..nm).map(|i| hub[i] * x[nm + i]).sum();
         let tip: f64 = (0..nm).map(|i| phi_l[i] * x[i]).sum();
-        let s = law.sample(theta, rate);
+        let s = law.sample(theta, rate, tip);
         out.record(theta, tip, &s);
         x = &phi * &x + &gam * s.applied;
     }
@@ -508,7 +521,7 @@ fn flexlink_loop(case: &Case, h: f64, method: Method) -> [Vec<f64>; 4] {
     let n = b.len();
     let (kp, ki, kd) = GAINS;
     let ctl = Controller::pid(
-        [kp, ki, kd, 0.0, 0.0],
+        [kp, ki, kd, case.tip_gain, 0.0],
         b,
         tip,
         length,
@@ -587,14 +600,27 @@ fn cases(plants: &[(MakePlant, f64)]) -> Vec<Case> {
             plant: make(alpha, Derivative::Caputo),
             theta0: 0.0,
             reference: THETA0,
+            tip_gain: 0.0,
         });
         out.push(Case {
             plant: make(alpha, Derivative::RiemannLiouville),
             theta0: THETA0,
             reference: 0.0,
+            tip_gain: 0.0,
         });
     }
     out
+}
+
+/// The tip-feedback case: Riemann-Liouville from `theta(0) = theta_0` to the step `theta_0 / 2`
+/// with the tip gain [`TIP_GAIN`] besides the PID.
+fn tip_case(make: MakePlant, alpha: f64) -> Case {
+    Case {
+        plant: make(alpha, Derivative::RiemannLiouville),
+        theta0: THETA0,
+        reference: THETA0 / 2.0,
+        tip_gain: TIP_GAIN,
+    }
 }
 
 /// The issue's plants: eb-fractional at 0.5 and 0.7904, timoshenko-kv at 0.5.
@@ -615,10 +641,13 @@ fn issue_plants() -> Vec<(MakePlant, f64)> {
 /// hide).
 #[test]
 fn the_superposition_oracle_is_the_exact_discrete_loop_at_alpha_one() {
-    for case in cases(&[(Plant::eb, 1.0), (Plant::tk, 1.0)]) {
+    let mut all = cases(&[(Plant::eb, 1.0), (Plant::tk, 1.0)]);
+    all.push(tip_case(Plant::eb, 1.0));
+    all.push(tip_case(Plant::tk, 1.0));
+    for case in all {
         let label = case.label();
-        let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), case.reference);
-        let expm = exponential_loop(&case.plant, case.theta0, case.reference);
+        let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), &case);
+        let expm = exponential_loop(&case);
         let [exact, tip, command, _] = flexlink_loop(&case, PERIOD / 10.0, Method::Exact);
         let sc = scale(&case);
         let tip_sc = peak(&oracle.tip);
@@ -634,7 +663,11 @@ fn the_superposition_oracle_is_the_exact_discrete_loop_at_alpha_one() {
             oracle.margin
         );
         assert!(e1 < 1e-9 && e2 < 1e-9, "{label}: {e1:e} {e2:e}");
-        assert!(sat > 0 && oracle.saturated == expm.saturated, "{label}");
+        assert!(oracle.saturated == expm.saturated, "{label}");
+        assert!(
+            sat > 0 || case.tip_gain != 0.0,
+            "{label}: the limit is reached"
+        );
         assert!(oracle.margin > eu, "{label}: margin");
     }
 }
@@ -650,22 +683,26 @@ const DIVISIONS: [f64; 4] = [20.0, 40.0, 80.0, 160.0];
 /// take the oracle's branches). The oracle's truncation (`K/2` against `K` terms) must be below
 /// 1e-3 of the smallest compared error: it then moves an observed order by less than
 /// `log2(1.001 / 0.999) = 3e-3`. The viscous joint (`alpha = 1`, where the oracle is the exact
-/// loop) is run alongside through the same stepper, for the size of the stepper's error.
+/// loop) is run alongside through the same stepper, for the size of the stepper's error; and a
+/// PID with tip feedback ([`tip_case`]) on timoshenko-kv at 0.5.
 #[test]
 fn sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two() {
     let mut plants = issue_plants();
     plants.push((Plant::eb, 1.0));
-    assert_converges(&plants, &DIVISIONS);
+    let mut all = cases(&plants);
+    all.push(tip_case(Plant::tk, 0.5));
+    assert_converges(all, &DIVISIONS);
 }
 
 /// The orders at more joint orders (0.3, 0.7, 0.9 on both models, 0.7904 on timoshenko-kv) and
 /// steps `h = T/40 .. T/640` (at `T/20` the command error of timoshenko-kv's RL cases at 0.7
-/// and 0.9, 1.4e-3 and 3.5e-3 N m, is above a decision margin, 1.2e-3 and 1.8e-3 N m), with the
-/// checks of [`sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two`].
-/// Release
+/// and 0.9, 1.4e-3 and 3.5e-3 N m, is above a decision margin, 1.2e-3 and 1.8e-3 N m), and the
+/// tip-feedback case on eb-fractional at 0.5 and 0.7904 (its decision margins, 5.9e-4 and
+/// 2.8e-4 N m, are below its command errors at `T/20`), with the checks of
+/// [`sampled_saturated_fractional_loops_converge_to_the_exact_answer_at_order_two`]. Release
 /// (`cargo test --release --test physics -- --ignored sampled_saturated`).
 #[test]
-#[ignore = "release: 7 plants x 2 cases x 5 steps"]
+#[ignore = "release: 16 cases x 5 steps"]
 fn sampled_saturated_loops_at_more_orders_converge_at_order_two() {
     let mut plants: Vec<(MakePlant, f64)> = Vec::new();
     for alpha in [0.3, 0.7, 0.9] {
@@ -673,20 +710,21 @@ fn sampled_saturated_loops_at_more_orders_converge_at_order_two() {
         plants.push((Plant::tk, alpha));
     }
     plants.push((Plant::tk, 0.7904));
-    assert_converges(&plants, &[40.0, 80.0, 160.0, 320.0, 640.0]);
+    let mut all = cases(&plants);
+    for alpha in [0.5, 0.7904] {
+        all.push(tip_case(Plant::eb, alpha));
+    }
+    assert_converges(all, &[40.0, 80.0, 160.0, 320.0, 640.0]);
 }
 
-/// The checks of the order tests (their docs) for both cases of each plant, at `h = T / k` for
-/// `k` in `divisions`.
-fn assert_converges(plants: &[(MakePlant, f64)], divisions: &[f64]) {
+/// The checks of the order tests (their docs) for each of `cases`, at `h = T / k` for `k` in
+/// `divisions`.
+fn assert_converges(cases: Vec<Case>, divisions: &[f64]) {
     let mut bad = Vec::new();
-    for case in cases(plants) {
+    for case in cases {
         let label = case.label();
-        let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), case.reference);
-        let half = superposed_loop(
-            &responses(&case.plant, case.theta0, TERMS / 2),
-            case.reference,
-        );
+        let oracle = superposed_loop(&responses(&case.plant, case.theta0, TERMS), &case);
+        let half = superposed_loop(&responses(&case.plant, case.theta0, TERMS / 2), &case);
         let tip_sc = peak(&oracle.tip);
         let truncation = (max_diff(&half.theta, &oracle.theta) / scale(&case))
             .max(max_diff(&half.tip, &oracle.tip) / tip_sc);
