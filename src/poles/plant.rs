@@ -339,6 +339,30 @@ impl Plant {
             .collect()
     }
 
+    /// The monomials `(p, a_p)` of the drag term `i`'s numerator ([`Self::is_drag`], air
+    /// damping; `D = s (s + p)`) in a closed loop, `K_L (beta + eta s) + a + g s = sum_p a_p s^p`
+    /// with `K_L = c + d s^alpha + e s + k_i / s`: `p = -1` (`k_i beta`), `0`
+    /// (`c beta + a + k_i eta`), `alpha` (`d beta`), `1` (`e beta + g + c eta`), `1 + alpha`
+    /// (`d eta`), `2` (`e eta`); zero coefficients left out. With `s (s + p)` itself, the
+    /// small-`|s|` behaviour of `s (s + p) phi` (the loop's drag starts and inner radius,
+    /// `super::roots`), as [`Self::rigid_monomials`] is for `D = s^2`.
+    pub(super) fn drag_monomials(&self, i: usize) -> Vec<(f64, f64)> {
+        let fb = &self.feedback;
+        let (b, eta) = (self.beta[i], self.rate(i));
+        let (a, g) = (fb.a(i), fb.g(i));
+        [
+            (-1.0, fb.integral * b),
+            (0.0, self.c * b + a + fb.integral * eta),
+            (self.alpha, self.d * b),
+            (1.0, fb.rate * b + g + self.c * eta),
+            (1.0 + self.alpha, self.d * eta),
+            (2.0, fb.rate * eta),
+        ]
+        .into_iter()
+        .filter(|(_, a)| *a != 0.0)
+        .collect()
+    }
+
     /// `eta_i` ([`Self::beta_rate`]), 0 where not given.
     pub fn rate(&self, i: usize) -> f64 {
         self.beta_rate.get(i).copied().unwrap_or(0.0)
@@ -641,7 +665,8 @@ impl Plant {
     /// [`Self::factors_z`] of a closed loop ([`Self::has_loop`]) at `s` with `sa = s^alpha`:
     /// `D_i(s)` of every term off the cut, then `phi = 1 + K_L G + H` as in
     /// [`Self::eval_loop`] (`t = 1`, rates `(beta_i + eta_i s)` where the plant has them); the
-    /// terms on the cut ([`Self::on_cut`], timoshenko-kv) folded into the last factor as for the
+    /// terms on the cut ([`Self::on_cut`], timoshenko-kv, and the drag term [`Self::is_drag`] of
+    /// air damping, whose other zero `s = 0` is inside the inner circle) folded into the last factor as for the
     /// joint alone, `phi prod_j D^_j = prod_j D^_j (1 + K_L g + h) + sum_j (K_L N^_j + M^_j)
     /// prod_(l != j) D^_l` with `N_j = beta_j + eta_j s`, `M_j = a_j + g_j s` and each hat the
     /// value over the positive `den_terms_j` (same argument, no overflow). O(N).
@@ -652,7 +677,7 @@ impl Plant {
         let mut cut = false;
         for i in 0..self.modes() {
             let di = self.den(i, s);
-            if self.on_cut(i) {
+            if self.on_cut(i) || self.is_drag(i) {
                 cut = true;
                 continue;
             }
@@ -671,7 +696,7 @@ impl Plant {
             return;
         }
         let cut_terms: Vec<(Complex64, Complex64)> = (0..self.modes())
-            .filter(|&i| self.on_cut(i))
+            .filter(|&i| self.on_cut(i) || self.is_drag(i))
             .map(|i| {
                 let w = 1.0 / self.den_terms(i, s);
                 let n = self.beta[i] + self.rate(i) * s;

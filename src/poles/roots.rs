@@ -592,11 +592,22 @@ fn lowest_flexible(plant: &Plant) -> f64 {
 /// The rigid pair's final scale `r1` (from `|s|^2 ~ beta (|c| + |d| |s|^alpha)`) and the
 /// scale `r_a = 1e-3 min(r1, lowest flexible)` at which [`drag_rigid_starts`] starts the pair
 /// of a drag term `i` whose pole `-p` lies far below it.
+/// With a loop ([`Plant::has_loop`]) `r1` is from `|s|^(2 - p) ~ |a_p|` of the drag term's
+/// monomials of power below 2 ([`Plant::drag_monomials`]), as [`loop_rigid_starts`].
 fn drag_scales(plant: &Plant, i: usize) -> (f64, f64) {
     let (alpha, beta) = (plant.alpha, plant.beta[i]);
-    let r1 = (beta * plant.c.abs())
-        .sqrt()
-        .max((beta * plant.d.abs()).powf(1.0 / (2.0 - alpha)));
+    let r1 = if plant.has_loop() {
+        plant
+            .drag_monomials(i)
+            .iter()
+            .filter(|(p, _)| *p < 2.0)
+            .map(|(p, a)| a.abs().powf(1.0 / (2.0 - p)))
+            .fold(0.0_f64, f64::max)
+    } else {
+        (beta * plant.c.abs())
+            .sqrt()
+            .max((beta * plant.d.abs()).powf(1.0 / (2.0 - alpha)))
+    };
     (r1, 1e-3 * r1.min(lowest_flexible(plant)))
 }
 
@@ -706,6 +717,9 @@ fn refined_distinct(
 /// by Newton on `phi_t0`, kept if distinct and within the reach of the rigid scale.
 fn loop_rigid_starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
     use std::f64::consts::PI;
+    if let Some(i) = (0..plant.modes()).find(|&i| plant.is_drag(i)) {
+        return loop_drag_starts(plant, i, logw);
+    }
     let mono = plant.rigid_monomials();
     if mono.is_empty() || !plant.omega2.contains(&0.0) {
         return Vec::new();
@@ -742,6 +756,60 @@ fn loop_rigid_starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Co
         for l in 1..8 {
             let im = (arg0 - 2.0 * PI * l as f64) / order;
             if im > -2.0 * PI {
+                seeds.push(Complex64::new(r, im));
+            }
+        }
+    }
+    let reach = (r0 * lowest).sqrt();
+    refined_distinct(plant, t0, seeds, |im| im.abs() < 2.0 * PI, reach)
+        .into_iter()
+        .map(|z| (None, t0, z))
+        .collect()
+}
+
+/// [`loop_rigid_starts`] of an arm with air damping (the drag term `i`, [`Plant::is_drag`],
+/// `D = s (s + p)`): the zeros near the origin at a small gain `t0` of
+/// `s (s + p) + g(t0) sum_p a_p s^p` ([`Plant::drag_monomials`]), as [`drag_rigid_starts`] for
+/// the joint alone, in its two regimes ([`drag_pair_regime`], with the loop's scale
+/// [`drag_scales`]): the drag pole far below the rigid scale, `r0 = r_a`, where
+/// `s (s + p) ~ s^2` and the balances are `s^(2 - p) = -g a_p`; otherwise the drag pole has
+/// its own start on the cut ([`starts`]), `r0 = 1e-3 min(r1, lowest)` (`lowest` includes `p`),
+/// where `s (s + p) ~ p s` and the balances are `s^(1 - p) = -g a_p / p` (powers below 1: the
+/// zeros that leave the origin; `p s` against a power-1 term has none). `t0 = r0 (r0 + p) / k0`
+/// (`k0 = max |a_p| r0^p`, at most `1e-2`); each balance `s^e = -g a / q` seeds
+/// `z = (ln(|g| |a| / q) + i (arg(-a) + arg g + 2 pi l)) / e`, `|Im z| < 2 pi`, refined and kept
+/// as [`refined_distinct`] with the rigid reach `sqrt(r0 lowest)` (so not the drag pole's
+/// path nor a flexible one).
+fn loop_drag_starts(plant: &Plant, i: usize, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
+    use std::f64::consts::PI;
+    let p = plant.two_xi_omega[i];
+    let mono = plant.drag_monomials(i);
+    let pair = drag_pair_regime(plant, i);
+    let (r1, ra) = drag_scales(plant, i);
+    let (r0, lowest) = if pair {
+        (ra, lowest_flexible(plant))
+    } else {
+        let lowest = logw.iter().fold(f64::INFINITY, |a, &l| a.min(l)).exp();
+        (1e-3 * r1.min(lowest), lowest)
+    };
+    if !(r0 > 0.0 && r0.is_finite()) {
+        return Vec::new();
+    }
+    let k0 = mono
+        .iter()
+        .map(|(q, a)| a.abs() * r0.powf(*q))
+        .fold(0.0_f64, f64::max);
+    let t0 = (r0 * (r0 + p) / k0).min(1e-2);
+    let (g0, _) = super::plant::loop_gain_path(t0);
+    let (lead, q) = if pair { (2.0, 1.0) } else { (1.0, p) };
+    let mut seeds = Vec::new();
+    for &(pw, a) in mono.iter().filter(|(pw, _)| *pw < lead) {
+        let order = lead - pw;
+        let r = (g0.norm() * a.abs() / q).ln() / order;
+        let arg0 = if a > 0.0 { PI } else { 0.0 } + g0.arg();
+        for l in -8..8 {
+            let im = (arg0 + 2.0 * PI * l as f64) / order;
+            if im.abs() < 2.0 * PI {
                 seeds.push(Complex64::new(r, im));
             }
         }
@@ -920,7 +988,8 @@ pub fn count_zeros_until(plant: &Plant, until: Option<Instant>) -> Result<usize,
             eps = eps.min(0.01 * (plant.d.abs() * rigid).powf(1.0 / (2.0 - alpha)));
         }
     }
-    if let Some(i) = (0..plant.modes()).find(|&i| plant.is_drag(i)) {
+    // (a loop's drag term is bounded by [`loop_inner_radius`])
+    if let Some(i) = (0..plant.modes()).find(|&i| plant.is_drag(i) && !plant.has_loop()) {
         eps = drag_inner_radius(plant, i, eps);
     }
     let eps = eps.max(1e-300);
@@ -1146,15 +1215,29 @@ fn loop_inner_radius(plant: &Plant) -> Result<f64, PoleError> {
         2.0 * r * r * sum
     };
     let rigid = plant.omega2.contains(&0.0);
-    let mut mono = if rigid {
+    let drag = (0..plant.modes()).find(|&i| plant.is_drag(i));
+    let mut mono = if let Some(i) = drag {
+        // s (s + p) phi: the drag term's monomials with p s and s^2 merged in by power
+        let mut m = plant.drag_monomials(i);
+        for (pw, a) in [(1.0, plant.two_xi_omega[i]), (2.0, 1.0)] {
+            match m.iter_mut().find(|(q, _)| *q == pw) {
+                Some(t) => t.1 += a,
+                None => m.push((pw, a)),
+            }
+        }
+        m.retain(|(_, a)| *a != 0.0);
+        m
+    } else if rigid {
         plant.rigid_monomials()
     } else {
         Vec::new()
     };
-    if rigid {
+    if rigid && drag.is_none() {
         mono.push((2.0, 1.0));
     }
     mono.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // the flexible terms times s (s + p) rather than s^2: (r + p) / r times the bound
+    let drag_p = drag.map_or(0.0, |i| plant.two_xi_omega[i]);
     for _ in 0..1000 {
         let ok = if rigid {
             let (p0, a0) = mono[0];
@@ -1162,7 +1245,11 @@ fn loop_inner_radius(plant: &Plant) -> Result<f64, PoleError> {
                 .iter()
                 .map(|(p, a)| a.abs() * eps.powf(*p))
                 .sum::<f64>()
-                + flex_bound(eps);
+                + if drag.is_some() {
+                    flex_bound(eps) * (eps + drag_p) / eps
+                } else {
+                    flex_bound(eps)
+                };
             others <= 0.5 * a0.abs() * eps.powf(p0)
         } else {
             let phi0: f64 = 1.0

@@ -395,15 +395,6 @@ fn plant_with(
                 rigid.len()
             )));
         }
-        if coupled && hub.is_some() {
-            // the drag term of the loop's `H` (the residues of `K_q + s K_v` at the rigid and
-            // drag poles) is not derived
-            return Err(PoleError::InvalidModel(
-                "the loop poles of a controller with kd, ki, tip, strain or state gains on an \
-                 arm with air damping (beam.air_damping > 0) are not built"
-                    .into(),
-            ));
-        }
         let pencil: Vec<usize> = if coupled {
             (0..n).collect()
         } else {
@@ -463,6 +454,9 @@ fn plant_with(
         // the sums of the rate coefficients of the flexible terms and of the residues left out
         // (the drag term's rates follow from them, module docs)
         let (mut rate_sum, mut tip_rate_sum) = (0.0, 0.0);
+        // with a loop and air damping, the same sum of the loop's residues (`g_i`, and `rho`
+        // of the residues left out): the drag term's `g_0` follows from it ([`drag_loop_term`])
+        let mut loop_rate_sum = 0.0;
         // the drag eigenvalue: (lambda_d, its weight on the rigid mode)
         let mut drag: Option<f64> = None;
         if !pencil.is_empty() {
@@ -521,6 +515,7 @@ fn plant_with(
                     // r / (s - l) + conj: (2 Re r s - 2 Re(r conj l)) / (s^2 - 2 Re l s + |l|^2)
                     rate_sum += 2.0 * r.re;
                     tip_rate_sum += 2.0 * rt.re;
+                    loop_rate_sum += 2.0 * rho.re;
                     push(
                         -2.0 * (r * lambda.conj()).re,
                         -2.0 * (rt * lambda.conj()).re,
@@ -573,6 +568,7 @@ fn plant_with(
             for &k in &order {
                 rate_sum += reals[k].1;
                 tip_rate_sum += reals[k].2;
+                loop_rate_sum += reals[k].3;
             }
             let mut keep = vec![true; reals.len()];
             order.iter().for_each(|&k| keep[k] = false);
@@ -598,6 +594,7 @@ fn plant_with(
                 }
                 rate_sum += ra + rb;
                 tip_rate_sum += ta + tb;
+                loop_rate_sum += ha + hb;
                 push(
                     -(ra * lb + rb * la),
                     -(ta * lb + tb * la),
@@ -641,6 +638,9 @@ fn plant_with(
             plant.omega2[0] = 0.0;
             plant.beta_rate[0] = -rate_sum;
             plant.gamma_rate[0] = -tip_rate_sum;
+            if let Some(h) = hub {
+                [fb.stiffness[0], fb.damping[0]] = drag_loop_term(model, h, r, p, loop_rate_sum);
+            }
         }
         for i in 0..plant.modes() {
             let vals = [
@@ -921,6 +921,30 @@ fn loop_residue(
         wv += (hub.position[i] + lambda * hub.velocity[i]) * c;
     }
     wv * bv / den
+}
+
+/// The loop's drag term `(a_0 + g_0 s) / (s (s + p))` of an arm with air damping (module docs,
+/// "The loop with air damping"): the residues of `H = (K_q + s K_v)^T Z_0^-1 b` at the rigid
+/// rotation `s = 0` and at the drag pole `-p`, `rho_0 / s + rho_d / (s + p)`, as
+/// `a_0 = rho_0 p` with the exact `rho_0 = K_q,r b_r / H_rr` (`r` the rigid mode: `Z_0^-1` has
+/// the residue `e_r e_r^T / H_rr` at 0) and `g_0 = rho_0 + rho_d` from the sum rule
+/// `sum_k rho_k = K_v^T b / J` over every residue (`others`: the sum of the `g_i` of the other
+/// terms and the `rho` of the residues left out), not as `rho_0 + rho_d`, which cancel to
+/// `~u |rho_0|` (large for weak air damping). O(N).
+fn drag_loop_term(
+    model: &TimoshenkoKvModel,
+    hub: &HubLoop,
+    r: usize,
+    p: f64,
+    others: f64,
+) -> [f64; 2] {
+    let b = &model.root_rotation;
+    let rho0 = hub.position[r] * b[r] / model.damping[(r, r)];
+    let total: f64 = (0..model.mode_count())
+        .map(|i| hub.velocity[i] * b[i])
+        .sum::<f64>()
+        / model.modal_mass;
+    [rho0 * p, total - others]
 }
 
 /// The plant of a closed loop on a `timoshenko-kv` model ([`HubLoop`]): [`timoshenko_plant`]'s
