@@ -15,6 +15,8 @@ mod control_fractional;
 mod control_nonlinear_fractional;
 #[path = "physics/control_poles.rs"]
 mod control_poles;
+#[path = "physics/control_poles_air.rs"]
+mod control_poles_air;
 #[path = "physics/control_poles_approx.rs"]
 mod control_poles_approx;
 #[path = "physics/control_poles_timoshenko.rs"]

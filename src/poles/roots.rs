@@ -564,7 +564,22 @@ fn starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
 /// ([`Plant::is_drag`]) interact, `|s (s + p)| = t beta |K|` at `|s| = p`:
 /// `t = 2 p^2 / (beta (|c| + |d| p^alpha))` (the paths near it move by `~p` over a change of `t`
 /// of its size, `~1e-13` for `p ~ 1e-4` and a stiff joint, measured). `None` without one.
+///
+/// With a loop ([`Plant::has_loop`]) the numerator is the loop's, `|s (s + p)| = t |N|` with
+/// `|N| <= sum_p |a_p| p^p` at `|s| = p` ([`Plant::drag_monomials`]):
+/// `t = 2 p^2 / sum_p |a_p| p^p`.
 fn drag_gain(plant: &Plant) -> Option<f64> {
+    if plant.has_loop() {
+        return (0..plant.modes()).find(|&i| plant.is_drag(i)).map(|i| {
+            let p = plant.two_xi_omega[i];
+            let n: f64 = plant
+                .drag_monomials(i)
+                .iter()
+                .map(|(q, a)| a.abs() * p.powf(*q))
+                .sum();
+            2.0 * p * p / n
+        });
+    }
     if !plant.complex_path() {
         return None;
     }

@@ -194,13 +194,13 @@ fn simulate_never_waits_on_loop_poles_beyond_the_budget() {
     }
 }
 
-/// A loop with a rate gain on an air-damped timoshenko-kv arm with the fractional damper: its
-/// loop poles need the loop's residues at the rigid and drag poles, which are not derived, so
-/// `modes --poles` refuses it (exit 2, naming `control.law` and `beam.air_damping`) and
-/// `simulate` runs and says the poles were not computed, rather than giving poles of another
-/// system.
+/// A loop with a rate gain on an air-damped timoshenko-kv arm with the fractional damper (it
+/// was exit 2 naming `beam.air_damping`): `modes --poles` answers (exit 0) with the loop's
+/// poles, each verified on `Z_L` inside the finder (tests/physics/control_poles_air.rs checks
+/// them against `A - B K C`, `A_r`, an SVD of `Z_L` and the argument principle), and
+/// `simulate` writes the same poles to `poles.csv` with `poles_computed: true`.
 #[test]
-fn loop_poles_with_air_damping_are_refused_and_simulate_still_runs() {
+fn loop_poles_with_air_damping_are_given_by_modes_and_simulate() {
     let file = scenario("timoshenko-kv-arm.toml");
     let sets = [
         "beam.air_damping=0.5",
@@ -210,16 +210,20 @@ fn loop_poles_with_air_damping_are_refused_and_simulate_still_runs() {
         "control.kp=5",
         "control.kd=0.1",
     ];
-    let mut args = vec!["modes", "-q", "--poles", file.to_str().unwrap()];
+    let mut args = vec![
+        "modes",
+        "-q",
+        "--poles",
+        "--format",
+        "csv",
+        file.to_str().unwrap(),
+    ];
     for s in &sets {
         args.extend(["--set", s]);
     }
-    let (code, _, err) = crate::common::bin::run(&args);
-    assert_eq!(code, Some(2), "{err}");
-    assert!(
-        err.contains("control.law") && err.contains("beam.air_damping"),
-        "{err}"
-    );
+    let listed = ok(&args);
+    // header, the rigid pair (moved by kp, kd and the air) and one per flexible mode
+    assert!(listed.lines().count() >= 6, "{listed}");
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("run");
     let mut args = vec![
@@ -236,5 +240,12 @@ fn loop_poles_with_air_damping_are_refused_and_simulate_still_runs() {
     }
     ok(&args);
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    assert!(summary.contains("\"poles_computed\": false"), "{summary}");
+    assert!(summary.contains("\"poles_computed\": true"), "{summary}");
+    let written = crate::common::data::read_csv_numbers(&out.join("poles.csv"));
+    let shown = crate::common::data::parse_csv(&listed).1;
+    assert_eq!(written.len(), shown.len(), "{written:?} vs {shown:?}");
+    for (w, m) in written.iter().zip(&shown) {
+        // the same finder on the same model: the same real and imaginary parts
+        assert_eq!(w[1..3], m[1..3], "{w:?} vs {m:?}");
+    }
 }

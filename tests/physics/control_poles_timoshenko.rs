@@ -43,7 +43,7 @@ fn arm(count: usize, alpha: f64) -> TimoshenkoKvModel {
 }
 
 /// A strain row of the modes (any fixed numbers: the law only sees a gain per mode).
-fn strain(n: usize) -> Vec<f64> {
+pub(crate) fn strain(n: usize) -> Vec<f64> {
     (0..n)
         .map(|i| {
             if i == 0 {
@@ -57,7 +57,7 @@ fn strain(n: usize) -> Vec<f64> {
 
 /// The laws checked: hub PD with kd, PID, PD + tip, PD + strain, PID + tip, PID + tip +
 /// back-EMF, and a full state feedback (gains on every `q` and `q'`, non-collocated).
-fn laws(m: &TimoshenkoKvModel) -> Vec<(&'static str, Controller)> {
+pub(crate) fn laws(m: &TimoshenkoKvModel) -> Vec<(&'static str, Controller)> {
     let n = m.mode_count();
     let st = strain(n);
     let pid = |g: [f64; 5]| {
@@ -95,7 +95,11 @@ fn laws(m: &TimoshenkoKvModel) -> Vec<(&'static str, Controller)> {
 
 /// `Z_L(s) = J s^2 I + s H + J W2 + b (K_L b + K_q + s K_v)^T` from the model's matrices and
 /// the law (the loop's torque balance, MODEL.md sections 3 and 6).
-fn loop_stiffness(m: &TimoshenkoKvModel, ctl: &Controller, s: Complex64) -> DMatrix<Complex64> {
+pub(crate) fn loop_stiffness(
+    m: &TimoshenkoKvModel,
+    ctl: &Controller,
+    s: Complex64,
+) -> DMatrix<Complex64> {
     let n = m.mode_count();
     let b = &m.root_rotation;
     let k = m.joint.impedance(s) + ctl.hub_damping * s + ctl.integral_gain / s;
@@ -112,7 +116,7 @@ fn loop_stiffness(m: &TimoshenkoKvModel, ctl: &Controller, s: Complex64) -> DMat
 
 /// The relative residual of `det Z_L(s) = 0` (Tisseur 2000): the smallest singular value of
 /// `Z_L(s)` over the sum of the norms of its terms (Frobenius norm of `H`, an upper bound).
-fn residual(m: &TimoshenkoKvModel, ctl: &Controller, s: Complex64) -> f64 {
+pub(crate) fn residual(m: &TimoshenkoKvModel, ctl: &Controller, s: Complex64) -> f64 {
     let n = m.mode_count();
     let sv = loop_stiffness(m, ctl, s).singular_values();
     let smin = sv.iter().fold(f64::INFINITY, |a, &v| a.min(v));
@@ -132,7 +136,7 @@ fn residual(m: &TimoshenkoKvModel, ctl: &Controller, s: Complex64) -> f64 {
 }
 
 /// The poles of the loop (upper half plane and real axis) by the finder.
-fn loop_poles(m: &TimoshenkoKvModel, ctl: &Controller) -> Vec<Complex64> {
+pub(crate) fn loop_poles(m: &TimoshenkoKvModel, ctl: &Controller) -> Vec<Complex64> {
     tk_loop_poles_until(m, ctl, None)
         .unwrap_or_else(|e| panic!("alpha {}: {e}", m.joint.order))
         .into_iter()
@@ -141,7 +145,7 @@ fn loop_poles(m: &TimoshenkoKvModel, ctl: &Controller) -> Vec<Complex64> {
 }
 
 /// Every pole of `mine` within `tol |s|` of one of `theirs`, same number.
-fn same_set(what: &str, mine: &[Complex64], theirs: &[Complex64], tol: f64) {
+pub(crate) fn same_set(what: &str, mine: &[Complex64], theirs: &[Complex64], tol: f64) {
     assert_eq!(mine.len(), theirs.len(), "{what}: {mine:?} vs {theirs:?}");
     for p in mine {
         let q = theirs
@@ -165,42 +169,8 @@ fn timoshenko_loop_poles_at_order_one_are_the_eigenvalues_of_a_minus_bkc() {
     // pairing moves the poles. Tolerance 1e-10 relative: the eigenvalues of a balanced
     // 12-13 state matrix with separated eigenvalues have errors ~u ||A|| cond ~ 1e-13.
     let m = arm(5, 1.0);
-    let ss = m.state_space();
-    let (a, bv) = (&ss.a, &ss.b);
-    let n = m.mode_count();
-    let sigma = m.balancing_scale();
     for (name, ctl) in laws(&m) {
-        let integ = ctl.integral_gain != 0.0;
-        let size = 2 * n + usize::from(integ);
-        let mut acl = DMatrix::<f64>::zeros(size, size);
-        for r in 0..2 * n {
-            for c in 0..2 * n {
-                let mut k = ctl.state_gain[c];
-                if c >= n {
-                    k += ctl.hub_damping * m.root_rotation[c - n];
-                }
-                acl[(r, c)] = a[(r, c)] - bv[r] * k;
-            }
-            if integ {
-                acl[(r, 2 * n)] = bv[r] * ctl.integral_gain;
-            }
-        }
-        if integ {
-            for c in 0..n {
-                acl[(2 * n, c)] = -m.root_rotation[c];
-            }
-        }
-        // balanced by the modal frequencies (q_i scaled by omega_i), eigenvalues unchanged
-        let scale: Vec<f64> = (0..size)
-            .map(|k| if k < n { sigma[k] } else { 1.0 })
-            .collect();
-        let bal = DMatrix::from_fn(size, size, |i, j| acl[(i, j)] * scale[i] / scale[j]);
-        let theirs: Vec<Complex64> = bal
-            .complex_eigenvalues()
-            .iter()
-            .copied()
-            .filter(|s| s.im >= 0.0)
-            .collect();
+        let theirs = order_one_loop_poles(&m, &ctl);
         let mine = loop_poles(&m, &ctl);
         same_set(name, &mine, &theirs, 1e-10);
     }
@@ -214,55 +184,8 @@ fn timoshenko_loop_poles_at_order_one_half_are_the_commensurate_closed_loop_eige
     // torque. Poles s = mu^2, |arg mu| < pi/2. Tolerance 1e-6 relative: the eigenvalue
     // condition of the companion form (tests/physics/poles.rs compares the open loop so).
     let m = arm(5, 0.5);
-    let ss = m.commensurate_state_space(10).unwrap();
-    let n = m.mode_count();
-    let per = 4;
     for (name, ctl) in laws(&m) {
-        let integ = ctl.integral_gain != 0.0;
-        let base = per * n;
-        let size = base + if integ { 2 } else { 0 };
-        let mut acl = DMatrix::<f64>::zeros(size, size);
-        for r in 0..base {
-            for c in 0..base {
-                acl[(r, c)] = ss.a_r[(r, c)];
-            }
-        }
-        for i in 0..n {
-            let kq = ctl.state_gain[i];
-            let kv = ctl.state_gain[n + i] + ctl.hub_damping * m.root_rotation[i];
-            for r in 0..base {
-                acl[(r, per * i)] -= ss.b[r] * kq;
-                acl[(r, per * i + 2)] -= ss.b[r] * kv;
-            }
-        }
-        if integ {
-            acl[(base, base + 1)] = 1.0;
-            for i in 0..n {
-                acl[(base + 1, per * i)] = -m.root_rotation[i];
-            }
-            for r in 0..base {
-                acl[(r, base)] = ss.b[r] * ctl.integral_gain;
-            }
-        }
-        // balanced: slot k of mode i scaled by omega_i^(-k/2) (as the model's own A_r poles)
-        let sigma = m.balancing_scale();
-        let scale: Vec<f64> = (0..size)
-            .map(|k| {
-                if k < base {
-                    sigma[k / per].powf(-((k % per) as f64) / 2.0)
-                } else {
-                    1.0
-                }
-            })
-            .collect();
-        let bal = DMatrix::from_fn(size, size, |i, j| acl[(i, j)] * scale[i] / scale[j]);
-        let theirs: Vec<Complex64> = bal
-            .complex_eigenvalues()
-            .iter()
-            .filter(|mu| mu.arg().abs() < std::f64::consts::FRAC_PI_2)
-            .map(|mu| mu * mu)
-            .filter(|s| s.im >= 0.0)
-            .collect();
+        let theirs = half_order_loop_poles(&m, &ctl);
         let mine = loop_poles(&m, &ctl);
         same_set(name, &mine, &theirs, 1e-6);
     }
@@ -392,4 +315,105 @@ fn a_closed_loop_pole_search_is_given_up_at_its_budget() {
     let within =
         flexlink::run::loop_poles_within(&the_arm, &ctl, flexlink::run::POLE_BUDGET).unwrap();
     assert_eq!(within, the_arm.loop_poles(&ctl).unwrap());
+}
+
+/// The eigenvalues (upper half plane and real axis) of `A - B K C` at `alpha = 1`:
+/// `x' = (A - B K) x + B k_i z`, `z' = -b . q` (`r = 0`) from the exported ODE `(A, B)` of the
+/// arm (`statespace`: the viscous joint folded into `A`) and `K = [K_q, K_v + b_e b]`,
+/// balanced by the modal frequencies (`q_i` scaled by `omega_i`, eigenvalues unchanged).
+pub(crate) fn order_one_loop_poles(m: &TimoshenkoKvModel, ctl: &Controller) -> Vec<Complex64> {
+    let ss = m.state_space();
+    let (a, bv) = (&ss.a, &ss.b);
+    let n = m.mode_count();
+    let sigma = m.balancing_scale();
+    {
+        let integ = ctl.integral_gain != 0.0;
+        let size = 2 * n + usize::from(integ);
+        let mut acl = DMatrix::<f64>::zeros(size, size);
+        for r in 0..2 * n {
+            for c in 0..2 * n {
+                let mut k = ctl.state_gain[c];
+                if c >= n {
+                    k += ctl.hub_damping * m.root_rotation[c - n];
+                }
+                acl[(r, c)] = a[(r, c)] - bv[r] * k;
+            }
+            if integ {
+                acl[(r, 2 * n)] = bv[r] * ctl.integral_gain;
+            }
+        }
+        if integ {
+            for c in 0..n {
+                acl[(2 * n, c)] = -m.root_rotation[c];
+            }
+        }
+        // balanced by the modal frequencies (q_i scaled by omega_i), eigenvalues unchanged
+        let scale: Vec<f64> = (0..size)
+            .map(|k| if k < n { sigma[k] } else { 1.0 })
+            .collect();
+        let bal = DMatrix::from_fn(size, size, |i, j| acl[(i, j)] * scale[i] / scale[j]);
+        bal.complex_eigenvalues()
+            .iter()
+            .copied()
+            .filter(|s| s.im >= 0.0)
+            .collect()
+    }
+}
+
+/// The poles `s = mu^2` (`|arg mu| < pi/2`; upper half plane and real axis) of the
+/// commensurate closed loop `D^1/2 x = (A_r - b K_r^T) x` at `alpha = 1/2` on the exported
+/// commensurate form (per mode `[q, D^1/2 q, q', D^3/2 q]`), `K_r` with `K_q,i` in slot `q_i`
+/// and `K_v,i + b_e b_i` in slot `q_i'`; an integral gain adds `[z, D^1/2 z]`
+/// (`D^1/2 z = w`, `D^1/2 w = -theta`) and `k_i z` to the torque; balanced with slot `k` of
+/// mode `i` scaled by `omega_i^(-k/2)` (as the model's own `A_r` poles).
+pub(crate) fn half_order_loop_poles(m: &TimoshenkoKvModel, ctl: &Controller) -> Vec<Complex64> {
+    let ss = m.commensurate_state_space(10).unwrap();
+    let n = m.mode_count();
+    let per = 4;
+    {
+        let integ = ctl.integral_gain != 0.0;
+        let base = per * n;
+        let size = base + if integ { 2 } else { 0 };
+        let mut acl = DMatrix::<f64>::zeros(size, size);
+        for r in 0..base {
+            for c in 0..base {
+                acl[(r, c)] = ss.a_r[(r, c)];
+            }
+        }
+        for i in 0..n {
+            let kq = ctl.state_gain[i];
+            let kv = ctl.state_gain[n + i] + ctl.hub_damping * m.root_rotation[i];
+            for r in 0..base {
+                acl[(r, per * i)] -= ss.b[r] * kq;
+                acl[(r, per * i + 2)] -= ss.b[r] * kv;
+            }
+        }
+        if integ {
+            acl[(base, base + 1)] = 1.0;
+            for i in 0..n {
+                acl[(base + 1, per * i)] = -m.root_rotation[i];
+            }
+            for r in 0..base {
+                acl[(r, base)] = ss.b[r] * ctl.integral_gain;
+            }
+        }
+        // balanced: slot k of mode i scaled by omega_i^(-k/2) (as the model's own A_r poles)
+        let sigma = m.balancing_scale();
+        let scale: Vec<f64> = (0..size)
+            .map(|k| {
+                if k < base {
+                    sigma[k / per].powf(-((k % per) as f64) / 2.0)
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let bal = DMatrix::from_fn(size, size, |i, j| acl[(i, j)] * scale[i] / scale[j]);
+        bal.complex_eigenvalues()
+            .iter()
+            .filter(|mu| mu.arg().abs() < std::f64::consts::FRAC_PI_2)
+            .map(|mu| mu * mu)
+            .filter(|s| s.im >= 0.0)
+            .collect()
+    }
 }
