@@ -727,7 +727,9 @@ impl Plant {
     /// `(beta + eta s) / D = beta / D + eta / s - eta (p s + q) / (s D)`, so
     /// `|G| <= sum_i (|beta_i| + |eta_i| (p_i r + q_i) / r) / lower_i + |sum_i eta_i| / r`, which
     /// falls as `1/r^2` rather than `1/r` (at `alpha = 0.99` the `1/r` bound put `R` at 1e77,
-    /// where the contour failed: 45 modes, air damping 208, `d = 4099`).
+    /// where the contour failed: 45 modes, air damping 208, `d = 4099`). A loop with a drag
+    /// term bounds `G` so and `H` by the same splitting with `|sum_i g_i| / r` (air damping 500,
+    /// `alpha = 0.99`, 10 and 20 modes: the contour failed near `|s| = 1e77`).
     pub fn outer_radius(&self) -> f64 {
         let wmax = self.omega2.iter().fold(0.0_f64, |a, &w| a.max(w.sqrt()));
         let mut r = 3.0 * wmax + 1.0;
@@ -748,6 +750,34 @@ impl Plant {
                     g += (self.beta[i].abs() + self.rate(i).abs() * (p * r + q) / r) / lower;
                 }
                 if ok && k * g < 0.5 {
+                    return r;
+                }
+                r *= 2.0;
+            }
+        }
+        if self.has_loop() && (0..self.modes()).any(|i| self.is_drag(i)) {
+            // a loop with a drag term: the rates of G and of H by the same splitting,
+            // (a + g s) / D = a / D + g / s - g (p s + q) / (s D), |sum_i g_i| / r for the sum
+            let eta_sum: f64 = (0..self.modes()).map(|i| self.rate(i)).sum();
+            let g_sum: f64 = (0..self.modes()).map(|i| fb.g(i)).sum();
+            loop {
+                let k = self.c.abs()
+                    + self.d.abs() * r.powf(self.alpha)
+                    + fb.rate.abs() * r
+                    + fb.integral.abs() / r;
+                let (mut g, mut h) = (eta_sum.abs() / r, g_sum.abs() / r);
+                let mut ok = true;
+                for i in 0..self.modes() {
+                    let (p, q) = (self.two_xi_omega[i], self.omega2[i]);
+                    let lower = r * r - p * r - q;
+                    if lower <= 0.0 {
+                        ok = false;
+                        break;
+                    }
+                    g += (self.beta[i].abs() + self.rate(i).abs() * (p * r + q) / r) / lower;
+                    h += (fb.a(i).abs() + fb.g(i).abs() * (p * r + q) / r) / lower;
+                }
+                if ok && k * g + h < 0.5 {
                     return r;
                 }
                 r *= 2.0;

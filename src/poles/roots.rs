@@ -791,8 +791,8 @@ fn loop_rigid_starts(plant: &Plant, logw: &[f64]) -> Vec<(Option<usize>, f64, Co
 /// its own start on the cut ([`starts`]), `r0 = 1e-3 min(r1, lowest)` (`lowest` includes `p`),
 /// where `s (s + p) ~ p s` and the balances are `s^(1 - p) = -g a_p / p` (powers below 1: the
 /// zeros that leave the origin; `p s` against a power-1 term has none). `t0 = r0 (r0 + p) / k0`
-/// (`k0 = max |a_p| r0^p`, at most `1e-2`); each balance `s^e = -g a / q` seeds
-/// `z = (ln(|g| |a| / q) + i (arg(-a) + arg g + 2 pi l)) / e`, `|Im z| < 2 pi`, refined and kept
+/// (`k0 = max |a_p| r0^p`, at most `1e-2`); each balance `s^e = w` (also those of two of the
+/// loop's monomials) seeds `z = (ln |w| + i (arg w + 2 pi l)) / e`, `|Im z| < 2 pi`, refined and kept
 /// as [`refined_distinct`] with the rigid reach `sqrt(r0 lowest)` (so not the drag pole's
 /// path nor a flexible one).
 fn loop_drag_starts(plant: &Plant, i: usize, logw: &[f64]) -> Vec<(Option<usize>, f64, Complex64)> {
@@ -817,15 +817,28 @@ fn loop_drag_starts(plant: &Plant, i: usize, logw: &[f64]) -> Vec<(Option<usize>
     let t0 = (r0 * (r0 + p) / k0).min(1e-2);
     let (g0, _) = super::plant::loop_gain_path(t0);
     let (lead, q) = if pair { (2.0, 1.0) } else { (1.0, p) };
+    // every edge of the Newton polygon: the balance of each two of the leading `q s^lead` and
+    // the `g a_p s^p` below it, `s^(p1 - p2) = -c2 / c1` (a zero whose two dominant terms are
+    // both the loop's, e.g. the integrator's `s ~ -k_i beta / (c beta + a_0)`, which does not
+    // scale with `g`: measured, kp = 50 and ki = 0.5 at air damping 20 lost it)
+    let mut terms: Vec<(f64, Complex64)> = vec![(lead, Complex64::new(q, 0.0))];
+    terms.extend(
+        mono.iter()
+            .filter(|(pw, _)| *pw < lead)
+            .map(|&(pw, a)| (pw, g0 * a)),
+    );
+    terms.sort_by(|x, y| y.0.total_cmp(&x.0));
     let mut seeds = Vec::new();
-    for &(pw, a) in mono.iter().filter(|(pw, _)| *pw < lead) {
-        let order = lead - pw;
-        let r = (g0.norm() * a.abs() / q).ln() / order;
-        let arg0 = if a > 0.0 { PI } else { 0.0 } + g0.arg();
-        for l in -8..8 {
-            let im = (arg0 + 2.0 * PI * l as f64) / order;
-            if im.abs() < 2.0 * PI {
-                seeds.push(Complex64::new(r, im));
+    for (k, &(p1, c1)) in terms.iter().enumerate() {
+        for &(p2, c2) in &terms[k + 1..] {
+            let order = p1 - p2;
+            let w = -c2 / c1;
+            let r = w.norm().ln() / order;
+            for l in -8..8 {
+                let im = (w.arg() + 2.0 * PI * l as f64) / order;
+                if im.abs() < 2.0 * PI {
+                    seeds.push(Complex64::new(r, im));
+                }
             }
         }
     }

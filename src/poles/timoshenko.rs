@@ -50,6 +50,41 @@
 //! 20 modes 19-27 ms, `benches/poles.rs`), on top of the O(N)-per-step search of
 //! eb-fractional.
 //!
+//! **The loop with air damping** ([`HubLoop`], [`timoshenko_loop_plant`]). A controller
+//! makes the rank-one update non-symmetric,
+//! ```text
+//! Z_L(s) = Z_0(s) + b u(s)^T,   u = K_L b + w,   K_L = c + d s^alpha + b_e s + k_i / s,
+//! w(s) = K_q + s K_v,
+//! ```
+//! and the determinant lemma `det(Z_0 + b u^T) = det Z_0 (1 + u^T Z_0^-1 b)` gives
+//! `phi = 1 + K_L G + H`, `H = w^T Z_0^-1 b`. `H` has the poles of `Z_0^-1`: at a simple
+//! eigenvalue `lambda_k` the residue `R_k = v_k v_k^T / (v_k^T Z_0'(lambda_k) v_k)`, so
+//! `rho_k = (K_q + lambda_k K_v)^T R_k b` ([`loop_residue`]; `s Z_0^-1 = sum_k lambda_k R_k /
+//! (s - lambda_k) + sum_k R_k`, and `sum_k R_k = 0`). With air damping the rigid rotation and
+//! the drag pole give the drag term of `H`,
+//! ```text
+//! rho_0 / s + rho_d / (s + p) = (a_0 + g_0 s) / (s (s + p)),   a_0 = rho_0 p,   g_0 = rho_0 + rho_d,
+//! ```
+//! with the same `D = s (s + p)` as `G`'s ([`drag_loop_term`]):
+//! * `rho_0` is exact: `Z_0(0) = J W2` has the null vector `e_0`, `Z_0'(0) = H`, so
+//!   `R_0 = e_0 e_0^T / H_00` and `rho_0 = K_q,0 b_0 / H_00` (`K_v` drops out at `lambda = 0`);
+//!   `a_0 = rho_0 p` has no cancellation (`rho_0 ~ 1 / H_00`, `p ~ H_00 / J`).
+//! * `g_0` is from the sum rule. `Z_0^-1 = I / (J s^2) - H / (J^2 s^3) + ...` at infinity
+//!   against `sum_k R_k / (s - lambda_k) = sum_k R_k / s + sum_k lambda_k R_k / s^2 + ...`
+//!   gives `sum_k R_k = 0` and `sum_k lambda_k R_k = I / J`, so over every residue (the terms
+//!   of the plant and the on-cut ones left out of it)
+//!   `sum_k rho_k = K_q^T (sum_k R_k) b + K_v^T (sum_k lambda_k R_k) b = K_v^T b / J`, and
+//!   `g_0 = K_v^T b / J - sum_(k != 0, d) rho_k`. The direct `rho_0 + rho_d` cancels: for weak
+//!   air damping `rho_d = -rho_0 + O(1)` with `|rho_0| = |K_q,0 b_0| / H_00` large, and `rho_d`
+//!   from the eigenvector carries an error `~u |rho_0|` (measured: 8.4e-9 of `|H|` at
+//!   `beam.air_damping = 1e-8`, against 7.5e-15 by the sum rule; the sum has only the `O(1)`
+//!   residues of the flexible terms).
+//!
+//! The search takes the drag term into the loop's contour factor on the cut
+//! ([`Plant::factors_z`]) and its starts and inner radius from the small-`|s|` behaviour of
+//! `s (s + p) phi` ([`Plant::drag_monomials`]); each pole is then verified on `Z_L` as any
+//! loop's ([`loop_polish_and_verify`]).
+//!
 //! **Verification against `Z(s)` itself**. Every pole is polished by Newton's method on
 //! `1/G + K` with `G` from an LU of `Z_0(s)` (regular at the open-loop poles) and accepted only
 //! if `(s, x)`, `x = Z_0(s)^-1 b` (the null vector of `Z(s)`: `Z x = b phi`), is an eigenpair
@@ -951,7 +986,8 @@ fn drag_loop_term(
 /// terms `(beta_i + eta_i s) / D_i` of `G`, with the loop's `(a_i + g_i s) / D_i` of `H` from
 /// the same eigenpairs ([`loop_residue`]; a conjugate pair `a = -2 Re(rho conj(lambda))`,
 /// `g = 2 Re rho`; two real roots `a = -(rho_a lambda_b + rho_b lambda_a)`, `g = rho_a +
-/// rho_b`; the rigid term `a_0 = b_0 K_q,0 / J`, `g_0 = b_0 K_v,0 / J`), closed by
+/// rho_b`; the rigid term `a_0 = b_0 K_q,0 / J`, `g_0 = b_0 K_v,0 / J`, or with air damping
+/// the drag term of [`drag_loop_term`]), closed by
 /// [`Plant::with_loop`]; and the overdamped free-joint eigenvalues left out of it. Their
 /// first-order shift `-(K_L(lambda) r + rho)` has the imaginary part of the joint's alone
 /// (`rho`, `b_e lambda`, `k_i / lambda` are real there), so they are the same as without the loop;
