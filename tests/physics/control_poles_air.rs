@@ -240,3 +240,55 @@ fn air_damped_loop_poles_tend_to_the_no_air_loop_poles() {
         }
     }
 }
+
+#[test]
+fn air_damped_loops_the_search_once_lost_have_verified_and_counted_poles() {
+    // three loops of a random CLI sweep that failed while the search was built (exit 2), each
+    // now with every pole at an SVD residual <= 1e-10 of Z_L and the count of the argument
+    // principle: a weak drag term (air 1e-4: the path from -p lost at a gain ~4e-15 before
+    // the loop's drag gain set the step floor), the integrator's zero near -k_i / k_p (air 20,
+    // kp 50, ki 0.5: not a balance with s (s + p)), and a strong drag term at alpha 0.99
+    // (air 500: the outer radius near 1e77 before the sum-rule bound)
+    let pid = |m: &TimoshenkoKvModel, g: [f64; 5]| {
+        Controller::pid(
+            g,
+            &m.root_rotation,
+            &m.tip_displacement,
+            m.length,
+            &vec![0.0; m.mode_count()],
+            None,
+            None,
+        )
+    };
+    let cases: [(usize, f64, f64, f64, f64, [f64; 5]); 3] = [
+        (5, 0.7904, 1e-4, 2.0, 0.5, [4.0, 1.0, 0.2, 2.0, 0.0]),
+        (5, 0.5, 20.0, 0.0, 0.1, [50.0, 0.5, 0.2, 1.0, 0.0]),
+        (10, 0.99, 500.0, 100.0, 5.0, [50.0, 0.0, 0.2, 1.0, 0.0]),
+    ];
+    for (count, alpha, air, c, d, gains) in cases {
+        let mut m = arm(count, alpha, air);
+        m.joint.stiffness = c;
+        m.joint.damping = d;
+        let ctl = pid(&m, gains);
+        let what = format!("{count} modes, alpha {alpha}, air {air}, gains {gains:?}");
+        let mine = loop_poles(&m, &ctl);
+        for s in mine.iter().filter(|s| s.norm() != 0.0) {
+            let r = residual(&m, &ctl, *s);
+            assert!(r <= 1e-10, "{what}: pole {s} has residual {r:.2e}");
+        }
+        let hub = tk_loop_gains(&m, &ctl);
+        let (plant, near_cut) = timoshenko::timoshenko_loop_plant(&m, &hub).unwrap();
+        let mut counted = count_zeros(&plant).unwrap();
+        for l in near_cut {
+            if let Some(s) = timoshenko::loop_near_cut_pole(&m, &hub, l).unwrap() {
+                counted += if s.im == 0.0 { 1 } else { 2 };
+            }
+        }
+        let both: usize = mine
+            .iter()
+            .filter(|s| s.norm() != 0.0)
+            .map(|s| if s.im > 0.0 { 2 } else { 1 })
+            .sum();
+        assert_eq!(counted, both, "{what}: argument principle");
+    }
+}
