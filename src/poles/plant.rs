@@ -339,6 +339,30 @@ impl Plant {
             .collect()
     }
 
+    /// The monomials `(p, a_p)` of the drag term `i`'s numerator ([`Self::is_drag`], air
+    /// damping; `D = s (s + p)`) in a closed loop, `K_L (beta + eta s) + a + g s = sum_p a_p s^p`
+    /// with `K_L = c + d s^alpha + e s + k_i / s`: `p = -1` (`k_i beta`), `0`
+    /// (`c beta + a + k_i eta`), `alpha` (`d beta`), `1` (`e beta + g + c eta`), `1 + alpha`
+    /// (`d eta`), `2` (`e eta`); zero coefficients left out. With `s (s + p)` itself, the
+    /// small-`|s|` behaviour of `s (s + p) phi` (the loop's drag starts and inner radius,
+    /// `super::roots`), as [`Self::rigid_monomials`] is for `D = s^2`.
+    pub(super) fn drag_monomials(&self, i: usize) -> Vec<(f64, f64)> {
+        let fb = &self.feedback;
+        let (b, eta) = (self.beta[i], self.rate(i));
+        let (a, g) = (fb.a(i), fb.g(i));
+        [
+            (-1.0, fb.integral * b),
+            (0.0, self.c * b + a + fb.integral * eta),
+            (self.alpha, self.d * b),
+            (1.0, fb.rate * b + g + self.c * eta),
+            (1.0 + self.alpha, self.d * eta),
+            (2.0, fb.rate * eta),
+        ]
+        .into_iter()
+        .filter(|(_, a)| *a != 0.0)
+        .collect()
+    }
+
     /// `eta_i` ([`Self::beta_rate`]), 0 where not given.
     pub fn rate(&self, i: usize) -> f64 {
         self.beta_rate.get(i).copied().unwrap_or(0.0)
@@ -641,7 +665,8 @@ impl Plant {
     /// [`Self::factors_z`] of a closed loop ([`Self::has_loop`]) at `s` with `sa = s^alpha`:
     /// `D_i(s)` of every term off the cut, then `phi = 1 + K_L G + H` as in
     /// [`Self::eval_loop`] (`t = 1`, rates `(beta_i + eta_i s)` where the plant has them); the
-    /// terms on the cut ([`Self::on_cut`], timoshenko-kv) folded into the last factor as for the
+    /// terms on the cut ([`Self::on_cut`], timoshenko-kv, and the drag term [`Self::is_drag`] of
+    /// air damping, whose other zero `s = 0` is inside the inner circle) folded into the last factor as for the
     /// joint alone, `phi prod_j D^_j = prod_j D^_j (1 + K_L g + h) + sum_j (K_L N^_j + M^_j)
     /// prod_(l != j) D^_l` with `N_j = beta_j + eta_j s`, `M_j = a_j + g_j s` and each hat the
     /// value over the positive `den_terms_j` (same argument, no overflow). O(N).
@@ -652,7 +677,7 @@ impl Plant {
         let mut cut = false;
         for i in 0..self.modes() {
             let di = self.den(i, s);
-            if self.on_cut(i) {
+            if self.on_cut(i) || self.is_drag(i) {
                 cut = true;
                 continue;
             }
@@ -671,7 +696,7 @@ impl Plant {
             return;
         }
         let cut_terms: Vec<(Complex64, Complex64)> = (0..self.modes())
-            .filter(|&i| self.on_cut(i))
+            .filter(|&i| self.on_cut(i) || self.is_drag(i))
             .map(|i| {
                 let w = 1.0 / self.den_terms(i, s);
                 let n = self.beta[i] + self.rate(i) * s;
@@ -702,7 +727,9 @@ impl Plant {
     /// `(beta + eta s) / D = beta / D + eta / s - eta (p s + q) / (s D)`, so
     /// `|G| <= sum_i (|beta_i| + |eta_i| (p_i r + q_i) / r) / lower_i + |sum_i eta_i| / r`, which
     /// falls as `1/r^2` rather than `1/r` (at `alpha = 0.99` the `1/r` bound put `R` at 1e77,
-    /// where the contour failed: 45 modes, air damping 208, `d = 4099`).
+    /// where the contour failed: 45 modes, air damping 208, `d = 4099`). A loop with a drag
+    /// term bounds `G` so and `H` by the same splitting with `|sum_i g_i| / r` (air damping 500,
+    /// `alpha = 0.99`, 10 and 20 modes: the contour failed near `|s| = 1e77`).
     pub fn outer_radius(&self) -> f64 {
         let wmax = self.omega2.iter().fold(0.0_f64, |a, &w| a.max(w.sqrt()));
         let mut r = 3.0 * wmax + 1.0;
@@ -723,6 +750,34 @@ impl Plant {
                     g += (self.beta[i].abs() + self.rate(i).abs() * (p * r + q) / r) / lower;
                 }
                 if ok && k * g < 0.5 {
+                    return r;
+                }
+                r *= 2.0;
+            }
+        }
+        if self.has_loop() && (0..self.modes()).any(|i| self.is_drag(i)) {
+            // a loop with a drag term: the rates of G and of H by the same splitting,
+            // (a + g s) / D = a / D + g / s - g (p s + q) / (s D), |sum_i g_i| / r for the sum
+            let eta_sum: f64 = (0..self.modes()).map(|i| self.rate(i)).sum();
+            let g_sum: f64 = (0..self.modes()).map(|i| fb.g(i)).sum();
+            loop {
+                let k = self.c.abs()
+                    + self.d.abs() * r.powf(self.alpha)
+                    + fb.rate.abs() * r
+                    + fb.integral.abs() / r;
+                let (mut g, mut h) = (eta_sum.abs() / r, g_sum.abs() / r);
+                let mut ok = true;
+                for i in 0..self.modes() {
+                    let (p, q) = (self.two_xi_omega[i], self.omega2[i]);
+                    let lower = r * r - p * r - q;
+                    if lower <= 0.0 {
+                        ok = false;
+                        break;
+                    }
+                    g += (self.beta[i].abs() + self.rate(i).abs() * (p * r + q) / r) / lower;
+                    h += (fb.a(i).abs() + fb.g(i).abs() * (p * r + q) / r) / lower;
+                }
+                if ok && k * g + h < 0.5 {
                     return r;
                 }
                 r *= 2.0;
