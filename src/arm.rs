@@ -673,28 +673,60 @@ impl Arm {
             joint,
             sigma: &sigma,
         };
-        let integrator = controller.integral_gain != 0.0;
-        let (a_cl, b_cl) = closed_loop::loop_matrices(plant, controller, integrator);
-        let size = a_cl.nrows();
-        let b_r = DVector::from_fn(size, |i, _| {
-            controller.reference_gain * b_cl[(i, 0)] + b_cl[(i, 1)]
-        });
-        let c_cl = DMatrix::from_fn(3, size, |i, j| if j < c.ncols() { c[(i, j)] } else { 0.0 });
         let n = sigma.len();
-        let mut scale: Vec<f64> = sigma.clone();
-        scale.resize(size, 1.0);
         let mut names: Vec<String> = (0..n).map(|i| format!("q{i}")).collect();
         names.extend((0..n).map(|i| format!("dq{i}")));
-        if integrator {
-            names.push("z".into());
+        Ok(ClosedLoop::close(plant, &c, names, controller))
+    }
+
+    /// The closed loop of the integer-order approximation of the arm ([`Self::fractional_plant`]
+    /// with its `s^alpha` replaced by `filter`, [`crate::model::oustaloup::approximate`]:
+    /// `x = [q, dq, oustaloup1..N]`) and a continuous, unsaturated `controller`, closed by the
+    /// same [`ClosedLoop::close`] as [`Self::closed_loop`] (the gains act on `[q, dq]`, the
+    /// filter states feed the damper's torque only). A plant without a fractional damper is
+    /// [`Self::closed_loop`] itself.
+    ///
+    /// # Errors
+    /// As [`Self::closed_loop`]: a sampled or saturating controller, the rotating model.
+    pub fn approximate_closed_loop(
+        &self,
+        filter: crate::model::oustaloup::Oustaloup,
+        controller: &Controller,
+    ) -> Result<ClosedLoop, &'static str> {
+        if controller.sample_steps.is_some() {
+            return Err("a sampled controller (zero-order hold) is not a continuous LTI system");
         }
-        Ok(ClosedLoop {
-            a: a_cl,
-            b: b_r,
-            c: c_cl,
-            scale,
-            state_names: names,
-        })
+        if controller.limit.is_some() {
+            return Err("a saturating controller is not linear");
+        }
+        let (plant, _) = self
+            .fractional_plant()
+            .ok_or("nonlinear dynamics and a clamped hub are not linear")?;
+        if plant.fractional_feedback.is_none() {
+            return self.closed_loop(controller);
+        }
+        let sigma: Vec<f64> = match self {
+            Arm::EbFractional(m) => m
+                .omega
+                .iter()
+                .map(|w| if *w > 0.0 { *w } else { 1.0 })
+                .collect(),
+            Arm::TimoshenkoKv(m) => m.balancing_scale(),
+            Arm::Rotating(_) => unreachable!("no fractional plant"),
+        };
+        let ss = crate::model::oustaloup::approximate(&plant, filter).system;
+        let p = Plant {
+            a: &ss.a,
+            b: &ss.b,
+            joint: self.joint(),
+            sigma: &sigma,
+        };
+        Ok(ClosedLoop::close(
+            p,
+            &ss.c,
+            ss.state_names.clone(),
+            controller,
+        ))
     }
 
     /// The poles of the closed loop of the arm and a continuous, unsaturated `controller`:
@@ -1210,6 +1242,63 @@ pub struct ClosedLoop {
 }
 
 impl ClosedLoop {
+    /// Close a continuous, unsaturated `controller` around the ODE `plant`
+    /// (`dx/dt = A x + B tau`, `y = c x`, named `names`), whose first `2n` states are `[q, dq]`
+    /// (`n = controller.hub.len()`) and any further ones (an approximation's filter cells) are
+    /// internal to the plant: `A_cl` of [`closed_loop::loop_matrices`] with the gains `K` on
+    /// `[q, dq]` and 0 on the rest, plus a hub viscous damping the plant does not carry
+    /// (`b_e`, [`Controller::hub_damping`]: `K_v += b_e b`), then the integrator state `z`
+    /// where `k_i != 0`; `B_r = k_r [B; 0] + [0; 1]`, `C_cl = [c, 0]`. The balancing scale is
+    /// `plant.sigma` on `q`, 1 elsewhere. MODEL.md section 6.
+    pub fn close(
+        plant: Plant<'_>,
+        c: &DMatrix<f64>,
+        mut names: Vec<String>,
+        controller: &Controller,
+    ) -> ClosedLoop {
+        let dim = plant.a.nrows();
+        let n = controller.hub.len();
+        // the gains on every state of the plant: K on [q, dq], the back-EMF on dq, 0 beyond
+        let mut ctl = controller.clone();
+        ctl.state_gain.resize(dim.max(ctl.state_gain.len()), 0.0);
+        if ctl.hub_damping != 0.0 {
+            for i in 0..n {
+                ctl.state_gain[n + i] += ctl.hub_damping * controller.hub[i];
+            }
+        }
+        // loop_matrices reads the hub row on the first dim / 2 states: 0 past q
+        ctl.hub.resize((dim / 2).max(n), 0.0);
+        let integrator = controller.integral_gain != 0.0;
+        let (a_cl, b_cl) = closed_loop::loop_matrices(plant, &ctl, integrator);
+        let size = a_cl.nrows();
+        let b_r = DVector::from_fn(size, |i, _| {
+            controller.reference_gain * b_cl[(i, 0)] + b_cl[(i, 1)]
+        });
+        let c_cl = DMatrix::from_fn(
+            c.nrows(),
+            size,
+            |i, j| {
+                if j < c.ncols() {
+                    c[(i, j)]
+                } else {
+                    0.0
+                }
+            },
+        );
+        let mut scale: Vec<f64> = plant.sigma.to_vec();
+        scale.resize(size, 1.0);
+        if integrator {
+            names.push("z".into());
+        }
+        ClosedLoop {
+            a: a_cl,
+            b: b_r,
+            c: c_cl,
+            scale,
+            state_names: names,
+        }
+    }
+
     /// The closed-loop poles (upper half plane and real axis, sorted by imaginary then real
     /// part; the origin once): the eigenvalues of `A_cl`, computed on the balanced
     /// `S A_cl S^-1` (`S = diag(scale)`, eigenvalues unchanged) by the real Schur form with at

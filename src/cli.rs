@@ -221,13 +221,14 @@ pub enum Command {
         #[arg(short = 'o', long = "output", value_name = "PATH")]
         output: Option<PathBuf>,
         /// Export the closed loop of `[control]` (continuous, unsaturated), from the hub-angle
-        /// reference, instead of the open-loop arm.
+        /// reference, instead of the open-loop arm (a fractional damper: the commensurate form
+        /// of alpha = k/m; with --approximate: the integer-order approximation's loop).
         #[arg(long)]
         closed_loop: bool,
         /// Export an integer-order A, B, C, D: the joint's s^alpha replaced by Oustaloup's
         /// recursive filter over --band with --order cells, with the measured FRF error
         /// (alpha = 1 or d = 0: the exact ODE). `--approximate` alone means oustaloup.
-        #[arg(long, value_enum, num_args = 0..=1, require_equals = true, default_missing_value = "oustaloup", conflicts_with = "closed_loop", value_name = "METHOD")]
+        #[arg(long, value_enum, num_args = 0..=1, require_equals = true, default_missing_value = "oustaloup", value_name = "METHOD")]
         approximate: Option<ApproximateMethod>,
         /// Band of the approximation, Hz [default: 1000 x below the arm's lowest frequency (mode
         /// or joint corner) to 1000 x above its highest].

@@ -261,6 +261,7 @@ pub fn run(cli: Cli) -> Result<()> {
                 Some(ApproximateMethod::Oustaloup) => Form::Approximate {
                     band: band.as_deref().map(parse_band).transpose()?,
                     order,
+                    closed_loop,
                 },
                 None if closed_loop => Form::ClosedLoop,
                 None => Form::Open,
@@ -814,6 +815,9 @@ fn state_space_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport>
 /// `A_cl, B_r, C, D`; a loop that is not LTI is a bad request (exit 2).
 fn closed_loop_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport> {
     const WHAT: &str = "statespace --closed-loop";
+    if let Some(export) = commensurate_loop_export(scn, set)? {
+        return Ok(export);
+    }
     match linear_loop(scn, set, WHAT)? {
         None => usage(format!(
             "{WHAT}: the scenario has no [control] (control.law): there is no loop to close; \
@@ -828,16 +832,53 @@ fn closed_loop_export(scn: &Scenario, set: &ModeSet) -> Result<StateSpaceExport>
     }
 }
 
+/// `statespace --closed-loop` on a fractional damper (eb-fractional, linear timoshenko-kv):
+/// the loop in the arm's commensurate form of `alpha = k/m`, `m <= 16` (the open-loop export's
+/// rule; [`flexlink::model::commensurate::CommensurateStateSpace::close`]); `None` for any other
+/// scenario ([`closed_loop_export`] answers). A sampled or saturating loop is refused naming
+/// the key, an order with no such form naming `joint.order` (exit 2).
+fn commensurate_loop_export(scn: &Scenario, set: &ModeSet) -> Result<Option<StateSpaceExport>> {
+    const WHAT: &str = "statespace --closed-loop";
+    let (arm, ctl) = match build::fractional_loop(scn, set) {
+        Ok(Some(pair)) => pair,
+        Ok(None) => return Ok(None),
+        Err(e @ BuildError::NotRepresentable { .. }) => return usage(format!("{WHAT}: {e}")),
+        Err(e) => return Err(RunError::from(e).into()),
+    };
+    let (ss, length) = match &arm {
+        flexlink::arm::Arm::EbFractional(m) => (m.commensurate_state_space(16), m.length),
+        flexlink::arm::Arm::TimoshenkoKv(m) => (m.commensurate_state_space(16), m.length),
+        flexlink::arm::Arm::Rotating(_) => return Ok(None),
+    };
+    let Some(ss) = ss else {
+        return usage(format!(
+            "{WHAT}: joint.order = {}: the closed loop on the fractional damper is exported in the \
+             commensurate form, which needs alpha = k/m with m <= 16; statespace --approximate \
+             --closed-loop gives the loop of an integer-order approximation at any order",
+            scn.joint.order
+        ));
+    };
+    let l = ss.close(&ctl, length);
+    Ok(Some(StateSpaceExport::commensurate_closed_loop(
+        &scn.name,
+        scn.model.name(),
+        scn.joint.order,
+        &l,
+    )))
+}
+
 /// Which matrices `flexlink statespace` exports.
 enum Form {
     /// The open-loop arm.
     Open,
     /// `--closed-loop`.
     ClosedLoop,
-    /// `--approximate`: band in rad/s and order, each defaulted when `None`.
+    /// `--approximate`: band in rad/s and order, each defaulted when `None`; with
+    /// `--closed-loop`, the approximation's loop.
     Approximate {
         band: Option<(f64, f64)>,
         order: Option<usize>,
+        closed_loop: bool,
     },
 }
 
@@ -872,17 +913,30 @@ fn parse_band(text: &str) -> Result<(f64, f64)> {
 
 /// `statespace --approximate`: the arm with its fractional damper replaced by Oustaloup's
 /// filter ([`flexlink::model::oustaloup`]), the exact ODE where there is no fractional damper,
-/// with the measured FRF error against [`flexlink::arm::Arm::transfer`]. Cost: `O(n^3)` once
-/// (Hessenberg form, eigenvalues) and `O(n^2)` per frequency of the error grid.
+/// with the measured FRF error against [`flexlink::arm::Arm::transfer`]. With `closed_loop`
+/// (`--closed-loop`) the loop of `[control]` closed around that approximation
+/// ([`flexlink::arm::Arm::approximate_closed_loop`]), its error measured against the exact
+/// fractional loop's frequency response ([`flexlink::arm::Arm::loop_response`]), and the
+/// filter's own error by the identity of [`flexlink::model::oustaloup::filter_error`] with
+/// the exact loop's hub response to a hub torque in place of the open arm's. Cost: `O(n^3)`
+/// once (Hessenberg form, eigenvalues) and `O(n^2)` per frequency of the error grid.
 fn approximate_export(
     scn: &Scenario,
     set: &ModeSet,
     band: Option<(f64, f64)>,
     order: Option<usize>,
+    closed_loop: bool,
 ) -> Result<StateSpaceExport> {
     use flexlink::model::oustaloup::{self as ou, FastFrf};
+    use flexlink::model::timoshenko_kv::LinearStateSpace;
     use flexlink::output::statespace::ApproximationReport;
     const WHAT: &str = "statespace --approximate";
+    if closed_loop && scn.control.is_none() {
+        return usage(format!(
+            "{WHAT} --closed-loop: the scenario has no [control] (control.law): there is no loop \
+             to close; statespace --approximate without --closed-loop exports the open-loop arm"
+        ));
+    }
     let arm = build::linear_arm(scn, set).map_err(RunError::from)?;
     let Some((plant, freqs)) = arm.fractional_plant() else {
         return usage(format!("{WHAT}: the arm is not linear time-invariant"));
@@ -890,10 +944,41 @@ fn approximate_export(
     let alpha = scn.joint.order;
     let tau = 2.0 * std::f64::consts::PI;
     let Some(_) = plant.fractional_feedback else {
+        let cl = if closed_loop {
+            linear_loop(scn, set, "statespace --approximate --closed-loop")?
+        } else {
+            None
+        };
+        let a = cl.as_ref().map_or(&plant.a, |l| &l.a).clone();
         let approx = ou::Approximation {
             system: plant,
             filter: None,
         };
+        let report = ApproximationReport {
+            method: "exact".into(),
+            band_hz: None,
+            filter_order: 0,
+            gain: None,
+            zeros_rad_s: vec![],
+            poles_rad_s: vec![],
+            ripple: None,
+            error_in_band: None,
+            error_over_the_arm: None,
+            error_below_band: None,
+            error_above_band: None,
+            max_eigenvalue_real_part: max_real_eigenvalue(&a),
+            filter_error_over_the_arm: None,
+            max_abs_a: Some(a.amax()),
+        };
+        if let Some(l) = cl {
+            return Ok(StateSpaceExport::approximate_closed_loop(
+                &scn.name,
+                scn.model.name(),
+                alpha,
+                &l,
+                report,
+            ));
+        }
         let report = ApproximationReport {
             method: "exact".into(),
             band_hz: None,
@@ -935,9 +1020,57 @@ fn approximate_export(
             hi / tau
         ))
     })?;
-    let approx = ou::approximate(&plant, filter.clone());
+    // the loop: the controller of the exact fractional loop (refusing a sampled or saturating
+    // one naming the key), closed around the approximation
+    let (approx, looped) = if closed_loop {
+        let ctl = match build::fractional_loop(scn, set) {
+            Ok(Some((_, ctl))) => ctl,
+            Ok(None) => return usage(format!("{WHAT} --closed-loop: the arm is not linear")),
+            Err(e @ BuildError::NotRepresentable { .. }) => {
+                return usage(format!("{WHAT} --closed-loop: {e}"))
+            }
+            Err(e) => return Err(RunError::from(e).into()),
+        };
+        let l = arm
+            .approximate_closed_loop(filter.clone(), &ctl)
+            .map_err(|why| CommandError::Usage(format!("{WHAT} --closed-loop: {why}")))?;
+        let system = LinearStateSpace {
+            a: l.a.clone(),
+            b: l.b.clone(),
+            c: l.c.clone(),
+            d: nalgebra::DVector::zeros(l.c.nrows()),
+            order: 1.0,
+            fractional_feedback: None,
+            state_names: l.state_names.clone(),
+            input_names: vec!["reference".into()],
+            output_names: vec![],
+        };
+        let approx = ou::Approximation {
+            system,
+            filter: Some(filter.clone()),
+        };
+        (approx, Some((l, ctl)))
+    } else {
+        (ou::approximate(&plant, filter.clone()), None)
+    };
     let frf = FastFrf::new(&approx.system);
-    let exact = |s| arm.transfer(s);
+    // the exact response the approximation is measured against: the arm's from the torque, or
+    // the exact fractional loop's from the reference; and the hub angle's response to a hub
+    // torque (the open arm's, or the loop's: its reference response over k_r + k_i / s with
+    // k_r = 1) for the filter's own error
+    let exact = |s| match &looped {
+        None => arm.transfer(s),
+        Some((_, ctl)) => arm.loop_response(ctl, s),
+    };
+    let torque_response = |s: num_complex::Complex64| match &looped {
+        None => arm.transfer(s),
+        Some((_, ctl)) => {
+            let mut unit = ctl.clone();
+            unit.reference_gain = 1.0;
+            let k = 1.0 + ctl.integral_gain / s;
+            arm.loop_response(&unit, s).map(|y| y.map(|v| v / k))
+        }
+    };
     let arm_lo = freqs
         .iter()
         .copied()
@@ -962,8 +1095,9 @@ fn approximate_export(
         error_below_band: Some(ou::worst_error(&frf, &exact, lo / 10.0, lo)),
         error_above_band: Some(ou::worst_error(&frf, &exact, hi, hi * 10.0)),
         max_eigenvalue_real_part: max_real_eigenvalue(&approx.system.a),
-        filter_error_over_the_arm: (arm_hi > arm_lo)
-            .then(|| ou::filter_error(&filter, scn.joint.damping, &exact, arm_lo, arm_hi)),
+        filter_error_over_the_arm: (arm_hi > arm_lo).then(|| {
+            ou::filter_error(&filter, scn.joint.damping, &torque_response, arm_lo, arm_hi)
+        }),
         max_abs_a: Some(approx.system.a.amax()),
     };
     // a band where the arm's response under- or overflows cannot be measured: say so
@@ -985,7 +1119,12 @@ fn approximate_export(
             e.map_or(f64::NAN, |e| e.worst)
         ));
     }
-    let export = StateSpaceExport::approximate(&scn.name, scn.model.name(), alpha, &approx, report);
+    let export = match &looped {
+        Some((l, _)) => {
+            StateSpaceExport::approximate_closed_loop(&scn.name, scn.model.name(), alpha, l, report)
+        }
+        None => StateSpaceExport::approximate(&scn.name, scn.model.name(), alpha, &approx, report),
+    };
     for m in &export.matrices {
         for (r, row) in m.rows.iter().enumerate() {
             if let Some((c, v)) = row.iter().enumerate().find(|(_, v)| !v.is_finite()) {
@@ -1053,7 +1192,11 @@ fn statespace(scn: &Scenario, format: MatrixFormat, out: Option<&Path>, form: Fo
     let export = match form {
         Form::ClosedLoop => closed_loop_export(scn, &set)?,
         Form::Open => state_space_export(scn, &set)?,
-        Form::Approximate { band, order } => approximate_export(scn, &set, band, order)?,
+        Form::Approximate {
+            band,
+            order,
+            closed_loop,
+        } => approximate_export(scn, &set, band, order, closed_loop)?,
     };
     if let Some(r) = &export.approximation {
         approximation_note(r);

@@ -7,6 +7,7 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use super::pole::Pole;
+use crate::control::Controller;
 use crate::joint::FractionalJoint;
 
 /// The commensurate state space of `alpha = k/m` for modal equations
@@ -163,5 +164,98 @@ impl CommensurateStateSpace {
         }
         out.sort_by(|a, b| a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re)));
         Some(out)
+    }
+}
+
+/// The closed loop of a continuous, unsaturated controller in the commensurate form of its
+/// arm ([`CommensurateStateSpace::close`], `statespace --closed-loop` on a fractional damper):
+/// `D^{1/m} X = A_r X + b r`, `y = C X`, `r` the hub-angle reference,
+/// `y = [theta, w(L), w(L) - L theta]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommensurateLoop {
+    /// `k` of `alpha = k/m`.
+    pub order_numerator: u32,
+    /// `m`: the base order is `1/m`.
+    pub order_denominator: u32,
+    /// `A_r` of the loop.
+    pub a_r: DMatrix<f64>,
+    /// The reference input `b`.
+    pub b: DVector<f64>,
+    /// `C`, `3 x states`.
+    pub c: DMatrix<f64>,
+    /// The arm's states, then (with an integrator) `z, D^1/m z, ..., D^(m-1)/m z`.
+    pub state_names: Vec<String>,
+}
+
+impl CommensurateStateSpace {
+    /// Close `ctl` (continuous, unsaturated; its gains `K = [K_q, K_v]` on the modal state
+    /// `[q, dq]`, `theta = hub . q`) around this arm, in its own commensurate form (MODEL.md
+    /// section 6 on seed 000's state): with the torque `tau = k_r r - K_q q - K_v q' + k_i z`,
+    /// `K_q,i` enters slot 0 (`q_i`) and `K_v,i + b_e b_i` slot `m` (`q_i' = D^1 q_i`, a state
+    /// of the chain; `b_e` the hub damping the arm does not carry,
+    /// [`Controller::hub_damping`]) of mode `i`: `A_r - b K_r^T`. An integral gain adds the
+    /// chain `z_j = D^{j/m} z`, `j = 0..m-1`, with `D^{1/m} z_j = z_{j+1}` and
+    /// `D^{1/m} z_{m-1} = z' = r - theta`, and `k_i b` on `z_0`. The reference enters as
+    /// `k_r b` plus 1 on `z_{m-1}`. `C` has rows `hub`, the tip row `c` and `c - length hub`
+    /// in the slots 0. The poles are the principal-sheet eigenvalues `mu` (`|arg mu| < pi/m`)
+    /// mapped to `s = mu^m`, as for the open loop (Matignon).
+    pub fn close(&self, ctl: &Controller, length: f64) -> CommensurateLoop {
+        let m = self.order_denominator as usize;
+        let per = 2 * m;
+        let base = self.a_r.nrows();
+        let modes = base / per;
+        let integrator = ctl.integral_gain != 0.0;
+        let size = base + if integrator { m } else { 0 };
+        let mut a = DMatrix::zeros(size, size);
+        a.view_mut((0, 0), (base, base)).copy_from(&self.a_r);
+        let gain = |k: usize| ctl.state_gain.get(k).copied().unwrap_or(0.0);
+        for i in 0..modes {
+            let kq = gain(i);
+            let kv = gain(modes + i) + ctl.hub_damping * ctl.hub.get(i).copied().unwrap_or(0.0);
+            for r in 0..base {
+                a[(r, per * i)] -= self.b[r] * kq;
+                a[(r, per * i + m)] -= self.b[r] * kv;
+            }
+        }
+        let mut b = DVector::zeros(size);
+        for r in 0..base {
+            b[r] = ctl.reference_gain * self.b[r];
+        }
+        let mut names = self.state_names.clone();
+        if integrator {
+            for j in 0..m - 1 {
+                a[(base + j, base + j + 1)] = 1.0;
+            }
+            for (i, h) in ctl.hub.iter().enumerate().take(modes) {
+                a[(base + m - 1, per * i)] = -h;
+            }
+            for r in 0..base {
+                a[(r, base)] = ctl.integral_gain * self.b[r];
+            }
+            b[base + m - 1] = 1.0;
+            names.extend((0..m).map(|j| {
+                if j == 0 {
+                    "z".to_owned()
+                } else {
+                    let (num, den) = reduce(j, m);
+                    format!("D^{num}/{den} z")
+                }
+            }));
+        }
+        let mut c = DMatrix::zeros(3, size);
+        for i in 0..modes {
+            let (hub, tip) = (ctl.hub.get(i).copied().unwrap_or(0.0), self.c[per * i]);
+            c[(0, per * i)] = hub;
+            c[(1, per * i)] = tip;
+            c[(2, per * i)] = tip - length * hub;
+        }
+        CommensurateLoop {
+            order_numerator: self.order_numerator,
+            order_denominator: self.order_denominator,
+            a_r: a,
+            b,
+            c,
+            state_names: names,
+        }
     }
 }

@@ -16,6 +16,9 @@ use crate::model::eb_fractional::CommensurateStateSpace;
 use crate::model::oustaloup::{Approximation, RangeError};
 use crate::model::timoshenko_kv::LinearStateSpace;
 
+/// Unit of a state of the Oustaloup filter (`statespace --approximate`).
+const OUSTALOUP_UNIT: &str = "N m s^(1+alpha) (a cell of the Oustaloup filter, driven by d theta)";
+
 /// The names of `columns` as owned strings.
 fn owned_names(columns: &[Column]) -> Vec<String> {
     columns.iter().map(|c| c.name.to_owned()).collect()
@@ -271,33 +274,45 @@ impl StateSpaceExport {
         order: f64,
         l: &crate::arm::ClosedLoop,
     ) -> Self {
-        let n = l.scale.len();
-        let nm = l.state_names.iter().filter(|s| s.starts_with('q')).count();
+        let filter = l
+            .state_names
+            .iter()
+            .filter(|s| s.starts_with("oustaloup"))
+            .count();
         let mut units: Vec<(String, String)> = l
             .state_names
             .iter()
-            .enumerate()
-            .map(|(k, name)| {
-                let u = match k {
-                    k if k < nm => MODAL_COORDINATE_UNIT,
-                    k if k < 2 * nm => MODAL_RATE_UNIT,
-                    _ => "rad s (integral of the hub-angle error)",
+            .map(|name| {
+                let u = if name.starts_with('q') {
+                    MODAL_COORDINATE_UNIT
+                } else if name.starts_with("dq") {
+                    MODAL_RATE_UNIT
+                } else if name.starts_with("oustaloup") {
+                    OUSTALOUP_UNIT
+                } else {
+                    "rad s (integral of the hub-angle error)"
                 };
                 (name.clone(), u.to_owned())
             })
             .collect();
         units.extend(names::units(&[REFERENCE]));
         units.extend(names::units(&ODE_OUTPUTS));
-        let integrator = if n > 2 * nm {
+        let has_z = l.state_names.last().is_some_and(|s| s == "z");
+        let integrator = if has_z {
             ", z = integral of (r - hub_angle)"
         } else {
             ""
+        };
+        let cells = if filter > 0 {
+            format!(", oustaloup1..{filter}")
+        } else {
+            String::new()
         };
         StateSpaceExport {
             scenario: scenario.to_owned(),
             model: model.to_owned(),
             form: format!(
-                "closed loop: dx/dt = A x + B u, y = C x + D u, x = [q, dq{}], u = [reference], \
+                "closed loop: dx/dt = A x + B u, y = C x + D u, x = [q, dq{cells}{}], u = [reference], \
                  y = [hub_angle, tip_position, tip_deflection]; A = A_open - B_open K (the \
                  controller's gains on the states{integrator}), B = reference_gain B_open",
                 if integrator.is_empty() { "" } else { ", z" }
@@ -316,6 +331,100 @@ impl StateSpaceExport {
             units,
             approximation: None,
         }
+    }
+
+    /// `statespace --closed-loop` on a fractional damper of order `alpha = k/m`: the loop in
+    /// its commensurate form ([`crate::model::commensurate::CommensurateStateSpace::close`]),
+    /// `D^{1/m} x = A_r x + b u`, `y = C x`, `u = [reference]`.
+    pub fn commensurate_closed_loop(
+        scenario: &str,
+        model: &str,
+        order: f64,
+        l: &crate::model::commensurate::CommensurateLoop,
+    ) -> Self {
+        let units = l
+            .state_names
+            .iter()
+            .map(|n| {
+                let u = if n.starts_with('q') {
+                    MODAL_COORDINATE_UNIT.to_owned()
+                } else if n.starts_with("dq") {
+                    MODAL_RATE_UNIT.to_owned()
+                } else if n == "z" {
+                    "rad s (integral of the hub-angle error)".to_owned()
+                } else {
+                    let p = n.trim_start_matches("D^").split(' ').next().unwrap_or("");
+                    if n.ends_with(" z") {
+                        format!("rad s^(1-{p})")
+                    } else {
+                        format!("rad/s^{p}")
+                    }
+                };
+                (n.clone(), u)
+            })
+            .chain(names::units(&[REFERENCE]))
+            .chain(names::units(&ODE_OUTPUTS))
+            .collect();
+        let m = l.order_denominator;
+        let z = if l
+            .state_names
+            .last()
+            .is_some_and(|s| s.ends_with(" z") || s == "z")
+        {
+            format!(
+                "; z = integral of (r - hub_angle) as the chain z, D^1/{m} z, .., D^{}/{m} z",
+                m - 1
+            )
+        } else {
+            String::new()
+        };
+        StateSpaceExport {
+            scenario: scenario.to_owned(),
+            model: model.to_owned(),
+            form: format!(
+                "closed loop: D^(1/{m}) x = A_r x + b u, y = C x, u = [reference], y = [hub_angle, \
+                 tip_position, tip_deflection] (Caputo derivatives, from rest); A_r = the open \
+                 loop's A_r - b_open K_r (the controller's gains on q and on dq = D^1 q{z}), \
+                 b = reference_gain b_open"
+            ),
+            order,
+            base_order: 1.0 / m as f64,
+            matrices: vec![
+                NamedMatrix::from_matrix("A_r", &l.a_r),
+                NamedMatrix::column("b", &l.b),
+                NamedMatrix::from_matrix("C", &l.c),
+            ],
+            states: l.state_names.clone(),
+            inputs: owned_names(&[REFERENCE]),
+            outputs: owned_names(&ODE_OUTPUTS),
+            units,
+            approximation: None,
+        }
+    }
+
+    /// `statespace --approximate --closed-loop`: [`Self::closed_loop`] of the approximation's
+    /// loop `l` ([`crate::arm::Arm::approximate_closed_loop`]) with `report`.
+    pub fn approximate_closed_loop(
+        scenario: &str,
+        model: &str,
+        alpha: f64,
+        l: &crate::arm::ClosedLoop,
+        report: ApproximationReport,
+    ) -> Self {
+        let mut export = Self::closed_loop(scenario, model, alpha, l);
+        if let (Some([lo, hi]), Some(n)) = (
+            report.band_hz,
+            (report.filter_order > 0).then_some(report.filter_order),
+        ) {
+            export.form.push_str(&format!(
+                "; an integer-order approximation: the joint's s^{alpha} replaced by Oustaloup's \
+                 filter K prod (s + z_k)/(s + p_k) of order {n} over [{}, {}] Hz",
+                fmt_num(lo),
+                fmt_num(hi)
+            ));
+        }
+        export.approximation = Some(report);
+        export
     }
 
     /// `statespace --approximate`: the integer-order `A, B, C, D` of `approx`
@@ -340,7 +449,7 @@ impl StateSpaceExport {
                 } else if name.starts_with("dq") {
                     MODAL_RATE_UNIT
                 } else {
-                    "N m s^(1+alpha) (a cell of the Oustaloup filter, driven by d theta)"
+                    OUSTALOUP_UNIT
                 };
                 (name.clone(), u.to_owned())
             })

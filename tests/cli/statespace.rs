@@ -209,3 +209,139 @@ fn exported_matrices_reproduce_the_simulation() {
         );
     }
 }
+
+/// A PID with kd and a tip gain on the built-in seed arm (`alpha = 1/2`, `d = 0.5`).
+const PID: [&str; 10] = [
+    "--set",
+    "control.law=\"pid\"",
+    "--set",
+    "control.kp=3.0",
+    "--set",
+    "control.ki=0.5",
+    "--set",
+    "control.kd=0.2",
+    "--set",
+    "control.tip_gain=1.5",
+];
+
+/// `modes --poles --format csv` of `args`, as `(re, im)`.
+fn reported_poles(args: &[&str]) -> Vec<(f64, f64)> {
+    let mut all = vec!["modes", "--poles", "--format", "csv"];
+    all.extend_from_slice(args);
+    ok(&all)
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            (v[1], v[2])
+        })
+        .collect()
+}
+
+/// The principal-sheet eigenvalues `mu^m` (`|arg mu| < pi/m`, `Im s >= 0`) of `A_r` read back
+/// from the JSON, balanced first by the magnitudes of the slots (`D^{s/m}` of mode `i` scaled
+/// by `omega_i^{-s/m}`, `omega_i` estimated from the diagonal block's last row, `|A_r[last,
+/// base]|^{1/2}`: a similarity, the same eigenvalues).
+fn loop_eigenvalues(e: &StateSpaceExport, m: usize) -> Vec<(f64, f64)> {
+    let ar = matrix(e, "A_r");
+    let n = ar.nrows();
+    let per = 2 * m;
+    let modes = e.states.iter().filter(|s| s.starts_with("dq")).count();
+    let scale: Vec<f64> = (0..n)
+        .map(|r| {
+            if r < per * modes {
+                let base = per * (r / per);
+                let w = ar[(base + per - 1, base)].abs().sqrt().max(1.0);
+                w.powf(-((r % per) as f64) / m as f64)
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let b = DMatrix::from_fn(n, n, |i, j| ar[(i, j)] * scale[i] / scale[j]);
+    let lim = std::f64::consts::PI / m as f64;
+    let mut out: Vec<(f64, f64)> = b
+        .complex_eigenvalues()
+        .iter()
+        .filter(|mu| mu.arg().abs() < lim - 1e-12)
+        .map(|mu| mu.powf(m as f64))
+        .filter(|s| s.im >= -1e-9 * s.norm().max(1.0))
+        .map(|s| (s.re, s.im.max(0.0)))
+        .collect();
+    out.sort_by(|x, y| x.1.total_cmp(&y.1).then(x.0.total_cmp(&y.0)));
+    out
+}
+
+/// `statespace --closed-loop` on the fractional damper (issue 12 item 6): the loop of a PID
+/// with kd and a tip gain in the arm's commensurate form, `D^(1/m) x = A_r x + b r`, its
+/// principal-sheet eigenvalues against `modes --poles` of the same loop (the characteristic-
+/// function finder: an independent computation) to 1e-10 relative (the balanced eigenproblem's
+/// round-off, measured below 1e-11, against the finder's 1e-11 Newton residual); eb-fractional
+/// at 1/2 and 2/3, timoshenko-kv at 1/2. The integrator is the chain of `m` states `z, D^1/m z, ..`.
+#[test]
+fn the_closed_loop_on_a_fractional_damper_is_its_commensurate_form() {
+    let tk = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/timoshenko-kv-arm.toml"
+    );
+    for (file, sets, m) in [
+        (None, vec![], 2usize),
+        (None, vec!["--set", "joint.order=0.6666666666666666"], 3),
+        (
+            Some(tk),
+            vec![
+                "--set",
+                "joint.stiffness=2.0",
+                "--set",
+                "joint.damping=0.5",
+                "--set",
+                "joint.order=0.5",
+                "--set",
+                "modes.count=3",
+            ],
+            2,
+        ),
+    ] {
+        let mut args: Vec<&str> = file.into_iter().collect();
+        args.extend(sets.iter());
+        args.extend(PID.iter());
+        let mut ss = vec!["statespace", "--closed-loop"];
+        ss.extend(args.iter());
+        let e: StateSpaceExport = serde_json::from_str(&ok(&ss)).unwrap();
+        assert_eq!(e.base_order, 1.0 / m as f64, "{args:?}");
+        assert_eq!(e.inputs, ["reference"]);
+        assert_eq!(e.outputs, ["hub_angle", "tip_position", "tip_deflection"]);
+        assert_eq!(e.states.last().unwrap(), &format!("D^{}/{m} z", m - 1));
+        let (ar, b, c) = (matrix(&e, "A_r"), matrix(&e, "b"), matrix(&e, "C"));
+        assert_eq!((b.nrows(), c.ncols()), (ar.nrows(), ar.ncols()));
+        let ours = loop_eigenvalues(&e, m);
+        let reported = reported_poles(&args);
+        assert_eq!(
+            ours.len(),
+            reported.len(),
+            "{args:?}: {ours:?} vs {reported:?}"
+        );
+        let mut worst = 0.0f64;
+        for (x, y) in ours.iter().zip(&reported) {
+            let scale = x.0.hypot(x.1).max(1e-300);
+            worst = worst.max((x.0 - y.0).hypot(x.1 - y.1) / scale);
+        }
+        println!("{args:?}: {} poles, worst {worst:.2e}", ours.len());
+        assert!(worst <= 1e-10, "{args:?}: {worst:e}");
+    }
+}
+
+/// An order with no commensurate form of `m <= 16` (the open-loop export's rule) is exit 2
+/// naming `joint.order` and pointing to `--approximate --closed-loop`.
+#[test]
+fn a_fractional_loop_without_a_commensurate_form_is_exit_2() {
+    let mut args = vec!["statespace", "--closed-loop", "--set", "joint.order=0.123"];
+    args.extend(PID.iter());
+    let (code, out, err) = crate::common::bin::run(&args);
+    assert_eq!(code, Some(2), "{err}");
+    assert!(out.is_empty());
+    assert!(
+        err.contains("joint.order") && err.contains("--approximate --closed-loop"),
+        "{err}"
+    );
+}

@@ -139,6 +139,7 @@ fn bad_bands_orders_and_combinations_are_exit_2() {
         (vec!["--approximate", "--band", "x"], "--band x"),
         (vec!["--approximate", "--order", "0"], "--order 0"),
         (vec!["--approximate", "--order", "100000"], "order"),
+        // a loop to close needs [control]
         (vec!["--approximate", "--closed-loop"], "--closed-loop"),
         (vec!["--band", "1:2"], "--approximate"),
     ] {
@@ -149,4 +150,99 @@ fn bad_bands_orders_and_combinations_are_exit_2() {
         assert!(out.is_empty(), "{all:?}");
         assert!(err.contains(needle), "{all:?}: {err}");
     }
+}
+
+/// A PD with kd and a tip gain (no integral: the reference enters as `k_r` times the torque
+/// input, so the loop's hub response to a hub torque is the exported `hub_angle / k_r`).
+const PD_TIP: [&str; 8] = [
+    "--set",
+    "control.law=\"pd\"",
+    "--set",
+    "control.kp=3.0",
+    "--set",
+    "control.kd=0.2",
+    "--set",
+    "control.tip_gain=1.5",
+];
+
+/// `statespace --approximate --closed-loop` through the binary against `frf` of the same loop
+/// (the exact fractional loop, `Arm::loop_response`): with the filter's shift
+/// `Delta = d (H(jw) - (jw)^alpha)` (`H` evaluated here from the JSON's `gain`, `zeros_rad_s`,
+/// `poles_rad_s`) the approximated loop is the exact one with the joint `c + d H`, so
+/// `Y_a / Y - 1 = -Delta P_a`, `P_a` the approximated loop's hub angle per hub torque, here
+/// `theta_a / (k_r r)` of the exported matrices: an identity between the exported matrices and
+/// `frf`'s digits, checked to 1e-9 (the LU's round-off `eps kappa`, `kappa <= (rho(A) + w) / w`
+/// ~ 1e5 at the band's 3 rad/s bottom, plus the dB/degree round trip 1e-14). Its worst over the
+/// arm's frequencies is the closed loop's approximation error (printed; bounded by
+/// `|T_cl| max |eps|`, the open loop's rule of the README with the loop's damper share), below
+/// 1e-3 as the JSON's `error_over_the_arm` (sampled on another grid).
+#[test]
+fn the_closed_loop_of_the_approximation_is_the_exact_loop_times_the_filter_error() {
+    let mut args = vec!["statespace", "--approximate", "--closed-loop"];
+    args.extend(PD_TIP.iter());
+    let e: StateSpaceExport = serde_json::from_str(&ok(&args)).unwrap();
+    let r = e.approximation.clone().unwrap();
+    assert_eq!(e.inputs, ["reference"]);
+    assert_eq!(e.outputs, ["hub_angle", "tip_position", "tip_deflection"]);
+    let n = r.filter_order;
+    assert_eq!(
+        e.states.len(),
+        8 + n,
+        "no integrator: [q, dq, oustaloup1..N]"
+    );
+    assert!(r.max_eigenvalue_real_part.unwrap() < 0.0);
+    let (a, b, c) = (matrix(&e, "A"), matrix(&e, "B"), matrix(&e, "C"));
+    let (kp, d, alpha) = (3.0, 0.5, 0.5);
+    let h = |s: Complex64| {
+        let k = r.gain.unwrap();
+        r.zeros_rad_s
+            .iter()
+            .zip(&r.poles_rad_s)
+            .fold(Complex64::new(k, 0.0), |acc, (z, p)| {
+                acc * (s + z) / (s + p)
+            })
+    };
+    let arm = r.error_over_the_arm.unwrap();
+    let tau = 2.0 * std::f64::consts::PI;
+    let mut fargs = vec![
+        "frf".to_owned(),
+        "--from".to_owned(),
+        (arm.from_rad_s / tau).to_string(),
+        "--to".to_owned(),
+        (arm.to_rad_s / tau).to_string(),
+        "--points".to_owned(),
+        "61".to_owned(),
+    ];
+    fargs.extend(PD_TIP.iter().map(|s| s.to_string()));
+    let fargs: Vec<&str> = fargs.iter().map(|s| s.as_str()).collect();
+    let csv = ok(&fargs);
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+    let (f, db, deg) = (col("frequency_hz"), col("magnitude_db"), col("phase_deg"));
+    let mut worst = 0.0f64;
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let exact = Complex64::from_polar(10f64.powf(v[db] / 20.0), v[deg].to_radians());
+        let w = v[f] * tau;
+        let s = Complex64::new(0.0, w);
+        let tip = response(&a, &b, &c, w, 1);
+        let hub = response(&a, &b, &c, w, 0);
+        let delta = d * (h(s) - s.powf(alpha));
+        let predicted = -delta * hub / kp;
+        let measured = tip / exact - 1.0;
+        assert!(
+            (measured - predicted).norm() <= 1e-9,
+            "{} Hz: {measured} vs {predicted}",
+            v[f]
+        );
+        worst = worst.max(measured.norm());
+    }
+    println!(
+        "closed-loop approximation error over the arm: {worst:.3e} (JSON {:.3e})",
+        arm.worst
+    );
+    // the JSON's grid (40 per decade) and frf's (61 points) sample the loop's resonance
+    // peaks at different frequencies: the same order of magnitude, not the same number
+    assert!(worst < 1e-3 && arm.worst < 1e-3, "{worst} vs {}", arm.worst);
 }
