@@ -178,16 +178,40 @@ const PD_TIP: [&str; 8] = [
 /// 1e-3 as the JSON's `error_over_the_arm` (sampled on another grid).
 #[test]
 fn the_closed_loop_of_the_approximation_is_the_exact_loop_times_the_filter_error() {
+    let tk = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/timoshenko-kv-arm.toml"
+    );
+    // the built-in seed arm (eb-fractional), and timoshenko-kv with the same joint
+    let tk_joint = [
+        tk,
+        "--set",
+        "joint.stiffness=2.0",
+        "--set",
+        "joint.damping=0.5",
+        "--set",
+        "joint.order=0.5",
+        "--set",
+        "modes.count=3",
+    ];
+    for scenario in [&[][..], &tk_joint[..]] {
+        approximate_loop_against_frf(scenario);
+    }
+}
+
+fn approximate_loop_against_frf(scenario: &[&str]) {
     let mut args = vec!["statespace", "--approximate", "--closed-loop"];
+    args.extend(scenario.iter());
     args.extend(PD_TIP.iter());
     let e: StateSpaceExport = serde_json::from_str(&ok(&args)).unwrap();
     let r = e.approximation.clone().unwrap();
     assert_eq!(e.inputs, ["reference"]);
     assert_eq!(e.outputs, ["hub_angle", "tip_position", "tip_deflection"]);
     let n = r.filter_order;
+    let modes = e.states.iter().filter(|s| s.starts_with("dq")).count();
     assert_eq!(
         e.states.len(),
-        8 + n,
+        2 * modes + n,
         "no integrator: [q, dq, oustaloup1..N]"
     );
     assert!(r.max_eigenvalue_real_part.unwrap() < 0.0);
@@ -204,15 +228,16 @@ fn the_closed_loop_of_the_approximation_is_the_exact_loop_times_the_filter_error
     };
     let arm = r.error_over_the_arm.unwrap();
     let tau = 2.0 * std::f64::consts::PI;
-    let mut fargs = vec![
-        "frf".to_owned(),
+    let mut fargs: Vec<String> = vec!["frf".to_owned()];
+    fargs.extend(scenario.iter().map(|s| s.to_string()));
+    fargs.extend([
         "--from".to_owned(),
         (arm.from_rad_s / tau).to_string(),
         "--to".to_owned(),
         (arm.to_rad_s / tau).to_string(),
         "--points".to_owned(),
         "61".to_owned(),
-    ];
+    ]);
     fargs.extend(PD_TIP.iter().map(|s| s.to_string()));
     let fargs: Vec<&str> = fargs.iter().map(|s| s.as_str()).collect();
     let csv = ok(&fargs);
@@ -233,13 +258,13 @@ fn the_closed_loop_of_the_approximation_is_the_exact_loop_times_the_filter_error
         let measured = tip / exact - 1.0;
         assert!(
             (measured - predicted).norm() <= 1e-9,
-            "{} Hz: {measured} vs {predicted}",
+            "{scenario:?} {} Hz: {measured} vs {predicted}",
             v[f]
         );
         worst = worst.max(measured.norm());
     }
     println!(
-        "closed-loop approximation error over the arm: {worst:.3e} (JSON {:.3e})",
+        "{scenario:?}: closed-loop approximation error over the arm: {worst:.3e} (JSON {:.3e})",
         arm.worst
     );
     // the JSON's grid (40 per decade) and frf's (61 points) sample the loop's resonance
