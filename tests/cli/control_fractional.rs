@@ -195,7 +195,7 @@ fn unavailable_loops_exit_2_saying_why() {
 /// with the joint spring `c + kp` (the same characteristic function `1 + (c + kp + d s^alpha)
 /// G(s)`, the same pole finder: the same CSV); with a kd they are computed too (the loop's
 /// characteristic function, tests/physics/control_poles.rs). `frf` answers (its static limit), and
-/// `statespace --closed-loop` is exit 2 (no finite state space).
+/// `statespace --closed-loop` exports the loop in its commensurate form.
 #[test]
 fn modes_poles_of_a_hub_pd_on_the_fractional_damper() {
     let dir = tempfile::tempdir().unwrap();
@@ -255,10 +255,15 @@ fn modes_poles_of_a_hub_pd_on_the_fractional_damper() {
         (low / static_tip - 1.0).abs() < 1e-2,
         "{low} vs {static_tip}"
     );
-    let (code, _, stderr) = run(&["statespace", "--closed-loop", p]);
-    assert_eq!(code, Some(2), "{stderr}");
+    // the loop in the commensurate form of its order (tests/cli/statespace.rs checks its
+    // poles against modes --poles)
+    let (code, out, stderr) = run(&["statespace", "--closed-loop", p]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let e: flexlink::output::statespace::StateSpaceExport = serde_json::from_str(&out).unwrap();
+    assert_eq!(e.inputs, ["reference"]);
     assert!(
-        stderr.contains("control.law") && stderr.contains("finite state space"),
-        "{stderr}"
+        e.matrix("A_r").is_some() && e.base_order < 1.0,
+        "{}",
+        e.form
     );
 }

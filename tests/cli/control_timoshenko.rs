@@ -2,7 +2,7 @@
 //! "Closed loop, sensors, motor"): a sampled, saturated PID with a motor on
 //! `scenarios/timoshenko-kv-arm.toml` at `joint.order = 0.5` runs and writes `control.csv`;
 //! `modes --poles` of a hub PD without kd is the arm with `c + kp` (with kd the loop's own); `frf` answers (its static
-//! limit); `statespace --closed-loop` is exit 2 (no finite state space).
+//! limit); `statespace --closed-loop` exports the loop in its commensurate form.
 
 use crate::common::bin::{run, scenario_with};
 use crate::common::data::{parse_csv, read_csv};
@@ -98,10 +98,15 @@ fn modes_poles_and_frf_of_a_loop_on_the_timoshenko_fractional_damper() {
         (low / static_tip - 1.0).abs() < 1e-2,
         "{low} vs {static_tip}"
     );
-    let (code, _, stderr) = run(&args(&["statespace", "--closed-loop", p], &[]));
-    assert_eq!(code, Some(2), "{stderr}");
+    // the loop in the commensurate form of its order (tests/cli/statespace.rs checks its
+    // poles against modes --poles)
+    let (code, out, stderr) = run(&args(&["statespace", "--closed-loop", p], &[]));
+    assert_eq!(code, Some(0), "{stderr}");
+    let e: flexlink::output::statespace::StateSpaceExport = serde_json::from_str(&out).unwrap();
+    assert_eq!(e.inputs, ["reference"]);
     assert!(
-        stderr.contains("control.law") && stderr.contains("finite state space"),
-        "{stderr}"
+        e.matrix("A_r").is_some() && e.base_order < 1.0,
+        "{}",
+        e.form
     );
 }
