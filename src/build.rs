@@ -239,10 +239,9 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, 
         Err(_) if fractional_damper(scn) => Err(BuildError::NotRepresentable {
             key: "control.law",
             reason: format!(
-                "joint.order = {}: a loop on the fractional damper has no finite state space, so \
-                 no statespace --closed-loop (frf answers by transfer-function algebra; modes \
-                 --poles and poles.csv give the poles of a hub PD without kd: the arm with the \
-                 joint spring c + kp)",
+                "joint.order = {}: a loop on the fractional damper has no ODE state space \
+                 (statespace --closed-loop exports its commensurate form, alpha = k/m with m <= \
+                 16, and --approximate --closed-loop an integer-order approximation)",
                 scn.joint.order
             ),
         }),
@@ -254,8 +253,8 @@ pub fn closed_loop(scn: &Scenario, set: &ModeSet) -> Result<Option<ClosedLoop>, 
 }
 
 /// The arm and the continuous, unsaturated controller of a scenario whose loop acts on
-/// eb-fractional or linear timoshenko-kv with a fractional damper (for
-/// [`Arm::loop_response`], the loop's `frf`);
+/// eb-fractional or timoshenko-kv with a fractional damper (for [`Arm::loop_response`], the
+/// loop's `frf`; the nonlinear model by its linearisation about rest, [`linear_arm`]);
 /// `None` for any other scenario (then [`closed_loop`] answers).
 ///
 /// # Errors
@@ -267,10 +266,13 @@ pub fn fractional_loop(
     let (Some(c), true) = (&scn.control, fractional_damper(scn)) else {
         return Ok(None);
     };
-    let arm = arm(scn, set)?;
-    if !matches!(arm, Arm::EbFractional(_) | Arm::TimoshenkoKv(_)) {
-        return Ok(None);
-    }
+    // the nonlinear model's loop answers by its linearisation about rest (the linear
+    // timoshenko-kv loop), as its ODE loop does in [`closed_loop`]
+    let arm = match linear_arm(scn, set) {
+        Ok(arm) => arm,
+        Err(BuildError::NotLti { .. }) => return Ok(None),
+        Err(e) => return Err(e),
+    };
     let limited = scn.motor.is_some_and(|m| m.voltage_limit.is_some());
     if c.sample_rate.is_some() || c.torque_limit.is_some() || limited {
         // the refusal naming the key

@@ -76,6 +76,45 @@ fn nonlinear_loop_poles_are_the_linearised_loop() {
     assert_eq!(linear, nonlinear);
 }
 
+/// The same on timoshenko-kv's fractional damper (`joint.order = 0.5`, `d = 0.5`, PD with kd):
+/// `modes --poles`, `frf` and `statespace --closed-loop` of the nonlinear model are those of its
+/// linearisation about rest, byte for byte (they were exit 2 on `control.law`, with a message
+/// that the loop had no state space).
+#[test]
+fn nonlinear_loop_on_the_fractional_damper_answers_by_the_linearised_loop() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(scenario("timoshenko-kv-arm.toml")).unwrap();
+    let path = dir.path().join("loop.toml");
+    let law = "[control]\nlaw = \"pd\"\nkp = 4.0\nkd = 0.2\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+    std::fs::write(&path, format!("{text}\n{law}")).unwrap();
+    let p = path.to_str().unwrap();
+    let joint = ["--set", "joint.order=0.5", "--set", "joint.damping=0.5"];
+    let nl = ["--set", "simulation.dynamics=\"nonlinear\""];
+    for cmd in [
+        &["modes", "--poles"][..],
+        &["statespace", "--closed-loop"][..],
+    ] {
+        let args: Vec<&str> = cmd.iter().copied().chain([p]).chain(joint).collect();
+        let (c1, linear, e1) = run(&args);
+        let args_nl: Vec<&str> = args.iter().copied().chain(nl).collect();
+        let (c2, nonlinear, e2) = run(&args_nl);
+        assert_eq!((c1, c2), (Some(0), Some(0)), "{cmd:?}: {e1} {e2}");
+        assert!(!linear.is_empty());
+        assert_eq!(linear, nonlinear, "{cmd:?}");
+    }
+    let (lin, non) = (dir.path().join("l.csv"), dir.path().join("n.csv"));
+    let (l, n) = (lin.to_str().unwrap(), non.to_str().unwrap());
+    let args: Vec<&str> = ["frf", p, "-o", l].into_iter().chain(joint).collect();
+    let args_nl: Vec<&str> = ["frf", p, "-o", n]
+        .into_iter()
+        .chain(joint)
+        .chain(nl)
+        .collect();
+    let ((c1, _, e1), (c2, _, e2)) = (run(&args), run(&args_nl));
+    assert_eq!((c1, c2), (Some(0), Some(0)), "frf: {e1} {e2}");
+    assert_eq!(std::fs::read(&lin).unwrap(), std::fs::read(&non).unwrap());
+}
+
 /// A loop on the nonlinear arm is designed on its linearisation about rest, as the linear loop:
 /// a ZV shaper without `shaper_frequency` shapes the reference exactly as on the linear model
 /// (the same `reference_rad` column), and a sample rate below twice the slowest closed-loop
