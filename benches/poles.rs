@@ -4,7 +4,9 @@
 //! 5, 20 and 45 modes, joint damping 0.1 and 0.5), the pole finder alone, and the
 //! cost of `simulate` (which computes the poles for `poles.csv`) at 100 random orders in
 //! `(0, 1)` against the run at `alpha = 1/2` (printed as the largest ratio; issue 18: at most
-//! 1.5). Run: `cargo bench --bench poles`.
+//! 1.5). Group "modes --poles closed loop" (issue 12 item 6): the same command on a loop, a PID
+//! with tip feedback around the fractional damper (eb-fractional 5 and 45 modes, timoshenko-kv
+//! 5, 20 and 45 modes). Run: `cargo bench --bench poles`.
 
 use criterion::{black_box, criterion_group, criterion_main, BenchmarkId, Criterion};
 use flexlink::integrate::NoObserver;
@@ -134,5 +136,74 @@ fn simulate_ratio() {
     println!("orders whose poles were not computed (simulate succeeded): {missing:?}");
 }
 
-criterion_group!(benches, bench);
+/// The PID + tip feedback law appended to a shipped scenario, with a step reference (gains as
+/// in tests/physics/loop_grid.rs).
+const PID_TIP: &str =
+    "\n[control]\nlaw = \"pid\"\nkp = 4.0\nki = 3.0\nkd = 0.3\ntip_gain = 20.0\n\n\
+                       [reference]\nkind = \"step\"\namplitude = 0.1\n";
+
+/// What `modes --poles` computes on a closed loop around a fractional damper: the mode set
+/// and the loop's poles ([`build::fractional_loop_poles`], the zeros of `1 + K_L G + H`).
+fn loop_poles(scn: &Scenario) -> usize {
+    let set = build::mode_set(scn).unwrap();
+    build::fractional_loop_poles(scn, &set)
+        .unwrap()
+        .unwrap()
+        .len()
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let dir = tempfile::tempdir().unwrap();
+    let mut g = c.benchmark_group("modes --poles closed loop");
+    g.warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for (file, count, joint) in [
+        (
+            "seed-eb-fractional.toml",
+            5usize,
+            ["joint.stiffness=2", "joint.damping=0.5"],
+        ),
+        (
+            "seed-eb-fractional.toml",
+            45,
+            ["joint.stiffness=2", "joint.damping=0.5"],
+        ),
+        (
+            "timoshenko-kv-arm.toml",
+            5,
+            ["joint.stiffness=7", "joint.damping=0.5"],
+        ),
+        (
+            "timoshenko-kv-arm.toml",
+            20,
+            ["joint.stiffness=7", "joint.damping=0.5"],
+        ),
+        (
+            "timoshenko-kv-arm.toml",
+            45,
+            ["joint.stiffness=7", "joint.damping=0.5"],
+        ),
+    ] {
+        let text = std::fs::read_to_string(Path::new("scenarios").join(file)).unwrap();
+        let path = dir.path().join(file);
+        std::fs::write(&path, format!("{text}{PID_TIP}")).unwrap();
+        let model = file.split('.').next().unwrap();
+        for order in ["0.5", "0.7904", "0.123456"] {
+            let mut sets = vec![
+                format!("modes.count={count}"),
+                format!("joint.order={order}"),
+            ];
+            sets.extend(joint.iter().map(|s| s.to_string()));
+            let scn = scenario::load(&Source::read(&path).unwrap(), &sets).unwrap();
+            g.bench_with_input(
+                BenchmarkId::new(format!("{model}, {count} modes, pid + tip"), order),
+                &scn,
+                |b, scn| b.iter(|| loop_poles(black_box(scn))),
+            );
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, closed_loop);
 criterion_main!(benches);

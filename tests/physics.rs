@@ -45,6 +45,8 @@ mod fractional;
 mod history_soe;
 #[path = "physics/limits_fem.rs"]
 mod limits_fem;
+#[path = "physics/loop_grid.rs"]
+mod loop_grid;
 #[path = "physics/modes_eb.rs"]
 mod modes_eb;
 #[path = "physics/modes_timoshenko.rs"]
