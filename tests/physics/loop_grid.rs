@@ -18,6 +18,11 @@
 //!   `Z_L`: trapezoidal `|Delta s| <= h max |s'| + h^3 |s'''| / 12`, the factor 2 covering the
 //!   cubic term), or crosses the cut (`Im s` within that bound of the negative real axis).
 //!
+//! Measured (release, loaded machine): eb-fractional, 14 cases, all pass (~15 min); timoshenko-kv,
+//! 40 cases, all pass but state feedback on 20 modes (orders 0.30-0.33) and 45 modes
+//! (0.005-0.17), where the finder (src/poles/timoshenko.rs) refuses a real pole near
+//! `-1.07e4`..`-1.20e4` whose backward error is 1.04e-11..1.46e-11 (its acceptance 1e-11).
+//!
 //! `#[ignore]`d, release: `cargo test --release --test physics loop_grid -- --ignored
 //! --nocapture` (prints the wall time and the slowest order of every case).
 
