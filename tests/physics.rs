@@ -55,6 +55,8 @@ mod oracle;
 mod pde;
 #[path = "physics/poles.rs"]
 mod poles;
+#[path = "physics/poles_stiff.rs"]
+mod poles_stiff;
 #[path = "physics/rotating.rs"]
 mod rotating;
 #[path = "physics/rotating_control.rs"]

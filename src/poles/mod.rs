@@ -173,17 +173,46 @@ pub fn timoshenko_poles_until(
 ) -> Result<Vec<Complex64>, PoleError> {
     let (plant, near_cut) = timoshenko::timoshenko_plant(model)?;
     let h2 = timoshenko::damping_norm(model);
-    let mut out = upper_half(&plant, all_poles_until(&plant, until)?)
-        .into_iter()
-        .map(|s| timoshenko::polish_and_verify_with(model, s, h2))
+    let raw = upper_half(&plant, all_poles_until(&plant, until)?);
+    // each pole polished in its own disc (timoshenko::polish_reach): distinct, none lost
+    let mut out = (0..raw.len())
+        .map(|i| {
+            let reach = timoshenko::polish_reach(&raw, &near_cut, i);
+            timoshenko::polish_and_verify_with(model, raw[i], h2, reach)
+        })
         .collect::<Result<Vec<_>, _>>()?;
-    for l in near_cut {
-        if let Some(s) = timoshenko::near_cut_pole_with(model, l, h2)? {
+    let starts: Vec<Complex64> = raw
+        .iter()
+        .copied()
+        .chain(near_cut.iter().map(|&l| Complex64::new(l, 0.0)))
+        .collect();
+    let cut_only: Vec<f64> = Vec::new();
+    for (j, &l) in near_cut.iter().enumerate() {
+        let reach = timoshenko::polish_reach(&starts, &cut_only, raw.len() + j);
+        if let Some(s) = timoshenko::near_cut_pole_with(model, l, h2, reach)? {
             out.push(s);
         }
     }
     out.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
+    // the discs are disjoint, so this only guards the proof: two poles must not meet
+    distinct(&out, "the joint")?;
     Ok(out)
+}
+
+/// [`PoleError::RootFinding`] if two of `poles` are within `1e-9 |s|` (of `max(|s|, 1)`) of
+/// each other: a pole polished onto another (`what` names the system). O(n^2).
+fn distinct(poles: &[Complex64], what: &str) -> Result<(), PoleError> {
+    for (i, p) in poles.iter().enumerate() {
+        if poles[..i]
+            .iter()
+            .any(|q| (p - q).norm() <= 1e-9 * p.norm().max(1.0))
+        {
+            return Err(PoleError::RootFinding(format!(
+                "two poles of {what} were polished onto the same s = {p}"
+            )));
+        }
+    }
+    Ok(())
 }
 
 /// The poles of a closed loop on a `timoshenko-kv` model with a fractional damper

@@ -742,7 +742,12 @@ fn backward_error_with(
 /// zero is on the principal sheet (followed to convergence, verified by [`backward_error`]);
 /// into `Im s < 0` it has left the principal sheet through the cut (`Im z > pi`: `None`);
 /// within rounding of the axis (`|Im| <= 4 u |s|`) it is the real pole it is to rounding,
-/// polished along the axis.
+/// followed along the axis by [`polish_from`] (a stiff joint's real shift `~Re K / Im K`
+/// times the imaginary one is far above rounding: `c = 1e6`, 45 modes, `alpha = 0.3`, `-1.08e4`
+/// moves by `~1e-4 |lambda|`).
+///
+/// Without neighbours the pole may go anywhere (`reach` infinite, [`near_cut_pole_with`]):
+/// [`crate::poles::timoshenko_poles_until`] gives each pole its own disc.
 ///
 /// # Errors
 /// [`PoleError::Unverified`] naming the pole: Newton did not converge, or the backward error
@@ -751,27 +756,54 @@ pub fn near_cut_pole(
     model: &TimoshenkoKvModel,
     lambda: f64,
 ) -> Result<Option<Complex64>, PoleError> {
-    near_cut_pole_with(model, lambda, damping_norm(model))
+    near_cut_pole_with(model, lambda, damping_norm(model), f64::INFINITY)
 }
 
-/// [`near_cut_pole`] with `||H||_2` given (`h2`, [`damping_norm`]). One LU of `Z_0` per Newton
-/// step (at most 30, O(N^3) each); the polish reuses the LU of the point it starts from.
+/// [`near_cut_pole`] with `||H||_2` given (`h2`, [`damping_norm`]) and the pole kept within
+/// `reach` of `lambda` ([`polish_reach`]: half the distance to the nearest other pole or
+/// free-joint eigenvalue, so that the discs of all poles are disjoint). One LU of `Z_0` per
+/// Newton step (at most 30 off the axis, then at most [`POLISH_STEPS`]; O(N^3) each); the
+/// polish reuses the LU of the point it starts from.
 ///
 /// # Errors
-/// As [`near_cut_pole`].
+/// As [`near_cut_pole`], and [`PoleError::Unverified`] for a pole that leaves its disc.
 pub fn near_cut_pole_with(
     model: &TimoshenkoKvModel,
     lambda: f64,
     h2: f64,
+    reach: f64,
 ) -> Result<Option<Complex64>, PoleError> {
-    let mut s = Complex64::new(lambda, 0.0);
+    near_cut_follow(model, lambda, h2, reach, false)
+        .or_else(|e| near_cut_follow(model, lambda, h2, reach, true).map_err(|_| e))
+}
+
+/// The Newton iteration of [`near_cut_pole_with`] on `f = 1/G + K` (`stiff` false) or, where
+/// that fails, on `phi = 1 + K G` (`stiff` true), whose zeros are the same. A stiff joint
+/// (`|K|` large) puts the pole next to a zero of `G`, where `1/G` has a pole and Newton's
+/// method on `f` diverges (measured: `c = 1e7`, `alpha = 0.3`, 20 modes, from
+/// `lambda = -47038`: steps -13, -38, -1181, -7e4); `phi` is smooth there (`G` is, away from
+/// `lambda`). At most 30 steps, one LU of `Z_0` each.
+fn near_cut_follow(
+    model: &TimoshenkoKvModel,
+    lambda: f64,
+    h2: f64,
+    reach: f64,
+    stiff: bool,
+) -> Result<Option<Complex64>, PoleError> {
+    let start = Complex64::new(lambda, 0.0);
+    let mut s = start;
     for it in 0..30 {
         let Some(at) = direct(model, s) else {
             break;
         };
         let (g, dg) = (at.0, at.1);
         let (k, dk) = impedance(model, s);
-        let step = (1.0 / g + k) / (-dg / (g * g) + dk);
+        // (the first step on f in both: phi has a pole at lambda, Newton cannot leave it)
+        let step = if stiff && it > 0 {
+            (1.0 + k * g) / (dk * g + k * dg)
+        } else {
+            (1.0 / g + k) / (-dg / (g * g) + dk)
+        };
         if !step.is_finite() {
             break;
         }
@@ -781,38 +813,52 @@ pub fn near_cut_pole_with(
             return Ok(None);
         }
         if it == 0 && next.im.abs() <= axis {
-            return polish_from(model, s, Some(at), h2).map(Some);
+            // real to rounding of |s|; if not verified there, it is resolvably off the axis
+            // on the scale |s - lambda| of the shift (measured: 45 modes, c = 1e6, alpha =
+            // 0.3, lambda = -10761.8: a shift 1.4e-6, Im of the step -9.3e-12, against 4 u
+            // |s| = 9.6e-12; the real point's backward error 5.5e-8): the sign of the step's
+            // Im (Im K over the derivative on the bank, where G is real) says the side
+            let real = polish_from(model, s, Some(at), h2, reach);
+            if real.is_ok() || next.im == 0.0 {
+                return real.map(Some);
+            }
+            if next.im < 0.0 {
+                return Ok(None);
+            }
         }
-        if next.im <= 0.0 {
+        if next.im <= 0.0 || (next - start).norm() > reach {
             break;
         }
         s = next;
         if step.norm() <= 4.0 * f64::EPSILON * s.norm() {
-            return polish_and_verify_with(model, s, h2).map(Some);
+            let left = reach - (s - start).norm();
+            return polish_and_verify_with(model, s, h2, left).map(Some);
         }
     }
     Err(PoleError::Unverified {
         pole: s,
         check: format!(
             "Newton's method on Z(s) from the overdamped free-joint pole s = {lambda} (next to \
-             the cut) did not converge on the principal sheet"
+             the cut) did not converge on the principal sheet within {reach:.3e} of it"
         ),
     })
 }
 
 /// Polish a pole by Newton's method on `1/G + K` (`G` from the LU of `Z_0`, module docs) and
 /// verify it by its [`backward_error`]; the better of the unpolished and polished points is
-/// kept.
+/// kept. Without neighbours the polish may go anywhere (`reach` infinite,
+/// [`polish_and_verify_with`]).
 ///
 /// # Errors
 /// [`PoleError::Unverified`] naming the pole and its backward error.
 pub fn polish_and_verify(model: &TimoshenkoKvModel, s0: Complex64) -> Result<Complex64, PoleError> {
-    polish_and_verify_with(model, s0, damping_norm(model))
+    polish_and_verify_with(model, s0, damping_norm(model), f64::INFINITY)
 }
 
-/// [`polish_and_verify`] with `||H||_2` given (`h2`, [`damping_norm`]): at most 4 LUs of `Z_0`
-/// (the start and 3 Newton steps; each LU serves both the backward error of its point and the
-/// Newton step from it), O(N^3) each.
+/// [`polish_and_verify`] with `||H||_2` given (`h2`, [`damping_norm`]) and the polish kept
+/// within `reach` of `s0` ([`polish_reach`]): at most `1 +` [`POLISH_STEPS`] LUs of `Z_0`
+/// (the start and the Newton steps; each LU serves both the backward error of its point and
+/// the Newton step from it), O(N^3) each.
 ///
 /// # Errors
 /// As [`polish_and_verify`].
@@ -820,16 +866,56 @@ pub fn polish_and_verify_with(
     model: &TimoshenkoKvModel,
     s0: Complex64,
     h2: f64,
+    reach: f64,
 ) -> Result<Complex64, PoleError> {
-    polish_from(model, s0, direct(model, s0), h2)
+    polish_from(model, s0, direct(model, s0), h2, reach)
 }
 
-/// [`polish_and_verify_with`] from `s0` with its [`direct`] evaluation `at` already made.
+/// Most Newton steps of [`polish_from`]. Newton converges quadratically once inside its basin,
+/// so 8 steps take a start off by `1e-2` of the pole's basin to rounding; a stiff joint's
+/// poles from the modal `G` were off by up to `1.6e-4 |s|` (`c = 1e7`, 20 modes: the
+/// hub pole near `7.07e4 i`), which the three steps of at most `1e-6 |s|` before refused.
+pub const POLISH_STEPS: usize = 8;
+
+/// How far the polish of `poles[i]` may move it: half the distance from it to the nearest
+/// other of `poles` (the upper half plane and the real axis) and of the free-joint
+/// eigenvalues `cut` left out of `G` ([`timoshenko_plant`]). O(n) per pole.
+///
+/// **Why this size**: the discs of radius `reach` about all the starts are disjoint, and
+/// [`polish_from`] keeps a complex pole in its open half plane and a real one on the axis, so
+/// the polished poles are distinct (with their conjugates, which lie in the other half
+/// plane), each a verified zero of `det Z` in its own disc. Their number is the
+/// argument-principle count of the search (`1 + K G` of the plant, whose contour keeps away
+/// from its zeros, so its count is that of `det Z / det Z_0` when the plant's rounding error
+/// is below `|1 + K G|` on the contour), so no pole is lost or found twice. A Newton step
+/// that would leave the disc is refused (the pole stays at its best point, and is verified or
+/// reported), not followed to a neighbour. The disc is far larger than the error of the
+/// modal `G` (measured: at most `1.6e-4 |s|` for `c = 1e7`, against a nearest neighbour
+/// `> 1e-2 |s|` away).
+pub fn polish_reach(poles: &[Complex64], cut: &[f64], i: usize) -> f64 {
+    let p = poles[i];
+    let mut d = f64::INFINITY;
+    for (j, q) in poles.iter().enumerate() {
+        if j != i {
+            d = d.min((p - q).norm());
+        }
+    }
+    for &l in cut {
+        d = d.min((p - l).norm());
+    }
+    0.5 * d
+}
+
+/// [`polish_and_verify_with`] from `s0` with its [`direct`] evaluation `at` already made: at
+/// most [`POLISH_STEPS`] Newton steps on `1/G + K`, each point within `reach` of `s0` (a real
+/// start stays real, a complex one in its half plane), each accepted only if its backward
+/// error falls; the best point kept and accepted at [`BACKWARD_TOL`].
 fn polish_from(
     model: &TimoshenkoKvModel,
     s0: Complex64,
     mut at: Option<Direct>,
     h2: f64,
+    reach: f64,
 ) -> Result<Complex64, PoleError> {
     let measure = |s: Complex64, at: &Option<Direct>| {
         at.as_ref()
@@ -837,7 +923,7 @@ fn polish_from(
     };
     let mut best = (s0, measure(s0, &at).unwrap_or(f64::INFINITY));
     let mut s = s0;
-    for _ in 0..3 {
+    for _ in 0..POLISH_STEPS {
         let Some((g, dg, _)) = at else {
             break;
         };
@@ -845,7 +931,7 @@ fn polish_from(
         let f = 1.0 / g + k;
         let df = -dg / (g * g) + dk;
         let step = f / df;
-        if !step.is_finite() || step.norm() > 1e-6 * s.norm() {
+        if !step.is_finite() {
             break;
         }
         let next = s - step;
@@ -854,8 +940,11 @@ fn polish_from(
         } else {
             next
         };
-        if s.im != 0.0 && next.arg().abs() >= std::f64::consts::PI {
-            break; // a complex pole stays on the principal sheet
+        if s.im != 0.0 && next.im * s.im <= 0.0 {
+            break; // a complex pole stays in its half plane (its conjugate in the other)
+        }
+        if (next - s0).norm() > reach {
+            break; // towards a neighbour's disc
         }
         at = direct(model, next);
         match measure(next, &at) {

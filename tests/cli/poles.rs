@@ -238,3 +238,47 @@ fn loop_poles_with_air_damping_are_refused_and_simulate_still_runs() {
     let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
     assert!(summary.contains("\"poles_computed\": false"), "{summary}");
 }
+
+/// Issue 18's stiff joint (20 modes, `c = 1e6`, `d = 0.5`, `alpha = 0.5`): `modes --poles`
+/// exited 1 with the hub pole near `sqrt(c / J_h) = 2.24e4 rad/s` at a backward error of
+/// 6.9e-8 (the polish refused a Newton step of 2.2e-6 |s|, above its 1e-6 guard); `simulate`
+/// wrote `poles_computed: false`. Now every pole is verified (the command exits 0 only then;
+/// the poles themselves against A, A_r and Z(s): tests/physics/poles_stiff.rs) and `simulate`
+/// writes the same poles.
+#[test]
+fn stiff_timoshenko_joint_has_verified_poles() {
+    let file = scenario("timoshenko-kv-arm.toml");
+    let sets = [
+        "modes.count=20",
+        "joint.stiffness=1e6",
+        "joint.order=0.5",
+        "joint.damping=0.5",
+    ];
+    let mut args = vec!["modes", "-q", "--poles", "--format", "csv"];
+    args.push(file.to_str().unwrap());
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    let out = ok(&args);
+    let rows: Vec<&str> = out.lines().skip(1).collect();
+    // the rigid-turned-hub pair and one per flexible mode at least
+    assert!(rows.len() > 20, "{out}");
+    let hub = rows.iter().any(|r| {
+        let f: Vec<f64> = r.split(',').filter_map(|v| v.trim().parse().ok()).collect();
+        f.len() >= 3 && (f[2] - 2.236e4).abs() < 0.01 * 2.236e4
+    });
+    assert!(hub, "no pole near sqrt(c / J_h): {out}");
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut args = vec!["simulate", "-q", "-o", run.to_str().unwrap()];
+    args.push(file.to_str().unwrap());
+    args.extend(["--set", "simulation.duration=0.01"]);
+    for s in &sets {
+        args.extend(["--set", s]);
+    }
+    ok(&args);
+    let summary = std::fs::read_to_string(run.join("summary.json")).unwrap();
+    assert!(summary.contains("\"poles_computed\": true"), "{summary}");
+    let poles = std::fs::read_to_string(run.join("poles.csv")).unwrap();
+    assert_eq!(poles.lines().count(), out.lines().count(), "{poles}\n{out}");
+}
