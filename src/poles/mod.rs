@@ -157,7 +157,9 @@ fn upper_half(plant: &Plant, roots: Vec<Root>) -> Vec<Complex64> {
 /// `det(J s^2 I + s H + J W2 + (c + d s^alpha) b b^T)`, i.e. of `1 + (c + d s^alpha) G(s)`,
 /// `G = b^T Z_0^-1 b`, found by the eb-fractional search on [`Plant::timoshenko`] (homotopy
 /// from the free-joint poles, Newton, argument-principle count), each then polished and
-/// verified on `Z(s)` itself ([`timoshenko::polish_and_verify`]); the closed-loop poles of
+/// verified on `Z(s)` itself ([`timoshenko::polish_and_verify`], each within its own disc,
+/// [`timoshenko::polish_reach`]: the polished poles are distinct and as many as the count,
+/// which a duplicate check guards); the closed-loop poles of
 /// the overdamped free-joint poles the joint barely moves off the cut are found one by one on
 /// `Z(s)` ([`timoshenko::near_cut_pole`]). With air damping `G` has the drag term
 /// `(beta + eta s) / (s (s + p))` of the rigid rotation and the drag pole `-p` on the cut

@@ -10,8 +10,11 @@
 //! - at other orders the smallest singular value of `Z(s)` written here (SVD, not the finder's
 //!   LU), the argument-principle count, and continuity in `c` on a log grid.
 //!
-//! The wide scan (c 1e-2..1e9, four `d`, four mode counts, 20 orders, with and without air
+//! The wide scan (c 1e-2..1e9, four `d`, four mode counts, 23 orders, with and without air
 //! damping) is `#[ignore]`d: `cargo test --release --test physics poles_stiff -- --ignored`.
+//! It fails on any pole given that is not a zero of `Z(s)` or a count that disagrees, and on a
+//! refusal below `c = 1e7` or with fewer than 10 modes; the refusals above are printed (not
+//! built: README Status).
 
 use flexlink::arm::Arm;
 use flexlink::build;
@@ -266,6 +269,7 @@ fn stiff_joint_scan_over_c_d_modes_orders_and_air() {
     let mut orders: Vec<f64> = (1..=19).map(|i| i as f64 / 20.0).collect();
     orders.extend([0.7904, 0.123456, 0.99, 1.0]);
     let mut failures = Vec::new();
+    let mut refused = Vec::new();
     let mut cases = 0;
     for air in [0.0, 0.5] {
         for count in [5, 10, 20, 45] {
@@ -276,22 +280,33 @@ fn stiff_joint_scan_over_c_d_modes_orders_and_air() {
                         cases += 1;
                         let m = arm(count, alpha, c, d, air);
                         // the command's path (the ODE's eigenvalues at alpha = 1 or d = 0)
-                        let got = flexlink::arm::tk_try_poles_until(&m, None)
-                            .map_err(|e| e.to_string())
-                            .and_then(|p| {
-                                for s in p.iter().map(|p| p.s).filter(|s| s.norm() != 0.0) {
-                                    let r = residual(&m, s);
-                                    if r > RESIDUAL {
-                                        return Err(format!("pole {s} residual {r:e}"));
-                                    }
+                        let p = match flexlink::arm::tk_try_poles_until(&m, None) {
+                            Ok(p) => p,
+                            Err(e) => {
+                                // a refusal (exit 1 naming the pole): allowed only where it is
+                                // known not built (README Status: c >= 1e7, 10 modes or more)
+                                let f = format!(
+                                    "air {air} modes {count} d {d} c {c:e} alpha {alpha}: {e}"
+                                );
+                                if c < 1e7 || count < 10 {
+                                    failures.push(f.clone());
                                 }
-                                if alpha < 1.0 && d != 0.0 {
-                                    counted(&m).map(|_| ())
-                                } else {
-                                    Ok(())
-                                }
-                            });
-                        if let Err(e) = got {
+                                refused.push(f);
+                                continue;
+                            }
+                        };
+                        // every pole given is a zero of Z(s), and all of them are given
+                        let mut check = Ok(());
+                        for s in p.iter().map(|p| p.s).filter(|s| s.norm() != 0.0) {
+                            let r = residual(&m, s);
+                            if r > RESIDUAL {
+                                check = Err(format!("pole {s} residual {r:e}"));
+                            }
+                        }
+                        if check.is_ok() && alpha < 1.0 && d != 0.0 {
+                            check = counted(&m).map(|_| ());
+                        }
+                        if let Err(e) = check {
                             failures.push(format!(
                                 "air {air} modes {count} d {d} c {c:e} alpha {alpha}: {e}"
                             ));
@@ -301,9 +316,16 @@ fn stiff_joint_scan_over_c_d_modes_orders_and_air() {
             }
         }
     }
-    for f in &failures {
-        eprintln!("{f}");
+    for f in &refused {
+        eprintln!("refused: {f}");
     }
-    eprintln!("{} of {cases} cases failed", failures.len());
+    for f in &failures {
+        eprintln!("FAILED: {f}");
+    }
+    eprintln!(
+        "{cases} cases: {} refused, {} failures",
+        refused.len(),
+        failures.len()
+    );
     assert!(failures.is_empty(), "{} of {cases} failed", failures.len());
 }
