@@ -16,6 +16,7 @@ use crate::output::run_files::{
     StreamError,
 };
 use crate::output::{self, Table};
+use crate::poles::PoleError;
 use crate::sanity;
 use crate::scenario::Scenario;
 
@@ -324,12 +325,14 @@ fn caputo_simulation(sim: &build::Simulation) -> build::Simulation {
     caputo
 }
 
-/// The poles of `arm` ([`Arm::poles`]) if they are found within `budget`, else `None`. They
-/// are computed on a thread of their own with the same deadline ([`Arm::try_poles_until`]):
-/// one that overruns gives up within one step of the search and its answer is dropped.
-pub fn poles_within(arm: &Arm, budget: std::time::Duration) -> Option<Vec<Pole>> {
+/// The poles of `arm` ([`Arm::poles`]) if they are found within `budget`; `Ok(None)` where the
+/// arm is not LTI (it has none), `Err` with the reason where the search failed ([`PoleError`]'s
+/// text, the pole and the check it failed) or overran `budget`. They are computed on a thread
+/// of their own with the same deadline ([`Arm::try_poles_until`]): one that overruns gives up
+/// within one step of the search and its answer is dropped.
+pub fn poles_within(arm: &Arm, budget: std::time::Duration) -> Result<Option<Vec<Pole>>, String> {
     if !arm.is_lti() {
-        return None;
+        return Ok(None);
     }
     let arm = arm.clone();
     let until = std::time::Instant::now() + budget;
@@ -338,36 +341,77 @@ pub fn poles_within(arm: &Arm, budget: std::time::Duration) -> Option<Vec<Pole>>
         .name("poles".into())
         .spawn(move || {
             // the receiver may have given up: nothing to do then
-            let _ = tx.send(arm.try_poles_until(Some(until)).ok());
+            let _ = tx.send(arm.try_poles_until(Some(until)).map_err(|e| e.to_string()));
         });
-    match spawned {
-        Ok(_) => rx.recv_timeout(budget).ok().flatten(),
-        Err(_) => None,
+    received(spawned.map(|_| rx), budget)
+}
+
+/// The answer of a pole thread within `budget`: the poles, the search's error, or the budget.
+fn received(
+    rx: std::io::Result<std::sync::mpsc::Receiver<Result<Vec<Pole>, String>>>,
+    budget: std::time::Duration,
+) -> Result<Option<Vec<Pole>>, String> {
+    let rx = rx.map_err(|e| format!("the pole thread could not start: {e}"))?;
+    match rx.recv_timeout(budget) {
+        Ok(Ok(poles)) => Ok(Some(poles)),
+        Ok(Err(e)) => Err(budget_or(e, budget)),
+        Err(_) => Err(budget_or(PoleError::Cancelled.to_string(), budget)),
+    }
+}
+
+/// A search stopped by its deadline says which budget and how to give more.
+fn budget_or(reason: String, budget: std::time::Duration) -> String {
+    if reason == PoleError::Cancelled.to_string() {
+        format!(
+            "the search did not finish within its budget of {} s (set {POLE_BUDGET_VAR} to \
+             the seconds to wait)",
+            budget.as_secs_f64()
+        )
+    } else {
+        reason
     }
 }
 
 /// The poles of the continuous, unsaturated loop of `arm` and `controller`
-/// ([`Arm::loop_poles`]) if they are found within `budget`, else `None`: like [`poles_within`],
-/// on a thread of their own with the same deadline ([`Arm::loop_poles_until`]), so `simulate`
-/// never waits on a closed loop's poles beyond [`POLE_BUDGET`] either (`summary.json`'s
-/// `poles_computed: false`).
+/// ([`Arm::loop_poles`]) as [`poles_within`] gives the arm's: on a thread of their own with the
+/// same deadline ([`Arm::loop_poles_until`]), so `simulate` never waits on a closed loop's
+/// poles beyond [`POLE_BUDGET`] either (`summary.json`'s `poles_computed: false`). A sampled or
+/// saturating loop has none (`Ok(None)`: it is not LTI, SPEC.md).
 pub fn loop_poles_within(
     arm: &Arm,
     controller: &crate::control::Controller,
     budget: std::time::Duration,
-) -> Option<Vec<Pole>> {
+) -> Result<Option<Vec<Pole>>, String> {
+    if !arm.is_lti() || controller.sample_steps.is_some() || controller.limit.is_some() {
+        return Ok(None);
+    }
     let (arm, controller) = (arm.clone(), controller.clone());
     let until = std::time::Instant::now() + budget;
     let (tx, rx) = std::sync::mpsc::channel();
     let spawned = std::thread::Builder::new()
         .name("loop-poles".into())
         .spawn(move || {
-            let _ = tx.send(arm.loop_poles_until(&controller, Some(until)).ok());
+            let _ = tx.send(arm.loop_poles_until(&controller, Some(until)));
         });
-    match spawned {
-        Ok(_) => rx.recv_timeout(budget).ok().flatten(),
-        Err(_) => None,
-    }
+    received(spawned.map(|_| rx), budget)
+}
+
+/// The poles of a run (its loop's where it has a controller, never the arm's) within
+/// [`pole_budget`], and the warning `poles not computed: <why>` where an LTI run has none
+/// (issue 18 item 3: `simulate` succeeds and says so).
+fn run_poles(
+    arm: &Arm,
+    control: Option<&crate::control::Controller>,
+    warnings: &mut Vec<String>,
+) -> Option<Vec<Pole>> {
+    let found = match control {
+        Some(c) => loop_poles_within(arm, c, pole_budget()),
+        None => poles_within(arm, pole_budget()),
+    };
+    found.unwrap_or_else(|why| {
+        warnings.push(format!("poles not computed: {why}"));
+        None
+    })
 }
 
 /// Environment variable that replaces the machine's available memory, bytes, in
@@ -728,10 +772,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
     // the series is copied into the tables: free it before the metrics' spectrum is allocated
     drop(series);
     // a closed loop's poles are its own (none where it is sampled or saturates), never the arm's
-    let poles = match &sim.control {
-        Some(c) => loop_poles_within(&sim.arm, c, pole_budget()),
-        None => poles_within(&sim.arm, pole_budget()),
-    };
+    let poles = run_poles(&sim.arm, sim.control.as_ref(), &mut warnings);
     let mut metrics = run_metrics(scn, &tip, poles.as_deref());
     if let Some(l) = loop_metrics {
         metrics = metrics.with_loop(l);
@@ -1034,10 +1075,7 @@ fn stream(
         crate::estimate::run_order(sim),
     ));
     // a closed loop's poles are its own (none where it is sampled or saturates), never the arm's
-    let poles = match control {
-        Some(c) => loop_poles_within(&sim.arm, c, pole_budget()),
-        None => poles_within(&sim.arm, pole_budget()),
-    };
+    let poles = run_poles(&sim.arm, control, &mut warnings);
     let mut metrics = accumulated.finish(min_damping_ratio(poles.as_deref()));
     if let Some(l) = closed {
         metrics = metrics.with_loop(l.acc.finish());

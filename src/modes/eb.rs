@@ -663,7 +663,7 @@ impl EbShape {
 }
 
 /// Null vector of the boundary matrix at a root: the shape's coefficients, unnormalised.
-fn shape_at_root(p: &Params, beta: f64, length: f64) -> EbShape {
+fn shape_at_root(p: &Params, beta: f64, length: f64) -> Result<EbShape, ModeError> {
     let basis = if beta < BETA_SWITCH {
         let m = krylov_matrix(p, beta);
         // Null vector of [[b11, b12], [b21, b22]]: (b12, -b11) or (b22, -b21), the longer.
@@ -686,7 +686,7 @@ fn shape_at_root(p: &Params, beta: f64, length: f64) -> EbShape {
     } else {
         let m = exp_matrix(p, beta);
         // Right singular vector of the smallest singular value.
-        let svd = m.svd(false, true);
+        let svd = super::null_space_svd(&m, beta)?;
         let v_t = svd.v_t.expect("requested V^T");
         let (imin, _) =
             svd.singular_values
@@ -709,11 +709,11 @@ fn shape_at_root(p: &Params, beta: f64, length: f64) -> EbShape {
             v_t[(imin, 3)],
         ])
     };
-    EbShape {
+    Ok(EbShape {
         length,
         lambda_l: beta,
         basis,
-    }
+    })
 }
 
 /// Scale `shape` to modal mass `J` under the full inner product (MODEL.md section 1, EB):
@@ -845,7 +845,14 @@ pub fn solve(link: &Link, count: usize, joint_stiffness: f64) -> Result<ModeSet,
         });
     }
     for beta in betas {
-        let mut shape = shape_at_root(&p, beta, l);
+        let mut shape = shape_at_root(&p, beta, l).map_err(|e| match e {
+            // the helper names `beta = lambda L`; report omega
+            ModeError::Root { reason, .. } => ModeError::Root {
+                omega: link.omega_of_lambda(beta / l),
+                reason,
+            },
+            other => other,
+        })?;
         let at0 = shape.derivatives(0.0);
         let at_l = shape.derivatives(l);
         let f = normalise(link, l * shape.integral_phi2(), at0, at_l);

@@ -212,6 +212,45 @@ pub fn solve_exact(link: &Link, count: usize, joint_stiffness: f64) -> Result<Mo
     }
 }
 
+/// The SVD of a 4 x 4 boundary matrix, for its null vector. The matrix must be finite
+/// (nalgebra's uncapped SVD never ends on an infinity or NaN, which an overflow of
+/// `omega^2 J_h` or `omega^2 M_p` makes) and the iteration is capped at [`SVD_ITERATIONS`]. When
+/// it does not converge (entries far below the largest, as an extreme tip inertia makes, stall
+/// nalgebra's deflation test), it is retried with the entries below `1e-150` of the largest set
+/// to zero: a perturbation of `1e-150` of the norm, far below round-off, so the null vector is
+/// the same one. A matrix that converges on the first try is untouched.
+pub(crate) fn null_space_svd(
+    m: &nalgebra::Matrix4<f64>,
+    omega: f64,
+) -> Result<nalgebra::SVD<f64, nalgebra::U4, nalgebra::U4>, ModeError> {
+    if !m.iter().all(|v| v.is_finite()) {
+        return Err(ModeError::Root {
+            omega,
+            reason: "the boundary-condition matrix is not finite (omega^2 times hub.inertia, \
+                     the rotor's inertia at the hub or a tip mass or inertia overflows)"
+                .into(),
+        });
+    }
+    if let Some(svd) = m.try_svd(false, true, SVD_EPS, SVD_ITERATIONS) {
+        return Ok(svd);
+    }
+    let floor = 1e-150 * m.amax();
+    let flushed = m.map(|v| if v.abs() < floor { 0.0 } else { v });
+    flushed
+        .try_svd(false, true, SVD_EPS, SVD_ITERATIONS)
+        .ok_or_else(|| ModeError::Root {
+            omega,
+            reason: "the SVD of the boundary-condition matrix did not converge".into(),
+        })
+}
+
+/// Convergence threshold of [`null_space_svd`]: nalgebra's own for `svd()` (`5 eps`), so a
+/// converging SVD is bit for bit the one `svd()` gave.
+const SVD_EPS: f64 = 5.0 * f64::EPSILON;
+
+/// Iteration cap of [`null_space_svd`]: a 4 x 4 SVD converges in a few tens.
+pub(crate) const SVD_ITERATIONS: usize = 1000;
+
 /// Brent's method (Brent 1973, "zeroin") on a bracket `[a, b]` with `f(a) f(b) <= 0`, to
 /// `|b - a| <= 4 eps |b|`. The one root refiner of the exact mode solvers ([`eb`], [`timoshenko`]).
 pub(crate) fn brent(

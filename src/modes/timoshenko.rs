@@ -316,7 +316,7 @@ impl Problem {
                 k[(3, 2)] + k[(1, 0)],
                 k[(3, 3)] + k[(1, 1)],
             );
-            j0 = 2 * j0 + negative_eigenvalues2(mid);
+            j0 = 2 * j0 + negative_eigenvalues2(mid)?;
             h *= 2.0;
         }
         let mut k = member_stiffness(f, omega)?;
@@ -325,9 +325,11 @@ impl Problem {
         let s = match self.root {
             RootBoundary::Pinned => {
                 k[(1, 1)] += self.joint_stiffness - w2 * self.hub_inertia;
-                negative_eigenvalues3(k.fixed_view::<3, 3>(1, 1).into_owned())
+                negative_eigenvalues3(k.fixed_view::<3, 3>(1, 1).into_owned())?
             }
-            RootBoundary::Clamped => negative_eigenvalues2(k.fixed_view::<2, 2>(2, 2).into_owned()),
+            RootBoundary::Clamped => {
+                negative_eigenvalues2(k.fixed_view::<2, 2>(2, 2).into_owned())?
+            }
         };
         Some(j0 + s)
     }
@@ -382,20 +384,27 @@ fn jacobi_scale<const N: usize>(m: &mut nalgebra::SMatrix<f64, N, N>) {
     }
 }
 
-fn negative_eigenvalues2(mut m: Matrix2<f64>) -> usize {
+/// Number of negative eigenvalues; `None` for a matrix with a non-finite entry (an overflow of
+/// `omega^2 J_h` or `omega^2 M_p`), on which nalgebra's uncapped symmetric QR would never end.
+fn negative_eigenvalues2(mut m: Matrix2<f64>) -> Option<usize> {
     jacobi_scale(&mut m);
-    m.symmetric_eigenvalues()
-        .iter()
-        .filter(|&&e| e < 0.0)
-        .count()
+    m.iter().all(|v| v.is_finite()).then(|| {
+        m.symmetric_eigenvalues()
+            .iter()
+            .filter(|&&e| e < 0.0)
+            .count()
+    })
 }
 
-fn negative_eigenvalues3(mut m: Matrix3<f64>) -> usize {
+/// As [`negative_eigenvalues2`], 3 x 3.
+fn negative_eigenvalues3(mut m: Matrix3<f64>) -> Option<usize> {
     jacobi_scale(&mut m);
-    m.symmetric_eigenvalues()
-        .iter()
-        .filter(|&&e| e < 0.0)
-        .count()
+    m.iter().all(|v| v.is_finite()).then(|| {
+        m.symmetric_eigenvalues()
+            .iter()
+            .filter(|&&e| e < 0.0)
+            .count()
+    })
 }
 
 /// Root isolation by counts and refinement (module docs).
@@ -418,7 +427,7 @@ impl RootFinder<'_> {
         }
         Err(ModeError::Root {
             omega,
-            reason: "Wittrick-Williams count failed".into(),
+            reason: "Wittrick-Williams count failed (a clamped-clamped frequency of a piece, or a dynamic stiffness that is not finite: omega^2 times hub.inertia or a tip mass or inertia overflows)".into(),
         })
     }
 
@@ -688,7 +697,9 @@ fn refine_null_vector(
     physical(&best.1)
 }
 
-fn shape_at(problem: &Problem, omega: f64, modal_mass: f64) -> TimoshenkoShape {
+/// The mode shape at the natural frequency `omega`, scaled to `modal_mass`; an error (not a hang
+/// in nalgebra's uncapped SVD) when the boundary matrix is not finite.
+fn shape_at(problem: &Problem, omega: f64, modal_mass: f64) -> Result<TimoshenkoShape, ModeError> {
     let f = &problem.field;
     let r = f.roots(omega);
     let exp = exponential(&r, f.length);
@@ -706,7 +717,7 @@ fn shape_at(problem: &Problem, omega: f64, modal_mass: f64) -> TimoshenkoShape {
     for (j, sc) in colscale.iter().enumerate() {
         m.column_mut(j).scale_mut(*sc);
     }
-    let svd = m.svd(false, true);
+    let svd = super::null_space_svd(&m, omega)?;
     let vt = svd.v_t.expect("SVD with v_t requested");
     let (imin, _) =
         svd.singular_values
@@ -738,7 +749,7 @@ fn shape_at(problem: &Problem, omega: f64, modal_mass: f64) -> TimoshenkoShape {
     for c in &mut shape.coef {
         *c *= scale;
     }
-    shape
+    Ok(shape)
 }
 
 /// Largest `count` the exact solver accepts (the work grows as `count^2`).
@@ -795,7 +806,7 @@ pub fn solve(link: &Link, count: usize, joint_stiffness: f64) -> Result<ModeSet,
         modes.push(Mode {
             omega: w,
             lambda: link.lambda_of_omega(w),
-            shape: ModeShape::Timoshenko(shape_at(&problem, w, modal_mass)),
+            shape: ModeShape::Timoshenko(shape_at(&problem, w, modal_mass)?),
         });
     }
     Ok(ModeSet {

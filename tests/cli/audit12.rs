@@ -205,3 +205,131 @@ fn every_closed_loop_metric_of_a_gain_sweep_is_the_runs_summary() {
         assert!(summary["metrics"]["residual_tip_vibration_m"].is_f64());
     }
 }
+
+/// `flexlink ARGS` under a 60 s limit (a hang fails the test instead of blocking it): exit code
+/// and stderr.
+fn bounded(args: &[&str], env: &[(&str, String)]) -> (Option<i32>, String) {
+    finish(spawn(args, env, None), Duration::from_secs(60))
+}
+
+/// Audit item 1: an extreme inertia or mass no longer hangs nalgebra's SVD (it did on the
+/// overflowing `omega^2 J_h` of `hub.inertia = 1e300`) nor exits 1 on an energy balance whose
+/// stored energy underflowed (eb-fractional): it is exit 2 naming the key and the largest value
+/// taken, `1e100` times the beam's own inertia `rho A L^3 / 3` (mass `rho A L` for the tip mass;
+/// over `K_g^2` for the rotor). The timoshenko-kv arm's own inertia is
+/// `2700 * 1e-4 * 0.5^3 / 3 = 1.125e-2 kg m^2`, so the limit is `1.125e98`. Tiny and subnormal
+/// values run (the capped SVD once stalled on them with a zero threshold: a guard of this test).
+#[test]
+fn extreme_inertias_are_exit_2_naming_the_key_and_tiny_ones_run() {
+    let tk = crate::common::bin::scenario("timoshenko-kv-arm.toml");
+    let eb = crate::common::bin::scenario("seed-eb-fractional.toml");
+    let quanser = crate::common::bin::scenario("quanser-closed-loop.toml");
+    let cases: [(&Path, &str, &[&str]); 6] = [
+        (&tk, "hub.inertia=1e300", &["hub.inertia", "1.125e98"]),
+        (&tk, "hub.inertia=1.2e98", &["hub.inertia", "1.125e98"]),
+        (&tk, "tip.mass=1e300", &["tip.mass", "1.350e99"]),
+        (&tk, "tip.inertia=1e300", &["tip.inertia"]),
+        (&eb, "hub.inertia=1e300", &["hub.inertia"]),
+        (
+            &quanser,
+            "motor.rotor_inertia=1e300",
+            &["motor.rotor_inertia"],
+        ),
+    ];
+    for (path, set, want) in cases {
+        for command in ["modes", "check"] {
+            let (code, stderr) = bounded(&[command, path.to_str().unwrap(), "--set", set], &[]);
+            assert_eq!(code, Some(2), "{command} {set}: {stderr}");
+            assert!(!stderr.contains("panicked"), "{set}: {stderr}");
+            for w in want {
+                assert!(stderr.contains(w), "{set}: {w:?} not in {stderr}");
+            }
+        }
+    }
+    for set in [
+        "hub.inertia=1e98",
+        "hub.inertia=1e-300",
+        "hub.inertia=5e-324",
+        "tip.mass=5e-324",
+        "tip.inertia=1e98",
+        "tip.inertia=5e-324",
+    ] {
+        let (code, stderr) = bounded(&["modes", tk.to_str().unwrap(), "--set", set], &[]);
+        assert_eq!(code, Some(0), "{set}: {stderr}");
+    }
+}
+
+/// Audit item 2 (issue 18 item 3): a `simulate` whose poles are not computed exits 0 and says
+/// why, on stderr and in `summary.json`'s `warnings`, next to `poles_computed: false`. The
+/// budget case is forced with `FLEXLINK_POLE_BUDGET=0`; the stiff 20-mode fractional joint
+/// (`c = 1e7`, `d = 0.5`, `alpha = 1/2`, the stop note's unverified pole) is checked for
+/// consistency: poles computed with no warning, or not with the pole's own reason.
+#[test]
+fn poles_not_computed_say_why() {
+    let tk = crate::common::bin::scenario("timoshenko-kv-arm.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("budget");
+    let (code, stderr) = bounded(
+        &[
+            "simulate",
+            tk.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--set",
+            "simulation.duration=0.01",
+        ],
+        &[("FLEXLINK_POLE_BUDGET", "0".into())],
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    let summary = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap()
+    };
+    let s = summary(&out);
+    assert_eq!(s["poles_computed"], false, "{s}");
+    let line = "warning: poles not computed: the search did not finish within its budget of 0 s";
+    assert!(stderr.contains(line), "{stderr}");
+    let w = s["warnings"].as_array().unwrap();
+    assert!(
+        w.iter()
+            .any(|w| w.as_str().unwrap().starts_with(&line[9..])),
+        "{w:?}"
+    );
+    let out = dir.path().join("stiff");
+    let (code, stderr) = bounded(
+        &[
+            "simulate",
+            tk.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--set",
+            "simulation.duration=0.01",
+            "--set",
+            "modes.count=20",
+            "--set",
+            "joint.damping=0.5",
+            "--set",
+            "joint.stiffness=1e7",
+            "--set",
+            "joint.order=0.5",
+        ],
+        &[],
+    );
+    assert_eq!(code, Some(0), "{stderr}");
+    let s = summary(&out);
+    let said = s["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|w| w.as_str())
+        .filter(|w| w.starts_with("poles not computed: "))
+        .count();
+    if s["poles_computed"] == false {
+        assert_eq!(said, 1, "{s}");
+        assert!(
+            stderr.contains("warning: poles not computed: the pole s = "),
+            "{stderr}"
+        );
+    } else {
+        assert_eq!(said, 0, "{s}");
+    }
+}

@@ -370,6 +370,7 @@ fn resolve(ctx: &Ctx, raw: raw::RawScenario) -> Checked<Scenario> {
         reference: reference?,
         motor: motor?,
     };
+    hub::inertia_scale(ctx, &scenario)?;
     simulation::exact_fits(ctx, &scenario)?;
     Ok(scenario)
 }
