@@ -375,21 +375,21 @@ fn a_timoshenko_loop_with_every_gain_has_poles_through_the_model_interface() {
 #[test]
 fn a_closed_loop_pole_search_is_given_up_at_its_budget() {
     // simulate's pole thread for a closed loop (run::loop_poles_within): a zero budget gives
-    // up at once (None, never the open loop's poles), a budget of POLE_BUDGET returns the
+    // up at once (an Err naming the budget, never the open loop's poles), a budget of
+    // POLE_BUDGET returns the
     // loop's poles; a search started past its deadline is Cancelled
     let m = arm(5, 0.77);
     let the_arm = Arm::TimoshenkoKv(m.clone());
     let (_, ctl) = laws(&m).remove(1);
     let started = std::time::Instant::now();
-    assert_eq!(
-        flexlink::run::loop_poles_within(&the_arm, &ctl, std::time::Duration::ZERO),
-        None
-    );
+    let gave_up =
+        flexlink::run::loop_poles_within(&the_arm, &ctl, std::time::Duration::ZERO).unwrap_err();
+    assert!(gave_up.contains("budget of 0 s"), "{gave_up}");
     assert!(started.elapsed() < std::time::Duration::from_secs(1));
     let past = std::time::Instant::now();
     let err = the_arm.loop_poles_until(&ctl, Some(past)).unwrap_err();
     assert!(err.contains("time budget"), "{err}");
     let within =
         flexlink::run::loop_poles_within(&the_arm, &ctl, flexlink::run::POLE_BUDGET).unwrap();
-    assert_eq!(within, the_arm.loop_poles(&ctl).unwrap());
+    assert_eq!(within, Some(the_arm.loop_poles(&ctl).unwrap()));
 }
