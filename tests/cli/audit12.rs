@@ -333,3 +333,63 @@ fn poles_not_computed_say_why() {
         assert_eq!(said, 0, "{s}");
     }
 }
+
+/// Audit item 3: a header row of a gains file must be the state names `flexlink statespace`
+/// prints for the model (read here from its `states.csv`, the independent side): the same
+/// names run, the swapped `[dq, q]` order that used to apply gains positionally to the wrong
+/// states is exit 2 naming `control.gains`, the header found and the names expected.
+#[test]
+fn a_gains_header_must_be_the_statespace_state_names() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = scenario_with(dir.path(), "timoshenko-kv-arm.toml", STATE);
+    let row = "0.5,0,0,0,0,0.05,0,0,0,0\n";
+    // (the scenario is validated, its gains file read, before the matrices are written)
+    std::fs::write(dir.path().join("K.csv"), row).unwrap();
+    let ss = dir.path().join("ss");
+    let (code, _, stderr) = run(&[
+        "statespace",
+        "-q",
+        path.to_str().unwrap(),
+        "--format",
+        "csv",
+        "-o",
+        ss.to_str().unwrap(),
+    ]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let names: Vec<String> = std::fs::read_to_string(ss.join("states.csv"))
+        .unwrap()
+        .lines()
+        .map(|l| l.trim().to_owned())
+        .filter(|l| !l.is_empty())
+        .collect();
+    assert_eq!(names.len(), 10, "{names:?}");
+    std::fs::write(
+        dir.path().join("K.csv"),
+        format!("{}\n{row}", names.join(",")),
+    )
+    .unwrap();
+    let (code, stderr, out) = simulate(dir.path(), &path, &[]);
+    assert_eq!(code, Some(0), "{stderr}");
+    assert!(out.join("control.csv").is_file());
+    let swapped: Vec<&str> = names[5..]
+        .iter()
+        .chain(&names[..5])
+        .map(|s| s.as_str())
+        .collect();
+    std::fs::remove_dir_all(&out).unwrap();
+    std::fs::write(
+        dir.path().join("K.csv"),
+        format!("{}\n{row}", swapped.join(",")),
+    )
+    .unwrap();
+    let (code, stderr, out) = simulate(dir.path(), &path, &[]);
+    let found = format!("[{}]", swapped.join(", "));
+    let expected = format!("[{}]", names.join(", "));
+    refused(
+        "swapped header",
+        code,
+        &stderr,
+        &out,
+        &["control.gains", &found, &expected],
+    );
+}

@@ -261,8 +261,11 @@ pub(super) fn shaper(ctx: &Ctx, raw: Option<&RawControl>) -> Checked<Option<Shap
 }
 
 /// The row `K` of a gains file: numbers separated by commas or white space, on one line
-/// (lines starting with `#` and a header line of names are skipped); `2 n` of them for `n`
-/// modal coordinates.
+/// (lines starting with `#` are skipped); `2 n` of them for `n` modal coordinates. A first row
+/// that is not all numbers is a header, and must name the state exactly as `flexlink
+/// statespace` prints it for the gains' `[q, dq]` order (SPEC.md `control.gains`):
+/// `q0..q(n-1), dq0..dq(n-1)`; any other header (`dq0.., q0..`, say) is refused, since the
+/// gains are applied by position and a reordered header would apply them to the wrong states.
 fn gains(ctx: &Ctx, path: &Path, coordinates: Option<usize>) -> Checked<Vec<f64>> {
     // a regular file of at most 64 MiB only, as `input.file`: a FIFO would block the run
     let bytes = super::input::read_capped(path).map_err(|e| {
@@ -280,16 +283,41 @@ fn gains(ctx: &Ctx, path: &Path, coordinates: Option<usize>) -> Checked<Vec<f64>
             format!("cannot read {}: not UTF-8 text ({e})", path.display()),
         )
     })?;
-    let mut rows = text
+    let words = |l: &'_ str| -> Vec<String> {
+        l.split([',', ' ', '\t'])
+            .filter(|w| !w.is_empty())
+            .map(str::to_owned)
+            .collect()
+    };
+    let numeric = |l: &str| words(l).iter().all(|w| w.parse::<f64>().is_ok());
+    let mut lines = text
         .lines()
         .map(str::trim)
         .filter(|l| !l.is_empty() && !l.starts_with('#'))
-        .filter(|l| {
-            // a header of state names (q0, dq0, ...)
-            l.split([',', ' ', '\t'])
-                .filter(|w| !w.is_empty())
-                .all(|w| w.parse::<f64>().is_ok())
-        });
+        .peekable();
+    if let Some(first) = lines.next_if(|l| !numeric(l)) {
+        let found = words(first);
+        if let Some(n) = coordinates {
+            let expected: Vec<String> = crate::output::columns::modal_header(n)
+                .into_iter()
+                .skip(1)
+                .collect();
+            if found != expected {
+                return Err(ctx.err(
+                    "control.gains",
+                    format!(
+                        "{}: its header row [{}] is not the state `flexlink statespace` names \
+                         for this model, [{}] (the gains apply by position: give them in that \
+                         order, or leave the header out)",
+                        path.display(),
+                        found.join(", "),
+                        expected.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    let mut rows = lines;
     let Some(row) = rows.next() else {
         return Err(ctx.err(
             "control.gains",
