@@ -759,6 +759,7 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         sim.options.step,
         crate::estimate::run_order(&sim),
     ));
+    warnings.extend(shaper_warnings(&sim, scn.simulation.duration));
     let tip = series_table(&series);
     let control = control_table(&series);
     let modal = modal_table(&series.modal);
@@ -793,6 +794,39 @@ pub fn run(scn: &Scenario, observer: &mut dyn Observer) -> Result<RunResult, Run
         estimated_error,
         highest_mode_share,
     })
+}
+
+/// Warnings on `control.shaper` (accepted, but without the effect asked, audit item 4): the
+/// shaped signal (the reference of a closed loop, else the open-loop input) is zero, so there
+/// is nothing to shape; or the shaper's last impulse `t_n` falls after the run's end
+/// `duration`, so the shaped signal never reaches its value within the run (`sum A_i = 1` only
+/// once every impulse has arrived).
+fn shaper_warnings(sim: &build::Simulation, duration: f64) -> Vec<String> {
+    let shaped = if sim.control.is_some() {
+        &sim.reference
+    } else {
+        &sim.input
+    };
+    let crate::input::Input::Shaped { base, impulses } = shaped else {
+        return Vec::new();
+    };
+    let mut w = Vec::new();
+    if matches!(**base, crate::input::Input::None) {
+        w.push(if sim.control.is_some() {
+            "control.shaper has no effect: the loop has no [reference] to shape".to_owned()
+        } else {
+            "control.shaper has no effect: the open-loop run has no [input] to shape".to_owned()
+        });
+    } else if let Some(&(last, _)) = impulses.last() {
+        if last > duration {
+            w.push(format!(
+                "control.shaper's last impulse is at t = {last:.6} s, after the run's end \
+                 (simulation.duration = {duration} s): the shaped signal never reaches its \
+                 value within the run; give a longer simulation.duration"
+            ));
+        }
+    }
+    w
 }
 
 /// The rotating-frame model's validity check: its largest tip deflection against
@@ -1074,6 +1108,7 @@ fn stream(
         sim.options.step,
         crate::estimate::run_order(sim),
     ));
+    warnings.extend(shaper_warnings(sim, scn.simulation.duration));
     // a closed loop's poles are its own (none where it is sampled or saturates), never the arm's
     let poles = run_poles(&sim.arm, control, &mut warnings);
     let mut metrics = accumulated.finish(min_damping_ratio(poles.as_deref()));

@@ -393,3 +393,88 @@ fn a_gains_header_must_be_the_statespace_state_names() {
         &["control.gains", &found, &expected],
     );
 }
+
+/// Audit item 4: keys the run does not read are accepted (SPEC.md makes none an error) with a
+/// warning naming them: gains of another law, a shaper with nothing to shape (stderr and
+/// `summary.json`), a shaper whose last impulse (a ZV at 0.1 Hz: `t_2 = 1/(2 f) = 5 s`, the
+/// closed form) falls after the 0.05 s run. A law's own keys give no warning.
+#[test]
+fn ignored_control_keys_and_idle_shapers_warn() {
+    let cases: [(&str, &[&str], &[&str]); 5] = [
+        (
+            "[control]\nlaw = \"none\"\nkp = 2.0\ntip_gain = 1.0\n",
+            &["control.kp: has no effect with control.law = \"none\"", "control.tip_gain"],
+            &[],
+        ),
+        (
+            "[control]\nlaw = \"state-feedback\"\ngains = \"K.csv\"\nkd = 0.1\nstrain_gain = 1.0\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n",
+            &["control.kd: has no effect with control.law = \"state-feedback\"", "control.strain_gain"],
+            &[],
+        ),
+        (
+            "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.1\nreference_gain = 2.0\nshaper = \"zv\"\n",
+            &["control.reference_gain: has no effect with control.law = \"pd\""],
+            &["control.shaper has no effect: the loop has no [reference] to shape"],
+        ),
+        (
+            "[control]\nlaw = \"none\"\nshaper = \"zv\"\nshaper_frequency = 1.0\n\n[input]\nkind = \"none\"\n",
+            &[],
+            &["control.shaper has no effect: the open-loop run has no [input] to shape"],
+        ),
+        (
+            "[control]\nlaw = \"none\"\nshaper = \"zv\"\nshaper_frequency = 0.1\n",
+            &[],
+            &["control.shaper's last impulse is at t = 5.000000 s, after the run's end"],
+        ),
+    ];
+    for (extra, validation, run_warnings) in cases {
+        let dir = tempfile::tempdir().unwrap();
+        // the timoshenko-kv arm's own [input] is a bang-bang: replace it where the case has one
+        let path = scenario_with(dir.path(), "timoshenko-kv-arm.toml", "");
+        let text = std::fs::read_to_string(&path).unwrap();
+        let text = if extra.contains("[input]") {
+            let start = text.find("[input]").unwrap();
+            let end = start + text[start..].find("\n\n").unwrap();
+            format!("{}{}", &text[..start], &text[end..])
+        } else {
+            text
+        };
+        std::fs::write(&path, format!("{text}\n{extra}")).unwrap();
+        std::fs::write(dir.path().join("K.csv"), "0.5,0,0,0,0,0.05,0,0,0,0\n").unwrap();
+        let out = dir.path().join("out");
+        let (code, _, stderr) = run(&[
+            "simulate",
+            path.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--set",
+            "simulation.duration=0.05",
+        ]);
+        assert_eq!(code, Some(0), "{extra}: {stderr}");
+        for w in validation.iter().chain(run_warnings.iter()) {
+            assert!(stderr.contains(w), "{extra}: {w:?} not in {stderr}");
+        }
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        let listed: Vec<&str> = summary["warnings"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|w| w.as_str())
+            .collect();
+        for w in run_warnings.iter() {
+            assert!(
+                listed.iter().any(|l| l.starts_with(w)),
+                "{w:?} not in {listed:?}"
+            );
+        }
+        // a law's own keys are not warned about
+        for own in [
+            "control.kp: has no effect with control.law = \"pd\"",
+            "control.gains: has no effect",
+        ] {
+            assert!(!stderr.contains(own), "{extra}: {stderr}");
+        }
+    }
+}

@@ -141,6 +141,34 @@ pub(super) fn control(
             }
             (r, _) => Ok(r),
         });
+    // keys the law does not read are accepted (SPEC.md makes none an error) with a warning
+    let unused: &[(&str, bool)] = &[
+        ("control.kp", c.kp.is_some()),
+        ("control.ki", c.ki.is_some()),
+        ("control.kd", c.kd.is_some()),
+        ("control.tip_gain", c.tip_gain.is_some()),
+        ("control.strain_gain", c.strain_gain.is_some()),
+        ("control.gains", c.gains.is_some()),
+        ("control.reference_gain", c.reference_gain.is_some()),
+    ];
+    let read_by: &[&str] = match law {
+        "pd" | "pid" => &[
+            "control.kp",
+            "control.ki",
+            "control.kd",
+            "control.tip_gain",
+            "control.strain_gain",
+        ],
+        "state-feedback" => &["control.gains", "control.reference_gain"],
+        _ => &[],
+    };
+    if matches!(law, "none" | "pd" | "pid" | "state-feedback") {
+        for (key, given) in unused {
+            if *given && !read_by.contains(key) {
+                ctx.warn(key, format!("has no effect with control.law = \"{law}\""));
+            }
+        }
+    }
     let law = match law {
         "none" => Ok(None),
         "pd" | "pid" => {
