@@ -33,6 +33,19 @@ pub enum PlotError {
         /// Which plot.
         what: &'static str,
     },
+    /// Every run of a sweep has a null (non-numeric) value of the plotted metric.
+    #[error(
+        "cannot plot {what}: the metric `{metric}` is null in every run ({runs} runs; e.g. \
+         overshoot without a step reference, or a failed run): choose another --metric"
+    )]
+    NullMetric {
+        /// Which plot.
+        what: &'static str,
+        /// The metric.
+        metric: String,
+        /// Runs in the sweep.
+        runs: usize,
+    },
     /// A column the plot needs is not in the header.
     #[error("cannot plot {what}: no column `{column}` in the table")]
     MissingColumn {
@@ -1216,8 +1229,15 @@ pub fn sweep_svg(sw: &Sweep<'_>) -> Result<String, PlotError> {
             check_finite(x, &keys[k], row, WHAT)?;
         }
     }
-    if !sw.metric_values.iter().any(|m| m.is_finite()) {
+    if sw.metric_values.is_empty() {
         return Err(PlotError::Empty { what: WHAT });
+    }
+    if !sw.metric_values.iter().any(|m| m.is_finite()) {
+        return Err(PlotError::NullMetric {
+            what: WHAT,
+            metric: sw.metric.to_string(),
+            runs: sw.metric_values.len(),
+        });
     }
     if keys.len() == 2 {
         return heat_map(sw);

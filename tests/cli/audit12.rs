@@ -478,3 +478,42 @@ fn ignored_control_keys_and_idle_shapers_warn() {
         }
     }
 }
+
+/// Audit item 5: `control.sample_rate = 1e300` is refused in exponent form (not 301 digits),
+/// and a sweep plot of a metric null in every run (overshoot of open-loop runs: no step
+/// reference) says so instead of "the table has no rows".
+#[test]
+fn huge_numbers_print_short_and_an_all_null_metric_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let pd = "[control]\nlaw = \"pd\"\nkp = 2.0\nkd = 0.1\n\n[reference]\nkind = \"step\"\namplitude = 0.1\n";
+    let path = scenario_with(dir.path(), "timoshenko-kv-arm.toml", pd);
+    let (code, _, stderr) = run(&[
+        "check",
+        path.to_str().unwrap(),
+        "--set",
+        "control.sample_rate=1e300",
+    ]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(stderr.contains("the sample period 1/1e300 s"), "{stderr}");
+    assert!(!stderr.contains("0000000000"), "{stderr}");
+    let tk = crate::common::bin::scenario("timoshenko-kv-arm.toml");
+    let out = dir.path().join("sweep");
+    let (code, _, stderr) = run(&[
+        "sweep",
+        "-q",
+        tk.to_str().unwrap(),
+        "--vary",
+        "joint.damping=0,0.01",
+        "--set",
+        "simulation.duration=0.02",
+        "--plot",
+        "--metric",
+        "overshoot",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_ne!(code, Some(0), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains("is null in every run (2 runs"), "{stderr}");
+    assert!(!stderr.contains("has no rows"), "{stderr}");
+}

@@ -130,9 +130,12 @@ pub(super) fn control(
                     Err(ctx.err(
                         "control.sample_rate",
                         format!(
-                            "the sample period 1/{rate} s must be a whole number of \
-                             simulation.step = {h} s (the plant integrates at the step); got \
-                             {per} steps"
+                            "the sample period 1/{} s must be a whole number of \
+                             simulation.step = {} s (the plant integrates at the step); got \
+                             {} steps",
+                            short(rate),
+                            short(h),
+                            short(per)
                         ),
                     ))
                 } else {
@@ -286,6 +289,16 @@ pub(super) fn shaper(ctx: &Ctx, raw: Option<&RawControl>) -> Checked<Option<Shap
         frequency_hz,
         damping,
     }))
+}
+
+/// `x` in its shortest round-trip form, in exponent form outside `[1e-4, 1e15)` (a
+/// `sample_rate = 1e300` is `1e300`, not 301 digits).
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
 }
 
 /// The row `K` of a gains file: numbers separated by commas or white space, on one line
