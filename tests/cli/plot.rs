@@ -487,7 +487,7 @@ fn degenerate_inputs_give_a_picture_or_an_error() {
     parse(&svg);
     assert!(matches!(
         sw(&keys, &[vec![0.5]], "m", &[f64::NAN], "x"),
-        Err(PlotError::Empty { .. })
+        Err(PlotError::NullMetric { runs: 1, .. })
     ));
     assert!(matches!(
         sw(&keys, &[vec![0.5]], "m", &[], "x"),
