@@ -130,9 +130,12 @@ pub(super) fn control(
                     Err(ctx.err(
                         "control.sample_rate",
                         format!(
-                            "the sample period 1/{rate} s must be a whole number of \
-                             simulation.step = {h} s (the plant integrates at the step); got \
-                             {per} steps"
+                            "the sample period 1/{} s must be a whole number of \
+                             simulation.step = {} s (the plant integrates at the step); got \
+                             {} steps",
+                            short(rate),
+                            short(h),
+                            short(per)
                         ),
                     ))
                 } else {
@@ -141,6 +144,34 @@ pub(super) fn control(
             }
             (r, _) => Ok(r),
         });
+    // keys the law does not read are accepted (SPEC.md makes none an error) with a warning
+    let unused: &[(&str, bool)] = &[
+        ("control.kp", c.kp.is_some()),
+        ("control.ki", c.ki.is_some()),
+        ("control.kd", c.kd.is_some()),
+        ("control.tip_gain", c.tip_gain.is_some()),
+        ("control.strain_gain", c.strain_gain.is_some()),
+        ("control.gains", c.gains.is_some()),
+        ("control.reference_gain", c.reference_gain.is_some()),
+    ];
+    let read_by: &[&str] = match law {
+        "pd" | "pid" => &[
+            "control.kp",
+            "control.ki",
+            "control.kd",
+            "control.tip_gain",
+            "control.strain_gain",
+        ],
+        "state-feedback" => &["control.gains", "control.reference_gain"],
+        _ => &[],
+    };
+    if matches!(law, "none" | "pd" | "pid" | "state-feedback") {
+        for (key, given) in unused {
+            if *given && !read_by.contains(key) {
+                ctx.warn(key, format!("has no effect with control.law = \"{law}\""));
+            }
+        }
+    }
     let law = match law {
         "none" => Ok(None),
         "pd" | "pid" => {
@@ -260,9 +291,22 @@ pub(super) fn shaper(ctx: &Ctx, raw: Option<&RawControl>) -> Checked<Option<Shap
     }))
 }
 
+/// `x` in its shortest round-trip form, in exponent form outside `[1e-4, 1e15)` (a
+/// `sample_rate = 1e300` is `1e300`, not 301 digits).
+fn short(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// The row `K` of a gains file: numbers separated by commas or white space, on one line
-/// (lines starting with `#` and a header line of names are skipped); `2 n` of them for `n`
-/// modal coordinates.
+/// (lines starting with `#` are skipped); `2 n` of them for `n` modal coordinates. A first row
+/// that is not all numbers is a header, and must name the state exactly as `flexlink
+/// statespace` prints it for the gains' `[q, dq]` order (SPEC.md `control.gains`):
+/// `q0..q(n-1), dq0..dq(n-1)`; any other header (`dq0.., q0..`, say) is refused, since the
+/// gains are applied by position and a reordered header would apply them to the wrong states.
 fn gains(ctx: &Ctx, path: &Path, coordinates: Option<usize>) -> Checked<Vec<f64>> {
     // a regular file of at most 64 MiB only, as `input.file`: a FIFO would block the run
     let bytes = super::input::read_capped(path).map_err(|e| {
@@ -280,16 +324,41 @@ fn gains(ctx: &Ctx, path: &Path, coordinates: Option<usize>) -> Checked<Vec<f64>
             format!("cannot read {}: not UTF-8 text ({e})", path.display()),
         )
     })?;
-    let mut rows = text
+    let words = |l: &'_ str| -> Vec<String> {
+        l.split([',', ' ', '\t'])
+            .filter(|w| !w.is_empty())
+            .map(str::to_owned)
+            .collect()
+    };
+    let numeric = |l: &str| words(l).iter().all(|w| w.parse::<f64>().is_ok());
+    let mut lines = text
         .lines()
         .map(str::trim)
         .filter(|l| !l.is_empty() && !l.starts_with('#'))
-        .filter(|l| {
-            // a header of state names (q0, dq0, ...)
-            l.split([',', ' ', '\t'])
-                .filter(|w| !w.is_empty())
-                .all(|w| w.parse::<f64>().is_ok())
-        });
+        .peekable();
+    if let Some(first) = lines.next_if(|l| !numeric(l)) {
+        let found = words(first);
+        if let Some(n) = coordinates {
+            let expected: Vec<String> = crate::output::columns::modal_header(n)
+                .into_iter()
+                .skip(1)
+                .collect();
+            if found != expected {
+                return Err(ctx.err(
+                    "control.gains",
+                    format!(
+                        "{}: its header row [{}] is not the state `flexlink statespace` names \
+                         for this model, [{}] (the gains apply by position: give them in that \
+                         order, or leave the header out)",
+                        path.display(),
+                        found.join(", "),
+                        expected.join(", ")
+                    ),
+                ));
+            }
+        }
+    }
+    let mut rows = lines;
     let Some(row) = rows.next() else {
         return Err(ctx.err(
             "control.gains",
