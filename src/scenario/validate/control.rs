@@ -339,9 +339,12 @@ fn gains(ctx: &Ctx, path: &Path, coordinates: Option<usize>) -> Checked<Vec<f64>
     if let Some(first) = lines.next_if(|l| !numeric(l)) {
         let found = words(first);
         if let Some(n) = coordinates {
-            let expected: Vec<String> = crate::output::columns::modal_header(n)
-                .into_iter()
-                .skip(1)
+            // the state `flexlink statespace` names ([q0.., dq0..], its `states`, as
+            // `output::columns::modal_header` writes it; the scenario layer does not import
+            // output: tests/cli/audit12.rs reads the names from statespace's own states.csv)
+            let expected: Vec<String> = (0..n)
+                .map(|i| format!("q{i}"))
+                .chain((0..n).map(|i| format!("dq{i}")))
                 .collect();
             if found != expected {
                 return Err(ctx.err(
