@@ -3,6 +3,7 @@
 //! scaled; 0.7904: not k/m with m <= 100): the characteristic-function finder answers.
 
 use crate::common::bin::{ok, scenario, scenario_with};
+use crate::common::scenarios::{non_pd_state_gains, scenario_in};
 
 #[test]
 fn timoshenko_modes_poles_answer_at_fractional_orders() {
@@ -331,4 +332,57 @@ fn the_strain_loop_that_was_refused_decays_in_simulate() {
     };
     let (early, late) = (peak(0.45), peak(0.85));
     assert!(early > 0.0 && late < early, "{early:e} -> {late:e}");
+}
+
+#[test]
+fn a_state_feedback_gains_file_on_twenty_timoshenko_modes_at_order_0_31_gives_its_poles() {
+    // tests/physics/loop_grid.rs's failure through the binary (`modes --poles` refused a real
+    // pole of the Kelvin-Voigt cluster near -1.1e4 at a backward error 1.04e-11..1.46e-11,
+    // above the finder's 1e-11, on a main before the bordered near-cut Newton): the grid's
+    // state-feedback gains file (the hub PD + kd's K plus gains on every flexible q_i, q_i')
+    // on 20 modes, joint.damping 0.5, c = 0 and 7, order 0.31, exits 0 with a stable loop and
+    // one row per pole (tests/physics/control_poles_timoshenko.rs checks these poles against
+    // Z_L's smallest singular value, the argument principle and continuity in the order)
+    let dir = tempfile::tempdir().unwrap();
+    let file = "timoshenko-kv-arm.toml";
+    for c in ["0", "7"] {
+        let stiffness = format!("joint.stiffness={c}");
+        let sets = [
+            "modes.count=20",
+            "joint.order=0.31",
+            "joint.damping=0.5",
+            &stiffness[..],
+        ];
+        let pd = scenario_in(
+            dir.path(),
+            file,
+            "[control]\nlaw = \"pd\"\nkp = 4.0\nkd = 0.3\n",
+            &sets,
+        );
+        non_pd_state_gains(&pd, &dir.path().join("K.csv"));
+        let path = scenario_with(
+            dir.path(),
+            file,
+            "[control]\nlaw = \"state-feedback\"\ngains = \"K.csv\"\nreference_gain = 4.0\n\n\
+             [reference]\nkind = \"step\"\namplitude = 0.1\n",
+        );
+        let mut args = vec!["modes", path.to_str().unwrap(), "--poles"];
+        for s in &sets {
+            args.extend(["--set", s]);
+        }
+        let text = ok(&args);
+        assert!(
+            text.lines().next().unwrap().ends_with(": stable"),
+            "c {c}: {text}"
+        );
+        let rows: Vec<f64> = text
+            .lines()
+            .skip(2)
+            .map(|l| l.split_whitespace().nth(1).unwrap().parse().unwrap())
+            .collect();
+        assert!(
+            rows.len() >= 20 && rows.iter().all(|re| *re < 0.0),
+            "c {c}: {text}"
+        );
+    }
 }

@@ -57,3 +57,32 @@ pub fn assert_saturated_phase_is_open_loop(closed: &Series, open: &Series, limit
     assert!(d < 1e-9, "{d:e}");
     assert!(trace.applied.iter().skip(end).any(|u| u.abs() < limit));
 }
+
+/// A state-feedback row for the hub PD + kd law of `scn` (its `[control]`), written to `path`
+/// as a `control.gains` file: the PD's `K` (`[kp b, kd b]`, the state order of `statespace`)
+/// plus non-collocated gains on every flexible `q_i` and `q_i'` (a tenth of the collocated
+/// ones, alternating in sign, over `1 + i`): a loop that is not of the PD form
+/// (tests/physics/loop_grid.rs, tests/cli/poles.rs).
+pub fn non_pd_state_gains(scn: &Scenario, path: &Path) {
+    let set = build::mode_set(scn).unwrap();
+    let sensors = build::sensors(scn, &set);
+    let ctl = build::controller(scn.control.as_ref().unwrap(), &set, &sensors, 1e-4);
+    let k = &ctl.state_gain;
+    let n = k.len() / 2;
+    let row: Vec<String> = k
+        .iter()
+        .enumerate()
+        .map(|(j, g)| {
+            let i = j % n;
+            let extra = if i == 0 {
+                0.0
+            } else {
+                0.1 * (if i.is_multiple_of(2) { 1.0 } else { -1.0 }) * k[j - i] / (1.0 + i as f64)
+            };
+            format!("{:e}", g + extra)
+        })
+        .collect();
+    let mut names: Vec<String> = (0..n).map(|i| format!("q{i}")).collect();
+    names.extend((0..n).map(|i| format!("dq{i}")));
+    std::fs::write(path, format!("{}\n{}\n", names.join(","), row.join(","))).unwrap();
+}

@@ -650,3 +650,51 @@ pub(crate) fn half_order_loop_poles(m: &TimoshenkoKvModel, ctl: &Controller) -> 
             .collect()
     }
 }
+
+#[test]
+fn a_state_feedback_loop_where_the_order_grid_failed_is_verified_counted_and_continuous() {
+    // tests/physics/loop_grid.rs's failure (the grid run on a main before the bordered
+    // near-cut Newton, src/poles/timoshenko.rs loop_near_cut_pole): its state-feedback law
+    // (K.csv: the hub PD + kd's K plus gains on every flexible q_i, q_i') on 20 modes of the
+    // shipped arm, joint.damping 0.5, c = 0 and 7, at orders 0.30-0.33 (and on 45 modes at
+    // 0.005-0.17): the finder refused a
+    // real pole of the Kelvin-Voigt cluster near -E / K_D (-1.07e4..-1.20e4) at a backward
+    // error 1.04e-11..1.46e-11 (its acceptance 1e-11), so `modes --poles` failed. Here, on the
+    // grid's own spacing (0.005) at both ends of those ranges, every order is checked as the
+    // grid checks it
+    // (loop_grid::check_order: the finder's acceptance, the smallest singular value of Z_L
+    // written independently <= 1e-10, the principal sheet, the argument principle's count)
+    // and neighbouring orders by the implicit-function bound (loop_grid::continuous).
+    use crate::loop_grid::{check_order, continuous, loop_scenario, write_gains, LAWS};
+    let file = "timoshenko-kv-arm.toml";
+    let law = LAWS.iter().find(|l| l.0 == "state").unwrap();
+    let cases: [(usize, &[f64]); 3] = [
+        (20, &[0.3, 0.305, 0.31, 0.315, 0.32, 0.325, 0.33]),
+        (45, &[0.005, 0.01, 0.015]),
+        (45, &[0.16, 0.165, 0.17]),
+    ];
+    for (count, orders) in cases {
+        for c in ["0", "7"] {
+            let dir = tempfile::tempdir().unwrap();
+            let sets: Vec<String> = vec![
+                format!("modes.count={count}"),
+                format!("joint.stiffness={c}"),
+                "joint.damping=0.5".into(),
+            ];
+            write_gains(dir.path(), file, &sets);
+            let set = build::mode_set(&loop_scenario(dir.path(), file, law.1, &sets)).unwrap();
+            let mut last: Option<crate::loop_grid::Checked> = None;
+            for &alpha in orders {
+                let mut s = sets.clone();
+                s.push(format!("joint.order={alpha}"));
+                let scn = loop_scenario(dir.path(), file, law.1, &s);
+                let now = check_order(&scn, &set)
+                    .unwrap_or_else(|e| panic!("{count} modes, c {c}, alpha {alpha}: {e}"));
+                if let Some(prev) = &last {
+                    continuous(prev, &now).unwrap_or_else(|e| panic!("{count} modes, c {c}: {e}"));
+                }
+                last = Some(now);
+            }
+        }
+    }
+}

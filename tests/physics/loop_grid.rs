@@ -19,9 +19,11 @@
 //!   cubic term), or crosses the cut (`Im s` within that bound of the negative real axis).
 //!
 //! Measured (release, loaded machine): eb-fractional, 14 cases, all pass (~15 min); timoshenko-kv,
-//! 40 cases, all pass but state feedback on 20 modes (orders 0.30-0.33) and 45 modes
-//! (0.005-0.17), where the finder (src/poles/timoshenko.rs) refuses a real pole near
-//! `-1.07e4`..`-1.20e4` whose backward error is 1.04e-11..1.46e-11 (its acceptance 1e-11).
+//! 40 cases, all pass. (State feedback on 20 modes at orders 0.30-0.33 and 45 modes at
+//! 0.005-0.17 failed on a main before the bordered near-cut Newton of src/poles/timoshenko.rs:
+//! a real pole near `-1.07e4`..`-1.20e4` refused at backward error 1.04e-11..1.46e-11 > 1e-11;
+//! now its 6 cases pass, 5/20/45 modes in 1.7/4/32-44 s, the cluster's poles at <= 3.4e-16;
+//! tests/physics/control_poles_timoshenko.rs keeps those orders in a debug test.)
 //!
 //! `#[ignore]`d, release: `cargo test --release --test physics loop_grid -- --ignored
 //! --nocapture` (prints the wall time and the slowest order of every case).
@@ -40,7 +42,7 @@ use flexlink::scenario::Scenario;
 use nalgebra::DMatrix;
 use num_complex::Complex64;
 
-use crate::common::scenarios::scenario_in;
+use crate::common::scenarios::{non_pd_state_gains, scenario_in};
 
 const PI: f64 = std::f64::consts::PI;
 
@@ -60,7 +62,7 @@ fn grid() -> Vec<f64> {
 /// V): a hub PD giving the rigid pair ~10 rad/s on either arm, the derivative, integral, tip
 /// and strain gains of tests/physics/control_poles*.rs, the Quanser SRV02 servo of
 /// `scenarios/quanser-closed-loop.toml` (its back-EMF `eta k_t k_m K_g^2 / R_m` ~ 0.06 N m s).
-const LAWS: [(&str, &str); 7] = [
+pub(crate) const LAWS: [(&str, &str); 7] = [
     ("pd", "law = \"pd\"\nkp = 4.0\n"),
     ("pd-kd", "law = \"pd\"\nkp = 4.0\nkd = 0.3\n"),
     ("pid", "law = \"pid\"\nkp = 4.0\nki = 3.0\nkd = 0.3\n"),
@@ -85,7 +87,7 @@ const LAWS: [(&str, &str); 7] = [
 ];
 
 /// The scenario `file` with the law's TOML and a step reference, in `dir`, with `sets`.
-fn loop_scenario(dir: &Path, file: &str, law: &str, sets: &[String]) -> Scenario {
+pub(crate) fn loop_scenario(dir: &Path, file: &str, law: &str, sets: &[String]) -> Scenario {
     let (control, motor) = match law.split_once("\n\n") {
         Some((c, m)) => (c, m),
         None => (law, ""),
@@ -96,36 +98,11 @@ fn loop_scenario(dir: &Path, file: &str, law: &str, sets: &[String]) -> Scenario
     scenario_in(dir, file, &extra, &sets)
 }
 
-/// A state-feedback row for `file` at `sets`, written to `dir/K.csv`: the hub PD + kd's `K`
-/// (`[kp b, kd b]`) plus non-collocated gains on every flexible `q_i` and `q_i'` (a tenth of
-/// the collocated ones, alternating in sign): a loop that is not of the PD form.
-fn write_gains(dir: &Path, file: &str, sets: &[String]) {
+/// The state-feedback row of [`non_pd_state_gains`] for `file` at `sets`, written to
+/// `dir/K.csv` (from the hub PD + kd of [`LAWS`]).
+pub(crate) fn write_gains(dir: &Path, file: &str, sets: &[String]) {
     let scn = loop_scenario(dir, file, LAWS[1].1, sets);
-    let set = build::mode_set(&scn).unwrap();
-    let sensors = build::sensors(&scn, &set);
-    let ctl = build::controller(scn.control.as_ref().unwrap(), &set, &sensors, 1e-4);
-    let k = &ctl.state_gain;
-    let n = k.len() / 2;
-    let row: Vec<String> = k
-        .iter()
-        .enumerate()
-        .map(|(j, g)| {
-            let i = j % n;
-            let extra = if i == 0 {
-                0.0
-            } else {
-                0.1 * (if i.is_multiple_of(2) { 1.0 } else { -1.0 }) * k[j - i] / (1.0 + i as f64)
-            };
-            format!("{:e}", g + extra)
-        })
-        .collect();
-    let mut names: Vec<String> = (0..n).map(|i| format!("q{i}")).collect();
-    names.extend((0..n).map(|i| format!("dq{i}")));
-    std::fs::write(
-        dir.join("K.csv"),
-        format!("{}\n{}\n", names.join(","), row.join(",")),
-    )
-    .unwrap();
+    non_pd_state_gains(&scn, &dir.join("K.csv"));
 }
 
 /// The arm, the controller (in hub torque) and the closed loop's poles of `scn` the way
@@ -288,7 +265,7 @@ fn tk_check(m: &TimoshenkoKvModel, ctl: &Controller, s: Complex64) -> (f64, f64)
 // ---- the grid ---------------------------------------------------------------------------------
 
 /// One order's verified poles with their speeds `|ds / dalpha|`.
-struct Checked {
+pub(crate) struct Checked {
     alpha: f64,
     poles: Vec<(Complex64, f64)>,
     /// eb-fractional: the largest Newton correction `|phi / phi_s| / |s|` on the test's `phi`
@@ -297,7 +274,7 @@ struct Checked {
 }
 
 /// The poles at one order with the residual and the count checked; `Err` names the failure.
-fn check_order(scn: &Scenario, set: &ModeSet) -> Result<Checked, String> {
+pub(crate) fn check_order(scn: &Scenario, set: &ModeSet) -> Result<Checked, String> {
     let alpha = scn.joint.order;
     let (arm, ctl, found) = poles_of(scn, set)?;
     let mut poles = Vec::with_capacity(found.len());
@@ -365,7 +342,7 @@ fn check_order(scn: &Scenario, set: &ModeSet) -> Result<Checked, String> {
 
 /// Every pole of `a` has a partner in `b` within `2 h max(s'_a, s'_b)` (+ 1e-9 |s| of
 /// rounding), `h` the order step, or is within that bound of the cut; and vice versa.
-fn continuous(a: &Checked, b: &Checked) -> Result<(), String> {
+pub(crate) fn continuous(a: &Checked, b: &Checked) -> Result<(), String> {
     let h = (b.alpha - a.alpha).abs();
     for (x, y) in [(a, b), (b, a)] {
         for &(p, sp) in &x.poles {
