@@ -698,3 +698,88 @@ fn a_state_feedback_loop_where_the_order_grid_failed_is_verified_counted_and_con
         }
     }
 }
+
+/// The first-order shift `-(b.x)(K_L(lambda) b.x + w(lambda).x) / (x^T Z_free'(lambda) x)` of a
+/// real free-joint eigenvalue `lambda` of `Z_free(s) = J s^2 I + s H + J W2` (`x` its real null
+/// vector, by SVD; `Z_free` real symmetric at real `lambda`) under the loop's rank-one term
+/// `b (K_L b + K_q + s K_v)^T` (simple-eigenvalue perturbation theory). Its imaginary part
+/// comes from `Im K_L(lambda) = d |lambda|^alpha sin(pi alpha)` alone (the rest of `Z_L` is
+/// real there), so its sign says the pole's side of the cut.
+fn first_order_shift(m: &TimoshenkoKvModel, ctl: &Controller, lam: f64) -> Complex64 {
+    let n = m.mode_count();
+    let zf = DMatrix::<f64>::from_fn(n, n, |i, j| {
+        let d = if i == j {
+            m.modal_mass * (lam * lam + m.omega[i] * m.omega[i])
+        } else {
+            0.0
+        };
+        d + lam * m.damping[(i, j)]
+    });
+    let svd = zf.svd(false, true);
+    let k = svd.singular_values.imin();
+    let x = svd.v_t.as_ref().unwrap().row(k).transpose();
+    let b = &m.root_rotation;
+    let bx: f64 = (0..n).map(|i| b[i] * x[i]).sum();
+    let mut dz = DMatrix::<f64>::from_fn(n, n, |i, j| m.damping[(i, j)]);
+    for i in 0..n {
+        dz[(i, i)] += 2.0 * m.modal_mass * lam;
+    }
+    let xdzx = (x.transpose() * &dz * &x)[(0, 0)];
+    let sl = Complex64::new(lam, 0.0);
+    let kl = m.joint.impedance(sl) + ctl.hub_damping * sl + ctl.integral_gain / sl;
+    let wx: f64 = (0..n)
+        .map(|i| (ctl.state_gain[i] + lam * ctl.state_gain[n + i]) * x[i])
+        .sum();
+    -bx * (kl * bx + wx) / xdzx
+}
+
+#[test]
+fn the_formerly_refused_state_feedback_pole_is_through_the_cut_as_perturbation_theory_says() {
+    // the grid's formerly failing pole (20 modes, c = 0, alpha 0.3): the old finder reported a
+    // real pole at -10670.806193017783 and refused it (backward error 1.037e-11, measured with
+    // x = Z_0^-1 b). The free-joint eigenvalue next to it (a slow root of an overdamped
+    // Kelvin-Voigt pair, x^T Z' x > 0) shifts to first order by 2.8775e-7 - 1.1065e-11 i: its
+    // real part is the old pole's (to 4e-9 rad/s; asserted to 1e-8 = 1e-12 |s|, the old
+    // finder's Newton on phi / G), its imaginary part, from Im K_L alone, is
+    // negative: the zero is through the cut (on the next sheet), by 1.17 times the finder's
+    // axis 4 u |s| = 9.48e-12. The second-order term (~ 0.14 |shift|^2 per rad/s, the size
+    // measured at this law's -47038 eigenvalue, here ~1e-14) cannot change that sign, so the
+    // finder's None (bordered Newton's first step into Im s < 0) is the right answer, and the
+    // count and continuity of the grid agree with it.
+    use crate::loop_grid::{loop_scenario, write_gains, LAWS};
+    let file = "timoshenko-kv-arm.toml";
+    let law = LAWS.iter().find(|l| l.0 == "state").unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let sets: Vec<String> = vec![
+        "modes.count=20".into(),
+        "joint.stiffness=0".into(),
+        "joint.damping=0.5".into(),
+    ];
+    write_gains(dir.path(), file, &sets);
+    let mut s = sets.clone();
+    s.push("joint.order=0.3".into());
+    let scn = loop_scenario(dir.path(), file, law.1, &s);
+    let set = build::mode_set(&scn).unwrap();
+    let Some((Arm::TimoshenkoKv(m), ctl)) = build::fractional_loop(&scn, &set).unwrap() else {
+        panic!("not a timoshenko-kv fractional loop")
+    };
+    let hub = tk_loop_gains(&m, &ctl);
+    let (_, near) = timoshenko::timoshenko_loop_plant(&m, &hub).unwrap();
+    let old = -10670.806193017783;
+    let lam = near
+        .iter()
+        .copied()
+        .min_by(|a, b| (a - old).abs().total_cmp(&(b - old).abs()))
+        .unwrap();
+    let shift = first_order_shift(&m, &ctl, lam);
+    println!("lambda {lam}, first-order shift {shift:e}");
+    assert!(
+        (lam + shift.re - old).abs() <= 1e-8,
+        "{lam} + {shift} vs {old}"
+    );
+    assert!(shift.im < -4.0 * f64::EPSILON * lam.abs(), "{shift}");
+    // Z_L is singular to rounding on the lip there (the zero is 1e-11 below it)
+    let r = residual(&m, &ctl, Complex64::new(old, 0.0));
+    assert!(r <= 1e-15, "{r:e}");
+    assert_eq!(timoshenko::loop_near_cut_pole(&m, &hub, lam).unwrap(), None);
+}
