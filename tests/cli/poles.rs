@@ -376,6 +376,7 @@ fn stiff_timoshenko_joint_has_verified_poles() {
     assert!(summary.contains("\"poles_computed\": true"), "{summary}");
     let poles = std::fs::read_to_string(run.join("poles.csv")).unwrap();
     assert_eq!(poles.lines().count(), out.lines().count(), "{poles}\n{out}");
+}
 
 #[test]
 fn a_state_feedback_gains_file_on_twenty_timoshenko_modes_at_order_0_31_gives_its_poles() {
