@@ -1187,7 +1187,7 @@ pub fn tk_try_poles_until(
     let ode = model.joint.order == 1.0 || model.joint.damping == 0.0;
     if ode {
         // the ODE
-        return model
+        let poles = model
             .poles(MAX_POLE_DENOMINATOR, MAX_POLE_STATES)
             .map(merge_origin)
             .ok_or_else(|| {
@@ -1195,7 +1195,8 @@ pub fn tk_try_poles_until(
                     "the eigenvalues of the {}-state A of the viscous joint did not converge",
                     2 * model.mode_count()
                 ))
-            });
+            })?;
+        return tk_verify_ode_poles(model, poles);
     }
     let mut out: Vec<Pole> = crate::poles::timoshenko_poles_until(model, until)?
         .into_iter()
@@ -1208,6 +1209,148 @@ pub fn tk_try_poles_until(
     }
     out.sort_by(|a, b| a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re)));
     Ok(out)
+}
+
+/// Most Newton steps of [`tk_verify_ode_poles`]' polish: quadratic convergence takes a start
+/// within a small fraction of its basin to rounding in a few; a stiff joint's eigenvalues of
+/// `A` were off by up to `5e-7` in backward error (`c = 1e9`, 5 modes).
+const ODE_POLISH_STEPS: usize = 8;
+
+/// Verify the ODE path's eigenvalues of `A` on `Z(s) = J s^2 I + s H + J W2 + K(s) b b^T`
+/// (`K = c + d s`, or `c` without a damper; issue 18: every pole a zero of the characteristic
+/// function): each pole's backward error
+/// ([`crate::poles::timoshenko::backward_error`], the fractional path's measure) with the
+/// vector `x` of two steps of inverse iteration on `Z(s)` ([`ode_newton`]) at most
+/// [`crate::poles::timoshenko::BACKWARD_TOL`]. A pole verified at once is returned unchanged
+/// (to the bit); one above it is polished by Newton's method on `det Z` (at most
+/// [`ODE_POLISH_STEPS`] steps, each accepted only if the backward error falls and the point
+/// stays within [`crate::poles::timoshenko::polish_reach`] of the start, half the distance to
+/// the nearest other eigenvalue, so that no two poles merge; a real pole stays real, a complex
+/// one in its half plane) and verified again. The origin is kept without a check where it is
+/// exact: no joint spring (`c = 0`) and a rigid mode (`omega_r = 0`), whose column of
+/// `Z(0) = J W2` is then zero. Cost: one complex LU and inverse of `Z` per point (O(N^3)), at
+/// most `1 + ODE_POLISH_STEPS` per pole: O(N^4) for the `2N` poles; no loop over time steps.
+///
+/// # Errors
+/// [`PoleError::Unverified`] naming the pole that stays above the tolerance.
+fn tk_verify_ode_poles(
+    model: &TimoshenkoKvModel,
+    poles: Vec<Pole>,
+) -> Result<Vec<Pole>, PoleError> {
+    use crate::poles::timoshenko as tk;
+    let exact_origin = model.joint.stiffness == 0.0 && model.omega.contains(&0.0);
+    let values: Vec<Complex64> = poles.iter().map(|p| p.s).collect();
+    let measure = |s: Complex64| {
+        // at an eigenvalue to the last bit (an undamped free joint's exact +-i omega): the
+        // null vector from its neighbour
+        ode_newton(model, s)
+            .or_else(|| ode_newton(model, s * (1.0 + 4.0 * f64::EPSILON)))
+            .map(|(x, step)| (tk::backward_error(model, s, &x), step))
+    };
+    let mut out = Vec::with_capacity(poles.len());
+    for (i, p) in poles.iter().enumerate() {
+        if p.s.norm() == 0.0 && exact_origin {
+            out.push(*p);
+            continue;
+        }
+        let reach = tk::polish_reach(&values, &[], i);
+        let mut best = (p.s, f64::INFINITY);
+        let mut at = measure(p.s);
+        let mut s = p.s;
+        for _ in 0..=ODE_POLISH_STEPS {
+            let Some((err, step)) = at else {
+                break;
+            };
+            if err >= best.1 {
+                break;
+            }
+            best = (s, err);
+            if err <= tk::BACKWARD_TOL {
+                break;
+            }
+            let next = s - step;
+            let next = if s.im == 0.0 {
+                Complex64::new(next.re, 0.0)
+            } else {
+                next
+            };
+            if !next.is_finite()
+                || (s.im != 0.0 && next.im * s.im <= 0.0)
+                || (next - p.s).norm() > reach
+            {
+                break;
+            }
+            s = next;
+            at = measure(s);
+        }
+        let (s, err) = best;
+        if err > tk::BACKWARD_TOL {
+            return Err(PoleError::Unverified {
+                pole: s,
+                check: format!(
+                    "its backward error in Z(s) = J s^2 I + s H + J W2 + K(s) b b^T is \
+                     {err:.3e}, above {:e} (eigenvalue of A, then Newton's method on det Z)",
+                    tk::BACKWARD_TOL
+                ),
+            });
+        }
+        out.push(Pole { s });
+    }
+    out.sort_by(|a, b| a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re)));
+    Ok(out)
+}
+
+/// At `s`, from one LU of `Z(s) = J s^2 I + s H + J W2 + K b b^T` (`K = c + d s`; `c` without
+/// a damper, whose order then does not matter): the approximate null vector `x` of two steps
+/// of inverse iteration from a fixed generic vector, and Newton's step on `det Z`,
+/// `1 / tr(Z^-1 Z')` with `Z' = 2 J s I + H + K' b b^T` (Jacobi's formula,
+/// `(det Z)' / det Z = tr(Z^-1 Z')`). Unlike `1/G + K` on the free-joint `Z_0`, nothing here
+/// cancels at a stiff joint's pole. O(N^3). `None` if `Z(s)` is singular to the last bit.
+fn ode_newton(model: &TimoshenkoKvModel, s: Complex64) -> Option<(DVector<Complex64>, Complex64)> {
+    let n = model.mode_count();
+    let jm = model.modal_mass;
+    let b = &model.root_rotation;
+    let (c, d) = (model.joint.stiffness, model.joint.damping);
+    let ode_d = if model.joint.order == 1.0 { d } else { 0.0 };
+    let k = c + ode_d * s;
+    let z = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+        let diag = if i == j {
+            jm * (s * s + model.omega[i] * model.omega[i])
+        } else {
+            Complex64::new(0.0, 0.0)
+        };
+        diag + s * model.damping[(i, j)] + k * (b[i] * b[j])
+    });
+    let lu = z.lu();
+    let inv = lu.try_inverse()?;
+    let mut x = DVector::<Complex64>::from_fn(n, |i, _| {
+        Complex64::new(
+            1.0 + 0.618 * ((i * 7 + 3) % 11) as f64,
+            0.25 * (i % 5) as f64,
+        )
+    });
+    for _ in 0..2 {
+        x = &inv * &x;
+        let norm = x.norm();
+        if !(norm.is_finite() && norm > 0.0) {
+            return None;
+        }
+        x /= Complex64::new(norm, 0.0);
+    }
+    let mut trace = Complex64::new(0.0, 0.0);
+    for i in 0..n {
+        for j in 0..n {
+            let dz = if i == j {
+                2.0 * jm * s
+            } else {
+                Complex64::new(0.0, 0.0)
+            } + model.damping[(j, i)]
+                + ode_d * b[j] * b[i];
+            trace += inv[(i, j)] * dz;
+        }
+    }
+    let step = 1.0 / trace;
+    step.is_finite().then_some((x, step))
 }
 
 /// Report the poles at the origin once: a free rigid mode is a double pole at `s = 0`, which

@@ -392,15 +392,31 @@ impl TimoshenkoKvModel {
     /// mapped to `s = mu^m`. `None` otherwise, or if the Schur iteration does not converge in
     /// `100 n` sweeps (it need not on the large Jordan blocks of a free rigid mode at high `m`).
     pub fn poles(&self, max_denominator: u32, max_states: usize) -> Option<Vec<Pole>> {
-        let sigma = self.balancing_scale();
         let ode = self.joint.order == 1.0 || self.joint.damping == 0.0;
+        let sigma = self.balancing_scale();
         let mut poles: Vec<Complex64> = if ode {
             let mut model = self.clone();
             model.joint.order = 1.0;
             let a = scaled(&model.state_space().a, &sigma);
             let floor = 100.0 * f64::EPSILON * a.norm();
-            bounded_eigenvalues(a)?
-                .into_iter()
+            let eig = match bounded_eigenvalues(a.clone()) {
+                Some(eig) => eig,
+                None => {
+                    if let Some(flexible) = self.free_rigid_deflated() {
+                        // det Z(s) = J s^2 det Z_ff(s): the free rigid mode's double zero, exact
+                        let mut poles = flexible.poles(max_denominator, max_states)?;
+                        poles.push(Pole {
+                            s: Complex64::new(0.0, 0.0),
+                        });
+                        poles.sort_by(|a, b| {
+                            a.s.im.total_cmp(&b.s.im).then(a.s.re.total_cmp(&b.s.re))
+                        });
+                        return Some(poles);
+                    }
+                    bounded_eigenvalues(interleaved(&a, self.mode_count()))?
+                }
+            };
+            eig.into_iter()
                 .map(|s| {
                     if s.norm() < floor {
                         Complex64::new(0.0, 0.0)
@@ -434,6 +450,54 @@ impl TimoshenkoKvModel {
         poles.sort_by(|a, b| a.im.total_cmp(&b.im).then(a.re.total_cmp(&b.re)));
         Some(poles.into_iter().map(|s| Pole { s }).collect())
     }
+}
+
+impl TimoshenkoKvModel {
+    /// The model without its free rigid mode, where that mode decouples exactly: no joint
+    /// (`c = d = 0`), one mode with `omega_r = 0` whose row and column of `H` are zero (no air
+    /// damping, [`crate::poles::timoshenko::rigid_mode_coupled`]). Then row and column `r` of
+    /// `Z(s) = J s^2 I + s H + J W2 + (c + d s^alpha) b b^T` are `J s^2 e_r`, so
+    /// `det Z(s) = J s^2 det Z_ff(s)` (cofactor expansion along row `r`): the poles are the
+    /// double zero, exact, and those of the flexible modes' `Z_ff`. `None` otherwise. The Schur
+    /// iteration on the full `A` need not converge on the rigid mode's 2x2 Jordan block
+    /// (measured: 20 modes of `quanser-flexgage.toml`, 42 states, no convergence in 4200
+    /// sweeps).
+    fn free_rigid_deflated(&self) -> Option<TimoshenkoKvModel> {
+        let n = self.mode_count();
+        if self.joint.stiffness != 0.0 || self.joint.damping != 0.0 {
+            return None;
+        }
+        let rigid: Vec<usize> = (0..n).filter(|&i| self.omega[i] == 0.0).collect();
+        let &[r] = rigid.as_slice() else {
+            return None;
+        };
+        if (0..n).any(|j| self.damping[(r, j)] != 0.0 || self.damping[(j, r)] != 0.0) {
+            return None;
+        }
+        let keep: Vec<usize> = (0..n).filter(|&i| i != r).collect();
+        let pick = |v: &[f64]| keep.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+        let mut out = self.clone();
+        out.omega = pick(&self.omega);
+        out.root_rotation = pick(&self.root_rotation);
+        out.tip_displacement = pick(&self.tip_displacement);
+        out.damping = DMatrix::from_fn(keep.len(), keep.len(), |i, j| {
+            self.damping[(keep[i], keep[j])]
+        });
+        Some(out)
+    }
+}
+
+/// `P A P^T` for the permutation that orders the states `[q_1, q_1', q_2, q_2', ...]` (the
+/// first `2n` of `a`, `[q, q']`, any further ones kept last): an exact similarity (entries
+/// moved, none computed), so the same eigenvalues, given to the Schur iteration in an order
+/// where a (near-)diagonal modal `Z` is (near-)block diagonal. nalgebra's Francis iteration
+/// has no exceptional shift, and on the `[q, q']` order of an undamped free joint it need not
+/// converge (measured: 45 modes of `quanser-flexgage.toml`, 92 states, after deflating the
+/// rigid mode: 88 states, no convergence in `100 n` sweeps).
+fn interleaved(a: &DMatrix<f64>, n: usize) -> DMatrix<f64> {
+    let dim = a.nrows();
+    let perm: Vec<usize> = (0..n).flat_map(|i| [i, n + i]).chain(2 * n..dim).collect();
+    DMatrix::from_fn(dim, dim, |i, j| a[(perm[i], perm[j])])
 }
 
 /// Eigenvalues by the real Schur form with at most `100 n` iterations (nalgebra's
