@@ -376,3 +376,49 @@ fn stiff_timoshenko_joint_has_verified_poles() {
     let poles = std::fs::read_to_string(run.join("poles.csv")).unwrap();
     assert_eq!(poles.lines().count(), out.lines().count(), "{poles}\n{out}");
 }
+
+/// Issue 18's ODE path: a free joint (`c = d = 0`) on the shipped Quanser rig at 20 modes
+/// was exit 1 (the Schur iteration on the 42-state `A` did not converge on the free rigid
+/// mode's double zero). Its poles are the free-joint eigenvalues: the rigid mode's `s = 0`
+/// and, the link being undamped (no Kelvin-Voigt, no air), `+- i omega_i` with the modes'
+/// frequencies of `flexlink modes` (a separate computation: the beam's eigenvalue problem,
+/// no state space; the pole finder gets the same `omega_i` as the model's `W2`). Tolerance:
+/// on the balanced `A` the undamped blocks are normal, `[[0, omega], [-omega, 0]]`, so by
+/// Bauer-Fike (`kappa = 1`) an eigenvalue moves by at most the Schur form's backward error
+/// `p(n) u ||A||_F`, `||A||_F <= sqrt(2 N) omega_max` (6.5 omega_max at 21 modes):
+/// `1e-10 omega_max` allows `p(n)` up to 1.4e5, a hundred times `n^2` at `n = 40` states.
+#[test]
+fn quanser_free_joint_poles_are_the_modes_frequencies() {
+    let file = scenario("quanser-flexgage.toml");
+    let path = file.to_str().unwrap();
+    let sets = ["--set", "joint.stiffness=0", "--set", "joint.damping=0"];
+    let mut args = vec![
+        "modes", "-q", "--poles", "--format", "csv", "--count", "20", path,
+    ];
+    args.extend(sets);
+    let poles = ok(&args);
+    let mut args = vec!["modes", "-q", "--format", "csv", "--count", "20", path];
+    args.extend(sets);
+    let modes = ok(&args);
+    let parse = |out: &str, col: usize| -> Vec<(f64, f64)> {
+        out.lines()
+            .skip(1)
+            .map(|r| {
+                let f: Vec<f64> = r.split(',').map(|v| v.trim().parse().unwrap()).collect();
+                (f[col - 1], f[col])
+            })
+            .collect()
+    };
+    let p = parse(&poles, 2); // (real, imag)
+    let omega: Vec<f64> = parse(&modes, 3).into_iter().map(|(_, w)| w).collect();
+    assert_eq!(p.len(), omega.len(), "{poles}\n{modes}");
+    let wmax = omega.iter().fold(0.0_f64, |a, &w| a.max(w));
+    assert_eq!(p[0], (0.0, 0.0), "the rigid pole at the origin: {poles}");
+    for (k, (&(re, im), &w)) in p.iter().zip(&omega).enumerate() {
+        let tol = 1e-10 * wmax;
+        assert!(
+            re.abs() <= tol && (im - w).abs() <= tol,
+            "pole {k}: {re} + {im} i vs omega {w} (tol {tol:e})"
+        );
+    }
+}

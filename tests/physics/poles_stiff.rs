@@ -342,3 +342,41 @@ fn stiff_joint_scan_over_c_d_modes_orders_and_air() {
     );
     assert!(failures.is_empty(), "{} of {cases} failed", failures.len());
 }
+
+/// Issue 18's ODE path (`alpha = 1`, or no damper `d = 0`) at stiff joints: the eigenvalues
+/// of `A` were given with a hub pole whose residual on `Z(s)` was 1e-10..5e-7 (this file's
+/// ignored scan). `tk_try_poles_until` now verifies each and polishes it by Newton's method on
+/// `det Z` where it is above the tolerance: every pole a zero of `Z(s)` to [`RESIDUAL`] by the
+/// smallest singular value computed here, and at `alpha = 1` (5 and 20 modes) each an
+/// eigenvalue of the exported `A` within Wilkinson's bound.
+#[test]
+fn stiff_joint_poles_on_the_ode_path_are_verified() {
+    // (modes, alpha, c, d, air, compare with eig(A))
+    let cases = [
+        (5, 1.0, 1e9, 0.5, 0.0, true),
+        (20, 1.0, 1e9, 0.5, 0.0, true),
+        (5, 1.0, 1e6, 0.5, 0.5, true),
+        (20, 0.5, 1e9, 0.0, 0.0, false),
+        (45, 1.0, 1e7, 0.5, 0.0, false),
+    ];
+    for (count, alpha, c, d, air, eig) in cases {
+        let label = format!("{count} modes, alpha {alpha}, c {c:e}, d {d}, air {air}");
+        let m = arm(count, alpha, c, d, air);
+        let mine: Vec<Complex64> = flexlink::arm::tk_try_poles_until(&m, None)
+            .unwrap_or_else(|e| panic!("{label}: {e}"))
+            .into_iter()
+            .map(|p| p.s)
+            .collect();
+        for p in &mine {
+            let r = residual(&m, *p);
+            assert!(r <= RESIDUAL, "{label}: pole {p} residual {r:e}");
+        }
+        if eig {
+            let theirs: Vec<(Complex64, f64)> = eigen_with_bounds(&m.state_space().a)
+                .into_iter()
+                .filter(|(l, _)| l.im >= 0.0)
+                .collect();
+            assert_matched(&label, &mine, &theirs);
+        }
+    }
+}
