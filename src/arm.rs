@@ -1243,8 +1243,9 @@ fn tk_verify_ode_poles(
     let measure = |s: Complex64| {
         // at an eigenvalue to the last bit (an undamped free joint's exact +-i omega): the
         // null vector from its neighbour
-        ode_newton(model, s)
-            .or_else(|| ode_newton(model, s * (1.0 + 4.0 * f64::EPSILON)))
+        [0.0, 4.0, 64.0, 1024.0]
+            .iter()
+            .find_map(|&k| ode_newton(model, s * (1.0 + k * f64::EPSILON)))
             .map(|(x, step)| (tk::backward_error(model, s, &x), step))
     };
     let mut out = Vec::with_capacity(poles.len());
@@ -1305,7 +1306,8 @@ fn tk_verify_ode_poles(
 /// of inverse iteration from a fixed generic vector, and Newton's step on `det Z`,
 /// `1 / tr(Z^-1 Z')` with `Z' = 2 J s I + H + K' b b^T` (Jacobi's formula,
 /// `(det Z)' / det Z = tr(Z^-1 Z')`). Unlike `1/G + K` on the free-joint `Z_0`, nothing here
-/// cancels at a stiff joint's pole. O(N^3). `None` if `Z(s)` is singular to the last bit.
+/// cancels at a stiff joint's pole. O(N^3). `None` if `Z(s)` is singular to the last bit
+/// (the caller then takes `x` at a neighbour `s (1 + k u)`, `k` up to 1024).
 fn ode_newton(model: &TimoshenkoKvModel, s: Complex64) -> Option<(DVector<Complex64>, Complex64)> {
     let n = model.mode_count();
     let jm = model.modal_mass;
@@ -1349,8 +1351,14 @@ fn ode_newton(model: &TimoshenkoKvModel, s: Complex64) -> Option<(DVector<Comple
             trace += inv[(i, j)] * dz;
         }
     }
+    // (no step where the trace is not finite: the point is then kept as it is)
     let step = 1.0 / trace;
-    step.is_finite().then_some((x, step))
+    let step = if step.is_finite() {
+        step
+    } else {
+        Complex64::new(0.0, 0.0)
+    };
+    Some((x, step))
 }
 
 /// Report the poles at the origin once: a free rigid mode is a double pole at `s = 0`, which
