@@ -275,7 +275,7 @@ fn tk_model(file: &str, count: usize, alpha: f64, extra: &[&str]) -> TimoshenkoK
 }
 
 /// `Z(s) = J s^2 I + s H + J W2 + (c + d s^alpha) b b^T` from the model's matrices.
-fn dynamic_stiffness(m: &TimoshenkoKvModel, s: Complex64) -> DMatrix<Complex64> {
+pub(crate) fn dynamic_stiffness(m: &TimoshenkoKvModel, s: Complex64) -> DMatrix<Complex64> {
     let n = m.mode_count();
     let k = m.joint.impedance(s);
     let b = &m.root_rotation;
@@ -292,7 +292,7 @@ fn dynamic_stiffness(m: &TimoshenkoKvModel, s: Complex64) -> DMatrix<Complex64> 
 /// The relative residual of `det Z(s) = 0` as a backward error (Tisseur 2000): the smallest
 /// singular value of `Z(s)` (SVD, not the finder's LU) over
 /// `J |s|^2 + ||H|| |s| + J omega_max^2 + |K| ||b||^2` (Frobenius norm of `H`, an upper bound).
-fn tk_residual(m: &TimoshenkoKvModel, s: Complex64) -> f64 {
+pub(crate) fn tk_residual(m: &TimoshenkoKvModel, s: Complex64) -> f64 {
     let sv = dynamic_stiffness(m, s).singular_values();
     let smin = sv.iter().fold(f64::INFINITY, |a, &v| a.min(v));
     let w2 = m.omega.iter().fold(0.0_f64, |a, w| a.max(w * w));

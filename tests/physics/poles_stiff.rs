@@ -52,34 +52,10 @@ fn arm(count: usize, alpha: f64, c: f64, d: f64, air: f64) -> TimoshenkoKvModel 
     }
 }
 
-/// `Z(s) = J s^2 I + s H + J W2 + (c + d s^alpha) b b^T` from the model's matrices.
-fn z(m: &TimoshenkoKvModel, s: Complex64) -> DMatrix<Complex64> {
-    let n = m.mode_count();
-    let k = m.joint.impedance(s);
-    let b = &m.root_rotation;
-    DMatrix::from_fn(n, n, |i, j| {
-        let diag = if i == j {
-            m.modal_mass * (s * s + m.omega[i] * m.omega[i])
-        } else {
-            Complex64::new(0.0, 0.0)
-        };
-        diag + s * m.damping[(i, j)] + k * (b[i] * b[j])
-    })
-}
-
-/// The smallest singular value of `Z(s)` over `J |s|^2 + ||H||_F |s| + J omega_max^2 + |K|
-/// ||b||^2` (an upper bound of `||Z||` term by term): the backward error of `det Z(s) = 0`
-/// (Tisseur 2000), independent of the finder's LU and its `||H||_2`.
-fn residual(m: &TimoshenkoKvModel, s: Complex64) -> f64 {
-    let smin = z(m, s).singular_values().min();
-    let w2 = m.omega.iter().fold(0.0_f64, |a, w| a.max(w * w));
-    let b2: f64 = m.root_rotation.iter().map(|v| v * v).sum();
-    let scale = m.modal_mass * s.norm_sqr()
-        + m.damping.norm() * s.norm()
-        + m.modal_mass * w2
-        + m.joint.impedance(s).norm() * b2;
-    smin / scale
-}
+/// The relative residual of `det Z(s) = 0`, `Z(s) = J s^2 I + s H + J W2 + (c + d s^alpha)
+/// b b^T`: the smallest singular value of `Z(s)` (SVD, not the finder's LU) over a term-by-term
+/// bound of `||Z||` (Tisseur 2000), the one of tests/physics/poles.rs.
+use super::poles::tk_residual as residual;
 
 /// The finder's poles (the characteristic-function search, at any order in `(0, 1]`), each a
 /// zero of `det Z` to [`RESIDUAL`] and on the principal sheet.
