@@ -451,12 +451,18 @@ fn timoshenko_loop_poles_on_the_order_grid_are_verified_counted_and_continuous()
         for c in ["0", "7"] {
             let extra = [&format!("joint.stiffness={c}")[..], "joint.damping=0.5"];
             for law in LAWS {
-                // known failure, fixed by helper strainloop: the arm's own strain row on >= 20
-                // modes (tests/physics/control_poles_timoshenko.rs uses a synthetic row)
-                if law.0 == "pd-strain" && count >= 20 {
-                    continue;
-                }
-                failures.extend(run_case("timoshenko-kv-arm.toml", count, &extra, law));
+                // the one known limit (README Status): the arm's own strain row, gain 300, on 45
+                // modes at alpha = 0.005 leaves a pole of the Kelvin-Voigt cluster at
+                // -11093.44 - 1.1e-9 i, on the cut to rounding, so that `modes --poles` exits 1
+                // naming it (c = 0 and 7; every other order and law of the grid passes)
+                let known = |f: &String| {
+                    count == 45 && law.0 == "pd-strain" && f.contains(": alpha 0.005: ")
+                };
+                failures.extend(
+                    run_case("timoshenko-kv-arm.toml", count, &extra, law)
+                        .into_iter()
+                        .filter(|f| !known(f)),
+                );
             }
         }
     }
