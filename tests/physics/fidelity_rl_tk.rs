@@ -325,20 +325,16 @@ fn nonlinear_loop_errors(
     (kp, kd, dv): (f64, f64, f64),
     steps: &[f64],
 ) -> Vec<f64> {
-    use crate::rotating::{params, template_arm};
+    use crate::rotating::template_arm;
     use flexlink::beam::Theory;
     use flexlink::control::Controller;
     use flexlink::integrate::nonlinear::{
         simulate_pinned_controlled, simulate_pinned_nonlinear, RotatingInitial,
     };
-    use flexlink::model::rotating::{RotatingModel, RotatingParameters};
+    use flexlink::model::rotating::RotatingModel;
     let times = sample_times();
     let set = modes::solve_exact(&template_arm(Theory::Timoshenko), 3, 0.0).unwrap();
-    let p = RotatingParameters {
-        joint_order: alpha,
-        derivative,
-        ..params(7.15e6, 0.3, 2.0, 0.5, true)
-    };
+    let p = rl_parameters(alpha, derivative);
     let joint = joint(p.joint_stiffness, p.joint_damping, alpha);
     let linear =
         TimoshenkoKvModel::new(&set, p.kelvin_voigt, p.air_damping, joint, derivative).unwrap();
@@ -462,17 +458,13 @@ fn timoshenko_riemann_liouville_order_holds_at_finer_steps() {
 /// to be what the halvings converge to.
 #[test]
 fn a_large_nonlinear_motion_from_a_nonzero_start_self_converges_at_order_two() {
-    use crate::rotating::{params, template_arm};
+    use crate::rotating::template_arm;
     use flexlink::beam::Theory;
     use flexlink::integrate::nonlinear::simulate_pinned_nonlinear;
-    use flexlink::model::rotating::{RotatingModel, RotatingParameters};
+    use flexlink::model::rotating::RotatingModel;
     let set = modes::solve_exact(&template_arm(Theory::Timoshenko), 3, 0.0).unwrap();
     for alpha in [0.5, 0.9] {
-        let p = RotatingParameters {
-            joint_order: alpha,
-            derivative: Derivative::RiemannLiouville,
-            ..params(7.15e6, 0.3, 2.0, 0.5, true)
-        };
+        let p = rl_parameters(alpha, Derivative::RiemannLiouville);
         let model = RotatingModel::new(&set, &p).unwrap();
         let torque = Input::Sine {
             amplitude: 0.5,
@@ -548,18 +540,14 @@ fn a_nonlinear_closed_loop_from_a_nonzero_start_converges_at_order_two() {
 /// gave 1.49, 1.28 at alpha 0.9. A self-convergence check, as the open-loop one above.
 #[test]
 fn a_large_nonlinear_closed_loop_from_a_nonzero_start_self_converges_at_order_two() {
-    use crate::rotating::{params, template_arm};
+    use crate::rotating::template_arm;
     use flexlink::beam::Theory;
     use flexlink::control::Controller;
     use flexlink::integrate::nonlinear::simulate_pinned_controlled;
-    use flexlink::model::rotating::{RotatingModel, RotatingParameters};
+    use flexlink::model::rotating::RotatingModel;
     let set = modes::solve_exact(&template_arm(Theory::Timoshenko), 3, 0.0).unwrap();
     for alpha in [0.5, 0.9] {
-        let p = RotatingParameters {
-            joint_order: alpha,
-            derivative: Derivative::RiemannLiouville,
-            ..params(7.15e6, 0.3, 2.0, 0.5, true)
-        };
+        let p = rl_parameters(alpha, Derivative::RiemannLiouville);
         let model = RotatingModel::new(&set, &p).unwrap();
         let hub: Vec<f64> = std::iter::once(1.0)
             .chain(model.root_rotation.iter().copied())
@@ -604,6 +592,20 @@ fn a_large_nonlinear_closed_loop_from_a_nonzero_start_self_converges_at_order_tw
             })
             .collect();
         assert_large_motion_orders(&format!("large RL PD loop, alpha {alpha}"), &runs);
+    }
+}
+
+/// The rotating-frame parameters of the nonlinear RL checks: the template arm's Kelvin-Voigt
+/// link (`K_D = 7.15e6`), air damping 0.3, the joint `c = 2`, `d = 0.5` at order `alpha` under
+/// `derivative`, geometric stiffening on (`rotating::params`).
+fn rl_parameters(
+    alpha: f64,
+    derivative: Derivative,
+) -> flexlink::model::rotating::RotatingParameters {
+    flexlink::model::rotating::RotatingParameters {
+        joint_order: alpha,
+        derivative,
+        ..crate::rotating::params(7.15e6, 0.3, 2.0, 0.5, true)
     }
 }
 
