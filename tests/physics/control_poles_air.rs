@@ -25,7 +25,8 @@ use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 use super::control_poles_timoshenko::{
-    half_order_loop_poles, laws, loop_poles, order_one_loop_poles, residual, same_set,
+    assert_verified, half_order_loop_poles, laws, loop_poles, order_one_loop_poles, residual,
+    same_set,
 };
 use crate::common::bin::scenario;
 
@@ -104,14 +105,7 @@ fn air_damped_loop_poles_at_other_orders_make_the_loop_matrix_singular_and_are_c
                 let what = format!("air {air}, alpha {alpha}, {name}");
                 let mine = loop_poles(&m, &ctl);
                 assert!(!mine.is_empty(), "{what}");
-                for s in mine.iter().filter(|s| s.norm() != 0.0) {
-                    let r = residual(&m, &ctl, *s);
-                    assert!(r <= 1e-10, "{what}: pole {s} has residual {r:.2e}");
-                    assert!(
-                        s.arg().abs() < std::f64::consts::PI,
-                        "{what}: {s} off the sheet"
-                    );
-                }
+                assert_verified(&m, &ctl, &mine, &what);
                 let hub = tk_loop_gains(&m, &ctl);
                 let (plant, near_cut) = timoshenko::timoshenko_loop_plant(&m, &hub).unwrap();
                 assert!(

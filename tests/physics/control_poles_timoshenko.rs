@@ -114,6 +114,24 @@ pub(crate) fn loop_stiffness(
     })
 }
 
+/// Every pole of `poles` but the origin singular in `Z_L` to 1e-10 ([`residual`], the SVD
+/// written here) and strictly inside the principal sheet (`|arg s| < pi`).
+pub(crate) fn assert_verified(
+    m: &TimoshenkoKvModel,
+    ctl: &Controller,
+    poles: &[Complex64],
+    what: &str,
+) {
+    for s in poles.iter().filter(|s| s.norm() != 0.0) {
+        let r = residual(m, ctl, *s);
+        assert!(r <= 1e-10, "{what}: pole {s} has residual {r:.2e}");
+        assert!(
+            s.arg().abs() < std::f64::consts::PI,
+            "{what}: {s} off the sheet"
+        );
+    }
+}
+
 /// The relative residual of `det Z_L(s) = 0` (Tisseur 2000): the smallest singular value of
 /// `Z_L(s)` over the sum of the norms of its terms (Frobenius norm of `H`, an upper bound).
 pub(crate) fn residual(m: &TimoshenkoKvModel, ctl: &Controller, s: Complex64) -> f64 {
@@ -212,14 +230,7 @@ fn timoshenko_loop_poles_at_any_order_make_the_loop_matrix_singular_and_are_coun
             let what = format!("{count} modes, alpha {alpha}, {name}");
             let mine = loop_poles(&m, &ctl);
             assert!(!mine.is_empty(), "{what}");
-            for s in mine.iter().filter(|s| s.norm() != 0.0) {
-                let r = residual(&m, &ctl, *s);
-                assert!(r <= 1e-10, "{what}: pole {s} has residual {r:.2e}");
-                assert!(
-                    s.arg().abs() < std::f64::consts::PI,
-                    "{what}: {s} off the sheet"
-                );
-            }
+            assert_verified(&m, &ctl, &mine, &what);
             let hub = tk_loop_gains(&m, &ctl);
             let (plant, near_cut) = timoshenko::timoshenko_loop_plant(&m, &hub).unwrap();
             // the 20-mode arm has terms on the cut (the loop's folded contour factor)
